@@ -1,0 +1,31 @@
+# aoa-vs: two commands do everything on a fresh machine: `make demo` and `make test`.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+OUT    ?= out
+JOBS   ?= 2
+
+.PHONY: venv demo test lint bench paper clean
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e ".[test]"
+	touch $@
+
+venv: $(BIN)/.installed
+
+## demo: set up, then generate -> fit -> validate on scenarios/demo.toml
+demo: venv
+	$(BIN)/aoa-vs generate scenarios/demo.toml --out $(OUT)/demo/data --jobs $(JOBS)
+
+## test: the test suite (CI runs exactly this)
+test: venv
+	$(BIN)/ruff check .
+	$(BIN)/pytest -q
+
+lint: venv
+	$(BIN)/ruff check .
+
+clean:
+	rm -rf $(OUT) .pytest_cache

@@ -1,0 +1,377 @@
+"""The flight-log file contract shared by every stage.
+
+Layout (hive-partitioned, so pandas, polars, DuckDB and pyarrow read ``ROOT`` as one dataset)::
+
+    ROOT/manifest.parquet                          one row per flight (conditions, status)
+    ROOT/regime=<regime>/split=<split>/<flight_id>.parquet
+
+A flight file has ``time_s`` first, then one column per signal whose name ends in its unit
+(see :data:`UNIT_SUFFIXES`). :data:`REQUIRED_COLUMNS` must be present in every flight; the
+other columns are optional extras. Each file carries its metadata as JSON under the schema
+metadata key ``aoa_vs`` (see :class:`FlightMeta`); the sample rate there is authoritative.
+
+Regimes are ``landing``, ``takeoff`` and ``clean``; splits are ``structure`` (phase (a)),
+``estimation`` (phase (b), pooling) and ``validation`` (held out).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .errors import DataError
+from .fileio import atomic_path
+
+SCHEMA_VERSION = 1
+METADATA_KEY = b"aoa_vs"
+MANIFEST_NAME = "manifest.parquet"
+
+REGIMES = ("landing", "takeoff", "clean")
+SPLITS = ("structure", "estimation", "validation")
+
+#: The paper's seven virtual-sensor inputs (Table 1, u1..u7), in order.
+PAPER_INPUTS = (
+    "az_g",
+    "ax_g",
+    "qbar_psf",
+    "tas_kt",
+    "elevator_deg",
+    "stabilizer_deg",
+    "theta_deg",
+)
+#: The true aerodynamic AoA (JSBSim ``aero/alpha-deg``) and the measured vane AoA.
+TARGET_COLUMNS = ("alpha_true_deg", "alpha_vane_deg")
+REQUIRED_COLUMNS = ("time_s", *TARGET_COLUMNS, *PAPER_INPUTS)
+
+#: Column-name suffix -> unit. Every signal column must end in one of these.
+UNIT_SUFFIXES: dict[str, str] = {
+    "_s": "s",
+    "_deg": "deg",
+    "_dps": "deg/s",
+    "_g": "g",
+    "_psf": "lbf/ft^2",
+    "_kt": "kt",
+    "_fps": "ft/s",
+    "_ft": "ft",
+    "_in": "in",
+    "_lbs": "lbf",
+    "_slugft2": "slug*ft^2",
+    "_degc": "degC",
+    "_mach": "1",
+    "_norm": "1",
+    "_pct": "%",
+    "_bool": "1",
+}
+
+_SUFFIX_RE = re.compile("(" + "|".join(re.escape(s) for s in UNIT_SUFFIXES) + ")$")
+
+
+def unit_of(column: str) -> str:
+    """Return the unit a column name declares through its suffix.
+
+    Raises :class:`DataError` for a name without a known unit suffix.
+    """
+    m = _SUFFIX_RE.search(column)
+    if m is None:
+        raise DataError(f"column {column!r} has no unit suffix (one of {sorted(UNIT_SUFFIXES)})")
+    return UNIT_SUFFIXES[m.group(1)]
+
+
+@dataclass(frozen=True)
+class FlightMeta:
+    """Metadata stored with every flight file (JSON under the ``aoa_vs`` schema key).
+
+    ``conditions`` holds the drawn flight conditions (gross weight, CG, altitude, CAS, ISA
+    deviation, wind, ...) with units in the key names; ``extra`` is free-form (the scenario,
+    JSBSim version, sensor settings, injected faults, source file of an imported log, ...).
+    """
+
+    flight_id: str
+    regime: str
+    split: str
+    sample_rate_hz: float
+    aircraft: str
+    seed: int | None = None
+    scenario: str | None = None
+    conditions: dict[str, Any] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+    schema_version: int = SCHEMA_VERSION
+
+    def to_json(self, units: dict[str, str]) -> bytes:
+        payload = {
+            "schema_version": self.schema_version,
+            "flight_id": self.flight_id,
+            "regime": self.regime,
+            "split": self.split,
+            "sample_rate_hz": self.sample_rate_hz,
+            "aircraft": self.aircraft,
+            "seed": self.seed,
+            "scenario": self.scenario,
+            "conditions": self.conditions,
+            "units": units,
+            "extra": self.extra,
+        }
+        return json.dumps(payload, sort_keys=True, default=_json_default).encode("utf-8")
+
+    @classmethod
+    def from_json(cls, raw: bytes, source: str) -> FlightMeta:
+        try:
+            d = json.loads(raw)
+        except ValueError as exc:
+            raise DataError(f"{source}: metadata is not valid JSON ({exc})") from None
+        if d.get("schema_version") != SCHEMA_VERSION:
+            raise DataError(
+                f"{source}: flight schema version {d.get('schema_version')!r}, "
+                f"this aoa-vs reads version {SCHEMA_VERSION}"
+            )
+        try:
+            return cls(
+                flight_id=d["flight_id"],
+                regime=d["regime"],
+                split=d["split"],
+                sample_rate_hz=float(d["sample_rate_hz"]),
+                aircraft=d["aircraft"],
+                seed=d.get("seed"),
+                scenario=d.get("scenario"),
+                conditions=d.get("conditions", {}),
+                extra=d.get("extra", {}),
+            )
+        except KeyError as exc:
+            raise DataError(f"{source}: metadata lacks {exc.args[0]!r}") from None
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One flight log: its samples and its metadata."""
+
+    data: pd.DataFrame
+    meta: FlightMeta
+    path: Path | None = None
+
+    @property
+    def flight_id(self) -> str:
+        return self.meta.flight_id
+
+    @property
+    def regime(self) -> str:
+        return self.meta.regime
+
+    @property
+    def split(self) -> str:
+        return self.meta.split
+
+    @property
+    def source(self) -> str:
+        """What error messages name: the file, or the flight id for in-memory flights."""
+        return str(self.path) if self.path is not None else self.meta.flight_id
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+
+def flight_path(root: str | Path, regime: str, split: str, flight_id: str) -> Path:
+    """Where a flight lives in the dataset under ``root``."""
+    return Path(root) / f"regime={regime}" / f"split={split}" / f"{flight_id}.parquet"
+
+
+def validate_frame(
+    df: pd.DataFrame,
+    source: str,
+    *,
+    sample_rate_hz: float | None = None,
+    required: Sequence[str] = REQUIRED_COLUMNS,
+) -> None:
+    """Check a flight table against the contract; raise :class:`DataError` naming ``source``.
+
+    Checks: ``time_s`` first, required columns present, unit suffixes, numeric dtypes, no
+    NaN/inf, strictly increasing time and (if ``sample_rate_hz`` is given) a uniform step.
+    """
+    if len(df.columns) == 0 or df.columns[0] != "time_s":
+        raise DataError(f"{source}: first column must be 'time_s'")
+    missing = [c for c in required if c not in df.columns]
+    if missing:
+        raise DataError(f"{source}: missing column(s) {', '.join(missing)}")
+    for col in df.columns:
+        unit_of_or_raise(col, source)
+        if not pd.api.types.is_numeric_dtype(df[col]):
+            raise DataError(f"{source}: column {col!r} is not numeric ({df[col].dtype})")
+    values = df.to_numpy(dtype=float)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise DataError(
+            f"{source}: column {df.columns[col]!r} has {int(bad[:, col].sum())} NaN/inf value(s),"
+            f" first at time_s={df['time_s'].iloc[row]!r}"
+        )
+    t = df["time_s"].to_numpy()
+    if len(t) < 2:
+        raise DataError(f"{source}: flight has {len(t)} sample(s)")
+    dt = np.diff(t)
+    if (dt <= 0).any():
+        i = int(np.argmax(dt <= 0))
+        raise DataError(f"{source}: time_s is not strictly increasing at sample {i + 1}")
+    if sample_rate_hz is not None:
+        expected = 1.0 / sample_rate_hz
+        gap = np.abs(dt - expected) > 1e-6 * max(1.0, float(t[-1]))
+        if gap.any():
+            i = int(np.argmax(gap))
+            raise DataError(
+                f"{source}: gap or irregular step at time_s={t[i]:.6g} "
+                f"(step {dt[i]:.6g} s, expected {expected:.6g} s at {sample_rate_hz:g} Hz)"
+            )
+
+
+def unit_of_or_raise(column: str, source: str) -> str:
+    try:
+        return unit_of(column)
+    except DataError as exc:
+        raise DataError(f"{source}: {exc}") from None
+
+
+def write_flight(
+    path: str | Path,
+    data: pd.DataFrame,
+    meta: FlightMeta,
+    *,
+    required: Sequence[str] = REQUIRED_COLUMNS,
+) -> Path:
+    """Validate and write one flight atomically; return the path.
+
+    The bytes depend only on ``data`` and ``meta`` (no timestamps), so the same flight always
+    gives the same file.
+    """
+    path = Path(path)
+    validate_frame(data, str(path), sample_rate_hz=meta.sample_rate_hz, required=required)
+    units = {c: unit_of(c) for c in data.columns}
+    table = pa.Table.from_pandas(data.reset_index(drop=True), preserve_index=False)
+    table = table.replace_schema_metadata({METADATA_KEY: meta.to_json(units)})
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+    return path
+
+
+def read_meta(path: str | Path) -> FlightMeta:
+    """Read only the metadata of a flight file."""
+    path = Path(path)
+    schema = _read_schema(path)
+    raw = (schema.metadata or {}).get(METADATA_KEY)
+    if raw is None:
+        raise DataError(f"{path}: not an aoa-vs flight file (no 'aoa_vs' schema metadata)")
+    return FlightMeta.from_json(raw, str(path))
+
+
+def read_flight(
+    path: str | Path,
+    columns: Iterable[str] | None = None,
+    *,
+    required: Sequence[str] = REQUIRED_COLUMNS,
+) -> Flight:
+    """Read and validate one flight file.
+
+    ``columns`` restricts what is loaded (``time_s`` is always included); the contract check
+    then covers the requested columns only.
+    """
+    path = Path(path)
+    meta = read_meta(path)
+    cols = None
+    if columns is not None:
+        cols = ["time_s", *[c for c in columns if c != "time_s"]]
+        available = _read_schema(path).names
+        missing = [c for c in cols if c not in available]
+        if missing:
+            raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
+        required = cols
+    try:
+        df = pq.read_table(path, columns=cols).to_pandas()
+    except (OSError, pa.ArrowException) as exc:
+        raise DataError(f"{path}: cannot read Parquet ({_one_line(exc)})") from None
+    validate_frame(df, str(path), sample_rate_hz=meta.sample_rate_hz, required=required)
+    return Flight(data=df, meta=meta, path=path)
+
+
+def _read_schema(path: Path) -> pa.Schema:
+    if not path.is_file():
+        raise DataError(f"{path}: no such file")
+    try:
+        return pq.read_schema(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise DataError(f"{path}: not a readable Parquet file ({_one_line(exc)})") from None
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def list_flight_files(
+    root: str | Path, regime: str | None = None, split: str | None = None
+) -> list[Path]:
+    """Flight files under ``root``, sorted, optionally filtered by regime and split.
+
+    Raises :class:`DataError` if ``root`` is not a dataset directory.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise DataError(f"{root}: no such dataset directory")
+    if regime is not None and regime not in REGIMES:
+        raise DataError(f"unknown regime {regime!r} (one of {', '.join(REGIMES)})")
+    if split is not None and split not in SPLITS:
+        raise DataError(f"unknown split {split!r} (one of {', '.join(SPLITS)})")
+    reg = f"regime={regime}" if regime else "regime=*"
+    spl = f"split={split}" if split else "split=*"
+    return sorted(p for p in root.glob(f"{reg}/{spl}/*.parquet") if not p.name.startswith("."))
+
+
+def regimes_present(root: str | Path) -> list[str]:
+    """Regimes that have at least one flight under ``root``, in :data:`REGIMES` order."""
+    found = {p.parent.parent.name.removeprefix("regime=") for p in list_flight_files(root)}
+    return [r for r in REGIMES if r in found]
+
+
+def load_flights(
+    root: str | Path,
+    regime: str | None = None,
+    split: str | None = None,
+    columns: Iterable[str] | None = None,
+) -> list[Flight]:
+    """Read every flight of a regime/split (sorted by file name)."""
+    cols = list(columns) if columns is not None else None
+    return [read_flight(p, cols) for p in list_flight_files(root, regime, split)]
+
+
+def write_manifest(root: str | Path, rows: Sequence[dict[str, Any]]) -> Path:
+    """Write ``ROOT/manifest.parquet`` atomically from one dict per flight."""
+    path = Path(root) / MANIFEST_NAME
+    df = pd.DataFrame(list(rows))
+    with atomic_path(path) as tmp:
+        df.to_parquet(tmp, index=False, compression="zstd")
+    return path
+
+
+def read_manifest(root: str | Path) -> pd.DataFrame:
+    """Read ``ROOT/manifest.parquet``."""
+    path = Path(root) / MANIFEST_NAME
+    if not path.is_file():
+        raise DataError(f"{path}: no manifest (not a dataset written by aoa-vs?)")
+    try:
+        return pd.read_parquet(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise DataError(f"{path}: cannot read manifest ({_one_line(exc)})") from None

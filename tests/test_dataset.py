@@ -1,0 +1,77 @@
+import numpy as np
+import pytest
+
+from aoa_vs import dataset
+from aoa_vs.errors import DataError
+
+from .conftest import make_frame, make_meta
+
+
+def test_round_trip_keeps_data_and_metadata(tmp_path, frame, meta):
+    path = dataset.flight_path(tmp_path, "landing", "estimation", "f0000")
+    dataset.write_flight(path, frame, meta)
+    flight = dataset.read_flight(path)
+    assert flight.meta == meta
+    np.testing.assert_array_equal(flight.data.to_numpy(), frame.to_numpy())
+    assert dataset.list_flight_files(tmp_path, "landing") == [path]
+    assert dataset.regimes_present(tmp_path) == ["landing"]
+
+
+def test_same_flight_gives_same_bytes(tmp_path, frame, meta):
+    a = dataset.write_flight(tmp_path / "a.parquet", frame, meta)
+    b = dataset.write_flight(tmp_path / "b.parquet", frame, meta)
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_units_come_from_column_names():
+    assert dataset.unit_of("qbar_psf") == "lbf/ft^2"
+    assert dataset.unit_of("alpha_true_deg") == "deg"
+    with pytest.raises(DataError, match="no unit suffix"):
+        dataset.unit_of("alpha")
+
+
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (lambda df: df.drop(columns=["az_g"]), "missing column"),
+        (lambda df: df.assign(az_g=np.where(df.index == 5, np.nan, df.az_g)), "NaN"),
+        (lambda df: df.assign(time_s=df.time_s[::-1].to_numpy()), "strictly increasing"),
+        (lambda df: df.assign(alpha=0.0), "no unit suffix"),
+        (lambda df: df.drop(index=[50, 51]).reset_index(drop=True), "gap"),
+    ],
+)
+def test_bad_frames_are_refused_and_nothing_is_written(tmp_path, frame, meta, mutate, message):
+    path = tmp_path / "bad.parquet"
+    with pytest.raises(DataError, match=message):
+        dataset.write_flight(path, mutate(frame), meta)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_corrupt_and_missing_files_name_the_file(tmp_path):
+    bad = tmp_path / "x.parquet"
+    bad.write_bytes(b"not parquet")
+    with pytest.raises(DataError, match=r"x\.parquet: not a readable Parquet"):
+        dataset.read_flight(bad)
+    with pytest.raises(DataError, match="no such file"):
+        dataset.read_flight(tmp_path / "missing.parquet")
+
+
+def test_column_subset_and_missing_column(tmp_path, meta):
+    path = dataset.write_flight(tmp_path / "f.parquet", make_frame(), meta)
+    flight = dataset.read_flight(path, ["az_g"])
+    assert list(flight.data.columns) == ["time_s", "az_g"]
+    with pytest.raises(DataError, match="missing column.*beta_deg"):
+        dataset.read_flight(path, ["beta_deg"])
+
+
+def test_unknown_regime_is_refused(tmp_path):
+    with pytest.raises(DataError, match="unknown regime 'cruise'"):
+        dataset.list_flight_files(tmp_path, "cruise")
+
+
+def test_other_schema_version_is_refused(tmp_path, frame):
+    meta = make_meta()
+    object.__setattr__(meta, "schema_version", 99)
+    path = dataset.write_flight(tmp_path / "f.parquet", frame, meta)
+    with pytest.raises(DataError, match="schema version 99"):
+        dataset.read_flight(path)
