@@ -29,3 +29,7 @@ lint: venv
 
 clean:
 	rm -rf $(OUT) .pytest_cache
+
+## bench: every bench/bench_*.py, each writing bench/results/<name>.json
+bench: venv
+	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b; done
