@@ -1,0 +1,311 @@
+"""The report's figures (PNG files) and its self-contained HTML page (images as data URIs)."""
+
+from __future__ import annotations
+
+import base64
+import html
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import figures as fg
+from .validate import (
+    ESTIMATOR_LABELS,
+    GOAL_MSE_DEG,
+    GOAL_PSE_DEG,
+    PAPER_PSE_DEG,
+    VS,
+    Assessment,
+    flights_table,
+    typical_and_worst,
+)
+
+
+def _figure_split(a: Assessment, regime: str) -> str | None:
+    splits = {r.split for r in a.select(dataset=a.main_label, regime=regime)}
+    for s in ("validation", "estimation", "structure"):
+        if s in splits:
+            return s
+    return None
+
+
+def _desc(r) -> str:
+    c = r.flight.meta.conditions
+    parts = []
+    for key, fmt in (("gross_weight_lbs", "W {:.0f} lbs"), ("kcas", "{:.0f} KCAS"),
+                     ("altitude_ft", "{:.0f} ft")):
+        if isinstance(c.get(key), int | float):
+            parts.append(fmt.format(c[key]))
+    return ", ".join(parts)
+
+
+def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[str, str]:
+    """Draw every figure into ``out``; return {file name: caption} in display order."""
+    made: dict[str, str] = {}
+    target = a.target_column
+
+    def save(fig, name: str, caption: str) -> None:
+        fg.save_png(fig, out / name)
+        made[name] = caption
+
+    main = summary["regimes"]
+    save(
+        fg.summary_bars(
+            main,
+            title=f"Virtual-sensor accuracy per regime (errors vs {fg._target_label(target)})",
+            paper_pse_deg=PAPER_PSE_DEG,
+            goal_pse_deg=GOAL_PSE_DEG if a.against == "true" else None,
+            goal_mse_deg=GOAL_MSE_DEG if a.against == "true" else None,
+        ),
+        "summary_bars.png",
+        "Figure 6 analogue: maximum mean |e| (MSE, eq. 21) and maximum peak |e| (PSE, eq. 22) "
+        "over the estimation and validation flights of each regime.",
+    )
+    for regime in a.regimes:
+        split = _figure_split(a, regime)
+        if split is None:
+            continue
+        sel = a.select(dataset=a.main_label, regime=regime, split=split)
+        typical, worst = typical_and_worst(sel)
+        t = typical.time_s
+        save(
+            fg.aoa_history(t, typical.column("alpha_true_deg"), typical.column("alpha_vane_deg"),
+                           title=f"{regime}: AoA of typical {split} flight {typical.flight_id} "
+                                 f"({_desc(typical)})"),
+            f"aoa_{regime}.png",
+            f"Figure 2 analogue ({regime}): true and vane AoA of a typical {split} flight.",
+        )
+        inputs = [c for c in a.models[regime]["required_columns"] if c in typical.flight.data]
+        save(
+            fg.input_histories(t, {c: typical.column(c) for c in inputs},
+                               title=f"{regime}: virtual-sensor inputs, flight "
+                                     f"{typical.flight_id}"),
+            f"inputs_{regime}.png",
+            f"Figure 3 analogue ({regime}): the virtual-sensor inputs of the same flight.",
+        )
+        for kind, r in (("typical", typical), ("worst", worst)):
+            save(
+                fg.vs_performance(
+                    r.time_s, r.target, r.estimates[VS], target_column=target,
+                    title=f"{regime}: {kind} {split} flight {r.flight_id} ({_desc(r)})",
+                ),
+                f"vs_{kind}_{regime}.png",
+                f"Figures 4/5 analogue ({regime}, {kind} {split} flight: "
+                + ("median mean |e|" if kind == "typical" else "largest peak |e|")
+                + "): (a) detail, (b) complete flight, (c) simulation error.",
+            )
+    ests = [e for e in a.estimators() if e != VS]
+    if ests:
+        vals = {
+            e: {row["regime"]: row for row in summary["rows"]
+                if row["estimator"] == e and row["split"] == "validation"
+                and row["dataset"] == a.main_label}
+            for e in [VS, *ests]
+        }
+        vals = {e: v for e, v in vals.items() if v}
+        if len(vals) > 1:
+            save(
+                fg.estimator_bars(vals, ESTIMATOR_LABELS,
+                                  title="Validation flights: virtual sensor against baselines"),
+                "estimators.png",
+                "What each step buys: validation max MSE and PSE of the FP-NARX virtual sensor, "
+                "the baselines fitted on the same flights, and the vane itself (log scale).",
+            )
+    val = [r for r in a.select(dataset=a.main_label) if r.split == _figure_split(a, r.regime)]
+    by_regime = {reg: [r for r in val if r.regime == reg] for reg in a.regimes}
+    by_regime = {k: v for k, v in by_regime.items() if v}
+    if by_regime:
+        def cat(rs, col):
+            return np.concatenate([r.column(col) for r in rs])
+
+        def err(rs):
+            return np.concatenate([r.error() for r in rs])
+
+        save(
+            fg.error_vs({k: (cat(v, "alpha_true_deg"), err(v)) for k, v in by_regime.items()},
+                        xlabel="true AoA [deg]", title="Simulation error against AoA"),
+            "error_vs_alpha.png",
+            "|e| binned by true AoA (mean, 95th percentile, maximum; grey: samples per bin).",
+        )
+        if all("tas_kt" in v[0].flight.data for v in by_regime.values()):
+            save(
+                fg.error_vs({k: (cat(v, "tas_kt"), err(v)) for k, v in by_regime.items()},
+                            xlabel="true airspeed (measured) [kt]",
+                            title="Simulation error against airspeed"),
+                "error_vs_airspeed.png",
+                "|e| binned by true airspeed.",
+            )
+        save(
+            fg.error_distribution({k: err(v) for k, v in by_regime.items()},
+                                  title="Distribution of the simulation error"),
+            "error_distribution.png",
+            "Histogram of e (log density) with the Gaussian of the same mean and standard "
+            "deviation: heavy tails mean the peak error is set by rare events.",
+        )
+        pts = {
+            k: (np.array([r.flight.meta.conditions["gross_weight_lbs"] for r in v], float),
+                np.array([r.metrics[VS].bias_deg for r in v]))
+            for k, v in by_regime.items()
+            if all(isinstance(r.flight.meta.conditions.get("gross_weight_lbs"), int | float)
+                   for r in v)
+        }
+        if pts:
+            save(
+                fg.bias_vs_condition(pts, xlabel="gross weight [lbs]",
+                                     title="Per-flight bias against gross weight"),
+                "bias_vs_weight.png",
+                "Mean error of each flight against its gross weight: a trend means the sensor "
+                "lacks weight information.",
+            )
+    if summary["extra"]:
+        vals = {a.main_label: {r: s["validation"] for r, s in main.items() if "validation" in s}}
+        for label, regs in summary["extra"].items():
+            vals[label] = {r: s["validation"] for r, s in regs.items() if "validation" in s}
+        save(
+            fg.dataset_bars(vals, title="Validation flights per data set (models trained on "
+                                        f"{a.main_label})",
+                            goal_pse_deg=GOAL_PSE_DEG if a.against == "true" else None),
+            "datasets.png",
+            "The same models on other data sets (e.g. moderate and severe turbulence).",
+        )
+    return made
+
+
+# ----------------------------------------------------------------------------- HTML
+
+_CSS = """
+body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1150px;color:#222}
+table{border-collapse:collapse;margin:0.6em 0 1.4em;font-size:0.92em}
+th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}
+th{background:#f0f0f0} td.l,th.l{text-align:left}
+.ok{color:#176b1a;font-weight:bold} .bad{color:#a11;font-weight:bold}
+figure{margin:1.2em 0} figcaption{font-size:0.9em;color:#444} img{max-width:100%}
+code{background:#f4f4f4;padding:0 3px}
+"""
+
+
+def _f(v: Any, nd: int = 3) -> str:
+    if isinstance(v, float):
+        return "n/a" if not np.isfinite(v) else f"{v:.{nd}f}"
+    return html.escape(str(v))
+
+
+def _table(headers: list[str], rows: list[list[Any]], left: int = 1) -> str:
+    head = "".join(f"<th class='l'>{html.escape(h)}</th>" if i < left else
+                   f"<th>{html.escape(h)}</th>" for i, h in enumerate(headers))
+    body = []
+    for row in rows:
+        cells = "".join(
+            f"<td class='l'>{c}</td>" if i < left else f"<td>{c}</td>" for i, c in enumerate(row)
+        )
+        body.append(f"<tr>{cells}</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def _metric_rows(rows, keys) -> list[list[str]]:
+    return [[html.escape(str(r[k])) if k in ("dataset", "regime", "split", "label")
+             else (_f(r[k], 2 if "alpha" in k or "nmse" in k else 3) if k != "n_flights"
+                   else str(r[k])) for k in keys] for r in rows]
+
+
+def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out: Path) -> str:
+    tl = summary["target_description"]
+    parts = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
+        "<title>AoA virtual sensor assessment</title>",
+        f"<style>{_CSS}</style></head><body>",
+        "<h1>AoA virtual sensor: assessment report</h1>",
+        f"<p>Errors are measured against the <b>{html.escape(tl)}</b> "
+        f"(<code>{html.escape(summary['error_definition'])}</code>). "
+        "MSE is the paper's <i>mean (absolute) simulation error</i> (eq. 21), "
+        "max over flights of mean |e|; PSE the peak simulation error (eq. 22), max over flights "
+        "and time of |e|. All errors in degrees.</p>",
+    ]
+    data = ", ".join(f"{html.escape(k)}: <code>{html.escape(v)}</code>"
+                     for k, v in summary["data"].items())
+    parts.append(f"<p>Data: {data}.</p>")
+    mrows = [[html.escape(r), html.escape(str(m["target"])), str(m["n_terms"]),
+              str(m["n_parameters"]), str(m["max_lag"]), str(m["n_training_flights"]),
+              html.escape(", ".join(m["required_columns"]))]
+             for r, m in summary["models"].items()]
+    parts.append("<h2>Models</h2>")
+    parts.append(_table(["regime", "fitted to", "terms", "parameters", "max lag",
+                         "training flights", "inputs"], mrows, left=2))
+
+    keys = ["regime", "split", "n_flights", "max_mean_abs_error_deg", "max_peak_abs_error_deg",
+            "mean_nmse_pct", "rms_error_deg", "bias_deg", "alpha_min_deg", "alpha_max_deg",
+            "alpha_range_deg"]
+    heads = ["regime", "split", "flights", "max MSE", "max PSE", "mean NMSE %", "RMS", "bias",
+             "AoA min", "AoA max", "AoA range"]
+    main_rows = [r for r in summary["rows"]
+                 if r["estimator"] == VS and r["dataset"] == summary["main_dataset"]]
+    parts.append("<h2>Figure 6: virtual sensor accuracy</h2>")
+    parts.append(_table(heads, _metric_rows(main_rows, keys), left=2))
+    goal = summary["goal"]
+    if goal["per_regime"]:
+        grows = []
+        for reg, g in goal["per_regime"].items():
+            grows.append([
+                html.escape(reg), _f(g["max_mean_abs_error_deg"]),
+                _f(g["max_peak_abs_error_deg"]),
+                _ok(g["meets_paper"]), _ok(g["meets_goal"]) if goal["applies"] else "n/a",
+            ])
+        parts.append(f"<p>Validation flights against the paper (PSE &le; {PAPER_PSE_DEG} deg) "
+                     f"and our goal (PSE &le; {goal['pse_deg']} deg and MSE &le; "
+                     f"{goal['mse_deg']} deg, against the true AoA):</p>")
+        parts.append(_table(["regime", "max MSE", "max PSE", "paper bar", "goal"], grows))
+
+    others = [r for r in summary["rows"] if r["dataset"] == summary["main_dataset"]
+              and r["split"] == "validation"]
+    if len({r["estimator"] for r in others}) > 1:
+        parts.append("<h2>Baselines (validation flights, fitted on the same training flights)"
+                     "</h2>")
+        parts.append(_table(["regime", "estimator", "flights", "max MSE", "max PSE",
+                             "mean NMSE %", "RMS", "bias"],
+                            _metric_rows(others, ["regime", "label", "n_flights",
+                                                  "max_mean_abs_error_deg",
+                                                  "max_peak_abs_error_deg", "mean_nmse_pct",
+                                                  "rms_error_deg", "bias_deg"]), left=2))
+    extra = [r for r in summary["rows"] if r["dataset"] != summary["main_dataset"]
+             and r["estimator"] == VS]
+    if extra:
+        parts.append("<h2>Other data sets (same models)</h2>")
+        parts.append(_table(["data set", *heads],
+                            _metric_rows(extra, ["dataset", *keys]), left=3))
+
+    ft = flights_table(a)
+    val = ft[(ft["dataset"] == summary["main_dataset"])]
+    if len(val):
+        worst = val.sort_values(["peak_abs_error_deg", "flight_id"], ascending=[False, True])
+        cond = [c for c in ("gross_weight_lbs", "kcas", "altitude_ft", "cg_pct_mac")
+                if c in worst.columns]
+        cols = ["regime", "split", "flight_id", *cond, "mean_abs_error_deg",
+                "peak_abs_error_deg", "bias_deg", "rms_error_deg"]
+        rows = [[_f(row[c], 3) if isinstance(row[c], float) else html.escape(str(row[c]))
+                 for c in cols] for _, row in worst.head(10).iterrows()]
+        parts.append("<h2>The ten flights with the largest peak error</h2>")
+        parts.append(_table(cols, rows, left=3))
+
+    for name, caption in pngs.items():
+        data = base64.b64encode((out / name).read_bytes()).decode("ascii")
+        parts.append(f"<figure><img alt='{html.escape(name)}' "
+                     f"src='data:image/png;base64,{data}'>"
+                     f"<figcaption>{html.escape(caption)} ({html.escape(name)})</figcaption>"
+                     "</figure>")
+    if summary["notes"]:
+        parts.append("<h2>Notes</h2><ul>")
+        parts.extend(f"<li>{html.escape(n)}</li>" for n in summary["notes"])
+        parts.append("</ul>")
+    parts.append("</body></html>\n")
+    return "\n".join(parts)
+
+
+def _ok(flag: bool) -> str:
+    return "<span class='ok'>met</span>" if flag else "<span class='bad'>not met</span>"
+
+
+def write_html(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str],
+               path: Path) -> None:
+    path.write_text(page(a, summary, pngs, path.parent), encoding="utf-8")
