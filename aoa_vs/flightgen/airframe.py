@@ -1,0 +1,382 @@
+"""Per-aircraft descriptions: which JSBSim properties are which controls, and what a regime means.
+
+An aircraft description is a TOML file ``aircraft/<name>.toml`` (see ``aircraft/README.md``).
+It maps the project's vocabulary (elevator, stabilizer, flap, slat, ...) onto one JSBSim model's
+properties and defines the ``landing``, ``takeoff`` and ``clean`` regimes for that aircraft, so a
+scenario that only changes the aircraft name flies the same regime on another aircraft.
+
+:func:`load_airframe` returns a frozen :class:`Airframe`; every problem in the file raises
+:class:`~aoa_vs.errors.ConfigError` naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..dataset import REGIMES
+from ..errors import ConfigError
+
+#: The repository's ``aircraft/`` directory: project JSBSim models and every description.
+AIRCRAFT_DIR = Path(__file__).resolve().parents[2] / "aircraft"
+
+SOURCES = ("project", "jsbsim")
+
+
+@dataclass(frozen=True)
+class Range:
+    """A closed interval ``[lo, hi]`` in the unit its owner's name declares."""
+
+    lo: float
+    hi: float
+
+    def contains(self, value: float) -> bool:
+        return self.lo <= value <= self.hi
+
+
+@dataclass(frozen=True)
+class Point:
+    """A location in the JSBSim structural frame (x aft, y right, z up), inches."""
+
+    x_in: float
+    y_in: float
+    z_in: float
+
+
+@dataclass(frozen=True)
+class Properties:
+    """JSBSim property names of the controls and surface positions.
+
+    Throttle names get ``[i]`` appended per engine. Empty strings mean "not present".
+    """
+
+    elevator_cmd: str
+    aileron_cmd: str
+    rudder_cmd: str
+    throttle_cmd: str
+    pitch_trim_cmd: str
+    flap_cmd: str
+    gear_cmd: str
+    elevator_pos_deg: str
+    aileron_pos_deg: str
+    rudder_pos_deg: str
+    flap_pos: str
+    gear_pos_norm: str
+    slat_cmd: str = ""
+    slat_pos_deg: str = ""
+    stabilizer_pos_deg: str = ""
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """Command scaling: surface degrees <-> the normalised command the model expects."""
+
+    flap_cmd_per_deg: float
+    flap_pos_per_deg: float = 1.0
+    slat_cmd_per_deg: float = 0.0
+    #: Aircraft without a stabilizer log the pitch trim as ``stabilizer_deg``: degrees of
+    #: equivalent surface deflection per unit of ``pitch_trim_cmd``.
+    pitch_trim_deg_per_norm: float = 0.0
+
+
+@dataclass(frozen=True)
+class Mass:
+    """How gross weight and CG are set: fuel in the listed tanks, payload in one point mass."""
+
+    payload_pointmass: int
+    payload_x_range_in: Range
+    fuel_lbs: float
+    fuel_tanks: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Derive:
+    """Changes made to a stock model in a private temporary copy before loading it."""
+
+    strip_io: bool = False
+    #: Add a payload point mass at this location (for models without one).
+    payload_pointmass_at: Point | None = None
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Envelope limits used to reject a flight (trim result or flown state)."""
+
+    max_alpha_deg: float
+    max_kcas: float
+    max_bank_deg: float
+    min_alpha_deg: float = -10.0
+
+
+@dataclass(frozen=True)
+class Regime:
+    """One configuration of the aircraft and the envelope it is flown in."""
+
+    name: str
+    flap_deg: float
+    slat_deg: float
+    gear_down: bool
+    gamma_deg: float
+    kcas: Range
+    gross_weight_lbs: Range
+    cg_pct_mac: Range
+    altitude_ft: Range
+    limits: Limits
+
+
+@dataclass(frozen=True)
+class Airframe:
+    """A validated aircraft description (see the module docstring)."""
+
+    name: str
+    model: str
+    source: str
+    path: Path
+    description: str
+    n_engines: int
+    has_slats: bool
+    has_stabilizer: bool
+    mac_in: float
+    lemac_in: float
+    vane: Point
+    properties: Properties
+    scaling: Scaling
+    mass: Mass
+    presets: tuple[tuple[str, float], ...]
+    derive: Derive
+    regimes: tuple[Regime, ...]
+
+    def regime(self, name: str) -> Regime:
+        """Return the named regime; unknown names raise :class:`ConfigError`."""
+        for reg in self.regimes:
+            if reg.name == name:
+                return reg
+        raise ConfigError(
+            f"{self.path}: unknown regime {name!r} (known: {', '.join(REGIMES)})"
+        )
+
+    def cg_pct_mac(self, cg_x_in: float) -> float:
+        """CG station (structural x, in) -> percent of the mean aerodynamic chord."""
+        return 100.0 * (cg_x_in - self.lemac_in) / self.mac_in
+
+    def cg_x_in(self, cg_pct_mac: float) -> float:
+        """Percent MAC -> CG station (structural x, in)."""
+        return self.lemac_in + cg_pct_mac / 100.0 * self.mac_in
+
+    @property
+    def stabilizer_property(self) -> tuple[str, float]:
+        """(property, degrees per unit) whose product is logged as ``stabilizer_deg``."""
+        if self.has_stabilizer:
+            return self.properties.stabilizer_pos_deg, 1.0
+        return self.properties.pitch_trim_cmd, self.scaling.pitch_trim_deg_per_norm
+
+
+def known_airframes(directory: Path = AIRCRAFT_DIR) -> list[str]:
+    """Names of the aircraft descriptions in ``directory``."""
+    return sorted(p.stem for p in directory.glob("*.toml"))
+
+
+def load_airframe(name: str | Path, directory: Path = AIRCRAFT_DIR) -> Airframe:
+    """Load and validate an aircraft description by name (``aircraft/<name>.toml``) or path."""
+    path = Path(name)
+    if path.suffix != ".toml":
+        path = directory / f"{name}.toml"
+        if not path.is_file():
+            raise ConfigError(
+                f"unknown aircraft {str(name)!r} (known: {', '.join(known_airframes(directory))})"
+            )
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as exc:
+        raise ConfigError(f"{path}: aircraft description not found") from exc
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from exc
+    return _parse(raw, path)
+
+
+# --- parsing -------------------------------------------------------------------------------
+
+_TOP_KEYS = {
+    "name", "model", "source", "description", "n_engines", "has_slats", "has_stabilizer",
+    "mac_in", "lemac_in", "vane", "properties", "scaling", "mass", "presets", "derive",
+    "regimes",
+}
+
+
+class _Reader:
+    """Typed access to one TOML table that names ``file: key`` in every error."""
+
+    def __init__(self, table: Mapping[str, Any], path: Path, prefix: str = "") -> None:
+        self.table, self.path, self.prefix = table, path, prefix
+
+    def where(self, key: str) -> str:
+        return f"{self.path}: {self.prefix}{key}"
+
+    def check_keys(self, allowed: set[str]) -> None:
+        extra = sorted(set(self.table) - allowed)
+        if extra:
+            raise ConfigError(f"{self.where(extra[0])}: unknown key (allowed: "
+                              f"{', '.join(sorted(allowed))})")
+
+    def _get(self, key: str, default: Any) -> Any:
+        if key in self.table:
+            return self.table[key]
+        if default is _REQUIRED:
+            raise ConfigError(f"{self.where(key)}: missing")
+        return default
+
+    def str(self, key: str, default: Any = None) -> str:
+        val = self._get(key, _REQUIRED if default is None else default)
+        if not isinstance(val, str):
+            raise ConfigError(f"{self.where(key)}: expected a string, got {val!r}")
+        return val
+
+    def bool(self, key: str, default: Any = None) -> bool:
+        val = self._get(key, _REQUIRED if default is None else default)
+        if not isinstance(val, bool):
+            raise ConfigError(f"{self.where(key)}: expected true/false, got {val!r}")
+        return val
+
+    def num(self, key: str, default: Any = None, positive: bool = False) -> float:
+        val = self._get(key, _REQUIRED if default is None else default)
+        if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
+            raise ConfigError(f"{self.where(key)}: expected a finite number, got {val!r}")
+        if positive and val <= 0:
+            raise ConfigError(f"{self.where(key)}: must be > 0, got {val!r}")
+        return float(val)
+
+    def int(self, key: str, default: Any = None) -> int:
+        val = self._get(key, _REQUIRED if default is None else default)
+        if isinstance(val, bool) or not isinstance(val, int) or val < 0:
+            raise ConfigError(f"{self.where(key)}: expected a non-negative integer, got {val!r}")
+        return val
+
+    def range(self, key: str) -> Range:
+        val = self._get(key, _REQUIRED)
+        ok = (isinstance(val, list) and len(val) == 2
+              and all(isinstance(v, int | float) and not isinstance(v, bool) for v in val))
+        if not ok or not val[0] <= val[1]:
+            raise ConfigError(f"{self.where(key)}: expected [lo, hi] with lo <= hi, got {val!r}")
+        return Range(float(val[0]), float(val[1]))
+
+    def sub(self, key: str, required: bool = True) -> _Reader:
+        val = self._get(key, _REQUIRED if required else {})
+        if not isinstance(val, dict):
+            raise ConfigError(f"{self.where(key)}: expected a table")
+        return _Reader(val, self.path, f"{self.prefix}{key}.")
+
+    def point(self, key: str) -> Point:
+        sub = self.sub(key)
+        sub.check_keys({"x_in", "y_in", "z_in"})
+        return Point(sub.num("x_in"), sub.num("y_in"), sub.num("z_in"))
+
+
+_REQUIRED = object()
+
+
+def _parse(raw: Mapping[str, Any], path: Path) -> Airframe:
+    top = _Reader(raw, path)
+    top.check_keys(_TOP_KEYS)
+    source = top.str("source")
+    if source not in SOURCES:
+        raise ConfigError(f"{top.where('source')}: must be one of {SOURCES}, got {source!r}")
+    has_slats, has_stab = top.bool("has_slats"), top.bool("has_stabilizer")
+
+    props = _parse_properties(top.sub("properties"), has_slats, has_stab)
+    scaling = _parse_scaling(top.sub("scaling"), has_slats, has_stab)
+    mass = _parse_mass(top.sub("mass"))
+    derive = _parse_derive(top.sub("derive", required=False))
+
+    presets_r = top.sub("presets", required=False)
+    presets = tuple((k, presets_r.num(k)) for k in presets_r.table)
+
+    regimes_r = top.sub("regimes")
+    regimes_r.check_keys(set(REGIMES))
+    regimes = tuple(_parse_regime(regimes_r.sub(name), name, has_slats) for name in REGIMES)
+
+    return Airframe(
+        name=top.str("name"), model=top.str("model"), source=source, path=path,
+        description=top.str("description", ""), n_engines=top.int("n_engines"),
+        has_slats=has_slats, has_stabilizer=has_stab,
+        mac_in=top.num("mac_in", positive=True), lemac_in=top.num("lemac_in"),
+        vane=top.point("vane"), properties=props, scaling=scaling, mass=mass,
+        presets=presets, derive=derive, regimes=regimes,
+    )
+
+
+def _parse_properties(r: _Reader, has_slats: bool, has_stab: bool) -> Properties:
+    required = ["elevator_cmd", "aileron_cmd", "rudder_cmd", "throttle_cmd", "pitch_trim_cmd",
+                "flap_cmd", "gear_cmd", "elevator_pos_deg", "aileron_pos_deg",
+                "rudder_pos_deg", "flap_pos", "gear_pos_norm"]
+    optional = ["slat_cmd", "slat_pos_deg", "stabilizer_pos_deg"]
+    r.check_keys(set(required) | set(optional))
+    if has_slats:
+        required += ["slat_cmd", "slat_pos_deg"]
+    if has_stab:
+        required.append("stabilizer_pos_deg")
+    vals = {k: r.str(k) for k in required}
+    vals.update({k: r.str(k, "") for k in optional if k not in vals})
+    for k, v in vals.items():
+        if k in required and not v:
+            raise ConfigError(f"{r.where(k)}: empty property name")
+    return Properties(**vals)
+
+
+def _parse_scaling(r: _Reader, has_slats: bool, has_stab: bool) -> Scaling:
+    r.check_keys({"flap_cmd_per_deg", "flap_pos_per_deg", "slat_cmd_per_deg",
+                  "pitch_trim_deg_per_norm"})
+    return Scaling(
+        flap_cmd_per_deg=r.num("flap_cmd_per_deg", positive=True),
+        flap_pos_per_deg=r.num("flap_pos_per_deg", 1.0, positive=True),
+        slat_cmd_per_deg=(r.num("slat_cmd_per_deg", positive=True) if has_slats
+                          else r.num("slat_cmd_per_deg", 0.0)),
+        pitch_trim_deg_per_norm=(r.num("pitch_trim_deg_per_norm", 0.0) if has_stab
+                                 else r.num("pitch_trim_deg_per_norm", positive=True)),
+    )
+
+
+def _parse_mass(r: _Reader) -> Mass:
+    r.check_keys({"payload_pointmass", "payload_x_range_in", "fuel_lbs", "fuel_tanks"})
+    tanks = r._get("fuel_tanks", _REQUIRED)
+    if (not isinstance(tanks, list) or not tanks
+            or not all(isinstance(t, int) and not isinstance(t, bool) and t >= 0
+                       for t in tanks)):
+        raise ConfigError(f"{r.where('fuel_tanks')}: expected a list of tank indices")
+    return Mass(payload_pointmass=r.int("payload_pointmass"),
+                payload_x_range_in=r.range("payload_x_range_in"),
+                fuel_lbs=r.num("fuel_lbs", positive=True), fuel_tanks=tuple(tanks))
+
+
+def _parse_derive(r: _Reader) -> Derive:
+    r.check_keys({"strip_io", "payload_pointmass_at"})
+    at = r.point("payload_pointmass_at") if "payload_pointmass_at" in r.table else None
+    return Derive(strip_io=r.bool("strip_io", False), payload_pointmass_at=at)
+
+
+def _parse_regime(r: _Reader, name: str, has_slats: bool) -> Regime:
+    r.check_keys({"flap_deg", "slat_deg", "gear_down", "gamma_deg", "kcas", "gross_weight_lbs",
+                  "cg_pct_mac", "altitude_ft", "limits"})
+    slat = r.num("slat_deg", 0.0)
+    if slat and not has_slats:
+        raise ConfigError(f"{r.where('slat_deg')}: aircraft has no slats (has_slats = false)")
+    lim = r.sub("limits")
+    lim.check_keys({"max_alpha_deg", "min_alpha_deg", "max_kcas", "max_bank_deg"})
+    limits = Limits(max_alpha_deg=lim.num("max_alpha_deg"),
+                    min_alpha_deg=lim.num("min_alpha_deg", -10.0),
+                    max_kcas=lim.num("max_kcas", positive=True),
+                    max_bank_deg=lim.num("max_bank_deg", positive=True))
+    reg = Regime(name=name, flap_deg=r.num("flap_deg"), slat_deg=slat,
+                 gear_down=r.bool("gear_down"), gamma_deg=r.num("gamma_deg"),
+                 kcas=r.range("kcas"), gross_weight_lbs=r.range("gross_weight_lbs"),
+                 cg_pct_mac=r.range("cg_pct_mac"), altitude_ft=r.range("altitude_ft"),
+                 limits=limits)
+    if reg.kcas.hi > limits.max_kcas:
+        raise ConfigError(f"{r.where('kcas')}: upper speed {reg.kcas.hi} exceeds "
+                          f"limits.max_kcas {limits.max_kcas}")
+    if reg.kcas.lo <= 0 or reg.gross_weight_lbs.lo <= 0:
+        raise ConfigError(f"{r.where('kcas')}: speeds and weights must be > 0")
+    return reg

@@ -1,0 +1,82 @@
+"""Aircraft descriptions: the shipped ones load, bad files fail naming file and key."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from aoa_vs.dataset import REGIMES
+from aoa_vs.errors import ConfigError
+from aoa_vs.flightgen.airframe import AIRCRAFT_DIR, known_airframes, load_airframe
+
+SHIPPED = known_airframes()
+
+
+def test_shipped_descriptions_include_the_stock_fokker100() -> None:
+    assert "fokker100" in SHIPPED
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_description_loads(name: str) -> None:
+    af = load_airframe(name)
+    assert af.name == name
+    assert tuple(r.name for r in af.regimes) == REGIMES
+    assert af.regime("landing").flap_deg > af.regime("takeoff").flap_deg >= 0
+    assert af.regime("clean").flap_deg == 0
+    assert af.regime("landing").gamma_deg < 0 < af.regime("takeoff").gamma_deg
+    prop, scale = af.stabilizer_property
+    assert prop and scale > 0
+
+
+def test_cg_conversion_round_trips() -> None:
+    af = load_airframe("fokker100")
+    assert af.cg_pct_mac(af.lemac_in) == 0.0
+    assert af.cg_pct_mac(af.cg_x_in(25.0)) == pytest.approx(25.0)
+
+
+def test_unknown_aircraft_lists_the_known_ones() -> None:
+    with pytest.raises(ConfigError, match="unknown aircraft 'nope'.*fokker100"):
+        load_airframe("nope")
+
+
+def test_unknown_regime_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="unknown regime 'cruise'"):
+        load_airframe("fokker100").regime("cruise")
+
+
+def _variant(tmp_path: Path, old: str, new: str) -> Path:
+    text = (AIRCRAFT_DIR / "fokker100.toml").read_text()
+    assert old in text
+    path = tmp_path / "variant.toml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("mac_in = 149.605", "mac_in = -1.0", r"mac_in: must be > 0"),
+        ("mac_in = 149.605", "mac_inch = 149.605", r"mac_inch: unknown key"),
+        ('source = "jsbsim"', 'source = "x-plane"', r"source: must be one of"),
+        ("kcas = [122.0, 132.0]", "kcas = [132.0, 122.0]", r"regimes.landing.kcas: expected"),
+        ("kcas = [122.0, 132.0]", "kcas = [122.0, 190.0]", r"regimes.landing.kcas: upper speed"),
+        ("slat_deg = 0.0", "slat_deg = 25.0", r"regimes.landing.slat_deg: aircraft has no"),
+        ('elevator_cmd = "fcs/elevator-cmd-norm"', "", r"properties.elevator_cmd: missing"),
+        ("gear_down = true", 'gear_down = "yes"', r"gear_down: expected true/false"),
+        ("fuel_tanks = [0, 1]", "fuel_tanks = []", r"mass.fuel_tanks: expected a list"),
+    ],
+)
+def test_bad_description_names_file_and_key(tmp_path: Path, old: str, new: str,
+                                            message: str) -> None:
+    path = _variant(tmp_path, old, new)
+    with pytest.raises(ConfigError, match=message) as info:
+        load_airframe(path)
+    assert str(path) in str(info.value)
+
+
+def test_invalid_toml_is_a_config_error(tmp_path: Path) -> None:
+    path = tmp_path / "broken.toml"
+    path.write_text("name = [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_airframe(path)
