@@ -338,6 +338,15 @@ def assess(
         results.append(res)
 
     model_info = {r: _model_info(m) for r, m in by_regime.items()}
+    for regime, preds in fitted.items():
+        model_info[regime]["baselines"] = {
+            k: {
+                "label": ESTIMATOR_LABELS[k],
+                "n_parameters": _n_params(p),
+                "training_flights": sorted(p.training_flights_),
+            }
+            for k, p in preds.items()
+        }
     return Assessment(
         against=against,
         target_column=target,

@@ -1,0 +1,57 @@
+"""``aoa-vs validate MODEL.json... DATA --out REPORT_DIR``: assess virtual sensors on flights."""
+
+from __future__ import annotations
+
+import time
+
+import click
+
+from ..errors import ConfigError
+
+
+def _parse_extra(values: tuple[str, ...]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for v in values:
+        label, sep, path = v.partition("=")
+        if not sep or not label or not path:
+            raise ConfigError(f"--extra {v!r}: expected LABEL=DIR, e.g. moderate=out/moderate")
+        if label in out:
+            raise ConfigError(f"--extra: label {label!r} given twice")
+        out[label] = path
+    return out
+
+
+@click.command("validate")
+@click.argument("models", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.argument("data", type=click.Path(file_okay=False))
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False),
+              help="Report directory (replaced only by a complete new report).")
+@click.option("--against", type=click.Choice(["true", "vane"]), default="true", show_default=True,
+              help="Measure errors against the true aerodynamic AoA or the vane signal.")
+@click.option("--extra", multiple=True, metavar="LABEL=DIR",
+              help="Another data set assessed with the same models (extra rows), repeatable.")
+@click.option("--label", default="main", show_default=True,
+              help="Name of DATA in the report (e.g. 'light').")
+@click.option("--baselines/--no-baselines", default=True, show_default=True,
+              help="Fit and assess the baselines on the models' training flights.")
+@click.option("--figures/--no-figures", default=True, show_default=True)
+def validate(models, data, out, against, extra, label, baselines, figures) -> None:
+    """Run each MODEL.json (one per regime) on its regime's flights in DATA; write a report."""
+    from ..assess.validate import VS
+    from ..assess.validate import validate as run
+
+    t0 = time.perf_counter()
+    summary = run(list(models), data, out, against=against, baselines=baselines,
+                  extra_data=_parse_extra(extra), main_label=label, figures=figures)
+    click.echo(f"errors against {summary['target_description']}", err=True)
+    for row in summary["rows"]:
+        if row["estimator"] != VS:
+            continue
+        click.echo(
+            f"{row['dataset']:>10} {row['regime']:>8} {row['split']:>10}: "
+            f"{row['n_flights']:3d} flights, max MSE {row['max_mean_abs_error_deg']:.3f} deg, "
+            f"max PSE {row['max_peak_abs_error_deg']:.3f} deg"
+        )
+    for note in summary["notes"]:
+        click.echo(f"note: {note}", err=True)
+    click.echo(f"report: {out}/report.html ({time.perf_counter() - t0:.1f} s)", err=True)
