@@ -1,0 +1,339 @@
+"""One flight: fresh JSBSim, mass and trim, turbulence, pilot loop, 50 Hz log, sensors, checks.
+
+The loop runs JSBSim at ``rate_hz`` (a multiple of 50) and samples every ``rate_hz / 50``
+steps. Everything logged in a sample belongs to the same instant: JSBSim's
+``accelerations/Nz``/``Nx`` hold the forces of the *previous* integration step, so the
+specific forces are computed from ``forces/fb{x,y,z}-total-lbs / inertia/weight-lbs``, which
+the same ``run()`` computed from the same state as ``aero/alpha-deg`` (checked in the tests).
+
+Accelerometer convention (body axes, specific force in g, at the CG): ``az_g`` is the normal
+load factor, +1 in level flight (positive up, JSBSim's Nz); ``ax_g`` is positive forward;
+``ay_g`` positive right.
+
+A flight is rejected (and the campaign draws a replacement) when its trim fails or, while it
+is flown, it stalls (AoA above the regime's limit), overspeeds, exceeds the bank limit, leaves
+the regime's speed band by more than :data:`SPEED_MARGIN_KT`, descends below
+:data:`MIN_ALTITUDE_FT`, or diverges. The reason names the signal, value and time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import jsbsim
+import numpy as np
+import pandas as pd
+
+from ..dataset import FlightMeta
+from ..errors import TrimError
+from . import sensors as sens
+from . import turbulence as turb
+from .airframe import Airframe, Regime
+from .conditions import FlightDraw, condition_ranges
+from .pilot import PilotLoop, draw_programme
+from .scenario import Scenario, section_appliers
+from .trim import Condition, Trimmed, trim_flight
+
+LOG_RATE_HZ = 50
+SPEED_MARGIN_KT = 15.0
+MIN_ALTITUDE_FT = 300.0
+FT_PER_IN = 1.0 / 12.0
+KT_PER_FPS = 1.0 / 1.6878098571011957
+
+#: (key, JSBSim property) read at every sample; airframe-specific ones are added per flight.
+_COMMON_PROPS = (
+    ("alpha", "aero/alpha-deg"),
+    ("beta", "aero/beta-deg"),
+    ("fbx", "forces/fbx-total-lbs"),
+    ("fby", "forces/fby-total-lbs"),
+    ("fbz", "forces/fbz-total-lbs"),
+    ("weight", "inertia/weight-lbs"),
+    ("cg_x", "inertia/cg-x-in"),
+    ("qbar", "aero/qbar-psf"),
+    ("tas", "velocities/vtrue-kts"),
+    ("vt_fps", "velocities/vt-fps"),
+    ("cas", "velocities/vc-kts"),
+    ("mach", "velocities/mach"),
+    ("theta", "attitude/theta-deg"),
+    ("phi", "attitude/phi-deg"),
+    ("psi", "attitude/psi-deg"),
+    ("q", "velocities/q-rad_sec"),
+    ("p", "velocities/p-rad_sec"),
+    ("r", "velocities/r-rad_sec"),
+    ("qi", "velocities/qi-rad_sec"),
+    ("pi", "velocities/pi-rad_sec"),
+    ("ri", "velocities/ri-rad_sec"),
+    ("alt", "position/h-sl-ft"),
+    ("gamma", "flight-path/gamma-deg"),
+    ("turb_n", "atmosphere/turb-north-fps"),
+    ("turb_e", "atmosphere/turb-east-fps"),
+    ("turb_d", "atmosphere/turb-down-fps"),
+)
+
+#: The measured columns, in file order after ``time_s`` and the two AoA columns.
+MEASURED = ("az_g", "ax_g", "qbar_psf", "tas_kt", "elevator_deg", "stabilizer_deg", "theta_deg",
+            "ay_g", "q_dps", "p_dps", "r_dps", "phi_deg", "psi_deg", "cas_kt", "mach_mach",
+            "altitude_ft", "aileron_deg", "rudder_deg", "flap_deg", "slat_deg")
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    """A flown (or rejected) attempt; ``frame``/``meta`` are ``None`` when rejected."""
+
+    draw: FlightDraw
+    reason: str = ""
+    frame: pd.DataFrame | None = field(default=None, repr=False)
+    meta: FlightMeta | None = None
+    simulated_s: float = 0.0
+    wall_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.reason
+
+
+def effective_regime(airframe: Airframe, scenario: Scenario) -> Regime:
+    """The aircraft's regime with the scenario's ``[configuration]`` overrides applied."""
+    reg = airframe.regime(scenario.regime)
+    cfg = dict(scenario.configuration)
+    return dataclasses.replace(reg, **cfg) if cfg else reg
+
+
+def effective_airframe(airframe: Airframe, scenario: Scenario) -> Airframe:
+    """``airframe`` whose regime of the scenario carries the overrides (what trim reads)."""
+    reg = effective_regime(airframe, scenario)
+    regimes = tuple(reg if r.name == reg.name else r for r in airframe.regimes)
+    return dataclasses.replace(airframe, regimes=regimes)
+
+
+def vane_arm_ft(airframe: Airframe, cg_x_in: float) -> float:
+    """Distance of the vane station ahead of the CG (structural x points aft)."""
+    return (cg_x_in - airframe.vane.x_in) * FT_PER_IN
+
+
+def _condition(draw: FlightDraw) -> Condition:
+    return Condition(gross_weight_lbs=draw.gross_weight_lbs, cg_pct_mac=draw.cg_pct_mac,
+                     altitude_ft=draw.altitude_ft, kcas=draw.kcas,
+                     isa_dev_degc=draw.isa_dev_degc, wind_north_fps=draw.wind_north_fps,
+                     wind_east_fps=draw.wind_east_fps)
+
+
+def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: float,
+        flight_id: str) -> FlightResult:
+    """Fly one attempt; a rejection is a result with a ``reason``, not an exception."""
+    t_wall = time.perf_counter()
+    af = effective_airframe(airframe, scenario)
+    reg = af.regime(scenario.regime)
+    sim = scenario.simulation
+    try:
+        trimmed = trim_flight(af, scenario.regime, _condition(draw), sim.rate_hz)
+    except TrimError as exc:
+        return FlightResult(draw, reason=f"trim: {exc}", wall_s=time.perf_counter() - t_wall)
+    turb.enable_turbulence(trimmed.fdm, scenario.turbulence, draw.turbulence_seed)
+    n_settle = round(sim.settle_s * LOG_RATE_HZ)
+    n_log = round(duration_s * LOG_RATE_HZ) + 1
+    speed_band = condition_ranges(scenario, reg)["kcas"]
+    try:
+        raw, reason, frames = _loop(trimmed, af, reg, scenario, draw, n_settle, n_log,
+                                    speed_band)
+    finally:
+        del trimmed
+    simulated = frames / LOG_RATE_HZ
+    if reason:
+        return FlightResult(draw, reason=reason, simulated_s=simulated,
+                            wall_s=time.perf_counter() - t_wall)
+    frame, extra_meta = _columns(raw, af, scenario, draw)
+    meta = _meta(scenario, af, reg, draw, flight_id, raw, extra_meta)
+    return FlightResult(draw, frame=frame, meta=meta, simulated_s=simulated,
+                        wall_s=time.perf_counter() - t_wall)
+
+
+def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: FlightDraw,
+          n_settle: int, n_log: int, speed_band: tuple[float, float]
+          ) -> tuple[dict[str, np.ndarray], str, int]:
+    fdm = tr.fdm
+    pm = fdm.get_property_manager()
+    p = af.properties
+    stab_prop, stab_scale = af.stabilizer_property
+    props = list(_COMMON_PROPS) + [
+        ("elevator", p.elevator_pos_deg), ("aileron", p.aileron_pos_deg),
+        ("rudder", p.rudder_pos_deg), ("flap", p.flap_pos), ("gear", p.gear_pos_norm),
+        ("stab", stab_prop),
+    ]
+    if af.has_slats:
+        props.append(("slat", p.slat_pos_deg))
+    keys = [k for k, _ in props]
+    getters = [_node(pm, name).get_double_value for _, name in props]
+    ix = {k: i for i, k in enumerate(keys)}
+    i_alpha, i_cas, i_phi, i_theta = ix["alpha"], ix["cas"], ix["phi"], ix["theta"]
+    i_q, i_p, i_alt = ix["q"], ix["p"], ix["alt"]
+
+    set_elev = _node(pm, p.elevator_cmd).set_double_value
+    set_ail = _node(pm, p.aileron_cmd).set_double_value
+    set_rud = _node(pm, p.rudder_cmd).set_double_value
+    set_thr = [_node(pm, f"{p.throttle_cmd}[{i}]").set_double_value
+               for i in range(af.n_engines)]
+    get = {n: _node(pm, n).get_double_value
+           for n in (p.elevator_cmd, p.aileron_cmd, p.rudder_cmd, f"{p.throttle_cmd}[0]")}
+
+    n_total = n_settle + n_log
+    programme = draw_programme(scenario.pilot, n_total, LOG_RATE_HZ, n_settle / LOG_RATE_HZ,
+                               draw.pilot_seed)
+    loop = PilotLoop(gains=scenario.pilot.loop, elevator_trim=get[p.elevator_cmd](),
+                     aileron_trim=get[p.aileron_cmd](), rudder_trim=get[p.rudder_cmd](),
+                     throttle_trim=get[f"{p.throttle_cmd}[0]"](), theta_ref_deg=tr.theta_deg,
+                     kcas_ref=tr.kcas, dt_s=1.0 / LOG_RATE_HZ)
+    stick, wheel, pedal = (programme.stick.tolist(), programme.wheel.tolist(),
+                           programme.pedal.tolist())
+    steps = scenario.simulation.rate_hz // LOG_RATE_HZ
+    run = fdm.run
+    lim = reg.limits
+    lo_kt, hi_kt = speed_band[0] - SPEED_MARGIN_KT, speed_band[1] + SPEED_MARGIN_KT
+    buf = np.empty((n_log, len(keys)))
+    thr_log = np.empty(n_log)
+    degs = 180.0 / math.pi
+    for k in range(n_total):
+        row = [g() for g in getters]
+        reason = _check(row, i_alpha, i_cas, i_phi, i_alt, lim, lo_kt, hi_kt)
+        if reason:
+            return {}, f"{reason} at t={(k - n_settle) / LOG_RATE_HZ:.2f} s", k
+        elev, ail, rud, thr = loop.commands(row[i_theta], row[i_q] * degs, row[i_phi],
+                                            row[i_p] * degs, row[i_cas], stick[k], wheel[k],
+                                            pedal[k])
+        if k >= n_settle:
+            buf[k - n_settle] = row
+            thr_log[k - n_settle] = thr
+        set_elev(elev)
+        set_ail(ail)
+        set_rud(rud)
+        for s in set_thr:
+            s(thr)
+        for _ in range(steps):
+            run()
+    raw = {k: buf[:, i].copy() for k, i in ix.items()}
+    raw["stab"] = raw["stab"] * stab_scale
+    raw["flap"] = raw["flap"] / af.scaling.flap_pos_per_deg
+    if not af.has_slats:
+        raw["slat"] = np.zeros(n_log)
+    raw["throttle"] = thr_log
+    raw["_manoeuvres"] = programme.manoeuvres  # type: ignore[assignment]
+    return raw, "", n_total
+
+
+def _check(row: list[float], i_alpha: int, i_cas: int, i_phi: int, i_alt: int, lim: Any,
+           lo_kt: float, hi_kt: float) -> str:
+    alpha, cas, phi, alt = row[i_alpha], row[i_cas], row[i_phi], row[i_alt]
+    if not all(math.isfinite(v) for v in row):
+        return "diverged: non-finite state"
+    if alpha > lim.max_alpha_deg:
+        return f"stall: AoA {alpha:.2f} deg > {lim.max_alpha_deg:g} deg"
+    if alpha < lim.min_alpha_deg:
+        return f"AoA {alpha:.2f} deg < {lim.min_alpha_deg:g} deg"
+    if cas > lim.max_kcas:
+        return f"overspeed: {cas:.1f} KCAS > {lim.max_kcas:g}"
+    if abs(phi) > lim.max_bank_deg:
+        return f"bank: |phi| {abs(phi):.1f} deg > {lim.max_bank_deg:g} deg"
+    if not lo_kt <= cas <= hi_kt:
+        return f"left regime: {cas:.1f} KCAS outside [{lo_kt:g}, {hi_kt:g}]"
+    if alt < MIN_ALTITUDE_FT:
+        return f"left regime: altitude {alt:.0f} ft < {MIN_ALTITUDE_FT:g} ft"
+    return ""
+
+
+def _node(pm: Any, name: str) -> Any:
+    node = pm.get_node(name, False)
+    if node is None:
+        raise TrimError(f"JSBSim property {name!r} does not exist")
+    return node
+
+
+def _columns(raw: dict[str, np.ndarray], af: Airframe, scenario: Scenario,
+             draw: FlightDraw) -> tuple[pd.DataFrame, dict[str, Any]]:
+    n = len(raw["alpha"])
+    w = raw["weight"]
+    true = {
+        "az_g": -raw["fbz"] / w,
+        "ax_g": raw["fbx"] / w,
+        "qbar_psf": raw["qbar"],
+        "tas_kt": raw["tas"],
+        "elevator_deg": raw["elevator"],
+        "stabilizer_deg": raw["stab"],
+        "theta_deg": raw["theta"],
+        "ay_g": raw["fby"] / w,
+        "q_dps": np.degrees(raw["qi"]),
+        "p_dps": np.degrees(raw["pi"]),
+        "r_dps": np.degrees(raw["ri"]),
+        "phi_deg": raw["phi"],
+        "psi_deg": raw["psi"],
+        "cas_kt": raw["cas"],
+        "mach_mach": raw["mach"],
+        "altitude_ft": raw["alt"],
+        "aileron_deg": raw["aileron"],
+        "rudder_deg": raw["rudder"],
+        "flap_deg": raw["flap"],
+        "slat_deg": raw["slat"],
+    }
+    channels = sens.resolve(scenario.sensors, scenario.source)
+    measured = sens.measure_all(true, channels, draw.sensor_seed, LOG_RATE_HZ)
+    arm = vane_arm_ft(af, float(np.mean(raw["cg_x"])))
+    vane_true, vane = sens.measure_vane(raw["alpha"], raw["q"], raw["vt_fps"], arm,
+                                        channels["vane"], draw.sensor_seed, LOG_RATE_HZ)
+    # Rates: the gyro measures inertial rates; the true columns hold the Earth-relative ones.
+    true["q_dps"], true["p_dps"], true["r_dps"] = (np.degrees(raw["q"]), np.degrees(raw["p"]),
+                                                   np.degrees(raw["r"]))
+    cols: dict[str, np.ndarray] = {
+        "time_s": np.arange(n) / LOG_RATE_HZ,
+        "alpha_true_deg": raw["alpha"],
+        "alpha_vane_deg": vane,
+    }
+    cols.update({c: measured[c] for c in MEASURED})
+    cols["alpha_vane_true_deg"] = vane_true
+    cols.update({sens.true_name(c): true[c] for c in MEASURED})
+    cols.update({
+        "beta_deg": raw["beta"],
+        "gamma_deg": raw["gamma"],
+        "gear_norm": raw["gear"],
+        "throttle_norm": raw["throttle"],
+        "gross_weight_lbs": raw["weight"],
+        "cg_x_in": raw["cg_x"],
+        "cg_pct": 100.0 * (raw["cg_x"] - af.lemac_in) / af.mac_in,
+        "turb_north_fps": raw["turb_n"],
+        "turb_east_fps": raw["turb_e"],
+        "turb_down_fps": raw["turb_d"],
+    })
+    extra_meta: dict[str, Any] = {"vane_arm_ft": arm,
+                                  "sensors": sens.settings_record(channels)}
+    rng = np.random.default_rng(draw.sections_seed)
+    for name, apply in section_appliers(scenario):
+        extra_meta[name] = apply(cols, scenario.sections[name], rng, draw.split)
+    return pd.DataFrame(cols), extra_meta
+
+
+def _meta(scenario: Scenario, af: Airframe, reg: Regime, draw: FlightDraw, flight_id: str,
+          raw: dict[str, Any], extra_meta: dict[str, Any]) -> FlightMeta:
+    conditions = draw.conditions()
+    conditions.update({"flap_deg": reg.flap_deg, "slat_deg": reg.slat_deg,
+                       "gear_down_bool": reg.gear_down, "gamma_deg": reg.gamma_deg})
+    extra = {
+        "scenario_hash": scenario.digest,
+        "scenario_file": scenario.source,
+        "jsbsim_version": jsbsim.__version__,
+        "integration_rate_hz": scenario.simulation.rate_hz,
+        "settle_s": scenario.simulation.settle_s,
+        "index": draw.index,
+        "attempt": draw.attempt,
+        "seeds": draw.seeds(),
+        "turbulence": turb.settings_record(scenario.turbulence, draw.turbulence_seed),
+        "pilot": {"loop": dataclasses.asdict(scenario.pilot.loop),
+                  "manoeuvres": [m.to_dict() for m in raw["_manoeuvres"]]},
+        "accelerometer_convention": "az_g = normal load factor (+1 level flight, up), "
+                                    "ax_g forward, ay_g right; specific force at the CG",
+        **extra_meta,
+    }
+    return FlightMeta(flight_id=flight_id, regime=scenario.regime, split=draw.split,
+                      sample_rate_hz=float(LOG_RATE_HZ), aircraft=af.name, seed=scenario.seed,
+                      scenario=scenario.name, conditions=conditions, extra=extra)

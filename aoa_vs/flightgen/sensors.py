@@ -1,0 +1,169 @@
+"""Sensor models: what the air data computer, AHRS, AoA vanes and surface sensors report.
+
+Each measured column is its true value passed, in this order, through a first-order lag
+(transducer and anti-alias filtering), plus a per-flight bias (constant within a flight,
+drawn N(0, bias_std)), plus white noise N(0, noise_std) per 50 Hz sample, then quantised to
+the word resolution. Pure functions on arrays; every column draws from its own generator
+keyed by (sensor seed, column name), so adding a column never changes another one.
+
+Default levels (one standard deviation; resolution = quantisation step; lag = time constant).
+The white-noise figures are at least the issue's floor (accelerations 0.003 g, dynamic
+pressure 0.2 psf, TAS 0.5 kt, surfaces 0.05 deg, pitch 0.05 deg, vane 0.1 deg); resolutions
+are those of the ARINC 429 BNR words that carry each signal (e.g. label 210 TAS and 206 CAS
+0.0625 kt, 203 altitude 1 ft, 205 Mach 6.25e-5, 221 AoA ~0.044 deg, 324/325 pitch/roll
+~0.01 deg, 331/333 body accelerations ~0.001 g); biases and lags are typical of
+transport-category ADC/AHRS specifications after calibration (bias in the order of the
+specified static accuracy; lags from pneumatic lines and output filtering). They are class
+figures, not one part's datasheet.
+
+=========  ==========================  =========  =========  ==========  =======
+channel    columns                     bias_std   noise_std  resolution  lag_s
+=========  ==========================  =========  =========  ==========  =======
+accel      az_g, ax_g, ay_g  [g]        0.002      0.003      0.001       0.02
+rate       q/p/r_dps  [deg/s]           0.05       0.05       0.015       0.02
+attitude   theta_deg, phi_deg           0.10       0.05       0.01        0.02
+heading    psi_deg                      0.50       0.10       0.01        0.02
+qbar       qbar_psf                     0.30       0.20       0.01        0.05
+airspeed   tas_kt, cas_kt               0.50       0.50       0.0625      0.05
+mach       mach_mach                    0.001      0.001      6.25e-5     0.05
+altitude   altitude_ft                  10.0       2.0        1.0         0.05
+vane       alpha_vane_deg               0.10       0.10       0.044       0.05
+surface    elevator/stabilizer/aileron/ 0.05       0.05       0.02        0.01
+           rudder/flap/slat_deg
+=========  ==========================  =========  =========  ==========  =======
+
+The vane: ``alpha_vane_deg`` is the average of the two fuselage-side vanes at the vane
+station, so roll-rate and sideslip effects cancel to first order; the pitch rate q induces a
+local flow angle -q * l / V at a vane a distance l ahead of the CG (:func:`vane_local_alpha`),
+which stays in the signal (``alpha_vane_true_deg`` is that local angle without sensor errors).
+Mode ``noise-free`` sets every figure to zero: measured equals true.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Mapping
+from dataclasses import asdict, replace
+
+import numpy as np
+from scipy import signal
+
+from ..errors import ConfigError
+from .scenario import SENSOR_CHANNELS, ChannelSpec, SensorSpec
+
+DEFAULTS: dict[str, ChannelSpec] = {
+    "accel": ChannelSpec(bias_std=0.002, noise_std=0.003, resolution=0.001, lag_s=0.02),
+    "rate": ChannelSpec(bias_std=0.05, noise_std=0.05, resolution=0.015, lag_s=0.02),
+    "attitude": ChannelSpec(bias_std=0.10, noise_std=0.05, resolution=0.01, lag_s=0.02),
+    "heading": ChannelSpec(bias_std=0.50, noise_std=0.10, resolution=0.01, lag_s=0.02),
+    "qbar": ChannelSpec(bias_std=0.30, noise_std=0.20, resolution=0.01, lag_s=0.05),
+    "airspeed": ChannelSpec(bias_std=0.50, noise_std=0.50, resolution=0.0625, lag_s=0.05),
+    "mach": ChannelSpec(bias_std=0.001, noise_std=0.001, resolution=6.25e-5, lag_s=0.05),
+    "altitude": ChannelSpec(bias_std=10.0, noise_std=2.0, resolution=1.0, lag_s=0.05),
+    "vane": ChannelSpec(bias_std=0.10, noise_std=0.10, resolution=0.044, lag_s=0.05),
+    "surface": ChannelSpec(bias_std=0.05, noise_std=0.05, resolution=0.02, lag_s=0.01),
+}
+assert set(DEFAULTS) == set(SENSOR_CHANNELS)
+
+#: Measured column -> sensor channel. The true value is logged as the ``_true`` infix form.
+CHANNEL_OF: dict[str, str] = {
+    "az_g": "accel", "ax_g": "accel", "ay_g": "accel",
+    "q_dps": "rate", "p_dps": "rate", "r_dps": "rate",
+    "theta_deg": "attitude", "phi_deg": "attitude", "psi_deg": "heading",
+    "qbar_psf": "qbar", "tas_kt": "airspeed", "cas_kt": "airspeed", "mach_mach": "mach",
+    "altitude_ft": "altitude", "alpha_vane_deg": "vane",
+    "elevator_deg": "surface", "stabilizer_deg": "surface", "aileron_deg": "surface",
+    "rudder_deg": "surface", "flap_deg": "surface", "slat_deg": "surface",
+}
+
+NOISE_FREE = ChannelSpec(bias_std=0.0, noise_std=0.0, resolution=0.0, lag_s=0.0)
+
+
+def true_name(column: str) -> str:
+    """``az_g`` -> ``az_true_g``: the column holding the error-free value."""
+    stem, unit = column.rsplit("_", 1)
+    if unit == "mach":
+        return f"{stem}_true_mach"
+    return f"{stem}_true_{unit}"
+
+
+def resolve(spec: SensorSpec, source: str = "scenario") -> dict[str, ChannelSpec]:
+    """The figures of every channel: the defaults (or zeros), then the scenario's overrides."""
+    base = dict(DEFAULTS) if spec.mode == "default" else dict.fromkeys(DEFAULTS, NOISE_FREE)
+    for channel, values in spec.overrides.items():
+        if channel not in base:
+            raise ConfigError(f"{source}: key 'sensors.{channel}': unknown sensor channel")
+        base[channel] = replace(base[channel], **values)
+    return base
+
+
+def settings_record(channels: Mapping[str, ChannelSpec]) -> dict[str, dict[str, float]]:
+    """JSON-ready copy of the figures (stored in every flight's metadata)."""
+    return {k: asdict(v) for k, v in channels.items()}
+
+
+def first_order_lag(x: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
+    """Discrete first-order lag (exact for piecewise-constant input), at rest at ``x[0]``."""
+    if tau_s <= 0.0:
+        return np.array(x, dtype=float, copy=True)
+    a = math.exp(-1.0 / (rate_hz * tau_s))
+    y, _ = signal.lfilter([1.0 - a], [1.0, -a], x, zi=[a * x[0]])
+    return y
+
+
+def quantise(x: np.ndarray, resolution: float) -> np.ndarray:
+    if resolution <= 0.0:
+        return x
+    return np.round(x / resolution) * resolution
+
+
+def column_rng(seed: int, column: str) -> np.random.Generator:
+    """The generator of one column's errors, keyed by (seed, column name)."""
+    return np.random.default_rng([seed, zlib.crc32(column.encode("utf-8"))])
+
+
+def measure(x: np.ndarray, channel: ChannelSpec, rng: np.random.Generator,
+            rate_hz: float) -> np.ndarray:
+    """One sensor: lag, per-flight bias, white noise, quantisation (module docstring)."""
+    # Bias first, noise second, always both: the number of draws never depends on the figures.
+    bias = rng.standard_normal() * channel.bias_std
+    noise = rng.standard_normal(len(x)) * channel.noise_std
+    return quantise(first_order_lag(x, channel.lag_s, rate_hz) + bias + noise, channel.resolution)
+
+
+def vane_local_alpha(alpha_deg: np.ndarray, q_rad_s: np.ndarray, tas_fps: np.ndarray,
+                     arm_ft: float) -> np.ndarray:
+    """Local flow angle at a vane ``arm_ft`` ahead of the CG: alpha - q l / V (small angles).
+
+    A nose-up pitch rate moves the nose up through the air, so a forward vane sees less AoA.
+    """
+    return alpha_deg - np.degrees(q_rad_s * arm_ft / np.maximum(tas_fps, 1.0))
+
+
+def measure_vane(alpha_deg: np.ndarray, q_rad_s: np.ndarray, tas_fps: np.ndarray,
+                 arm_ft: float, channel: ChannelSpec, seed: int,
+                 rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """(error-free local vane angle, measured vane AoA): the single place the vane is made.
+
+    A later fault-injection step takes the measured signal from here, keeps it as
+    ``alpha_vane_nofault_deg`` and overwrites ``alpha_vane_deg``.
+    """
+    local = vane_local_alpha(alpha_deg, q_rad_s, tas_fps, arm_ft)
+    return local, measure(local, channel, column_rng(seed, "alpha_vane_deg"), rate_hz)
+
+
+def measure_all(true: Mapping[str, np.ndarray], channels: Mapping[str, ChannelSpec],
+                seed: int, rate_hz: float) -> dict[str, np.ndarray]:
+    """Measured columns for every true signal in ``true`` that has a sensor.
+
+    ``true`` is keyed by the measured column name (e.g. ``az_g``) and holds the true values.
+    """
+    out: dict[str, np.ndarray] = {}
+    for col, x in true.items():
+        ch = CHANNEL_OF.get(col)
+        if ch is None:
+            raise KeyError(f"no sensor channel for column {col!r}")
+        out[col] = measure(np.asarray(x, dtype=float), channels[ch], column_rng(seed, col),
+                           rate_hz)
+    return out
