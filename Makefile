@@ -33,3 +33,8 @@ clean:
 ## bench: every bench/bench_*.py, each writing bench/results/<name>.json
 bench: venv
 	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b; done
+
+## paper: the paper's experiment (3 regimes, paper flight counts, light/moderate/severe
+## turbulence) -> $(OUT)/paper/report/report.html and bench/results/paper.md
+paper: venv
+	$(BIN)/python -m aoa_vs.assess.paper --out $(OUT)/paper --jobs $(JOBS)

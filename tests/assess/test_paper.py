@@ -1,0 +1,54 @@
+import numpy as np
+import pytest
+
+from aoa_vs.assess.paper import diagnostics, markdown_table, scenario_files
+from aoa_vs.assess.validate import assess, build_summary
+from aoa_vs.errors import ConfigError
+
+from .synth import StandInModel, write_dataset
+
+
+@pytest.fixture(scope="module")
+def assessed(tmp_path_factory):
+    root = write_dataset(tmp_path_factory.mktemp("p"), regimes=("landing",), noise_g=0.003)
+    extra = write_dataset(tmp_path_factory.mktemp("m"), regimes=("landing",),
+                          counts={"validation": 2}, noise_g=0.01, seed0=50)
+    ids = [f"lstr{i:03d}" for i in range(2)] + [f"lest{i:03d}" for i in range(3)]
+    return assess([StandInModel("landing", 0.1, ids)], root, extra_data={"moderate": extra},
+                  main_label="light")
+
+
+def test_diagnostics(assessed):
+    d = diagnostics(assessed)["landing"]
+    # Noise-free inputs leave exactly the stand-in's offset.
+    assert d["noise_free_inputs"]["max_peak_abs_error_deg"] == pytest.approx(0.1, abs=1e-9)
+    # The offset is a pure bias: it sits in the lowest band; white noise spreads over the rest.
+    bands = d["error_rms_by_band_deg"]
+    assert list(bands) == ["0-0.1 Hz", "0.1-0.5 Hz", "0.5-2 Hz", ">2 Hz"]
+    total = np.sqrt(sum(v**2 for v in bands.values()))
+    rms = np.sqrt(np.mean(np.concatenate(
+        [r.error() ** 2 for r in assessed.select(dataset="light", split="validation")])))
+    assert total == pytest.approx(rms, rel=1e-6)
+    assert bands[">2 Hz"] > bands["0.5-2 Hz"]
+    assert -0.2 < d["flight_bias_deg"]["min"] <= d["flight_bias_deg"]["max"] < 0.0
+    assert "slope_deg_per_klbs" in d["bias_vs_weight"]
+    assert d["worst_flight"]["flight_id"].startswith("lval")
+
+
+def test_markdown_table(assessed):
+    s = build_summary(assessed)
+    md = markdown_table(s, diagnostics(assessed), {"generate": 1.0, "fit": 2.0, "validate": 3.0},
+                        "test host")
+    pse = s["regimes"]["landing"]["validation"]["max_peak_abs_error_deg"]
+    assert "| landing | validation | 3 | " in md and f"{pse:.3f}" in md
+    assert "| moderate | landing | validation | 2 |" in md
+    assert "kinematic atan(Nx/Nz)" in md
+    assert "Run time 0.1 min" in md and "test host" in md
+
+
+def test_scenario_files(tmp_path):
+    (tmp_path / "landing.toml").write_text("")
+    (tmp_path / "landing-moderate.toml").write_text("")
+    assert scenario_files(tmp_path, ["landing"], "moderate") == [tmp_path / "landing-moderate.toml"]
+    with pytest.raises(ConfigError, match="clean.toml"):
+        scenario_files(tmp_path, ["landing", "clean"], None)
