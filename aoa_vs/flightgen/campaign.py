@@ -1,0 +1,308 @@
+"""Campaigns: every flight of every split of one or more scenarios, written as a dataset.
+
+Each flight is an independent task (scenario, split, index) that runs in any process: it draws
+attempt 0, 1, ... of its conditions until one flies inside the envelope, writes the Parquet
+file under a temporary name and renames it (:func:`aoa_vs.dataset.write_flight`), and records
+the rejected attempts with their reasons in the file's metadata. Hence:
+
+* the bytes of a flight depend only on the scenario and its (split, index): same output with
+  1 or N jobs, a local pool or a Dask cluster, in any completion order;
+* a killed run leaves complete files and ignorable ``.*.tmp`` leftovers; running the same
+  command again keeps every valid file of the same scenario and flies only the rest;
+* ``OUT/manifest.parquet`` is rebuilt from the files' metadata at the end of every run (one row
+  per attempt: ``status`` ``ok`` or ``rejected`` with the ``reason``), so it always matches
+  what is on disk.
+
+An output directory that holds flights of the same regime from another scenario (different
+name or content hash) is refused unless ``force=True``, which deletes those flights first.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from ..dataset import (
+    FlightMeta,
+    flight_path,
+    list_flight_files,
+    read_flight,
+    read_meta,
+    write_flight,
+    write_manifest,
+)
+from ..errors import ConfigError, DataError, TrimError
+from .airframe import Airframe, load_airframe
+from .conditions import draw_flight
+from .flight import effective_regime, fly
+from .scenario import Scenario
+
+
+@dataclass(frozen=True)
+class FlightTask:
+    """One flight to produce: where it goes and what it is."""
+
+    scenario: Scenario
+    split: str
+    index: int
+    duration_s: float
+    root: str
+
+    @property
+    def flight_id(self) -> str:
+        return flight_id(self.scenario, self.split, self.index)
+
+    @property
+    def path(self) -> Path:
+        return flight_path(self.root, self.scenario.regime, self.split, self.flight_id)
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    flight_id: str
+    rejected: int
+    simulated_s: float
+    wall_s: float
+    skipped: bool = False
+
+
+@dataclass(frozen=True)
+class CampaignSummary:
+    planned: int
+    generated: int
+    skipped: int
+    rejected: int
+    simulated_s: float
+    wall_s: float
+    cpu_s: float
+    manifest: Path
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall-clock second of this run."""
+        return self.simulated_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+def flight_id(scenario: Scenario, split: str, index: int) -> str:
+    return f"{scenario.name}-{split}-{index:04d}"
+
+
+def plan(scenarios: Sequence[Scenario], root: str | Path) -> list[FlightTask]:
+    """All flights of all splits of ``scenarios``, in a fixed order."""
+    names = [s.name for s in scenarios]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"scenario name {dup[0]!r} given twice")
+    regimes = [s.regime for s in scenarios]
+    for s in scenarios:
+        if regimes.count(s.regime) > 1:
+            raise ConfigError(f"{s.source}: two scenarios for regime {s.regime!r} cannot share "
+                              "one output directory (the regime partition would mix them)")
+    return [FlightTask(s, split, i, spec.duration_s, str(root))
+            for s in scenarios for split, spec in s.splits.items() for i in range(spec.flights)]
+
+
+# --- one task (runs in a worker) ----------------------------------------------------------
+
+_AIRFRAMES: dict[str, Airframe] = {}
+
+
+def _airframe(name: str) -> Airframe:
+    if name not in _AIRFRAMES:
+        _AIRFRAMES[name] = load_airframe(name)
+    return _AIRFRAMES[name]
+
+
+def existing_is_valid(task: FlightTask) -> bool:
+    """True if the task's file exists, reads and validates, and comes from this scenario."""
+    path = task.path
+    if not path.is_file():
+        return False
+    try:
+        meta = read_meta(path)
+        if (meta.extra.get("scenario_hash") != task.scenario.digest
+                or meta.flight_id != task.flight_id):
+            return False
+        read_flight(path)
+    except DataError:
+        return False
+    return True
+
+
+def run_task(task: FlightTask) -> TaskResult:
+    """Produce one flight (or keep a valid existing one); raise if every attempt is rejected."""
+    if existing_is_valid(task):
+        return TaskResult(task.flight_id, 0, 0.0, 0.0, skipped=True)
+    sc = task.scenario
+    af = _airframe(sc.aircraft)
+    reg = effective_regime(af, sc)
+    rejected: list[dict[str, Any]] = []
+    simulated = wall = 0.0
+    for attempt in range(sc.simulation.max_attempts):
+        draw = draw_flight(sc, reg, task.split, task.index, attempt)
+        with quiet_native_stdout():
+            res = fly(sc, af, draw, task.duration_s, task.flight_id)
+        simulated += res.simulated_s
+        wall += res.wall_s
+        if res.ok:
+            assert res.meta is not None and res.frame is not None
+            meta = replace(res.meta, extra={**res.meta.extra, "rejected_attempts": rejected,
+                                            "duration_s": task.duration_s})
+            write_flight(task.path, res.frame, meta)
+            return TaskResult(task.flight_id, len(rejected), simulated, wall)
+        rejected.append({"attempt": attempt, "reason": res.reason, **draw.conditions(),
+                         "seeds": draw.seeds()})
+    last = rejected[-1]["reason"]
+    raise TrimError(f"{sc.source}: flight {task.flight_id}: all {sc.simulation.max_attempts} "
+                    f"attempts rejected; last: {last}")
+
+
+@contextlib.contextmanager
+def quiet_native_stdout() -> Iterator[None]:
+    """Silence JSBSim's C++ chatter (banner, 'Sorry, ... not trimmable') on file descriptor 1."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+        yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+        os.close(devnull)
+
+
+# --- the campaign -------------------------------------------------------------------------
+
+
+def check_output(scenarios: Sequence[Scenario], root: str | Path, force: bool) -> list[Path]:
+    """Refuse (or, with ``force``, delete) flights of another scenario in our regimes.
+
+    Returns the files deleted.
+    """
+    root = Path(root)
+    if not root.exists():
+        return []
+    if not root.is_dir():
+        raise DataError(f"{root}: exists and is not a directory")
+    deleted: list[Path] = []
+    for sc in scenarios:
+        part = root / f"regime={sc.regime}"
+        if not part.is_dir():
+            continue
+        for split_dir in part.glob("split=*"):
+            for tmp in split_dir.glob(".*.tmp"):
+                tmp.unlink(missing_ok=True)
+        for path in list_flight_files(root, sc.regime):
+            try:
+                meta = read_meta(path)
+                same = (meta.scenario == sc.name
+                        and meta.extra.get("scenario_hash") == sc.digest)
+            except DataError:
+                continue  # unreadable: resume regenerates or the manifest step reports it
+            if same:
+                continue
+            if not force:
+                what = (f"scenario {meta.scenario!r}" if meta.scenario != sc.name
+                        else f"another version of scenario {sc.name!r}")
+                raise ConfigError(
+                    f"{root}: regime={sc.regime} holds flights of {what} ({path.name}); "
+                    f"refusing to mix them with {sc.source} (use --force to replace them)")
+            path.unlink()
+            deleted.append(path)
+    return deleted
+
+
+def manifest_rows(root: str | Path) -> list[dict[str, Any]]:
+    """One row per attempt of every flight under ``root``, from the files' metadata."""
+    rows: list[dict[str, Any]] = []
+    for path in list_flight_files(root):
+        meta = read_meta(path)
+        rows.extend(_rows(meta, path.relative_to(root)))
+    return rows
+
+
+def _rows(meta: FlightMeta, rel: Path) -> list[dict[str, Any]]:
+    ex = meta.extra
+    base = {"flight_id": meta.flight_id, "scenario": meta.scenario,
+            "scenario_hash": ex.get("scenario_hash"), "aircraft": meta.aircraft,
+            "regime": meta.regime, "split": meta.split, "index": ex.get("index"),
+            "duration_s": ex.get("duration_s")}
+    rows = []
+    for rej in ex.get("rejected_attempts", []):
+        rej = dict(rej)
+        seeds = rej.pop("seeds", {})
+        rows.append({**base, "attempt": rej.pop("attempt"), "status": "rejected",
+                     "reason": rej.pop("reason"), "path": "", **rej,
+                     "turbulence_seed": seeds.get("turbulence")})
+    rows.append({**base, "attempt": ex.get("attempt"), "status": "ok", "reason": "",
+                 "path": rel.as_posix(), **meta.conditions,
+                 "turbulence_seed": ex.get("seeds", {}).get("turbulence")})
+    return rows
+
+
+def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int = 1,
+                 executor: cf.Executor | None = None, force: bool = False,
+                 progress: Callable[[TaskResult], None] | None = None) -> CampaignSummary:
+    """Generate every missing flight of ``scenarios`` under ``root`` and write the manifest.
+
+    ``executor`` (e.g. a Dask ``distributed.Client.get_executor()``) takes precedence over
+    ``jobs``; ``jobs=1`` without an executor runs in this process.
+    """
+    t0, c0 = time.perf_counter(), time.process_time()
+    root = Path(root)
+    for sc in scenarios:  # fail early on an unknown aircraft or regime
+        effective_regime(_airframe(sc.aircraft), sc)
+    tasks = plan(scenarios, root)
+    check_output(scenarios, root, force)
+    root.mkdir(parents=True, exist_ok=True)
+    results: list[TaskResult] = []
+
+    def done(r: TaskResult) -> None:
+        results.append(r)
+        if progress is not None:
+            progress(r)
+
+    if executor is None and jobs <= 1:
+        for task in tasks:
+            done(run_task(task))
+    elif executor is not None:
+        _drain(executor, tasks, done)
+    else:
+        with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+            _drain(pool, tasks, done)
+    manifest = write_manifest(root, manifest_rows(root))
+    generated = [r for r in results if not r.skipped]
+    return CampaignSummary(
+        planned=len(tasks), generated=len(generated), skipped=len(results) - len(generated),
+        rejected=sum(r.rejected for r in generated),
+        simulated_s=sum(r.simulated_s for r in generated),
+        wall_s=time.perf_counter() - t0,
+        cpu_s=sum(r.wall_s for r in generated) or (time.process_time() - c0),
+        manifest=manifest,
+    )
+
+
+def _drain(executor: cf.Executor, tasks: Sequence[FlightTask],
+           done: Callable[[TaskResult], None]) -> None:
+    futures = [executor.submit(run_task, t) for t in tasks]
+    try:
+        for fut in cf.as_completed(futures):
+            done(fut.result())
+    except BaseException:
+        for f in futures:
+            f.cancel()
+        raise
+
