@@ -27,9 +27,10 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..dataset import UNIT_SUFFIXES, Flight, load_flights, regimes_present
+from ..dataset import Flight, load_flights, regimes_present
 from ..errors import AoaVsError, ConfigError, ModelError
 from ..fileio import staged_directory
+from ..flightgen.sensors import true_name
 from . import baselines as bl
 from .metrics import FlightMetrics, aggregate_metrics, flight_metrics
 
@@ -144,14 +145,6 @@ def _as_model(m):
     return m
 
 
-def true_counterpart(column: str) -> str:
-    """Name of the noise-free version of a measured column: ``az_g`` -> ``az_true_g``."""
-    for suffix in sorted(UNIT_SUFFIXES, key=len, reverse=True):
-        if column.endswith(suffix):
-            return f"{column[: -len(suffix)]}_true{suffix}"
-    return f"{column}_true"
-
-
 def check_flight(model, flight: Flight, target: str) -> None:
     """Refuse a flight the model cannot be run on: one line naming the flight and the problem."""
     needed = [*model.required_columns_, target, "alpha_true_deg", "alpha_vane_deg"]
@@ -193,7 +186,7 @@ def _aligned(model, flight: Flight, start: int) -> np.ndarray:
 
 def _noise_free_view(flight: Flight, columns: Sequence[str]) -> Flight | None:
     """The flight with each measured input replaced by its noise-free ``_true`` column."""
-    swaps = {c: true_counterpart(c) for c in columns}
+    swaps = {c: true_name(c) for c in columns}
     swaps = {c: t for c, t in swaps.items() if t in flight.data.columns}
     if not swaps:
         return None
@@ -207,6 +200,15 @@ def _noise_free_view(flight: Flight, columns: Sequence[str]) -> Flight | None:
 
 
 def _training_flights(model, root: Path) -> tuple[list[Flight], list[Flight]] | None:
+    """The model's (structure, estimation) flights read from ``root``; None if absent."""
+    s_ids = getattr(model, "structure_flights_", None)
+    e_ids = getattr(model, "estimation_flights_", None)
+    if s_ids is not None and e_ids is not None:
+        pool = {f.flight_id: f for s in ("structure", "estimation")
+                for f in load_flights(root, model.regime_, s)}
+        if not set(s_ids) | set(e_ids) <= set(pool):
+            return None
+        return [pool[i] for i in s_ids], [pool[i] for i in e_ids]
     ids = set(getattr(model, "training_flights_", None) or ())
     if not ids:
         return None

@@ -7,7 +7,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from aoa_vs.assess.metrics import flight_metrics
-from aoa_vs.assess.validate import PREDICTION_COLUMNS, assess, true_counterpart, validate
+from aoa_vs.assess.validate import PREDICTION_COLUMNS, assess, validate
 from aoa_vs.dataset import METADATA_KEY, flight_path, load_flights, read_flight, unit_of
 from aoa_vs.errors import AoaVsError, DataError, ModelError
 
@@ -128,8 +128,6 @@ def test_noise_study_uses_true_inputs(report):
     clean = rows[("landing", "validation", "fp-narx-noise-free-inputs")]
     assert clean["max_peak_abs_error_deg"] == pytest.approx(0.1, abs=1e-9)
     assert rows[("landing", "validation", "fp-narx")]["max_peak_abs_error_deg"] > 0.2
-    assert true_counterpart("az_g") == "az_true_g"
-    assert true_counterpart("q_dps") == "q_true_dps"
 
 
 def test_against_vane(noisy, tmp_path):
