@@ -1,0 +1,141 @@
+"""The residual's nominal statistics, estimated on fault-free flights.
+
+The virtual-sensor residual r = vane - VS is not white at 50 Hz: model error follows the
+manoeuvre and the turbulence for several samples. The monitor therefore whitens it with an AR(1)
+model, e[t] = r[t] - mu - phi (r[t-1] - mu), estimated by least squares over all calibration
+flights (no lag crosses a flight boundary), and scales the tests by the *largest* per-flight
+innovation standard deviation, so that the noisiest fault-free flight sets the false-alarm rate
+(the pooled model's per-flight variances sigma_ek^2, eq. 14, differ from flight to flight).
+
+The stuck-vane test looks at the vane's own sample-to-sample change d[t] = vane[t] - vane[t-1],
+whose variance collapses when the vane freezes; its nominal level is the *smallest* per-flight
+value, for the same reason.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import DataError
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """Nominal (fault-free) residual statistics the monitor's thresholds are built on.
+
+    ``phi`` is the AR(1) coefficient of the residual; ``sigma_e_deg`` the innovation standard
+    deviation the tests use (the largest per-flight value, times the calibration inflation);
+    ``sigma_r_deg`` the residual standard deviation (largest per flight); ``sigma_dvane_deg``
+    the standard deviation of the vane's sample-to-sample change (smallest per flight).
+    """
+
+    rate_hz: float
+    phi: float
+    mean_deg: float
+    sigma_e_deg: float
+    sigma_r_deg: float
+    sigma_dvane_deg: float
+    n_flights: int
+    n_samples: int
+    excess_kurtosis: float = 0.0
+    per_flight: dict[str, dict[str, float]] = field(default_factory=dict)
+    source: str = "calibration"
+
+    @property
+    def long_run_sigma_deg(self) -> float:
+        """Standard deviation of the mean of r over a long window, per sqrt(sample)."""
+        return self.sigma_e_deg / (1.0 - self.phi)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> NoiseModel:
+        return cls(**dict(d))
+
+
+def fit_ar1(residuals: Sequence[np.ndarray]) -> tuple[float, float]:
+    """Pooled least-squares AR(1) fit ``(mu, phi)`` of several independent residual records."""
+    mu = float(np.mean(np.concatenate([np.asarray(r, dtype=float) for r in residuals])))
+    num = den = 0.0
+    for r in residuals:
+        x = np.asarray(r, dtype=float) - mu
+        num += float(x[1:] @ x[:-1])
+        den += float(x[:-1] @ x[:-1])
+    if den <= 0:
+        raise DataError("calibration residuals are constant: cannot estimate their correlation")
+    return mu, num / den
+
+
+def whiten(r: np.ndarray, mu: float, phi: float) -> np.ndarray:
+    """AR(1) innovations of ``r``; the first sample is taken as its own innovation."""
+    x = np.asarray(r, dtype=float) - mu
+    e = np.empty_like(x)
+    if x.size:
+        e[0] = x[0] * math.sqrt(max(1.0 - phi * phi, 0.0))
+        e[1:] = x[1:] - phi * x[:-1]
+    return e
+
+
+def calibrate(
+    residuals: Mapping[str, np.ndarray],
+    vanes: Mapping[str, np.ndarray],
+    rate_hz: float,
+    *,
+    inflation: float = 1.0,
+    source: str = "calibration",
+) -> NoiseModel:
+    """Estimate the :class:`NoiseModel` from fault-free flights (``flight_id -> array``).
+
+    ``inflation`` (>= 1) scales the innovation standard deviation, a margin for conditions the
+    calibration flights did not see.
+    """
+    if not residuals:
+        raise DataError(f"{source}: no fault-free flight to calibrate the monitor on")
+    if set(residuals) != set(vanes):
+        raise DataError(f"{source}: residual and vane records name different flights")
+    short = [f for f, r in residuals.items() if len(r) < 10]
+    if short:
+        raise DataError(f"{source}: flight {short[0]} has fewer than 10 residual samples")
+    ids = sorted(residuals)
+    mu, phi = fit_ar1([residuals[f] for f in ids])
+    if not -1.0 < phi < 1.0:
+        raise DataError(f"{source}: residual AR(1) coefficient {phi:.4f} is not stationary")
+    per: dict[str, dict[str, float]] = {}
+    all_e = []
+    for f in ids:
+        r = np.asarray(residuals[f], dtype=float)
+        e = whiten(r, mu, phi)[1:]
+        all_e.append(e)
+        d = np.diff(np.asarray(vanes[f], dtype=float))
+        per[f] = {
+            "mean_deg": float(r.mean()),
+            "sigma_r_deg": float(r.std()),
+            "sigma_e_deg": float(e.std()),
+            "sigma_dvane_deg": float(np.sqrt(np.mean(d * d))),
+            "max_abs_r_deg": float(np.abs(r).max()),
+        }
+    e_all = np.concatenate(all_e)
+    z = (e_all - e_all.mean()) / e_all.std()
+    kurt = float(np.mean(z**4) - 3.0)
+    sig_dv = min(p["sigma_dvane_deg"] for p in per.values())
+    if sig_dv <= 0:
+        raise DataError(f"{source}: a calibration vane signal never changes (already stuck?)")
+    return NoiseModel(
+        rate_hz=float(rate_hz),
+        phi=float(phi),
+        mean_deg=mu,
+        sigma_e_deg=float(inflation) * max(p["sigma_e_deg"] for p in per.values()),
+        sigma_r_deg=max(p["sigma_r_deg"] for p in per.values()),
+        sigma_dvane_deg=sig_dv,
+        n_flights=len(ids),
+        n_samples=int(sum(len(residuals[f]) for f in ids)),
+        excess_kurtosis=kurt,
+        per_flight=per,
+        source=source,
+    )

@@ -1,0 +1,308 @@
+"""The on-board vane monitor: sequential tests on the vane - virtual-sensor residual.
+
+Three log-likelihood-ratio CUSUMs run side by side, one sample at a time:
+
+* **mean** (two-sided): on the standardised AR(1) innovation x = e / sigma_e of the residual
+  (:mod:`.calibration`). A sustained residual shift b shows in the innovation as (1 - phi) b, so
+  the reference value is k = (1 - phi) b_design / (2 sigma_e) and the threshold follows from the
+  target in-control ARL by Siegmund's approximation (:func:`.theory.siegmund_threshold`).
+  A step additionally shows as one innovation of size b at its onset.
+* **variance increase**: on x^2, for a standard deviation ``variance_ratio`` times the nominal
+  (noise bursts, oscillation).
+* **stuck**: variance *decrease* of the vane's own change d[t] = vane[t] - vane[t-1]: a frozen
+  (or sluggish) vane stops moving, whatever the residual does.
+
+The two variance tests' thresholds come from their in-control ARL computed with the
+Brook-Evans Markov chain on the chi-square distributed LLR (:func:`.theory.chi2_llr_threshold`).
+
+The false-alarm budget (``far_per_hour``) is split equally among the tests, since false-alarm
+rates of tests run together add (at most). After the first alarm the monitor latches it, keeps
+watching for ``classify_window_s`` and then names the fault it saw (:func:`classify_window`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+from .calibration import NoiseModel
+from .theory import chi2_llr_threshold, siegmund_arl, siegmund_threshold
+
+TESTS = ("mean", "variance", "stuck")
+#: What the monitor can tell apart. "stuck": the vane stopped following the air (frozen, or so
+#: sluggish that its own variation collapsed, as an added lag does); "bias": a step in the
+#: residual; "drift": a ramp; "noise": the residual's variance rose without its mean moving
+#: (noise bursts, oscillations).
+FAULT_CLASSES = ("stuck", "bias", "drift", "noise")
+#: The class each injected fault kind should be given.
+EXPECTED_CLASS = {
+    "stuck": "stuck",
+    "bias": "bias",
+    "drift": "drift",
+    "noise": "noise",
+    "oscillation": "noise",
+    "lag": "stuck",
+}
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """Design choices of the monitor.
+
+    ``far_per_hour`` is the target false-alarm rate (alarms per flight hour, all tests
+    together); ``bias_deg`` the sustained residual shift the mean test is tuned for;
+    ``variance_ratio`` the residual standard-deviation increase and ``stuck_ratio`` the
+    vane-change standard-deviation collapse the other two tests are tuned for.
+    """
+
+    far_per_hour: float = 1e-3
+    bias_deg: float = 1.0
+    variance_ratio: float = 2.0
+    stuck_ratio: float = 0.2
+    classify_window_s: float = 2.0
+    buffer_s: float = 30.0
+    tests: tuple[str, ...] = TESTS
+
+    def __post_init__(self) -> None:
+        checks = [
+            ("far_per_hour", self.far_per_hour > 0),
+            ("bias_deg", self.bias_deg > 0),
+            ("variance_ratio", self.variance_ratio > 1),
+            ("stuck_ratio", 0 < self.stuck_ratio < 1),
+            ("classify_window_s", self.classify_window_s >= 0),
+            ("buffer_s", self.buffer_s > self.classify_window_s),
+        ]
+        for key, ok in checks:
+            if not ok:
+                raise ConfigError(f"monitor config: {key} = {getattr(self, key)!r} out of range")
+        bad = [t for t in self.tests if t not in TESTS]
+        if bad or not self.tests:
+            raise ConfigError(f"monitor config: tests must be a non-empty subset of {TESTS}")
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """The tests' tuning, derived from a :class:`NoiseModel` and a :class:`MonitorConfig`."""
+
+    arl0_samples: float  # per test
+    k_mean: float
+    h_mean: float
+    h_variance: float
+    h_stuck: float
+    predicted_far_per_hour: float
+
+    def predicted_mean_delay_s(self, shift_deg: float, noise: NoiseModel) -> float:
+        """Siegmund's ARL (as a delay) of the mean test for a sustained residual shift."""
+        mu = (1.0 - noise.phi) * abs(shift_deg) / noise.sigma_e_deg
+        return siegmund_arl(self.h_mean, self.k_mean, mu) / noise.rate_hz
+
+
+def design_thresholds(noise: NoiseModel, config: MonitorConfig) -> Thresholds:
+    """Thresholds meeting ``config.far_per_hour`` for the residual described by ``noise``."""
+    arl0_total = 3600.0 * noise.rate_hz / config.far_per_hour
+    arl0 = arl0_total * len(config.tests)
+    k = (1.0 - noise.phi) * config.bias_deg / (2.0 * noise.sigma_e_deg)
+    h_mean = siegmund_threshold(arl0, k, two_sided=True)
+    v0, v1 = variance_llr(config.variance_ratio)
+    s0, s1 = variance_llr(config.stuck_ratio)
+    return Thresholds(
+        arl0_samples=arl0,
+        k_mean=k,
+        h_mean=h_mean,
+        h_variance=chi2_llr_threshold(arl0, v0, v1) if "variance" in config.tests else math.inf,
+        h_stuck=chi2_llr_threshold(arl0, s0, s1) if "stuck" in config.tests else math.inf,
+        predicted_far_per_hour=config.far_per_hour,
+    )
+
+
+def variance_llr(ratio: float) -> tuple[float, float]:
+    """(c0, c1) of the LLR c0 + c1 x^2 of N(0, ratio^2) against N(0, 1) for one sample x."""
+    return -math.log(ratio), 0.5 * (1.0 - 1.0 / (ratio * ratio))
+
+
+@dataclass(frozen=True)
+class MonitorState:
+    """What :meth:`VaneMonitor.update` reports after each sample."""
+
+    index: int
+    alarm: bool
+    test: str | None  # the test that raised the alarm
+    alarm_index: int | None
+    onset_index: int | None  # the CUSUM's estimate of when the change began
+    fault_class: str | None  # set classify_window_s after the alarm
+    mean_up: float
+    mean_down: float
+    variance: float
+    stuck: float
+
+
+class VaneMonitor:
+    """Sample-by-sample AoA vane monitor (one vane against the virtual sensor).
+
+    Parameters
+    ----------
+    noise : NoiseModel
+        Nominal residual statistics from fault-free flights (:func:`.calibration.calibrate`).
+    config : MonitorConfig, optional
+        Design choices; the thresholds follow from both (:func:`design_thresholds`).
+
+    Examples
+    --------
+    >>> mon = VaneMonitor(noise)                       # doctest: +SKIP
+    >>> for vane, vs in stream:                        # doctest: +SKIP
+    ...     state = mon.update(vane, vs)
+    ...     if state.alarm: ...
+    """
+
+    def __init__(self, noise: NoiseModel, config: MonitorConfig | None = None) -> None:
+        self.noise = noise
+        self.config = config or MonitorConfig()
+        self.thresholds_ = design_thresholds(noise, self.config)
+        self._n_buf = max(int(round(self.config.buffer_s * noise.rate_hz)), 2)
+        self._n_cls = int(round(self.config.classify_window_s * noise.rate_hz))
+        self._on = {t: t in self.config.tests for t in TESTS}
+        self._var_c0, self._var_c1 = variance_llr(self.config.variance_ratio)
+        c0, c1 = variance_llr(self.config.stuck_ratio)
+        self._stuck_c0, self._stuck_c1 = c0, c1 / noise.sigma_dvane_deg**2
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear the statistics and the latched alarm (e.g. after maintenance)."""
+        self._i = -1
+        self._r_prev: float | None = None
+        self._v_prev: float | None = None
+        self._s = {"mean_up": 0.0, "mean_down": 0.0, "variance": 0.0, "stuck": 0.0}
+        self._zero = dict.fromkeys(self._s, 0)
+        self._buf_r: deque[float] = deque(maxlen=self._n_buf)
+        self._buf_dv: deque[float] = deque(maxlen=self._n_buf)
+        self._alarm_index: int | None = None
+        self._test: str | None = None
+        self._onset: int | None = None
+        self._class: str | None = None
+        self._stuck_seen = False
+
+    def update(self, vane_deg: float, vs_deg: float) -> MonitorState:
+        """Take one sample of the vane and the virtual sensor (deg); return the alarm state."""
+        self._i += 1
+        i = self._i
+        nm = self.noise
+        r = float(vane_deg) - float(vs_deg) - nm.mean_deg
+        if not (math.isfinite(r) and math.isfinite(vane_deg)):
+            raise ValueError(f"sample {i}: vane or virtual sensor is not finite")
+        if self._r_prev is None:
+            e = r * math.sqrt(max(1.0 - nm.phi * nm.phi, 0.0))
+            dv = None
+        else:
+            e = r - nm.phi * self._r_prev
+            dv = float(vane_deg) - self._v_prev
+        self._r_prev, self._v_prev = r, float(vane_deg)
+        x = e / nm.sigma_e_deg
+        th = self.thresholds_
+        s = self._s
+        hit: list[str] = []
+        if self._on["mean"]:
+            self._step("mean_up", x - th.k_mean, i)
+            self._step("mean_down", -x - th.k_mean, i)
+            if s["mean_up"] > th.h_mean:
+                hit.append("mean_up")
+            if s["mean_down"] > th.h_mean:
+                hit.append("mean_down")
+        if self._on["variance"]:
+            self._step("variance", self._var_c0 + self._var_c1 * x * x, i)
+            if s["variance"] > th.h_variance:
+                hit.append("variance")
+        if self._on["stuck"] and dv is not None:
+            self._step("stuck", self._stuck_c0 + self._stuck_c1 * dv * dv, i)
+            if s["stuck"] > th.h_stuck:
+                hit.append("stuck")
+                self._stuck_seen = True
+        self._buf_r.append(r)
+        self._buf_dv.append(0.0 if dv is None else dv)
+        if hit and self._alarm_index is None:
+            first = hit[0]
+            self._alarm_index = i
+            self._test = "mean" if first.startswith("mean") else first
+            self._onset = self._zero[first]
+        if (
+            self._alarm_index is not None
+            and self._class is None
+            and i >= self._alarm_index + self._n_cls
+        ):
+            self._class = self._classify(i)
+        return MonitorState(
+            index=i,
+            alarm=self._alarm_index is not None,
+            test=self._test,
+            alarm_index=self._alarm_index,
+            onset_index=self._onset,
+            fault_class=self._class,
+            mean_up=s["mean_up"],
+            mean_down=s["mean_down"],
+            variance=s["variance"],
+            stuck=s["stuck"],
+        )
+
+    def finish(self) -> str | None:
+        """Classify an alarm whose classification window the data ended inside; the class."""
+        if self._alarm_index is not None and self._class is None:
+            self._class = self._classify(self._i)
+        return self._class
+
+    @property
+    def fault_class(self) -> str | None:
+        return self._class
+
+    def _step(self, name: str, z: float, i: int) -> None:
+        v = self._s[name] + z
+        if v <= 0.0:
+            v = 0.0
+            self._zero[name] = i + 1
+        self._s[name] = v
+
+    def _classify(self, i: int) -> str:
+        assert self._onset is not None
+        n = min(i - self._onset + 1, len(self._buf_r))
+        r = np.fromiter(self._buf_r, float)[-n:]
+        dv = np.fromiter(self._buf_dv, float)[-n:]
+        return classify_window(
+            r, dv, self.noise, stuck_alarm=self._stuck_seen, stuck_ratio=self.config.stuck_ratio
+        )
+
+
+def classify_window(
+    r: np.ndarray,
+    dvane: np.ndarray,
+    noise: NoiseModel,
+    *,
+    stuck_alarm: bool = False,
+    stuck_ratio: float = 0.2,
+) -> str:
+    """Name the fault seen in the residual ``r`` and vane changes ``dvane`` since its onset.
+
+    * stuck: the stuck test alarmed, or the vane's changes fell below sqrt(stuck_ratio) times
+      their nominal level (half-way, on a log scale, to the stuck test's design level);
+    * otherwise a step (bias) and a ramp (drift) are fitted to ``r``; if together they explain
+      less than half of its energy the change is in the variance (noise);
+    * a ramp that halves the step's residual energy is a drift, else a bias.
+    """
+    r = np.asarray(r, dtype=float)
+    dv = np.asarray(dvane, dtype=float)
+    if stuck_alarm or (dv.size >= 5 and math.sqrt(np.mean(dv * dv)) < (
+        math.sqrt(stuck_ratio) * noise.sigma_dvane_deg
+    )):
+        return "stuck"
+    if r.size < 3:
+        return "bias"
+    rss0 = float(r @ r)
+    rss_step = float(np.sum((r - r.mean()) ** 2))
+    t = np.arange(r.size, dtype=float)
+    a = np.vstack([np.ones_like(t), t]).T
+    coef, *_ = np.linalg.lstsq(a, r, rcond=None)
+    rss_ramp = float(np.sum((r - a @ coef) ** 2))
+    if rss0 <= 0 or rss_ramp > 0.5 * rss0:
+        return "noise"
+    return "drift" if rss_ramp < 0.5 * rss_step else "bias"
