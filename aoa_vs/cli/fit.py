@@ -1,0 +1,63 @@
+"""``aoa-vs fit``: build the per-regime FP-NARX virtual sensor(s) from a dataset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..dataset import REGIMES, regimes_present
+from ..errors import ConfigError, DataError
+from ..fileio import staged_directory
+
+
+@click.command("fit")
+@click.argument("data", type=click.Path(path_type=Path))
+@click.option("--regime", type=click.Choice(REGIMES), default=None,
+              help="Fit only this regime (default: every regime present).")
+@click.option("--out", "out", required=True, type=click.Path(path_type=Path),
+              help="MODEL.json for one regime, or a folder receiving <regime>.json.")
+@click.option("--config", "config", type=click.Path(path_type=Path), default=None,
+              help="Fit configuration TOML (default: paper Table 1, see "
+                   "aoa_vs/ident/default_fit.toml).")
+@click.option("--quiet", is_flag=True, help="No progress on stderr.")
+def fit(data: Path, regime: str | None, out: Path, config: Path | None, quiet: bool) -> None:
+    """Fit FP-NARX virtual sensors on DATA (a dataset written by `aoa-vs generate`).
+
+    Structure (phase a) from the 'structure' split, pooling (phase b) from the 'estimation'
+    split; a dataset without a structure split uses its estimation flights for both.
+    """
+    from ..ident import FitConfig, fit_dataset
+
+    cfg = FitConfig.from_toml(config) if config is not None else FitConfig()
+
+    def say(msg: str) -> None:
+        if not quiet:
+            click.echo(msg, err=True)
+
+    regimes = [regime] if regime else regimes_present(data)
+    if not regimes:
+        raise DataError(f"{data}: no flights found")
+    single_file = out.suffix.lower() == ".json"
+    if single_file and len(regimes) > 1:
+        raise ConfigError(f"--out {out}: {len(regimes)} regimes present "
+                          f"({', '.join(regimes)}); give a folder or --regime")
+    models = {}
+    for r in regimes:
+        models[r] = fit_dataset(data, r, cfg, progress=say)
+        say(f"{r}: {len(models[r].terms_)} regressors, {models[r].coef_.size} coefficients")
+    if single_file:
+        models[regimes[0]].save(out)
+        say(f"wrote {out}")
+        return
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a folder")
+    if out.is_dir():
+        # an existing folder may hold other regimes' models: add ours one file at a time
+        for r, m in models.items():
+            m.save(out / f"{r}.json")
+    else:
+        with staged_directory(out) as tmp:
+            for r, m in models.items():
+                m.save(tmp / f"{r}.json")
+    say(f"wrote {', '.join(str(out / f'{r}.json') for r in models)}")

@@ -1,0 +1,237 @@
+"""Fit configuration: the FP-NARX settings of paper Table 1 as a frozen dataclass.
+
+Every field has the paper's value as default (landing regime, Table 1): target the vane AoA,
+the seven inputs u1..u7, ``ny = 0``, ``nu = 1``, ``delay = 0``, degree ``l = 2``, SDC weights
+``alpha = 0.2`` and ``beta = 0.8``, 22 terms including the constant, and parameters that are
+polynomial functions of ``ax_g`` (order 1) and ``tas_kt`` (orders 1 and 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..dataset import PAPER_INPUTS, unit_of
+from ..errors import ConfigError, DataError
+
+SELECTIONS = ("sdc", "err", "all")
+STOPS = ("max_terms", "threshold", "aic", "bic")
+ESTIMATORS = ("ols", "wls")
+ORDER_CHOICES = ("fixed", "cv", "bic")
+
+
+def _default_scheduling() -> dict[str, int]:
+    return {"ax_g": 1, "tas_kt": 2}
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Settings of both phases of the FP-NARX identification.
+
+    Parameters
+    ----------
+    target : column the virtual sensor reconstructs (the model output ``y``).
+    inputs : virtual-sensor input columns ``u_i`` (any contract column with a unit suffix).
+    ny : AR order, lags ``y[t-1] .. y[t-ny]`` of the model's own output (fed back in simulation).
+    nu : X order, one int for every input or a mapping input -> order; input ``u_i`` enters
+        with lags ``delay_i .. delay_i + nu_i``.
+    delay : input delay ``d_i`` in samples, int or mapping.
+    degree : polynomial degree ``l`` of the monomials (eq. 1).
+    constant : include the constant regressor ``p_0 = 1`` (always selected first).
+    selection : ``"sdc"`` (eq. 3), ``"err"`` (eq. 2 only) or ``"all"`` (every candidate, no FROLS).
+    alpha, beta : SDC weights (eq. 3).
+    max_terms : most regressors kept, the constant included.
+    stop : ``"max_terms"``; ``"threshold"`` (also stop when the best criterion, in %, falls below
+        ``threshold``); ``"aic"`` / ``"bic"`` (stop when the information criterion of the
+        flight-averaged simulation error stops falling).
+    scheduling : scheduling signal -> polynomial order ``r_s`` (eq. 7); ``{}`` gives a plain NARX.
+    scheduling_orders : ``"fixed"`` uses ``scheduling`` as given; ``"cv"`` (leave-flights-out
+        cross-validation) or ``"bic"`` choose each order in ``0..r_s`` from the data.
+    estimator : ``"ols"`` (eq. 20) or ``"wls"`` (weighted by the per-flight variances, eq. 14).
+    rank_tol : relative singular-value tolerance below which pooled columns count as dependent.
+    cv_folds : number of flight folds for ``scheduling_orders = "cv"``.
+    """
+
+    target: str = "alpha_vane_deg"
+    inputs: tuple[str, ...] = PAPER_INPUTS
+    ny: int = 0
+    nu: int | dict[str, int] = 1
+    delay: int | dict[str, int] = 0
+    degree: int = 2
+    constant: bool = True
+    selection: str = "sdc"
+    alpha: float = 0.2
+    beta: float = 0.8
+    max_terms: int = 22
+    stop: str = "max_terms"
+    threshold: float = 0.0
+    scheduling: dict[str, int] = field(default_factory=_default_scheduling)
+    scheduling_orders: str = "fixed"
+    estimator: str = "ols"
+    rank_tol: float = 1e-9
+    cv_folds: int = 5
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "inputs", tuple(self.inputs))
+        if isinstance(self.nu, Mapping):
+            set_(self, "nu", dict(self.nu))
+        if isinstance(self.delay, Mapping):
+            set_(self, "delay", dict(self.delay))
+        set_(self, "scheduling", dict(self.scheduling))
+        _validate(self)
+
+    # -- derived quantities -------------------------------------------------------------
+    def nu_of(self, name: str) -> int:
+        """X order of input ``name``."""
+        return self.nu if isinstance(self.nu, int) else int(self.nu.get(name, 1))
+
+    def delay_of(self, name: str) -> int:
+        """Delay ``d_i`` of input ``name`` in samples."""
+        return self.delay if isinstance(self.delay, int) else int(self.delay.get(name, 0))
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Every data column a fit needs: target, inputs and scheduling signals."""
+        out = [self.target, *self.inputs]
+        out += [s for s in self.scheduling if s not in out]
+        return tuple(out)
+
+    def replace(self, **changes: Any) -> FitConfig:
+        """A copy with some fields changed (validated like a new config)."""
+        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
+        if unknown:
+            raise ConfigError(f"unknown fit configuration key(s): {', '.join(unknown)}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON/TOML-ready dict of every field."""
+        d = dataclasses.asdict(self)
+        d["inputs"] = list(self.inputs)
+        return d
+
+    # -- loading --------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], source: str = "fit configuration") -> FitConfig:
+        """Build from a mapping (a parsed TOML file); errors name ``source`` and the key."""
+        if "fit" in d and isinstance(d["fit"], Mapping) and len(d) == 1:
+            d = d["fit"]
+        names = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - set(names))
+        if unknown:
+            raise ConfigError(
+                f"{source}: unknown key(s) {', '.join(unknown)} (known: {', '.join(names)})"
+            )
+        kwargs: dict[str, Any] = {}
+        for key, value in d.items():
+            kwargs[key] = _coerce(key, value, source)
+        try:
+            return cls(**kwargs)
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> FitConfig:
+        """Read a fit configuration file (see ``aoa_vs/ident/default_fit.toml``)."""
+        path = Path(path)
+        try:
+            raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: no such fit configuration file") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{path}: cannot read ({exc})") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+        return cls.from_dict(raw, str(path))
+
+
+_INT_KEYS = ("ny", "degree", "max_terms", "cv_folds")
+_FLOAT_KEYS = ("alpha", "beta", "threshold", "rank_tol")
+_STR_KEYS = ("target", "selection", "stop", "scheduling_orders", "estimator")
+
+
+def _coerce(key: str, value: Any, source: str) -> Any:
+    def bad(expected: str) -> ConfigError:
+        return ConfigError(f"{source}: key {key!r} must be {expected}, got {value!r}")
+
+    if key in _INT_KEYS:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad("an integer")
+        return value
+    if key in _FLOAT_KEYS:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise bad("a number")
+        return float(value)
+    if key in _STR_KEYS:
+        if not isinstance(value, str):
+            raise bad("a string")
+        return value
+    if key == "constant":
+        if not isinstance(value, bool):
+            raise bad("true or false")
+        return value
+    if key == "inputs":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise bad("a list of column names")
+        return tuple(value)
+    if key in ("nu", "delay"):
+        if isinstance(value, Mapping):
+            for k, v in value.items():
+                if isinstance(v, bool) or not isinstance(v, int):
+                    raise ConfigError(f"{source}: key '{key}.{k}' must be an integer, got {v!r}")
+            return dict(value)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad("an integer or a table input -> integer")
+        return value
+    if key == "scheduling":
+        if not isinstance(value, Mapping):
+            raise bad("a table signal -> order")
+        for k, v in value.items():
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ConfigError(f"{source}: key 'scheduling.{k}' must be an integer, got {v!r}")
+        return dict(value)
+    return value  # pragma: no cover - every field is handled above
+
+
+def _validate(c: FitConfig) -> None:
+    def need(ok: bool, key: str, what: str) -> None:
+        if not ok:
+            raise ConfigError(f"key {key!r} {what}, got {getattr(c, key.split('.')[0])!r}")
+
+    for col in (c.target, *c.inputs, *c.scheduling):
+        try:
+            unit_of(col)
+        except DataError:
+            raise ConfigError(f"column {col!r} has no unit suffix (key 'target', 'inputs' "
+                              "or 'scheduling')") from None
+    need(len(c.inputs) > 0, "inputs", "must name at least one column")
+    need(len(set(c.inputs)) == len(c.inputs), "inputs", "must not repeat a column")
+    need(c.target not in c.inputs, "inputs", "must not contain the target")
+    need(c.target not in c.scheduling, "scheduling", "must not contain the target")
+    need(0 <= c.ny <= 10, "ny", "must be in 0..10")
+    for key in ("nu", "delay"):
+        v = getattr(c, key)
+        vals = [v] if isinstance(v, int) else list(v.values())
+        need(all(0 <= x <= 50 for x in vals), key, "must be in 0..50")
+        if isinstance(v, dict):
+            extra = sorted(set(v) - set(c.inputs))
+            if extra:
+                raise ConfigError(f"key {key!r} names column(s) not in 'inputs': "
+                                  f"{', '.join(extra)}")
+    need(1 <= c.degree <= 4, "degree", "must be in 1..4")
+    need(c.selection in SELECTIONS, "selection", f"must be one of {', '.join(SELECTIONS)}")
+    need(c.stop in STOPS, "stop", f"must be one of {', '.join(STOPS)}")
+    need(c.estimator in ESTIMATORS, "estimator", f"must be one of {', '.join(ESTIMATORS)}")
+    need(c.scheduling_orders in ORDER_CHOICES, "scheduling_orders",
+         f"must be one of {', '.join(ORDER_CHOICES)}")
+    need(c.alpha >= 0 and c.beta >= 0 and c.alpha + c.beta > 0, "alpha",
+         "and 'beta' must be >= 0 and not both 0")
+    need(c.max_terms >= 1, "max_terms", "must be >= 1")
+    need(c.threshold >= 0, "threshold", "must be >= 0")
+    need(all(0 <= r <= 6 for r in c.scheduling.values()), "scheduling", "orders must be in 0..6")
+    need(0 < c.rank_tol < 1, "rank_tol", "must be in (0, 1)")
+    need(c.cv_folds >= 2, "cv_folds", "must be >= 2")

@@ -1,0 +1,549 @@
+"""The FP-NARX virtual sensor: a scikit-learn style estimator and its versioned JSON file.
+
+``FPNARX(cfg).fit(structure_flights, estimation_flights)`` runs phase (a) (structure by
+ERR/SDC over the structure flights, :mod:`.frols`) and phase (b) (functional pooling over the
+estimation flights, :mod:`.pooling`). ``simulate`` runs the model free (eqs. 4, 13), ``predict``
+one step ahead. All numerics run on scaled signals: regressor signals divided by their RMS
+(no offset, so a sparse structure stays sparse), scheduling signals standardised (their
+polynomial basis does not care); both scalings are part of the model.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..dataset import Flight, unit_of
+from ..errors import DataError, ModelError, SimulationDivergedError
+from ..fileio import write_text_atomic
+from .candidates import (
+    Lagged,
+    Monomial,
+    Scaling,
+    fit_scaling,
+    lagged_matrix,
+    lagged_name,
+    lagged_signals,
+    max_lag,
+    monomial_matrix,
+    monomial_of,
+    monomials,
+    parse_term,
+    signal_arrays,
+    term_name,
+)
+from .config import FitConfig
+from .frols import compress, select_terms
+from .pooling import (
+    basis_matrix,
+    basis_names,
+    choose_orders,
+    order_columns,
+    pooled_block,
+    pooled_fit,
+)
+from .simulate import TermSplit, coefficient_series, recurse, split_terms
+
+MODEL_SCHEMA = "aoa-vs/fp-narx"
+MODEL_SCHEMA_VERSION = 1
+
+#: Simulation counts as diverged beyond this many times the largest scaled training target.
+DIVERGENCE_FACTOR = 10.0
+
+Progress = Callable[[str], None] | None
+FlightLike = Flight | pd.DataFrame
+
+
+class FPNARX:
+    """Functionally pooled polynomial NARX model (paper eqs. 1, 6-20).
+
+    Parameters
+    ----------
+    config : :class:`FitConfig` (default: paper Table 1).
+
+    Attributes (after ``fit`` or ``load_model``)
+    --------------------------------------------
+    terms_ : regressor monomials, e.g. ``"az_g[t-1]*tas_kt[t]"`` (``"1"`` the constant).
+    coef_ : (n_terms, n_basis) pooled coefficients ``a_i`` (eq. 12), scaled units.
+    basis_ : names of the scheduling basis ``ell`` (eq. 10).
+    sigma2_ : flight id -> residual variance of that estimation flight (eq. 14), target unit^2.
+    history_ : selection history rows (term, ERR, delta NMSE, criterion, cumulative, NMSE).
+    required_columns_, regime_, target_, max_lag_, sample_rate_hz_, training_flights_.
+    """
+
+    def __init__(self, config: FitConfig | None = None):
+        self.config = config if config is not None else FitConfig()
+
+    # ------------------------------------------------------------------ fitting
+    def fit(
+        self,
+        structure_flights: Sequence[FlightLike],
+        estimation_flights: Sequence[FlightLike] | None = None,
+        progress: Progress = None,
+    ) -> FPNARX:
+        """Phase (a) on ``structure_flights``, phase (b) on ``estimation_flights``.
+
+        Either list may be empty/None, in which case the other serves for both phases.
+        """
+        cfg = self.config
+        struct = _as_flights(structure_flights or estimation_flights or [])
+        est = _as_flights(estimation_flights or structure_flights or [])
+        if not struct:
+            raise DataError("fit: no flights given")
+        everyone = {f.flight_id: f for f in [*struct, *est]}
+        regimes = sorted({f.regime for f in everyone.values()})
+        rates = sorted({float(f.meta.sample_rate_hz) for f in everyone.values()})
+        if len(rates) > 1:
+            raise DataError(f"fit: flights have different sample rates {rates} Hz; "
+                            "resample them to one rate first")
+        say = progress or (lambda _msg: None)
+
+        signals = lagged_signals(cfg)
+        lag = max_lag(signals)
+        series = {}
+        for fid, f in everyone.items():
+            arr = signal_arrays(f.data, cfg.columns, f.source, DataError)
+            if len(f.data) <= lag + 1:
+                raise DataError(f"{f.source}: {len(f.data)} samples, the model lags need "
+                                f"more than {lag + 1}")
+            series[fid] = arr
+        reg_cols = [cfg.target, *cfg.inputs]
+        scaling = fit_scaling([series[f] for f in everyone], reg_cols)
+        sched_scaling = fit_scaling([series[f] for f in everyone], list(cfg.scheduling),
+                                    center=True)
+        scaled = {fid: {n: scaling.apply(n, a[n]) for n in reg_cols}
+                  for fid, a in series.items()}
+        sched = {fid: {n: sched_scaling.apply(n, a[n][lag:]) for n in cfg.scheduling}
+                 for fid, a in series.items()}
+
+        self.config_ = cfg
+        self.signals_ = signals
+        self.max_lag_ = lag
+        self.scaling_ = scaling
+        self.sched_scaling_ = sched_scaling
+        self.target_ = cfg.target
+        self.regime_ = regimes[0] if len(regimes) == 1 else "+".join(regimes)
+        self.sample_rate_hz_ = rates[0]
+        self.structure_flights_ = [f.flight_id for f in struct]
+        self.estimation_flights_ = [f.flight_id for f in est]
+        self.training_flights_ = list(everyone)
+        self.fingerprint_ = _fingerprint([(fid, series[fid]) for fid in everyone], cfg.columns)
+        ymax = max(float(np.abs(s[cfg.target]).max()) for s in scaled.values())
+        self.bound_ = DIVERGENCE_FACTOR * max(ymax, 1.0)
+
+        say(f"phase (a): structure from {len(struct)} flight(s), selection={cfg.selection}")
+        terms, history = self._select_structure(struct, scaled, say)
+        self.monos_ = terms
+        self.terms_ = [term_name(m, signals) for m in terms]
+        self.history_ = history
+        say(f"phase (b): pooling {len(self.terms_)} term(s) over {len(est)} flight(s), "
+            f"scheduling {cfg.scheduling or 'none'}")
+        self._pool(est, scaled, sched, say)
+        self._finish()
+        return self
+
+    def _select_structure(self, struct: list[Flight], scaled: dict, say: Callable[[str], None]
+                          ) -> tuple[list[Monomial], list[dict[str, Any]]]:
+        cfg, signals, lag = self.config_, self.signals_, self.max_lag_
+        monos = monomials(len(signals), cfg.degree, constant=True)
+        allowed = np.ones(len(monos), bool)
+        allowed[0] = cfg.constant
+        if cfg.selection == "all":
+            return [m for m, ok in zip(monos, allowed, strict=True) if ok], []
+        names = [term_name(m, signals) for m in monos]
+        split = split_terms(monos, signals, cfg.target)
+        need_sim = split.ymonos and (cfg.selection == "sdc" or cfg.stop in ("aic", "bic"))
+        blocks, n_rows, kept = [], [], []
+        for f in struct:
+            s = scaled[f.flight_id]
+            p = monomial_matrix(lagged_matrix(s, signals, lag), monos)
+            y = s[cfg.target][lag:]
+            blocks.append(compress(p, y))
+            n_rows.append(len(y))
+            if need_sim:
+                kept.append((p, y, s[cfg.target][lag - split.ny: lag]))
+        nmse_fn = _candidate_nmse(kept, monos, split, self.bound_) if need_sim else None
+        sel = select_terms(
+            blocks, names, n_rows=n_rows,
+            criterion="sdc" if cfg.selection == "sdc" else "err",
+            alpha=cfg.alpha, beta=cfg.beta, max_terms=cfg.max_terms, stop=cfg.stop,
+            threshold=cfg.threshold, forced=[0] if cfg.constant else [], allowed=allowed,
+            simulate_nmse=nmse_fn, progress=say,
+        )
+        return [monos[i] for i in sel.terms], [s.to_dict() for s in sel.history]
+
+    def _pool(self, est: list[Flight], scaled: dict, sched: dict, say: Callable[[str], None]
+              ) -> None:
+        cfg = self.config_
+        lag = self.max_lag_
+        blocks, n_rows = [], []
+        for f in est:
+            s = scaled[f.flight_id]
+            p = monomial_matrix(lagged_matrix(s, self.signals_, lag), self.monos_)
+            ell = basis_matrix(sched[f.flight_id], cfg.scheduling, len(p))
+            blocks.append(pooled_block(p, ell, s[cfg.target][lag:]))
+            n_rows.append(len(p))
+        n_terms = len(self.monos_)
+        orders = dict(cfg.scheduling)
+        self.order_table_ = []
+        if cfg.scheduling_orders != "fixed" and cfg.scheduling:
+            if cfg.scheduling_orders == "cv" and len(est) < 2:
+                raise DataError("scheduling_orders = 'cv' needs at least 2 estimation flights")
+            orders, self.order_table_ = choose_orders(
+                blocks, n_rows, n_terms, cfg.scheduling, method=cfg.scheduling_orders,
+                folds=cfg.cv_folds, rank_tol=cfg.rank_tol)
+            say(f"  scheduling orders chosen by {cfg.scheduling_orders}: {orders}")
+        cols = order_columns(n_terms, cfg.scheduling, orders)
+        fit, sigma2 = pooled_fit(blocks, n_rows, estimator=cfg.estimator,
+                                 rank_tol=cfg.rank_tol, cols=cols)
+        self.scheduling_ = {k: v for k, v in orders.items() if v > 0}
+        self.basis_ = basis_names(self.scheduling_)
+        self.coef_ = fit.coef.reshape(n_terms, len(self.basis_))
+        unit_scale = self.scaling_.scale[cfg.target] ** 2
+        self.sigma2_ = {f.flight_id: float(v * unit_scale) for f, v in zip(est, sigma2,
+                                                                              strict=True)}
+        self.rank_ = fit.rank
+        nb = len(self.basis_)
+        self.dependent_columns_ = [f"{self.terms_[c // nb]} x {self.basis_[c % nb]}"
+                                   for c in fit.dependent]
+        if self.dependent_columns_:
+            msg = (f"pooled regressor matrix has rank {fit.rank} of {cols.size}; dependent "
+                   f"column(s): {', '.join(self.dependent_columns_)} (minimum-norm solution)")
+            warnings.warn(msg, stacklevel=3)
+            say("  warning: " + msg)
+
+    def _finish(self) -> None:
+        """Derived state shared by fit and load."""
+        cfg = self.config_
+        self.split_ = split_terms(self.monos_, self.signals_, cfg.target)
+        umonos = sorted(set(self.split_.umono), key=lambda m: (len(m), m))
+        self.umonos_ = umonos
+        pos = {m: i for i, m in enumerate(umonos)}
+        self.ucols_ = [pos[m] for m in self.split_.umono]
+        used = {self.signals_[i][0] for m in self.monos_ for i in m}
+        if self.split_.ymonos:
+            used.add(cfg.target)  # initial conditions of the recursion
+        cols = [c for c in [cfg.target, *cfg.inputs] if c in used]
+        cols += [s for s in self.scheduling_ if s not in cols]
+        self.required_columns_ = cols
+
+    # ------------------------------------------------------------------ running
+    def simulate(self, flight: FlightLike) -> np.ndarray:
+        """Free-run simulation on one flight (target units), length ``N - max_lag_``.
+
+        Aligned with ``flight.data.iloc[max_lag_:]``; output lags are fed back from the model.
+        """
+        return self.simulate_many([flight])[0]
+
+    def simulate_many(self, flights: Sequence[FlightLike]) -> list[np.ndarray]:
+        """Free-run simulation of several flights in one batch."""
+        self._check_fitted()
+        fl = _as_flights(flights, rate=self.sample_rate_hz_)
+        parts = [self._series(f) for f in fl]
+        lengths = [len(p[0]) for p in parts]
+        t_max = max(lengths, default=0)
+        nb = len(fl)
+        nm = len(self.split_.ymonos)
+        c0 = np.zeros((t_max, nb))
+        cm = np.zeros((nm, t_max, nb))
+        ny = self.split_.ny
+        y_init = np.zeros((ny, nb))
+        for b, (pu, theta, yhist) in enumerate(parts):
+            a0, am = coefficient_series(pu, theta[:, :, None], self.split_, self.ucols_)
+            c0[: lengths[b], b] = a0[:, 0]
+            cm[:, : lengths[b], b] = am[:, :, 0]
+            y_init[:, b] = yhist
+        y, bad = recurse(c0, cm, self.split_.ymonos, y_init, self.bound_)
+        out = []
+        for b, f in enumerate(fl):
+            if bad[b] >= 0 and bad[b] < lengths[b]:
+                t = f.data["time_s"].iloc[self.max_lag_ + bad[b]] if "time_s" in f.data \
+                    else bad[b]
+                raise SimulationDivergedError(
+                    f"{f.source}: free-run simulation diverged at time_s={t:.6g} "
+                    f"({self.target_} left +-{self._bound_phys():.4g}); the model is unstable "
+                    "on this flight")
+            out.append(self.scaling_.invert(self.target_, y[: lengths[b], b]).copy())
+        return out
+
+    def predict(self, flight: FlightLike) -> np.ndarray:
+        """One-step-ahead prediction (measured output lags), length ``N - max_lag_``."""
+        self._check_fitted()
+        f = _as_flights([flight], rate=self.sample_rate_hz_)[0]
+        s = self._scaled(f, with_target=bool(self.split_.ymonos))
+        phi = lagged_matrix(s, self.signals_, self.max_lag_)
+        p = monomial_matrix(phi, self.monos_)
+        theta = self._theta(s)
+        return self.scaling_.invert(self.target_, np.einsum("ti,ti->t", p, theta))
+
+    def _scaled(self, f: Flight, with_target: bool) -> dict[str, np.ndarray]:
+        cols = list(self.required_columns_)
+        if len(f.data) <= self.max_lag_:
+            raise ModelError(f"{f.source}: {len(f.data)} samples, shorter than the model's "
+                             f"lags ({self.max_lag_} samples)")
+        arr = signal_arrays(f.data, cols, f.source, ModelError)
+        s = {n: self.scaling_.apply(n, arr[n]) for n in self.scaling_.center if n in arr}
+        for name, _ in self.signals_:
+            if name not in s:  # a signal no selected regressor uses
+                s[name] = np.zeros(len(f.data))
+        lag = self.max_lag_
+        s["\0rows"] = np.zeros(len(f.data) - lag)
+        s["\0sched"] = {n: self.sched_scaling_.apply(n, arr[n][lag:]) for n in self.scheduling_}
+        return s
+
+    def _theta(self, s: dict) -> np.ndarray:
+        n = len(next(iter(s["\0sched"].values()), s["\0rows"]))
+        ell = basis_matrix(s["\0sched"], self.scheduling_, n)
+        return ell @ self.coef_.T  # (T, n_terms): parameters of eq. (7) at every sample
+
+    def _series(self, f: Flight) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s = self._scaled(f, with_target=bool(self.split_.ymonos))
+        phi = lagged_matrix(s, self.signals_, self.max_lag_)
+        pu = monomial_matrix(phi, self.umonos_)
+        ny = self.split_.ny
+        yhist = s[self.target_][self.max_lag_ - ny: self.max_lag_] if ny else np.zeros(0)
+        return pu, self._theta(s), yhist
+
+    def _bound_phys(self) -> float:
+        return self.bound_ * self.scaling_.scale[self.target_]
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "coef_"):
+            raise ModelError("model is not fitted (call fit or load_model first)")
+
+    # ------------------------------------------------------------------ file
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document (schema ``aoa-vs/fp-narx`` version 1)."""
+        self._check_fitted()
+        cfg = self.config_
+        inputs = []
+        for name in cfg.inputs:
+            lags = [lag for n, lag in self.signals_ if n == name]
+            inputs.append({"name": name, "unit": unit_of(name), "lags": lags})
+        return {
+            "schema": MODEL_SCHEMA,
+            "schema_version": MODEL_SCHEMA_VERSION,
+            "regime": self.regime_,
+            "sample_rate_hz": self.sample_rate_hz_,
+            "target": {"name": self.target_, "unit": unit_of(self.target_),
+                       "ar_lags": [lag for n, lag in self.signals_ if n == self.target_]},
+            "inputs": inputs,
+            "max_lag": self.max_lag_,
+            "scaling": self.scaling_.to_dict(),
+            "regressors": list(self.terms_),
+            "scheduling": {"signals": dict(self.scheduling_), "basis": list(self.basis_),
+                           "scaling": {n: v for n, v in self.sched_scaling_.to_dict().items()
+                                       if n in self.scheduling_}},
+            "coefficients": {
+                "note": "row i = a_i of eq. (12) for regressor i over the basis, in scaled units: "
+                        "z = x / scale for target and inputs, (x - center) / scale for "
+                        "scheduling signals",
+                "values": [[float(v) for v in row] for row in self.coef_],
+            },
+            "divergence_bound_scaled": self.bound_,
+            "sigma2": {"unit": f"{unit_of(self.target_)}^2", "per_flight": dict(self.sigma2_)},
+            "selection_history": list(self.history_),
+            "pooling": {
+                "estimator": cfg.estimator,
+                "rank": self.rank_,
+                "n_columns": int(self.coef_.size),
+                "dependent_columns": list(self.dependent_columns_),
+                "order_table": list(self.order_table_),
+            },
+            "training_flights": {"structure": list(self.structure_flights_),
+                                 "estimation": list(self.estimation_flights_)},
+            "data_fingerprint": self.fingerprint_,
+            "config": cfg.to_dict(),
+            "software": {"aoa_vs": __version__, "numpy": np.__version__,
+                         "python": platform.python_version()},
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the model as JSON, atomically."""
+        path = Path(path)
+        write_text_atomic(path, json.dumps(self.to_dict(), indent=1) + "\n")
+        return path
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], source: str = "model") -> FPNARX:
+        """Rebuild a fitted model from its JSON document."""
+        if d.get("schema") != MODEL_SCHEMA:
+            raise ModelError(f"{source}: not an aoa-vs FP-NARX model (schema "
+                             f"{d.get('schema')!r})")
+        if d.get("schema_version") != MODEL_SCHEMA_VERSION:
+            raise ModelError(f"{source}: model schema version {d.get('schema_version')!r}, "
+                             f"this aoa-vs reads version {MODEL_SCHEMA_VERSION}")
+        try:
+            cfg = FitConfig.from_dict(d["config"], f"{source}: config")
+            m = cls(cfg)
+            m.config_ = cfg
+            m.signals_ = _signals_from_doc(d)
+            m.max_lag_ = int(d["max_lag"])
+            m.scaling_ = Scaling.from_dict(d["scaling"])
+            m.sched_scaling_ = Scaling.from_dict(d["scheduling"]["scaling"])
+            m.target_ = d["target"]["name"]
+            m.regime_ = d["regime"]
+            m.sample_rate_hz_ = float(d["sample_rate_hz"])
+            m.terms_ = list(d["regressors"])
+            m.monos_ = [monomial_of(parse_term(t), m.signals_) for t in m.terms_]
+            m.scheduling_ = {k: int(v) for k, v in d["scheduling"]["signals"].items()}
+            m.basis_ = basis_names(m.scheduling_)
+            m.coef_ = np.array(d["coefficients"]["values"], dtype=np.float64).reshape(
+                len(m.terms_), len(m.basis_))
+            m.bound_ = float(d["divergence_bound_scaled"])
+            m.sigma2_ = {k: float(v) for k, v in d["sigma2"]["per_flight"].items()}
+            m.history_ = list(d["selection_history"])
+            m.rank_ = int(d["pooling"]["rank"])
+            m.dependent_columns_ = list(d["pooling"]["dependent_columns"])
+            m.order_table_ = list(d["pooling"].get("order_table", []))
+            m.structure_flights_ = list(d["training_flights"]["structure"])
+            m.estimation_flights_ = list(d["training_flights"]["estimation"])
+            m.training_flights_ = list(dict.fromkeys(m.structure_flights_
+                                                     + m.estimation_flights_))
+            m.fingerprint_ = d["data_fingerprint"]
+        except KeyError as exc:
+            raise ModelError(f"{source}: model file lacks key {exc.args[0]!r}") from None
+        except (TypeError, ValueError) as exc:
+            raise ModelError(f"{source}: malformed model file ({exc})") from None
+        missing = sorted({n for n, _ in m.signals_} - set(m.scaling_.center))
+        missing += sorted(set(m.scheduling_) - set(m.sched_scaling_.center))
+        if missing:
+            raise ModelError(f"{source}: no scaling for signal(s) {', '.join(missing)}")
+        m._finish()
+        return m
+
+    def check_columns(self, columns: Sequence[str], source: str) -> None:
+        """Raise :class:`ModelError` naming the required columns ``columns`` lacks."""
+        missing = [c for c in self.required_columns_ if c not in set(columns)]
+        if missing:
+            raise ModelError(f"{source}: lacks the model's input column(s) {', '.join(missing)}")
+
+
+def load_model(path: str | Path) -> FPNARX:
+    """Read a model JSON written by :meth:`FPNARX.save`; refuses other schema versions."""
+    path = Path(path)
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ModelError(f"{path}: no such model file") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ModelError(f"{path}: not a readable JSON model ({exc})") from None
+    if not isinstance(d, dict):
+        raise ModelError(f"{path}: not an aoa-vs model file")
+    return FPNARX.from_dict(d, str(path))
+
+
+# ---------------------------------------------------------------------- helpers
+def _signals_from_doc(d: dict[str, Any]) -> list[Lagged]:
+    target = d["target"]["name"]
+    out: list[Lagged] = [(target, int(k)) for k in d["target"]["ar_lags"]]
+    for inp in d["inputs"]:
+        out += [(inp["name"], int(k)) for k in inp["lags"]]
+    return out
+
+
+def _as_flights(flights: Sequence[FlightLike], rate: float | None = None) -> list[Flight]:
+    """Flights from Flight objects or DataFrames; checks the sample rate against ``rate``."""
+    from ..dataset import FlightMeta
+
+    out = []
+    for i, f in enumerate(flights):
+        if isinstance(f, pd.DataFrame):
+            hz = _rate_of(f)
+            meta = FlightMeta(flight_id=f"frame{i}", regime="unknown", split="unknown",
+                              sample_rate_hz=hz if hz is not None else (rate or 0.0),
+                              aircraft="unknown")
+            f = Flight(data=f, meta=meta)
+        elif not isinstance(f, Flight):
+            raise DataError(f"expected a Flight or a DataFrame, got {type(f).__name__}")
+        if rate is not None and f.meta.sample_rate_hz and \
+                abs(float(f.meta.sample_rate_hz) - rate) > 1e-9 * rate:
+            raise ModelError(f"{f.source}: sampled at {f.meta.sample_rate_hz:g} Hz, the model "
+                             f"was fitted at {rate:g} Hz (lags are in samples); resample first")
+        out.append(f)
+    return out
+
+
+def _rate_of(df: pd.DataFrame) -> float | None:
+    if "time_s" not in df.columns or len(df) < 2:
+        return None
+    dt = float(np.median(np.diff(df["time_s"].to_numpy(dtype=float))))
+    return 1.0 / dt if dt > 0 else None
+
+
+def _fingerprint(series: Sequence[tuple[str, dict[str, np.ndarray]]], cols: Sequence[str]
+                 ) -> str:
+    h = hashlib.sha256()
+    for fid, arr in series:
+        h.update(fid.encode())
+        for c in cols:
+            h.update(c.encode())
+            h.update(np.ascontiguousarray(arr[c], dtype="<f8").tobytes())
+    return "sha256:" + h.hexdigest()
+
+
+def _candidate_nmse(kept, monos, split: TermSplit, bound: float,
+                    budget_bytes: float = 2.0e8):
+    """NMSE (eq. 5) of free-run simulations of every candidate model, for SDC (eq. 3).
+
+    ``kept`` holds per structure flight ``(P, y, y_history)`` with ``P`` all candidate columns.
+    """
+    pos = {m: i for i, m in enumerate(monos)}
+    ucols = [pos[u] for u in split.umono]
+    t_max = max(len(y) for _, y, _ in kept)
+    n_fl = len(kept)
+    nm = len(split.ymonos)
+    yy = np.array([max(float(y @ y), 1e-300) for _, y, _ in kept])
+
+    def nmse(chosen: list[int], th_c: np.ndarray, th_n: np.ndarray, cand: np.ndarray
+             ) -> np.ndarray:
+        out = np.empty((n_fl, cand.size))
+        chunk = max(1, int(budget_bytes // (8.0 * t_max * n_fl * (nm + 2))))
+        for lo in range(0, cand.size, chunk):
+            sl = slice(lo, min(lo + chunk, cand.size))
+            nc = sl.stop - sl.start
+            c0 = np.zeros((t_max, n_fl * nc))
+            cm = np.zeros((nm, t_max, n_fl * nc))
+            y0 = np.zeros((split.ny, n_fl * nc))
+            for k, (p, y, yh) in enumerate(kept):
+                theta = np.zeros((len(monos), nc))
+                if chosen:
+                    theta[chosen] = th_c[k][:, sl]
+                theta[cand[sl], np.arange(nc)] += th_n[k, sl]
+                a0, am = coefficient_series(p, theta, split, ucols)
+                cols = slice(k * nc, (k + 1) * nc)
+                c0[: len(y), cols] = a0
+                cm[:, : len(y), cols] = am
+                y0[:, cols] = yh[:, None]
+            ysim, bad = recurse(c0, cm, split.ymonos, y0, bound)
+            for k, (_, y, _) in enumerate(kept):
+                cols = slice(k * nc, (k + 1) * nc)
+                e = ysim[: len(y), cols] - y[:, None]
+                val = 100.0 * np.einsum("tc,tc->c", e, e) / yy[k]
+                val[bad[cols] >= 0] = np.inf
+                out[k, sl] = val
+        return out
+
+    return nmse
+
+
+def describe(model: FPNARX) -> str:
+    """Short human summary of a fitted model."""
+    lines = [f"FP-NARX {model.regime_}: {model.target_} from {', '.join(model.config_.inputs)}",
+             f"  {len(model.terms_)} regressors x {len(model.basis_)} basis "
+             f"({', '.join(model.basis_)}) = {model.coef_.size} coefficients, "
+             f"max lag {model.max_lag_} at {model.sample_rate_hz_:g} Hz"]
+    lines += [f"  {t}" for t in model.terms_]
+    return "\n".join(lines)
+
+
+__all__ = ["FPNARX", "load_model", "describe", "lagged_name"]

@@ -1,0 +1,122 @@
+"""Free-run simulation of polynomial NARX models, batched over flights and candidate models.
+
+A regressor is a product of a *y-part* (lags of the model output, fed back in simulation) and a
+*u-part* (measured signals only). Grouping the regressors by their y-part turns the model into
+
+    y[t] = c_0[t] + sum_m c_m[t] * prod_{k in m} y[t-k]
+
+where ``c_0`` (all regressors without an output lag) and the ``c_m`` (one per distinct y-part
+monomial ``m``) are computed for every sample at once; only this short recursion runs sample by
+sample, vectorised over the batch (flights x candidate models). With ``ny = 0`` there is no
+recursion and simulation equals one-step prediction.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .candidates import Lagged, Monomial
+
+
+@dataclass(frozen=True)
+class TermSplit:
+    """Regressors split into output lags (y-part) and measured factors (u-part).
+
+    ``ymono[i]`` is the sorted tuple of output lags of regressor ``i`` (``()`` if it has none);
+    ``umono[i]`` its monomial of measured signals (indices into the lagged-signal list).
+    ``ymonos`` lists the distinct non-empty y-parts; ``group[i]`` is the index of regressor
+    ``i``'s y-part in ``ymonos`` or -1.
+    """
+
+    ymono: tuple[tuple[int, ...], ...]
+    umono: tuple[Monomial, ...]
+    ymonos: tuple[tuple[int, ...], ...]
+    group: tuple[int, ...]
+
+    @property
+    def ny(self) -> int:
+        return max((max(m) for m in self.ymonos), default=0)
+
+
+def split_terms(monos: Sequence[Monomial], signals: Sequence[Lagged], target: str) -> TermSplit:
+    """Split each monomial into its output-lag and measured-signal factors."""
+    ymono, umono = [], []
+    for m in monos:
+        ymono.append(tuple(sorted(signals[i][1] for i in m if signals[i][0] == target)))
+        umono.append(tuple(i for i in m if signals[i][0] != target))
+    ymonos = tuple(sorted({y for y in ymono if y}, key=lambda t: (len(t), t)))
+    pos = {y: k for k, y in enumerate(ymonos)}
+    group = tuple(pos.get(y, -1) for y in ymono)
+    return TermSplit(tuple(ymono), tuple(umono), ymonos, group)
+
+
+def recurse(
+    c0: np.ndarray,
+    cm: np.ndarray,
+    ymonos: Sequence[tuple[int, ...]],
+    y_init: np.ndarray,
+    bound: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``y[t] = c0[t] + sum_m cm[m, t] * prod_{k in ymonos[m]} y[t-k]`` for a batch.
+
+    ``c0`` is (T, B), ``cm`` (n_m, T, B), ``y_init`` (ny, B) the outputs just before the first
+    simulated sample (oldest first). Returns ``(y, first_bad)``: y is (T, B); ``first_bad[b]`` is
+    the first sample where column ``b`` left ``[-bound, bound]`` or became non-finite, or -1.
+    """
+    t_len, batch = c0.shape
+    ny = y_init.shape[0]
+    if not ymonos:
+        y = c0
+    else:
+        hist = np.empty((t_len + ny, batch))
+        hist[:ny] = y_init
+        lags = [np.asarray(m) for m in ymonos]
+        with np.errstate(over="ignore", invalid="ignore"):
+            for t in range(t_len):
+                r = t + ny
+                v = c0[t].copy()
+                for k, m in enumerate(lags):
+                    prod = hist[r - m[0]]
+                    for lag in m[1:]:
+                        prod = prod * hist[r - lag]
+                    v += cm[k, t] * prod
+                hist[r] = v
+        y = hist[ny:]
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(y) <= bound)
+    first_bad = np.where(bad.any(axis=0), bad.argmax(axis=0), -1)
+    return y, first_bad
+
+
+def coefficient_series(
+    p: np.ndarray,
+    theta: np.ndarray,
+    split: TermSplit,
+    ucols: Sequence[int],
+) -> tuple[np.ndarray, np.ndarray]:
+    """``c0`` (T, B) and ``cm`` (n_m, T, B) of one flight for a batch of parameter vectors.
+
+    ``p`` (T, n_p) holds the measured-signal monomials; regressor ``i`` without output lag is the
+    column ``ucols[i]`` of ``p``, and for one with output lags ``ucols[i]`` is its u-part column.
+    ``theta`` is (n_terms, B) or (T, n_terms, B) for time-varying (pooled, eq. 7) parameters.
+    """
+    t_len = p.shape[0]
+    batch = theta.shape[-1]
+    c0 = np.zeros((t_len, batch))
+    cm = np.zeros((len(split.ymonos), t_len, batch))
+    groups = np.asarray(split.group)
+    cols = np.asarray(ucols)
+    for g in range(-1, len(split.ymonos)):
+        sel = np.flatnonzero(groups == g)
+        if sel.size == 0:
+            continue
+        out = c0 if g < 0 else cm[g]
+        u = p[:, cols[sel]]
+        if theta.ndim == 2:
+            out += u @ theta[sel]
+        else:
+            out += np.einsum("ti,tib->tb", u, theta[:, sel])
+    return c0, cm

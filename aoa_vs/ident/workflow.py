@@ -1,0 +1,40 @@
+"""Dataset-level stages: fit one regime's virtual sensor from an aoa-vs dataset directory."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from ..dataset import list_flight_files, load_flights, regimes_present
+from ..errors import DataError
+from .config import FitConfig
+from .model import FPNARX
+
+
+def fit_dataset(
+    root: str | Path,
+    regime: str,
+    config: FitConfig | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> FPNARX:
+    """Fit ``regime``'s model: structure split for phase (a), estimation split for phase (b).
+
+    A dataset without a structure split uses its estimation flights for both phases (and the
+    other way round). Only the columns the configuration needs are read.
+    """
+    cfg = config if config is not None else FitConfig()
+    if regime not in regimes_present(root):
+        raise DataError(f"{root}: no flights of regime {regime!r} "
+                        f"(present: {', '.join(regimes_present(root)) or 'none'})")
+    cols = list(cfg.columns)
+    struct = load_flights(root, regime, "structure", cols) if list_flight_files(
+        root, regime, "structure") else []
+    est = load_flights(root, regime, "estimation", cols) if list_flight_files(
+        root, regime, "estimation") else []
+    if not struct and not est:
+        raise DataError(f"{root}: regime {regime!r} has no structure or estimation flights "
+                        "(validation flights are never used for fitting)")
+    if progress is not None:
+        progress(f"{regime}: {len(struct)} structure and {len(est)} estimation flight(s)"
+                 + ("" if struct else "; estimation flights serve for structure"))
+    return FPNARX(cfg).fit(struct or est, est or struct, progress=progress)
