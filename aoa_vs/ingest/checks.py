@@ -35,6 +35,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "beta_deg": (-45.0, 45.0),
     "altitude_ft": (-2000.0, 70000.0),
     "mach_mach": (0.0, 4.0),
+    "pstat_psf": (50.0, 2300.0),  # 20 km to below sea level on a high-pressure day
 }
 #: Fallback ranges by unit suffix, for columns not listed above.
 SUFFIX_RANGES: dict[str, tuple[float, float]] = {
@@ -115,15 +116,8 @@ def check_magnitudes(columns: Mapping[str, np.ndarray], source: str,
     """Every sample inside its plausible range, every typical value plausible for the unit."""
     overrides = overrides or {}
     for col, x in columns.items():
-        rng = plausible_range(col, overrides.get(col))
         unit = unit_of(col)
-        if rng is not None:
-            lo, hi = rng
-            if x.min() < lo or x.max() > hi:
-                worst = x.min() if x.min() < lo else x.max()
-                raise DataError(f"{source}: {_say(describe, col)} reaches {worst:.6g} {unit}, "
-                                f"outside the plausible {lo:g}..{hi:g} {unit}; is the unit "
-                                "right?")
+        # The typical value first: it says more about a wrong unit than a single excursion.
         if col in MEDIAN_RANGES and col not in overrides:
             lo, hi = MEDIAN_RANGES[col]
             med = float(np.median(x))
@@ -135,6 +129,14 @@ def check_magnitudes(columns: Mapping[str, np.ndarray], source: str,
                     hint = " (m/s^2 declared as g?)"
                 raise DataError(f"{source}: {_say(describe, col)} has median {med:.4g} {unit}, "
                                 f"not plausible for a flight ({lo:g}..{hi:g}){hint}")
+        rng = plausible_range(col, overrides.get(col))
+        if rng is not None:
+            lo, hi = rng
+            if x.min() < lo or x.max() > hi:
+                worst = x.min() if x.min() < lo else x.max()
+                raise DataError(f"{source}: {_say(describe, col)} reaches {worst:.6g} {unit}, "
+                                f"outside the plausible {lo:g}..{hi:g} {unit}; is the unit "
+                                "right?")
 
 
 def check_consistency(columns: Mapping[str, np.ndarray], source: str,

@@ -1,0 +1,63 @@
+import pytest
+
+from aoa_vs import dataset
+from aoa_vs.cli import main
+from tests.ingest.synth import synth_log, write_csv, write_mapping, write_mat
+
+
+def run(argv, capsys):
+    try:
+        main(argv)
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_import_writes_the_dataset(tmp_path, capsys):
+    m = write_mapping(tmp_path / "m.toml")
+    a = write_csv(tmp_path / "a.csv", synth_log())
+    b = write_mat(tmp_path / "b.mat", synth_log(seed=2))
+    out = tmp_path / "data"
+    code, stdout, _ = run(["import", str(a), str(b), "--mapping", str(m), "--out", str(out),
+                           "--regime", "clean", "--split", "validation"], capsys)
+    assert code == 0
+    assert "a: 500 samples at 25 Hz from a.csv, written" in stdout
+    assert "imported 2 flight(s) from 2 file(s)" in stdout
+    assert [f.flight_id for f in dataset.load_flights(out, "clean", "validation")] == ["a", "b"]
+
+
+@pytest.mark.parametrize(
+    ("edit_log", "edit_mapping", "message"),
+    [
+        (lambda log: log["AZ"].__setitem__(3, float("nan")), None,
+         "a.csv: column 'az_g' (from -AZ in m/s^2) has 1 NaN/inf"),
+        (None, lambda t: t.replace('unit = "deg" }', 'unit = "deg", colour = 1 }', 1),
+         "unknown key columns.alpha_true_deg.colour"),
+        (None, lambda t: t.replace('unit = "m/s^2" }', 'unit = "g" }', 1),
+         "(m/s^2 declared as g?)"),
+    ],
+)
+def test_bad_input_is_one_line_and_nothing_is_written(tmp_path, capsys, edit_log, edit_mapping,
+                                                      message):
+    log = synth_log()
+    if edit_log:
+        edit_log(log)
+    m = write_mapping(tmp_path / "m.toml")
+    if edit_mapping:
+        m.write_text(edit_mapping(m.read_text()))
+    src = write_csv(tmp_path / "a.csv", log)
+    out = tmp_path / "data"
+    code, stdout, err = run(["import", str(src), "--mapping", str(m), "--out", str(out),
+                             "--regime", "clean", "--split", "estimation"], capsys)
+    assert code == 2
+    assert err.startswith("aoa-vs: error: ") and message in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists() or dataset.list_flight_files(out) == []
+
+
+def test_unknown_regime_is_a_usage_error(tmp_path, capsys):
+    code, _, err = run(["import", "x.csv", "--mapping", "m.toml", "--out", str(tmp_path),
+                        "--regime", "cruise", "--split", "estimation"], capsys)
+    assert code == 2 and "cruise" in err

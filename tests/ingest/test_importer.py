@@ -1,0 +1,190 @@
+import numpy as np
+import pytest
+
+from aoa_vs import dataset
+from aoa_vs.errors import ConfigError, DataError
+from aoa_vs.ingest.importer import import_logs
+from aoa_vs.ingest.units import KT_MPS, convert
+from tests.ingest.synth import synth_log, write_ascii, write_csv, write_mapping, write_mat
+
+
+@pytest.fixture
+def mapping(tmp_path):
+    return write_mapping(tmp_path / "synth.toml")
+
+
+def flights_in(out):
+    return [p.name for p in dataset.list_flight_files(out)] if out.exists() else []
+
+
+@pytest.mark.parametrize("writer", ["csv", "ascii", "mat"])
+def test_each_format_gives_contract_columns_in_contract_units(tmp_path, mapping, writer):
+    log = synth_log()
+    src = {"csv": lambda: write_csv(tmp_path / "f1.csv", log),
+           "ascii": lambda: write_ascii(tmp_path / "f1.asc", log, header=True),
+           "mat": lambda: write_mat(tmp_path / "f1.mat", log)}[writer]()
+    out = tmp_path / "data"
+    (res,) = import_logs([src], mapping, out, "clean", "estimation")
+    assert res.status == "written" and res.n_samples == 500 and res.sample_rate_hz == 25.0
+    f = dataset.read_flight(res.path)
+    d = f.data
+    assert list(d.columns[:10]) == list(dataset.REQUIRED_COLUMNS)
+    rtol = 1e-6 if writer == "ascii" else 1e-12  # the ASCII writer keeps 8 digits
+    np.testing.assert_allclose(d["az_g"], -log["AZ"] / 9.80665, rtol=rtol)
+    np.testing.assert_allclose(d["tas_kt"], log["V"] / KT_MPS, rtol=rtol)
+    np.testing.assert_allclose(d["qbar_psf"], 0.5 * log["RHO"] * log["V"] ** 2 / 47.88025898,
+                               rtol=max(rtol, 1e-9))
+    np.testing.assert_allclose(d["altitude_ft"], log["H"] / 0.3048, rtol=rtol)
+    np.testing.assert_array_equal(d["alpha_true_deg"], d["alpha_vane_deg"])
+    np.testing.assert_allclose(d["time_s"], np.arange(500) / 25.0, atol=1e-12)
+    m = f.meta
+    assert (m.flight_id, m.regime, m.split, m.sample_rate_hz) == ("f1", "clean", "estimation",
+                                                                  25.0)
+    assert m.aircraft == "synthetic"
+    assert m.extra["source_file"] == src.name and len(m.extra["source_sha256"]) == 64
+    assert m.extra["columns"]["qbar_psf"] == {"from": "0.5 * RHO * V**2", "kind": "expr",
+                                              "unit_from": "Pa", "unit_to": "lbf/ft^2"}
+    assert m.extra["columns"]["tas_kt"]["unit_from"] == "m/s"
+    man = dataset.read_manifest(out)
+    assert man["flight_id"].tolist() == ["f1"] and man["sample_rate_hz"].tolist() == [25.0]
+
+
+def test_the_sample_rate_comes_from_the_data(tmp_path, mapping):
+    src = write_csv(tmp_path / "f40.csv", synth_log(n=400, rate_hz=40.0))
+    (res,) = import_logs([src], mapping, tmp_path / "d", "landing", "validation")
+    assert dataset.read_meta(res.path).sample_rate_hz == 40.0
+
+
+def test_same_inputs_same_bytes_and_rerun_is_unchanged(tmp_path, mapping):
+    src = write_mat(tmp_path / "f1.mat", synth_log())
+    a = import_logs([src], mapping, tmp_path / "a", "clean", "estimation")[0]
+    b = import_logs([src], mapping, tmp_path / "b", "clean", "estimation")[0]
+    assert a.path.read_bytes() == b.path.read_bytes()
+    again = import_logs([src], mapping, tmp_path / "a", "clean", "estimation")[0]
+    assert again.status == "unchanged"
+
+
+def test_existing_flight_with_other_content_needs_overwrite(tmp_path, mapping):
+    out = tmp_path / "d"
+    src = write_csv(tmp_path / "f1.csv", synth_log(seed=0))
+    first = import_logs([src], mapping, out, "clean", "estimation")[0]
+    before = first.path.read_bytes()
+    write_csv(src, synth_log(seed=1))
+    with pytest.raises(DataError, match="f1.parquet: exists with other content .*--overwrite"):
+        import_logs([src], mapping, out, "clean", "estimation")
+    assert first.path.read_bytes() == before
+    res = import_logs([src], mapping, out, "clean", "estimation", overwrite=True)[0]
+    assert res.status == "replaced" and res.path.read_bytes() != before
+
+
+def test_one_bad_source_writes_nothing(tmp_path, mapping):
+    good = write_csv(tmp_path / "good.csv", synth_log())
+    log = synth_log()
+    log["DE"][37] = np.nan
+    bad = write_csv(tmp_path / "bad.csv", log)
+    out = tmp_path / "d"
+    with pytest.raises(DataError, match=r"bad.csv: column 'elevator_deg' \(from DE in deg\) has 1 "
+                                        r"NaN/inf value\(s\), first at time 1.48 s"):
+        import_logs([good, bad], mapping, out, "clean", "estimation")
+    assert flights_in(out) == [] and not (out / dataset.MANIFEST_NAME).exists()
+
+
+def test_missing_channel_names_the_column(tmp_path, mapping):
+    log = synth_log()
+    log["RHO"] = log.pop("RHO")
+    p = tmp_path / "f.csv"
+    p.write_text(write_csv(tmp_path / "x.csv", log).read_text().replace("RHO", "DENS", 1))
+    with pytest.raises(DataError, match=r"f.csv: no channel named 'RHO' .*needed for column "
+                                        r"'qbar_psf'"):
+        import_logs([p], mapping, tmp_path / "d", "clean", "estimation")
+
+
+def test_unit_mistake_in_the_mapping_is_caught(tmp_path):
+    mapping = write_mapping(tmp_path / "m.toml")
+    mapping.write_text(mapping.read_text().replace('expr = "-AZ", unit = "m/s^2"',
+                                                   'expr = "-AZ", unit = "g"'))
+    src = write_csv(tmp_path / "f.csv", synth_log())
+    with pytest.raises(DataError, match=r"f.csv: column 'az_g' \(from -AZ in g\) has median"):
+        import_logs([src], mapping, tmp_path / "d", "clean", "estimation")
+
+
+def test_gap_is_an_error_or_a_split(tmp_path, mapping):
+    log = synth_log(n=400)
+    log["T"][200:] += 10.0
+    src = write_csv(tmp_path / "g.csv", log)
+    with pytest.raises(DataError, match=r"g.csv: time gap of 10.04 s after 7.96 s .*split_at_gaps"):
+        import_logs([src], mapping, tmp_path / "d", "clean", "estimation")
+    res = import_logs([src], mapping, tmp_path / "d", "clean", "estimation", split_at_gaps=True)
+    assert [(r.flight_id, r.n_samples) for r in res] == [("g_part1", 200), ("g_part2", 200)]
+    part2 = dataset.read_flight(res[1].path)
+    assert part2.data["time_s"].iloc[0] == pytest.approx(18.0)
+    assert part2.meta.extra["part"] == [2, 2]
+
+
+def test_irregular_sampling_needs_resampling(tmp_path, mapping):
+    log = synth_log(n=500, rate_hz=50.0)
+    log["T"] = log["T"] + np.tile([0.0, 0.004], 250)  # 20 % jitter
+    src = write_csv(tmp_path / "j.csv", log)
+    with pytest.raises(DataError, match="irregular time step .*--resample-hz"):
+        import_logs([src], mapping, tmp_path / "d", "clean", "estimation")
+    (res,) = import_logs([src], mapping, tmp_path / "d", "clean", "estimation", resample_hz=25.0)
+    f = dataset.read_flight(res.path)
+    assert f.meta.sample_rate_hz == 25.0 and len(f) == 250
+    assert f.meta.extra["resampled"]["anti_alias"].startswith("butterworth")
+    # slow signals survive the anti-alias filter and interpolation
+    v = np.interp(f.data["time_s"], log["T"], log["V"]) / KT_MPS
+    np.testing.assert_allclose(f.data["tas_kt"], v, atol=1e-3)
+
+
+def test_small_jitter_is_snapped_to_the_grid(tmp_path, mapping):
+    log = synth_log()
+    log["T"] = log["T"] + 1e-4 * np.sin(np.arange(500))
+    (res,) = import_logs([write_csv(tmp_path / "s.csv", log)], mapping, tmp_path / "d",
+                         "clean", "structure")
+    f = dataset.read_flight(res.path)
+    np.testing.assert_allclose(np.diff(f.data["time_s"]), 0.04, atol=1e-12)
+    assert 0.5e-4 < f.meta.extra["time_jitter_max_s"] < 2.1e-4
+
+
+def test_manifest_accumulates_across_imports(tmp_path, mapping):
+    out = tmp_path / "d"
+    import_logs([write_csv(tmp_path / "a.csv", synth_log())], mapping, out, "clean", "estimation")
+    import_logs([write_mat(tmp_path / "b.mat", synth_log(seed=3))], mapping, out, "clean",
+                "validation")
+    man = dataset.read_manifest(out)
+    assert man[["flight_id", "split"]].values.tolist() == [["a", "estimation"],
+                                                           ["b", "validation"]]
+    assert [f.flight_id for f in dataset.load_flights(out, "clean")] == ["a", "b"]
+
+
+def test_bad_arguments(tmp_path, mapping):
+    src = write_csv(tmp_path / "a.csv", synth_log())
+    with pytest.raises(ConfigError, match="unknown regime 'cruise'"):
+        import_logs([src], mapping, tmp_path / "d", "cruise", "estimation")
+    with pytest.raises(ConfigError, match="unknown split 'train'"):
+        import_logs([src], mapping, tmp_path / "d", "clean", "train")
+    dup = write_mat(tmp_path / "a.mat", synth_log())
+    with pytest.raises(DataError, match="flight id 'a' also comes from .*a.csv"):
+        import_logs([src, dup], mapping, tmp_path / "d", "clean", "estimation")
+    with pytest.raises(DataError, match="no such file"):
+        import_logs([tmp_path / "absent.csv"], mapping, tmp_path / "d", "clean", "estimation")
+
+
+def test_conversion_table_is_what_is_applied(tmp_path):
+    """A mapping in other units of the same quantities gives the same flight."""
+    log = synth_log()
+    alt = dict(log, V=convert(log["V"], "m/s", "km/h"), AZ=log["AZ"] / 9.80665,
+               H=convert(log["H"], "m", "ft"))
+    m1 = write_mapping(tmp_path / "m1.toml")
+    m2 = write_mapping(tmp_path / "m2.toml")
+    m2.write_text(m2.read_text()
+                  .replace('expr = "-AZ", unit = "m/s^2"', 'expr = "-AZ", unit = "g"')
+                  .replace('"0.5 * RHO * V**2"', '"0.5 * RHO * (V/3.6)**2"')
+                  .replace('channel = "V", unit = "m/s"', 'channel = "V", unit = "km/h"')
+                  .replace('channel = "H", unit = "m"', 'channel = "H", unit = "ft"'))
+    a = import_logs([write_csv(tmp_path / "a.csv", log)], m1, tmp_path / "d1", "clean",
+                    "estimation")[0]
+    b = import_logs([write_csv(tmp_path / "a2.csv", alt)], m2, tmp_path / "d2", "clean",
+                    "estimation")[0]
+    da, db = dataset.read_flight(a.path).data, dataset.read_flight(b.path).data
+    np.testing.assert_allclose(da.to_numpy(), db.to_numpy(), rtol=1e-12)

@@ -1,0 +1,83 @@
+import tomllib
+
+import pytest
+
+from aoa_vs.errors import ConfigError
+from aoa_vs.ingest.mapping import Mapping, load_mapping
+from tests.ingest.synth import MAPPING_TOML, write_mapping
+
+
+def base() -> dict:
+    return tomllib.loads(MAPPING_TOML)
+
+
+def test_load_and_resolve(tmp_path):
+    m = load_mapping(write_mapping(tmp_path / "m.toml"))
+    assert m.name == "synth" and len(m.sha256) == 64
+    fm = m.resolve("some/dir/flight 7.csv")
+    assert fm.flight_id == "flight_7"
+    assert fm.columns["alpha_vane_deg"].channel == 4
+    assert fm.columns["qbar_psf"].expr.channels == ("RHO", "V")
+    assert fm.columns["az_g"].varies and not fm.columns["stabilizer_deg"].varies
+    assert not fm.columns["altitude_ft"].varies  # extras are not expected to move
+
+
+def test_overrides_merge_in_order():
+    d = base()
+    d["overrides"] = [
+        {"match": "*.mat", "columns": {"altitude_ft": {"unit": "ft"}},
+         "source": {"variable": "flight"}},
+        {"match": "special*.mat", "flight_id": "sp1", "split_at_gaps": True,
+         "columns": {"qbar_psf": {"channel": "Q", "unit": "hPa"}},
+         "conditions": {"gross_weight_lbs": 40000.0}},
+    ]
+    m = Mapping.from_dict(d)
+    plain = m.resolve("a.csv")
+    assert plain.columns["altitude_ft"].unit == "m" and plain.overrides == ()
+    mat = m.resolve("a.mat")
+    assert mat.columns["altitude_ft"].unit == "ft"
+    assert mat.columns["altitude_ft"].channel == "H"  # the override changed the unit only
+    assert mat.source.variable == "flight"
+    sp = m.resolve("special_1.mat")
+    assert sp.overrides == ("*.mat", "special*.mat")
+    assert sp.flight_id == "sp1" and sp.split_at_gaps
+    assert sp.columns["qbar_psf"].channel == "Q" and sp.columns["qbar_psf"].expr is None
+    assert sp.conditions == {"gross_weight_lbs": 40000.0}
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d.update(colums={}), "unknown key colums"),
+        (lambda d: d["columns"]["az_g"].update(units="g"), r"unknown key columns\.az_g\.units"),
+        (lambda d: d["columns"]["az_g"].pop("unit"), r"columns\.az_g\.unit is missing"),
+        (lambda d: d["columns"]["az_g"].update(unit="kt"), r"columns\.az_g\.unit: kt is a speed"),
+        (lambda d: d["columns"]["az_g"].update(unit="parsec"), "unknown unit 'parsec'"),
+        (lambda d: d["columns"]["az_g"].update(channel="AZ"), "exactly one of 'channel' or 'expr'"),
+        (lambda d: d["columns"]["az_g"].update(expr="os.system(1)"), "not allowed in expression"),
+        (lambda d: d["columns"].update(speed={"channel": "V", "unit": "m/s"}), "no unit suffix"),
+        (lambda d: d["columns"].pop("theta_deg"), "lacks contract column.s. theta_deg"),
+        (lambda d: d["columns"]["tas_kt"].update(channel=0), "1-based position"),
+        (lambda d: d["columns"]["tas_kt"].update(range=[5, 1]), "low < high"),
+        (lambda d: d["columns"]["tas_kt"].update(optional=True), "cannot be optional"),
+        (lambda d: d["source"].update(format="xlsx"), "source.format 'xlsx'"),
+        (lambda d: d.update(overrides=[{"columns": {}}]), r"overrides\[0\]\.match"),
+        (lambda d: d.update(overrides=[{"match": "*", "colour": 1}]), r"overrides\[0\]\.colour"),
+        (lambda d: d.update(overrides=[{"match": "*.mat", "columns": {"az_g": {"unit": "s"}}}]),
+         r"columns\.az_g\.unit: s is a time"),
+    ],
+)
+def test_mistakes_name_the_key(edit, message):
+    d = base()
+    edit(d)
+    with pytest.raises(ConfigError, match=message):
+        Mapping.from_dict(d, "m.toml")
+
+
+def test_bad_toml_and_missing_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[columns\n")
+    with pytest.raises(ConfigError, match="bad.toml: not valid TOML"):
+        load_mapping(bad)
+    with pytest.raises(ConfigError, match="no such mapping file"):
+        load_mapping(tmp_path / "absent.toml")

@@ -1,0 +1,104 @@
+import numpy as np
+import pytest
+
+from aoa_vs.errors import DataError
+from aoa_vs.ingest.mapping import SourceOptions
+from aoa_vs.ingest.readers import read_log
+from tests.ingest.synth import CHANNELS, as_matrix, synth_log, write_ascii, write_csv, write_mat
+
+NAMES = SourceOptions(channel_names=CHANNELS)
+
+
+@pytest.fixture
+def log():
+    return synth_log(n=50)
+
+
+def test_csv_with_header(tmp_path, log):
+    raw = read_log(write_csv(tmp_path / "f.csv", log))
+    assert raw.names == CHANNELS and raw.format == "csv"
+    np.testing.assert_array_equal(raw.data, as_matrix(log))  # repr() round-trips floats
+
+
+def test_csv_without_header_takes_the_mapping_names(tmp_path, log):
+    raw = read_log(write_csv(tmp_path / "f.csv", log, header=False), NAMES)
+    assert raw.names == CHANNELS
+    np.testing.assert_array_equal(raw.channel("V"), log["V"])
+    np.testing.assert_array_equal(raw.channel(6), log["V"])
+
+
+def test_csv_units_row_and_empty_cell(tmp_path):
+    p = tmp_path / "f.csv"
+    p.write_text("t;a\ns;m/s\n0;1.5\n0.1;\n")
+    raw = read_log(p, SourceOptions(delimiter=";"))
+    assert raw.header_units == ("s", "m/s")
+    assert np.isnan(raw.data[1, 1])
+
+
+def test_ascii_latin1_with_preamble_names_and_units(tmp_path, log):
+    raw = read_log(write_ascii(tmp_path / "f.asc", log, header=True))
+    assert raw.names == CHANNELS
+    assert raw.header_units[-1] == "°" and raw.header_units[1] == "M/S**2"
+    assert raw.preamble == ("Data file: synthetic test flight",)
+    np.testing.assert_allclose(raw.data, as_matrix(log), rtol=1e-7)
+
+
+def test_ascii_without_header(tmp_path, log):
+    raw = read_log(write_ascii(tmp_path / "f.txt", log), NAMES)
+    np.testing.assert_allclose(raw.channel("ALPHA"), log["ALPHA"], rtol=1e-7)
+
+
+def test_mat_matrix_and_vectors(tmp_path, log):
+    raw = read_log(write_mat(tmp_path / "m.mat", log), NAMES)
+    np.testing.assert_array_equal(raw.data, as_matrix(log))
+    raw = read_log(write_mat(tmp_path / "v.mat", log, vectors=True))
+    assert set(raw.names) == set(CHANNELS)
+    np.testing.assert_array_equal(raw.channel("THETA"), log["THETA"])
+
+
+def test_mat_transposed_matrix(tmp_path, log):
+    import scipy.io
+
+    scipy.io.savemat(tmp_path / "t.mat", {"x": as_matrix(log).T})
+    np.testing.assert_array_equal(read_log(tmp_path / "t.mat", NAMES).channel("V"), log["V"])
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "message"),
+    [
+        ("f.asc", "1 2 3\n4 5 6\n7 x 9\n", "line 3 is not numeric"),
+        ("f.asc", "1 2 3\n4 5\n", "line 2 has 2 values, expected 3"),
+        ("f.asc", "a b c\n", "no numeric data lines"),
+        ("f.csv", "a,a\n1,2\n", "header names channel 'a' twice"),
+        ("f.xyz", "1 2\n", "cannot tell the format"),
+        ("f.mat", "not a mat file, just some text" * 8, "not a readable MATLAB"),
+        ("f.asc", b"\x00\x01\x02binary", "binary content"),
+    ],
+)
+def test_bad_files(tmp_path, name, content, message):
+    p = tmp_path / name
+    p.write_bytes(content if isinstance(content, bytes) else content.encode())
+    with pytest.raises(DataError, match=message):
+        read_log(p)
+
+
+def test_mat_v73_is_refused_with_advice(tmp_path):
+    header = b"MATLAB 7.3 MAT-file, Platform: GLNXA64, HDF5 schema 1.00 .".ljust(116, b" ")
+    (tmp_path / "h.mat").write_bytes(header + b"\x00" * 8 + b"\x00\x02IM" + b"\x00" * 512)
+    with pytest.raises(DataError, match="v7.3 .HDF5. files are not supported"):
+        read_log(tmp_path / "h.mat")
+
+
+def test_channel_count_against_mapping_names(tmp_path):
+    p = tmp_path / "f.asc"
+    p.write_text("1 2\n3 4\n")
+    with pytest.raises(DataError, match="file has 2 columns but the mapping's"):
+        read_log(p, NAMES)
+
+
+def test_missing_channel_suggests_close_names(tmp_path, log):
+    raw = read_log(write_csv(tmp_path / "f.csv", log))
+    with pytest.raises(DataError, match=r"no channel named 'ALPHAA' \(did you mean ALPHA"):
+        raw.channel("ALPHAA")
+    with pytest.raises(DataError, match="no channel at position 11"):
+        raw.channel(11)
