@@ -48,8 +48,9 @@ def model_virtual_sensor(model: Any) -> VirtualSensor:
 
 
 def fault_of(flight: Flight) -> FaultSpec | None:
-    """The fault injected into a flight, from its metadata (``extra['fault']``)."""
-    rec = flight.meta.extra.get("fault")
+    """The fault injected into a flight, from its metadata (``extra['faults']``, the record the
+    scenario's ``[faults]`` table leaves; ``None`` for a fault-free flight)."""
+    rec = flight.meta.extra.get("faults")
     if not rec:
         return None
     try:

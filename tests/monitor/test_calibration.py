@@ -1,0 +1,57 @@
+"""Calibration: AR(1) fit on several records, per-flight extremes, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aoa_vs.errors import DataError
+from aoa_vs.monitor.calibration import NoiseModel, calibrate, fit_ar1, whiten
+
+from ._synth import RATE, ar1
+
+
+def test_ar1_fit_recovers_phi_and_ignores_flight_boundaries():
+    rng = np.random.default_rng(0)
+    recs = [ar1(5000, 0.85, 0.2, rng) + off for off in (0.0, 0.0, 0.0)]
+    mu, phi = fit_ar1(recs)
+    assert abs(phi - 0.85) < 0.015 and abs(mu) < 0.05
+    # records far apart in level: concatenating them would need a lag across a boundary
+    recs = [ar1(5000, 0.5, 0.2, rng) for _ in range(4)]
+    _, phi = fit_ar1(recs)
+    assert abs(phi - 0.5) < 0.03
+
+
+def test_whiten_gives_the_innovations():
+    rng = np.random.default_rng(1)
+    e = rng.normal(size=3000)
+    x = np.zeros_like(e)
+    for i in range(1, e.size):
+        x[i] = 0.7 * x[i - 1] + e[i]
+    np.testing.assert_allclose(whiten(x, 0.0, 0.7)[1:], e[1:], atol=1e-12)
+
+
+def test_calibrate_uses_worst_flights():
+    rng = np.random.default_rng(2)
+    res = {f"f{i}": ar1(4000, 0.8, s, rng) for i, s in enumerate((0.1, 0.2, 0.3))}
+    vanes = {f"f{i}": rng.normal(0, s, 4000) for i, s in enumerate((0.1, 0.05, 0.2))}
+    nm = calibrate(res, vanes, RATE)
+    assert abs(nm.phi - 0.8) < 0.02
+    # noisiest flight sets sigma_e (0.3 * sqrt(1 - 0.64) = 0.18), quietest vane sets sigma_dvane
+    assert abs(nm.sigma_e_deg - 0.18) < 0.01
+    assert abs(nm.sigma_dvane_deg - 0.05 * np.sqrt(2)) < 0.005
+    assert nm.n_flights == 3 and set(nm.per_flight) == {"f0", "f1", "f2"}
+    nm2 = calibrate(res, vanes, RATE, inflation=1.5)
+    assert np.isclose(nm2.sigma_e_deg, 1.5 * nm.sigma_e_deg)
+    assert NoiseModel.from_dict(nm.to_dict()) == nm
+
+
+def test_calibrate_bad_input():
+    with pytest.raises(DataError, match="no fault-free"):
+        calibrate({}, {}, RATE)
+    with pytest.raises(DataError, match="constant"):
+        calibrate({"a": np.ones(100)}, {"a": np.arange(100.0)}, RATE)
+    with pytest.raises(DataError, match="never changes"):
+        calibrate({"a": np.random.default_rng(0).normal(size=100)}, {"a": np.ones(100)}, RATE)
+    with pytest.raises(DataError, match="fewer than 10"):
+        calibrate({"a": np.arange(5.0)}, {"a": np.arange(5.0)}, RATE)

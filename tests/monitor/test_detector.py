@@ -1,0 +1,186 @@
+"""The on-board monitor on synthetic residuals with known statistics and known faults:
+false-alarm rate and detection delay against the tests' theory, classification per kind."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from aoa_vs.errors import ConfigError
+from aoa_vs.flightgen.faults import FaultSpec, apply_vane_fault
+from aoa_vs.monitor.calibration import NoiseModel, calibrate
+from aoa_vs.monitor.detector import (
+    EXPECTED_CLASS,
+    MonitorConfig,
+    VaneMonitor,
+    classify_window,
+    design_thresholds,
+)
+from aoa_vs.monitor.evaluate import run_series
+from aoa_vs.monitor.theory import siegmund_arl, two_sided_arl
+
+from ._synth import RATE, ar1, flight
+
+
+def _noise(phi=0.0, sigma_e=1.0, sigma_dv=1.0) -> NoiseModel:
+    return NoiseModel(rate_hz=RATE, phi=phi, mean_deg=0.0, sigma_e_deg=sigma_e,
+                      sigma_r_deg=sigma_e / math.sqrt(1 - phi**2), sigma_dvane_deg=sigma_dv,
+                      n_flights=1, n_samples=1)
+
+
+@pytest.fixture(scope="module")
+def calibrated() -> NoiseModel:
+    res, van = {}, {}
+    for s in range(20):
+        t, a, v, vs = flight(s)
+        res[str(s)], van[str(s)] = v - vs, v
+    return calibrate(res, van, RATE)
+
+
+def _arl_of(test: str, phi: float, far_per_hour: float, n: int, seed: int) -> tuple[float, float]:
+    """Empirical in-control ARL of one test of the monitor (restart after each alarm)."""
+    # bias_deg such that the mean test's reference value is k = 0.5
+    cfg = MonitorConfig(far_per_hour=far_per_hour, tests=(test,), bias_deg=0.1 / (1 - phi),
+                        classify_window_s=0.0, buffer_s=1.0)
+    rng = np.random.default_rng(seed)
+    nm = _noise(phi=phi, sigma_e=0.1, sigma_dv=0.1)
+    r = ar1(n, phi, 0.1 / math.sqrt(1 - phi**2), rng)
+    vane = np.cumsum(rng.normal(0, 0.1, n))  # vane changes N(0, sigma_dvane)
+    t = np.arange(n) / RATE
+    run = run_series(t, vane, vane - r, nm, cfg)
+    alarms = [e for e in run.events if e.detector == "cusum"]
+    return n / max(len(alarms), 1), design_thresholds(nm, cfg).arl0_samples
+
+
+@pytest.mark.parametrize("test, phi", [("mean", 0.0), ("mean", 0.9), ("variance", 0.6),
+                                       ("stuck", 0.0)])
+def test_false_alarm_rate_matches_design(test, phi):
+    # ARL0 of 4000 samples per test: 150 alarms in 600,000 samples
+    arl, target = _arl_of(test, phi, far_per_hour=3600 * RATE / 4000, n=600_000, seed=5)
+    assert target == pytest.approx(4000)
+    assert abs(arl - target) < 0.2 * target, (arl, target)
+
+
+def test_thresholds_for_real_false_alarm_targets(calibrated):
+    th = design_thresholds(calibrated, MonitorConfig(far_per_hour=1e-3))
+    # 1e-3 per hour over three tests: 5.4e8 samples per test
+    assert th.arl0_samples == pytest.approx(3 * 3600 * 50 / 1e-3)
+    assert two_sided_arl(th.h_mean, th.k_mean) == pytest.approx(th.arl0_samples, rel=1e-6)
+    assert 10 < th.h_variance < math.log(th.arl0_samples)
+
+
+def test_step_delay_matches_siegmund_in_white_noise():
+    # white residual (phi = 0): a step of b = 1.5 sigma is a mean shift of 1.5 for the CUSUM
+    nm = _noise(phi=0.0, sigma_e=0.2)
+    cfg = MonitorConfig(far_per_hour=100.0, bias_deg=0.3, tests=("mean",),
+                        classify_window_s=0.0, buffer_s=1.0)
+    th = design_thresholds(nm, cfg)
+    rng = np.random.default_rng(9)
+    delays = []
+    for _ in range(400):
+        mon = VaneMonitor(nm, cfg)
+        for i in range(10_000):
+            if mon.update(0.3 + rng.normal(0, 0.2), 0.0).alarm:
+                delays.append(i + 1)
+                break
+    mu = 0.3 / 0.2
+    pred = 1.0 / (1.0 / siegmund_arl(th.h_mean, th.k_mean, mu)
+                  + 1.0 / siegmund_arl(th.h_mean, th.k_mean, -mu))
+    assert abs(np.mean(delays) - pred) < 0.08 * pred, (np.mean(delays), pred)
+    assert th.predicted_mean_delay_s(0.3, nm) == pytest.approx(
+        siegmund_arl(th.h_mean, th.k_mean, mu) / RATE)
+
+
+def test_stuck_delay_is_threshold_over_llr_per_sample(calibrated):
+    cfg = MonitorConfig()
+    th = design_thresholds(calibrated, cfg)
+    t, a, v, vs = flight(50)
+    spec = FaultSpec("stuck", onset_s=40.0)  # frozen at its current value
+    run = run_series(t, apply_vane_fault(t, v, spec), vs, calibrated, cfg, fault=spec)
+    first = next(e for e in run.events if e.detector == "cusum" and not e.false_alarm)
+    # a frozen vane adds -ln(stuck_ratio) per sample; the statistic starts at or above 0
+    n_max = math.ceil(th.h_stuck / -math.log(cfg.stuck_ratio)) + 1
+    assert 0 <= first.alarm_time_s - 40.0 <= n_max / RATE
+    assert first.fault_class == "stuck"
+
+
+@pytest.mark.parametrize(
+    "spec, max_delay_s",
+    [
+        (FaultSpec("stuck", onset_s=30.0, size=2.0), 0.1),
+        (FaultSpec("stuck", onset_s=30.0, value_deg=12.0), 0.1),
+        (FaultSpec("bias", onset_s=30.0, size=-1.0), 0.5),
+        (FaultSpec("drift", onset_s=30.0, size=1.0), 2.0),
+        (FaultSpec("drift", onset_s=30.0, size=-0.3), 5.0),
+        (FaultSpec("noise", onset_s=30.0, size=0.6, duration_s=5.0, seed=3), 1.0),
+        (FaultSpec("lag", onset_s=30.0, size=0.5), 1.0),
+        (FaultSpec("oscillation", onset_s=30.0, size=1.0, frequency_hz=4.0), 1.0),
+    ],
+    ids=lambda x: x if isinstance(x, float) else f"{x.kind}{x.size:g}",
+)
+def test_each_fault_kind_detected_and_classified(calibrated, spec, max_delay_s):
+    n_ok = 0
+    for seed in range(60, 65):
+        t, a, v, vs = flight(seed)
+        run = run_series(t, apply_vane_fault(t, v, spec), vs, calibrated, MonitorConfig(),
+                         fault=spec)
+        cusum = [e for e in run.events if e.detector == "cusum"]
+        assert not any(e.false_alarm for e in cusum)
+        first = cusum[0]
+        assert 0 <= first.alarm_time_s - spec.onset_s <= max_delay_s
+        n_ok += first.fault_class == EXPECTED_CLASS[spec.kind]
+    assert n_ok >= 4
+
+
+def test_no_false_alarm_on_fault_free_flights(calibrated):
+    for seed in range(100, 115):
+        t, a, v, vs = flight(seed)
+        run = run_series(t, v, vs, calibrated, MonitorConfig())
+        assert [e for e in run.events if e.detector == "cusum"] == []
+
+
+def test_online_object_equals_batch_and_latches(calibrated):
+    t, a, v, vs = flight(3)
+    spec = FaultSpec("bias", onset_s=20.0, size=2.0)
+    vf = apply_vane_fault(t, v, spec)
+    mon = VaneMonitor(calibrated)
+    states = [mon.update(x, y) for x, y in zip(vf, vs, strict=True)]
+    first = next(s for s in states if s.alarm)
+    assert all(s.alarm for s in states[first.index:])  # latched
+    assert states[-1].fault_class == "bias"
+    run = run_series(t, vf, vs, calibrated, MonitorConfig(), fault=spec)
+    ev = next(e for e in run.events if e.detector == "cusum")
+    assert ev.alarm_time_s == t[first.index]
+    np.testing.assert_allclose(run.stats["mean_up"].to_numpy()[: first.index + 1],
+                               [s.mean_up for s in states[: first.index + 1]])
+    mon.reset()
+    assert not mon.update(v[0], vs[0]).alarm
+
+
+def test_classify_window_shapes():
+    nm = _noise(phi=0.5, sigma_e=0.1, sigma_dv=0.1)
+    rng = np.random.default_rng(0)
+    t = np.arange(100.0)
+    dv = rng.normal(0, 0.1, 100)
+    noise = rng.normal(0, 0.05, 100)
+    assert classify_window(1.0 + noise, dv, nm) == "bias"
+    assert classify_window(0.02 * t + noise, dv, nm) == "drift"
+    assert classify_window(rng.normal(0, 0.5, 100), dv, nm) == "noise"
+    assert classify_window(1.0 + noise, np.zeros(100), nm) == "stuck"
+    assert classify_window(noise, dv, nm, stuck_alarm=True) == "stuck"
+
+
+@pytest.mark.parametrize("kw", [{"far_per_hour": 0}, {"bias_deg": -1}, {"variance_ratio": 1.0},
+                                {"stuck_ratio": 1.5}, {"tests": ("mean", "icing")},
+                                {"buffer_s": 1.0, "classify_window_s": 2.0}])
+def test_bad_monitor_config(kw):
+    with pytest.raises(ConfigError, match="monitor config"):
+        MonitorConfig(**kw)
+
+
+def test_non_finite_sample_is_refused(calibrated):
+    mon = VaneMonitor(calibrated)
+    with pytest.raises(ValueError, match="not finite"):
+        mon.update(float("nan"), 1.0)
