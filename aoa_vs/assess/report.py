@@ -34,10 +34,12 @@ def _figure_split(a: Assessment, regime: str) -> str | None:
 def _desc(r) -> str:
     c = r.flight.meta.conditions
     parts = []
-    for key, fmt in (("gross_weight_lbs", "W {:.0f} lbs"), ("kcas", "{:.0f} KCAS"),
-                     ("altitude_ft", "{:.0f} ft")):
-        if isinstance(c.get(key), int | float):
-            parts.append(fmt.format(c[key]))
+    for keys, fmt in ((("gross_weight_lbs",), "W {:.0f} lbs"), (("kcas_kt", "kcas"), "{:.0f} KCAS"),
+                      (("altitude_ft",), "{:.0f} ft")):
+        for key in keys:
+            if isinstance(c.get(key), int | float) and not isinstance(c.get(key), bool):
+                parts.append(fmt.format(c[key]))
+                break
     return ", ".join(parts)
 
 
@@ -279,7 +281,7 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
     val = ft[(ft["dataset"] == summary["main_dataset"])]
     if len(val):
         worst = val.sort_values(["peak_abs_error_deg", "flight_id"], ascending=[False, True])
-        cond = [c for c in ("gross_weight_lbs", "kcas", "altitude_ft", "cg_pct_mac")
+        cond = [c for c in ("gross_weight_lbs", "kcas_kt", "kcas", "altitude_ft", "cg_pct_mac")
                 if c in worst.columns]
         cols = ["regime", "split", "flight_id", *cond, "mean_abs_error_deg",
                 "peak_abs_error_deg", "bias_deg", "rms_error_deg"]

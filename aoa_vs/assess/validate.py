@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -240,9 +241,13 @@ def fit_baselines(
 
         for key, _label, overrides in bl.IDENTIFIED_VARIANTS:
             try:
-                out[key] = FPNARX(cfg.replace(**overrides)).fit(list(structure), list(estimation))
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    est = FPNARX(cfg.replace(**overrides))
+                    out[key] = est.fit(list(structure), list(estimation))
             except AoaVsError as exc:
                 notes.append(f"{model.regime_}: baseline {key} not fitted ({exc})")
+            notes.extend(f"{model.regime_}: baseline {key}: {w.message}" for w in caught)
     target = getattr(model, "target_", "alpha_vane_deg")
     for key, est in (("lift", bl.LiftEquationAoA(target=target)), ("kinematic", bl.KinematicAoA())):
         try:
