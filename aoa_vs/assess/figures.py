@@ -62,21 +62,36 @@ def aoa_history(t, alpha_true, alpha_vane, *, title: str) -> Figure:
     return fig
 
 
-def input_histories(t, signals: Mapping[str, np.ndarray], *, title: str) -> Figure:
-    """Figure 3 analogue: the virtual-sensor inputs of one flight, one panel each."""
+def input_histories(
+    t,
+    signals: Mapping[str, np.ndarray],
+    *,
+    title: str,
+    truth: Mapping[str, np.ndarray] | None = None,
+) -> Figure:
+    """Figure 3 analogue: the virtual-sensor inputs of one flight, one panel each.
+
+    ``truth`` (optional) holds the noise-free values, drawn thin and dark over the measured ones
+    so the sensor errors the virtual sensor sees are visible.
+    """
+    truth = truth or {}
     names = [n for n in PAPER_INPUTS if n in signals] + [
         n for n in signals if n not in PAPER_INPUTS
     ]
     fig = _figure(10, 1.35 * len(names) + 0.6)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for ax, name in zip(axes, names, strict=True):
-        ax.plot(t, signals[name], color=C_ERR, lw=0.7)
+        ax.plot(t, signals[name], color=C_ERR, lw=0.7, label="measured")
+        if name in truth:
+            ax.plot(t, truth[name], color=C_TRUE, lw=0.5, label="true")
         ax.set_ylabel(INPUT_LABELS.get(name, name), fontsize=8, rotation=0, ha="right",
                       va="center")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
     axes[-1].set_xlabel("time [s]")
     axes[-1].set_xlim(t[0], t[-1])
+    if truth:
+        axes[0].legend(loc="upper right", fontsize=7, ncols=2)
     fig.suptitle(title)
     return fig
 

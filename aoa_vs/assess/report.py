@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..flightgen.sensors import true_name
 from . import figures as fg
 from .validate import (
     ESTIMATOR_LABELS,
@@ -81,11 +82,15 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         )
         inputs = [c for c in a.models[regime]["required_columns"] if c in typical.flight.data]
         save(
-            fg.input_histories(t, {c: typical.column(c) for c in inputs},
-                               title=f"{regime}: virtual-sensor inputs, flight "
-                                     f"{typical.flight_id}"),
+            fg.input_histories(
+                t, {c: typical.column(c) for c in inputs},
+                truth={c: typical.column(true_name(c)) for c in inputs
+                       if true_name(c) in typical.flight.data},
+                title=f"{regime}: virtual-sensor inputs, flight {typical.flight_id}",
+            ),
             f"inputs_{regime}.png",
-            f"Figure 3 analogue ({regime}): the virtual-sensor inputs of the same flight.",
+            f"Figure 3 analogue ({regime}): the virtual-sensor inputs of the same flight "
+            "(measured, and true where the log has it).",
         )
         for kind, r in (("typical", typical), ("worst", worst)):
             save(
