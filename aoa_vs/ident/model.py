@@ -285,6 +285,27 @@ class FPNARX:
         theta = self._theta(s)
         return self.scaling_.invert(self.target_, np.einsum("ti,ti->t", p, theta))
 
+    def parameters(self, **schedule: np.ndarray | float) -> np.ndarray:
+        """Parameters ``vartheta_i`` (eq. 7) of the raw-unit monomials at scheduling values.
+
+        ``model.parameters(ax_g=0.05, tas_kt=[120, 140])`` gives an array (n_points, n_terms)
+        such that ``y = sum_i vartheta_i * p_i`` with ``p_i`` the monomial of the unscaled
+        signals (e.g. deg per g for ``az_g[t]``).
+        """
+        self._check_fitted()
+        missing = [n for n in self.scheduling_ if n not in schedule]
+        if missing:
+            raise ModelError(f"parameters: give a value for scheduling signal(s) "
+                             f"{', '.join(missing)}")
+        vals = {n: np.atleast_1d(np.asarray(schedule[n], dtype=np.float64))
+                for n in self.scheduling_}
+        n = max((len(v) for v in vals.values()), default=1)
+        z = {k: self.sched_scaling_.apply(k, np.broadcast_to(v, (n,))) for k, v in vals.items()}
+        theta = basis_matrix(z, self.scheduling_, n) @ self.coef_.T
+        scale = np.array([np.prod([self.scaling_.scale[self.signals_[i][0]] for i in m])
+                          for m in self.monos_])
+        return theta * self.scaling_.scale[self.target_] / scale
+
     def _scaled(self, f: Flight, with_target: bool) -> dict[str, np.ndarray]:
         cols = list(self.required_columns_)
         if len(f.data) <= self.max_lag_:

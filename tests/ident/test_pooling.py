@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+
+from aoa_vs.ident import FPNARX, FitConfig
+from aoa_vs.ident.pooling import basis_names, kron_rows, solve_triangular_ls
+from aoa_vs.ident.synthetic import make_flights
+
+from .helpers import FP_TERMS, LEVELS, fp_flights, fp_theta
+
+FP_CFG = FitConfig(inputs=("az_g", "ax_g"), degree=1, max_terms=3, scheduling={"tas_kt": 2})
+
+
+def _sim_error(model, flights):
+    return max(np.max(np.abs(model.simulate(f)
+                             - f.data["alpha_vane_deg"].to_numpy()[model.max_lag_:]))
+               for f in flights)
+
+
+def test_kron_rows_is_eq8_per_sample():
+    rng = np.random.default_rng(0)
+    p, ell = rng.normal(size=(5, 3)), rng.normal(size=(5, 4))
+    om = kron_rows(p, ell)
+    for t in range(5):
+        np.testing.assert_array_equal(om[t], np.kron(p[t], ell[t]))
+    assert basis_names({"ax_g": 1, "tas_kt": 2}) == ["1", "ax_g", "tas_kt", "tas_kt^2"]
+
+
+def test_pooling_recovers_known_parameter_functions_where_one_narx_cannot():
+    flights = fp_flights()
+    struct, est, val = flights[:3], flights[:6], flights[6:]
+    fp = FPNARX(FP_CFG).fit(struct, est)
+    assert fp.terms_[0] == "1" and set(fp.terms_) == set(FP_TERMS)
+    grid = np.linspace(-3, 3, 13)
+    want = fp_theta(grid)[:, [FP_TERMS.index(t) for t in fp.terms_]]
+    np.testing.assert_allclose(fp.parameters(tas_kt=grid), want, rtol=1e-8, atol=1e-8)
+    assert _sim_error(fp, val) < 1e-8
+    plain = FPNARX(FP_CFG.replace(scheduling={})).fit(struct, est)
+    assert _sim_error(plain, val) > 0.5
+
+
+def test_weighted_estimator_recovers_per_flight_variances():
+    sds = [0.05, 0.05, 0.05, 0.05, 1.0, 1.0]
+    flights = fp_flights(n_flights=6, n=3000, noise_per_flight=sds, seed=3)
+    fits = {e: FPNARX(FP_CFG.replace(estimator=e)).fit(flights, flights)
+            for e in ("ols", "wls")}
+    assert set(fits["wls"].terms_) == set(FP_TERMS)
+    s2 = fits["wls"].sigma2_
+    np.testing.assert_allclose([s2[f.flight_id] for f in flights], np.square(sds), rtol=0.1)
+    grid = np.linspace(-2, 2, 9)
+    errors = {e: np.abs(m.parameters(tas_kt=grid)
+                        - fp_theta(grid)[:, [FP_TERMS.index(t) for t in m.terms_]]).max()
+              for e, m in fits.items()}
+    assert errors["wls"] < 0.7 * errors["ols"]
+
+
+def test_rank_deficiency_is_detected_named_and_solved_without_wild_coefficients():
+    # stabilizer constant within each flight: stabilizer_deg[t] == stabilizer_deg[t-1]
+    def system(s, rng):
+        return 1.0 + 2.0 * s["az_g"] + 0.5 * s["stabilizer_deg"]
+
+    levels = dict(LEVELS, stabilizer_deg=(-2.0, 1.0, 0.0))
+    flights = make_flights(system, 4, 600, seed=2, inputs=("az_g", "stabilizer_deg"),
+                           levels=levels)
+    cfg = FitConfig(inputs=("az_g", "stabilizer_deg"), degree=1, selection="all", scheduling={})
+    with pytest.warns(UserWarning, match="stabilizer_deg"):
+        m = FPNARX(cfg).fit(flights, flights)
+    assert m.rank_ == 4
+    assert len(m.dependent_columns_) == 1
+    assert m.dependent_columns_[0].startswith("stabilizer_deg[t")
+    theta = dict(zip(m.terms_, m.parameters()[0], strict=True))
+    # minimum-norm: the stabilizer's effect is shared by the twin columns, not +-1e12
+    assert theta["stabilizer_deg[t]"] == pytest.approx(0.25, abs=1e-6)
+    assert theta["stabilizer_deg[t-1]"] == pytest.approx(0.25, abs=1e-6)
+    y = flights[0].data["alpha_vane_deg"].to_numpy()[1:]
+    np.testing.assert_allclose(m.simulate(flights[0]), y, atol=1e-9)
+
+
+def test_rank_revealing_solve_full_rank_matches_lstsq():
+    rng = np.random.default_rng(1)
+    a, y = rng.normal(size=(50, 4)), rng.normal(size=50)
+    r = np.linalg.qr(np.column_stack([a, y]), mode="r")
+    coef, rank, dep, _ = solve_triangular_ls(r, 1e-9)
+    np.testing.assert_allclose(coef, np.linalg.lstsq(a, y, rcond=None)[0], rtol=1e-10)
+    assert rank == 4 and dep == []
+
+
+def test_scheduling_orders_chosen_from_data():
+    flights = fp_flights(n_flights=10, n=800, noise=0.05, seed=4)
+    cfg = FP_CFG.replace(scheduling={"tas_kt": 3, "ax_g": 1}, scheduling_orders="cv",
+                         selection="all")
+    m = FPNARX(cfg).fit(flights, flights)
+    assert m.scheduling_.get("tas_kt", 0) >= 2  # the true order is 2
+    scores = {tuple(r["orders"].values()): r["score"] for r in m.order_table_}
+    assert scores[(0, 0)] > 10 * min(scores.values())
+    assert FPNARX(cfg.replace(scheduling_orders="bic")).fit(flights, flights) \
+        .scheduling_["tas_kt"] == 2
