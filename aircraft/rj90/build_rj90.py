@@ -329,8 +329,8 @@ def flight_control() -> str:
     pitch = (
         _scale("fcs/elevator-cmd-deg", "fcs/elevator-cmd-norm", "fcs/elevator-cmd-deg",
                ELEV_UP_DEG, ELEV_DN_DEG)
-        + "  <!-- FBW-style auto-trim: the stabilizer slowly takes over the elevator's load; the\n"
-          "       elevator is reduced by the equivalent amount so the pitch moment is unchanged -->\n"
+        + "  <!-- FBW-style auto-trim: the stabilizer slowly takes over the elevator's load;\n"
+          "       the elevator gives back the same moment: the pitch moment is unchanged -->\n"
         + '  <deadband name="fcs/autotrim-error-deg">\n   <input>fcs/elevator-pos-deg</input>\n'
           f"   <width>{AUTOTRIM_DEADBAND_DEG:g}</width>\n  </deadband>\n"
         + '  <pure_gain name="fcs/autotrim-rate-dps">\n   <input>fcs/autotrim-error-deg</input>\n'
@@ -429,6 +429,12 @@ def _contact(name: str, x: float, y: float, z: float, k: float, c: float, steer:
 """
 
 
+def _gear() -> str:
+    return (_contact("NOSE", 160, 0, -105, 60000, 6000, 60, "NONE")
+            + _contact("LEFT_MAIN", 640, -100, -105, 150000, 15000, 0, "LEFT")
+            + _contact("RIGHT_MAIN", 640, 100, -105, 150000, 15000, 0, "RIGHT"))
+
+
 def _engine(y: float, tank: int) -> str:
     return f"""  <engine file="rj90_tf14k">
    <feed>{tank}</feed>
@@ -486,7 +492,7 @@ def aircraft_xml() -> str:
   </pointmass>
  </mass_balance>
  <ground_reactions>
-{_contact("NOSE", 160, 0, -105, 60000, 6000, 60, "NONE")}{_contact("LEFT_MAIN", 640, -100, -105, 150000, 15000, 0, "LEFT")}{_contact("RIGHT_MAIN", 640, 100, -105, 150000, 15000, 0, "RIGHT")} </ground_reactions>
+{_gear()} </ground_reactions>
  <propulsion>
 {_engine(-170, 0)}{_engine(170, 1)}{_tank(-140)}{_tank(140)} </propulsion>
 {flight_control()}

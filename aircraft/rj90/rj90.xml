@@ -105,8 +105,8 @@
    <input>fcs/elevator-cmd-norm</input>
    <range><min>-25</min><max>20</max></range>
   </aerosurface_scale>
-  <!-- FBW-style auto-trim: the stabilizer slowly takes over the elevator's load; the
-       elevator is reduced by the equivalent amount so the pitch moment is unchanged -->
+  <!-- FBW-style auto-trim: the stabilizer slowly takes over the elevator's load;
+       the elevator gives back the same moment: the pitch moment is unchanged -->
   <deadband name="fcs/autotrim-error-deg">
    <input>fcs/elevator-pos-deg</input>
    <width>1</width>
