@@ -25,10 +25,11 @@ def generate(scenarios: tuple[str, ...], out: str, jobs: int | None, dask_addres
 
     Re-running the same command resumes: only missing or invalid flights are flown.
     """
-    from ..flightgen.campaign import plan, run_campaign
+    from ..flightgen.campaign import check_scenarios, plan, run_campaign
     from ..flightgen.scenario import load_scenario
 
     loaded = [load_scenario(p) for p in scenarios]
+    check_scenarios(loaded)
     n_tasks = len(plan(loaded, out))
     executor = None
     client = None

@@ -166,25 +166,37 @@ def run_task(task: FlightTask) -> TaskResult:
 
 @contextlib.contextmanager
 def quiet_native_stdout() -> Iterator[None]:
-    """Silence JSBSim's C++ chatter (banner, 'Sorry, ... not trimmable') on file descriptor 1."""
+    """Silence JSBSim's chatter (banner, 'Sorry, ... not trimmable') on stdout.
+
+    It writes to file descriptor 1 from C++ or through Python's ``sys.stdout``: both are
+    redirected to the null device while a flight is set up and flown.
+    """
     try:
-        fd = sys.stdout.fileno()
+        sys.stdout.flush()
     except (AttributeError, OSError, ValueError):
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(fd)
+        pass
+    saved = os.dup(1)
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(devnull, fd)
-        yield
+        os.dup2(devnull, 1)
+        with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
+            yield
     finally:
-        os.dup2(saved, fd)
+        os.dup2(saved, 1)
         os.close(saved)
         os.close(devnull)
 
 
 # --- the campaign -------------------------------------------------------------------------
+
+
+def check_scenarios(scenarios: Sequence[Scenario]) -> None:
+    """Fail early on an unknown aircraft or regime, or a bad configuration override."""
+    for sc in scenarios:
+        try:
+            effective_regime(_airframe(sc.aircraft), sc)
+        except ConfigError as exc:
+            raise ConfigError(f"{sc.source}: {exc}") from None
 
 
 def check_output(scenarios: Sequence[Scenario], root: str | Path, force: bool) -> list[Path]:
@@ -263,8 +275,7 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
     """
     t0, c0 = time.perf_counter(), time.process_time()
     root = Path(root)
-    for sc in scenarios:  # fail early on an unknown aircraft or regime
-        effective_regime(_airframe(sc.aircraft), sc)
+    check_scenarios(scenarios)
     tasks = plan(scenarios, root)
     check_output(scenarios, root, force)
     root.mkdir(parents=True, exist_ok=True)

@@ -361,6 +361,8 @@ def load_scenario(path: str | Path) -> Scenario:
 def parse_scenario(data: Mapping[str, Any], source: str = "<memory>",
                    default_name: str = "scenario") -> Scenario:
     """Validate a scenario given as a parsed TOML mapping."""
+    from . import sections  # noqa: F401  (registers the optional tables, e.g. [faults])
+
     top = _Ctx(data, source)
     name = top.string("name", default_name)
     if not name or any(c in name for c in "/\\=") or name.startswith("."):

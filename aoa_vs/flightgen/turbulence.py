@@ -9,7 +9,8 @@ so tests and reports can compare what was flown with what was asked for:
 * above 2000 ft: sigma_u = sigma_v = sigma_w from the probability-of-exceedance table
   (MIL-F-8785C fig. 7 / MIL-HDBK-1797), severity index 1..7 = POE 1e-1, 2e-2, 1e-2 (light),
   1e-3 (moderate), 1e-4, 1e-5 (severe), 1e-6;
-* in between: linear in altitude between the two.
+* in between: linear in altitude from the low-altitude model at 1000 ft to the table at
+  2000 ft.
 
 The altitude is above sea level (JSBSim uses it so), in ft; speeds in ft/s.
 """
@@ -56,9 +57,10 @@ def dryden_sigmas(h_ft: float, windspeed_at_20ft_fps: float,
     """MIL-F-8785C (sigma_u, sigma_v, sigma_w) in ft/s at altitude ``h_ft``."""
     if h_ft <= 1000.0:
         return _low_altitude(h_ft, windspeed_at_20ft_fps)
-    s_hi = _high_altitude(h_ft, severity)
     if h_ft >= 2000.0:
+        s_hi = _high_altitude(h_ft, severity)
         return s_hi, s_hi, s_hi
+    s_hi = _high_altitude(2000.0, severity)
     lo = _low_altitude(1000.0, windspeed_at_20ft_fps)
     f = (h_ft - 1000.0) / 1000.0
     return tuple(a + f * (s_hi - a) for a in lo)  # type: ignore[return-value]

@@ -1,0 +1,32 @@
+"""The optional scenario tables the generator knows, registered with the scenario parser.
+
+``[faults]`` (see :mod:`aoa_vs.flightgen.faults`): on the splits it names, a flight draws a
+vane fault from its own stream; the fault-free vane signal is kept as
+``alpha_vane_nofault_deg`` and ``alpha_vane_deg`` carries the fault. Every flight of a scenario
+with the table gets both columns, faulty or not, so the campaign has one schema.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .faults import FaultCampaign, apply_vane_fault, draw_fault, parse_fault_config
+from .scenario import register_section
+
+
+def apply_faults(columns: dict[str, np.ndarray], campaign: FaultCampaign,
+                 rng: np.random.Generator, split: str) -> dict[str, Any] | None:
+    """Inject the flight's vane fault; return its record for the metadata (or None)."""
+    # Draw on every split so that enabling faults on one split never shifts another's.
+    spec = draw_fault(campaign, rng)
+    if not campaign.applies_to(split):
+        spec = None
+    clean = columns["alpha_vane_deg"]
+    columns["alpha_vane_nofault_deg"] = clean.copy()
+    columns["alpha_vane_deg"] = apply_vane_fault(columns["time_s"], clean, spec)
+    return None if spec is None else spec.to_dict()
+
+
+register_section("faults", parse_fault_config, apply_faults)

@@ -1,0 +1,129 @@
+"""Campaigns with real JSBSim: determinism across jobs, resume, refusal, rejection."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from aoa_vs.dataset import list_flight_files, read_flight, read_manifest
+from aoa_vs.errors import ConfigError, TrimError
+from aoa_vs.flightgen.campaign import run_campaign
+from aoa_vs.flightgen.scenario import load_scenario
+
+from .scenarios import write_scenario
+
+
+def _bytes(root):
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in list_flight_files(root)}
+
+
+def test_same_bytes_with_one_or_two_jobs(tmp_path):
+    sc = load_scenario(write_scenario(tmp_path, structure=1, estimation=2, duration=6.0))
+    s1 = run_campaign([sc], tmp_path / "a", jobs=1)
+    s2 = run_campaign([sc], tmp_path / "b", jobs=2)
+    a, b = _bytes(tmp_path / "a"), _bytes(tmp_path / "b")
+    assert len(a) == 3 and a == b
+    assert s1.generated == s2.generated == 3 and s1.simulated_s > 3 * 6
+    man = read_manifest(tmp_path / "a")
+    ok = man[man.status == "ok"]
+    assert sorted(ok.flight_id) == sorted(p.split("/")[-1][:-8] for p in a)
+    assert {"gross_weight_lbs", "kcas_kt", "turbulence_seed", "reason", "path"} <= set(man)
+    pd.testing.assert_frame_equal(man, read_manifest(tmp_path / "b"))
+    # Different seed: other conditions and turbulence.
+    other = load_scenario(write_scenario(tmp_path, "tiny2", seed=99, structure=1,
+                                         estimation=0, duration=6.0))
+    run_campaign([other], tmp_path / "c", jobs=1)
+    f_other = read_flight(list_flight_files(tmp_path / "c")[0]).data
+    f_a = read_flight(tmp_path / "a" / next(k for k in a if "structure" in k)).data
+    assert not f_other["turb_down_fps"].equals(f_a["turb_down_fps"])
+
+
+def test_resume_regenerates_only_missing_or_invalid(tmp_path):
+    sc = load_scenario(write_scenario(tmp_path, structure=1, estimation=2, duration=4.0))
+    out = tmp_path / "out"
+    run_campaign([sc], out, jobs=1)
+    before = _bytes(out)
+    files = list_flight_files(out)
+    files[0].unlink()
+    files[1].write_bytes(b"not parquet")
+    (files[2].parent / ".junk.parquet.123.tmp").write_bytes(b"half")
+    s = run_campaign([sc], out, jobs=1)
+    assert (s.generated, s.skipped) == (2, 1)
+    assert _bytes(out) == before
+    assert not list(out.glob("**/.*.tmp"))
+
+
+def test_resume_after_kill(tmp_path):
+    scen = write_scenario(tmp_path, structure=0, estimation=8, duration=240.0)
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "aoa_vs", "generate", str(scen), "--out", str(out),
+           "--jobs", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list_flight_files(out) if out.exists() else []) < 2:
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = len(list_flight_files(out))
+    assert 2 <= done_before < 8, "the run finished before it could be killed"
+    for p in list_flight_files(out):
+        read_flight(p)  # every file under a real name is complete
+    s = run_campaign([load_scenario(scen)], out, jobs=1)
+    assert s.skipped == done_before and s.generated == 8 - done_before
+    man = read_manifest(out)
+    assert (man.status == "ok").sum() == 8
+
+
+def test_refuses_output_of_another_scenario_unless_forced(tmp_path):
+    a = load_scenario(write_scenario(tmp_path, "alpha", structure=1, estimation=0,
+                                     duration=3.0))
+    b = load_scenario(write_scenario(tmp_path, "beta", seed=5, structure=1, estimation=0,
+                                     duration=3.0))
+    out = tmp_path / "out"
+    run_campaign([a], out, jobs=1)
+    with pytest.raises(ConfigError, match="--force") as err:
+        run_campaign([b], out, jobs=1)
+    assert "alpha" in str(err.value)
+    changed = load_scenario(write_scenario(tmp_path, "alpha", seed=6, structure=1,
+                                           estimation=0, duration=3.0))
+    with pytest.raises(ConfigError, match="another version of scenario 'alpha'"):
+        run_campaign([changed], out, jobs=1)
+    run_campaign([b], out, jobs=1, force=True)
+    names = [p.name for p in list_flight_files(out)]
+    assert names == ["beta-structure-0000.parquet"]
+    assert set(read_manifest(out).scenario) == {"beta"}
+
+
+def test_rejected_draws_are_replaced_and_listed(tmp_path):
+    # Below ~140 KCAS the take-off configuration cannot trim: those draws are rejected.
+    sc = load_scenario(write_scenario(tmp_path, structure=0, estimation=4, duration=3.0,
+                                      extra=""))
+    sc_text = (tmp_path / "tiny.toml").read_text().replace("kcas = [165, 180]",
+                                                            "kcas = [100, 180]")
+    (tmp_path / "tiny.toml").write_text(sc_text)
+    sc = load_scenario(tmp_path / "tiny.toml")
+    s = run_campaign([sc], tmp_path / "out", jobs=1)
+    man = read_manifest(tmp_path / "out")
+    rej = man[man.status == "rejected"]
+    assert s.rejected == len(rej) > 0 and (man.status == "ok").sum() == 4
+    assert rej.reason.str.startswith("trim: ").all() and (rej.path == "").all()
+    for fid in rej.flight_id:
+        ok = man[(man.flight_id == fid) & (man.status == "ok")]
+        assert len(ok) == 1 and ok.attempt.iloc[0] > rej[rej.flight_id == fid].attempt.max()
+
+
+def test_untrimmable_scenario_names_flight_conditions_and_reason(tmp_path):
+    p = write_scenario(tmp_path, structure=1, estimation=0, duration=3.0)
+    p.write_text(p.read_text().replace("kcas = [165, 180]", "kcas = [60, 70]")
+                 .replace("settle_s = 2.0", "settle_s = 2.0\nmax_attempts = 2"))
+    with pytest.raises(TrimError) as err:
+        run_campaign([load_scenario(p)], tmp_path / "out", jobs=1)
+    msg = str(err.value)
+    assert "tiny-structure-0000" in msg and "KCAS" in msg and "lbs" in msg
+    assert "all 2 attempts rejected" in msg and "\n" not in msg

@@ -1,0 +1,154 @@
+"""Real JSBSim on short flights (stock fokker100)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aoa_vs.dataset import REQUIRED_COLUMNS, validate_frame
+from aoa_vs.flightgen.airframe import load_airframe
+from aoa_vs.flightgen.conditions import draw_flight
+from aoa_vs.flightgen.flight import MEASURED, fly
+from aoa_vs.flightgen.scenario import load_scenario
+from aoa_vs.flightgen.sensors import true_name
+from aoa_vs.flightgen.trim import Condition, trim_flight
+
+from .scenarios import write_scenario
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    d = tmp_path_factory.mktemp("flight")
+    sc = load_scenario(write_scenario(d, duration=10.0))
+    af = load_airframe(sc.aircraft)
+    return sc, af, af.regime(sc.regime)
+
+
+@pytest.fixture(scope="module")
+def flown(setup):
+    sc, af, reg = setup
+    res = fly(sc, af, draw_flight(sc, reg, "estimation", 0), 10.0, "f0")
+    assert res.ok, res.reason
+    return res
+
+
+def test_exact_50hz_samples_and_contract(flown):
+    f = flown.frame
+    assert list(f.columns[:10]) == list(REQUIRED_COLUMNS)
+    assert len(f) == 501 and np.array_equal(f["time_s"].to_numpy(), np.arange(501) / 50.0)
+    validate_frame(f, "f0", sample_rate_hz=50.0)
+    for c in MEASURED:
+        assert true_name(c) in f.columns
+    assert flown.simulated_s == pytest.approx(12.0 + 0.02)
+
+
+def test_sensor_errors_present_at_default_levels(flown):
+    f = flown.frame
+    err = f["az_g"] - f["az_true_g"]
+    assert 0.0025 < np.std(err) < 0.01
+    vane_err = f["alpha_vane_deg"] - f["alpha_vane_true_deg"]
+    assert np.std(vane_err) > 0.08
+    # The local flow term: vane ahead of the CG reads alpha - q l / V.
+    arm = flown.meta.extra["vane_arm_ft"]
+    assert arm > 30
+    expected = f["alpha_true_deg"] - np.degrees(np.radians(f["q_true_dps"]) * arm
+                                                / (f["tas_true_kt"] * 1.6878098571))
+    assert np.abs(f["alpha_vane_true_deg"] - expected).max() < 0.01
+
+
+def test_metadata_records_conditions_seeds_and_settings(flown, setup):
+    sc, af, _ = setup
+    m = flown.meta
+    assert m.regime == "takeoff" and m.split == "estimation" and m.aircraft == "fokker100"
+    assert m.sample_rate_hz == 50.0 and m.scenario == sc.name
+    for key in ("gross_weight_lbs", "cg_pct_mac", "altitude_ft", "kcas_kt", "isa_dev_degc",
+                "wind_speed_kt", "flap_deg", "gear_down_bool"):
+        assert key in m.conditions
+    ex = m.extra
+    assert ex["integration_rate_hz"] == 100 and ex["scenario_hash"] == sc.digest
+    assert ex["turbulence"]["turb_type"] == 3 and ex["turbulence"]["seed"] >= 2
+    assert ex["sensors"]["vane"]["noise_std"] >= 0.1
+    assert ex["pilot"]["manoeuvres"] and "jsbsim_version" in ex
+    burnt = m.conditions["gross_weight_lbs"] - flown.frame["gross_weight_lbs"].iloc[0]
+    assert 0 < burnt < 30  # fuel burnt while settling
+
+
+def test_same_draw_same_flight_other_turbulence_seed_differs(setup, flown):
+    sc, af, reg = setup
+    draw = draw_flight(sc, reg, "estimation", 0)
+    again = fly(sc, af, draw, 10.0, "f0")
+    pd.testing.assert_frame_equal(again.frame, flown.frame, check_exact=True)
+    other = fly(sc, af, dataclasses.replace(draw, turbulence_seed=draw.turbulence_seed + 1),
+                10.0, "f0")
+    assert not np.allclose(other.frame["turb_down_fps"], flown.frame["turb_down_fps"])
+    assert other.meta.conditions == flown.meta.conditions
+
+
+def test_specific_force_belongs_to_the_same_instant(setup):
+    """JSBSim's Nz lags one step; -fbz/W does not (what the log uses)."""
+    _, af, _ = setup
+    tr = trim_flight(af, "takeoff", Condition(85000, 20, 3000, 170), 100)
+    fdm = tr.fdm
+    fdm["fcs/elevator-cmd-norm"] = 0.2
+    nz, fz = [], []
+    for _ in range(50):
+        fdm.run()
+        nz.append(fdm["accelerations/Nz"])
+        fz.append(-fdm["forces/fbz-total-lbs"] / fdm["inertia/weight-lbs"])
+    nz, fz = np.array(nz), np.array(fz)
+    assert np.abs(nz[1:] - fz[:-1]).max() < 1e-6 < np.abs(nz - fz).max()
+
+
+@pytest.mark.parametrize("regime, flap, gear, extra", [
+    ("landing", 42.0, 1.0, "kcas = [122, 128]"),
+    ("clean", 0.0, 0.0, "kcas = [240, 250]\naltitude_ft = [12000, 14000]"),
+])
+def test_regime_configuration_in_the_log(tmp_path, regime, flap, gear, extra):
+    p = tmp_path / f"{regime}.toml"
+    p.write_text(f"""
+aircraft = "fokker100"
+regime = "{regime}"
+seed = 1
+[simulation]
+settle_s = 1.0
+[splits.validation]
+flights = 1
+duration_s = 5.0
+[conditions]
+gross_weight_lbs = [80000, 82000]
+{extra}
+""")
+    sc = load_scenario(p)
+    af = load_airframe(sc.aircraft)
+    res = fly(sc, af, draw_flight(sc, af.regime(regime), "validation", 0), 5.0, "r0")
+    assert res.ok, res.reason
+    f = res.frame
+    assert np.allclose(f["flap_true_deg"], flap, atol=0.01)
+    assert np.allclose(f["gear_norm"], gear)
+    assert res.meta.conditions["flap_deg"] == flap
+    if regime == "landing":
+        assert f["gamma_deg"].iloc[0] == pytest.approx(-3.0, abs=0.3)
+
+
+def test_envelope_exceedance_is_rejected_with_reason(setup):
+    sc, af, reg = setup
+    tight = dataclasses.replace(reg, limits=dataclasses.replace(reg.limits, max_bank_deg=0.5))
+    af2 = dataclasses.replace(af, regimes=tuple(tight if r.name == reg.name else r
+                                                for r in af.regimes))
+    res = fly(sc, af2, draw_flight(sc, reg, "estimation", 0), 10.0, "f0")
+    assert not res.ok and res.frame is None
+    assert res.reason.startswith("bank: |phi|") and " at t=" in res.reason
+
+
+def test_noise_free_mode_logs_true_values(tmp_path):
+    sc = load_scenario(write_scenario(tmp_path, duration=4.0,
+                                      extra='\n[sensors]\nmode = "noise-free"\n'))
+    af = load_airframe(sc.aircraft)
+    res = fly(sc, af, draw_flight(sc, af.regime(sc.regime), "structure", 0), 4.0, "n0")
+    f = res.frame
+    for c in ("az_g", "theta_deg", "qbar_psf", "elevator_deg"):
+        assert np.array_equal(f[c], f[true_name(c)])
+    assert np.array_equal(f["alpha_vane_deg"], f["alpha_vane_true_deg"])
