@@ -1,0 +1,89 @@
+import json
+
+import numpy as np
+import pytest
+
+from aoa_vs.cli import main
+from aoa_vs.dataset import flight_path, write_flight
+from aoa_vs.ident import load_model
+from aoa_vs.ident.synthetic import make_flights
+
+
+def _system(s, rng):
+    return 4 + 20 * s["ax_g"] - 2 * s["az_g"] + 0.01 * rng.standard_normal(len(s["az_g"]))
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("data")
+    for regime, splits in (("landing", ("structure", "estimation", "validation")),
+                           ("clean", ("estimation",))):
+        for k, split in enumerate(splits):
+            for f in make_flights(_system, 2, 300, seed=10 * k, regime=regime, split=split,
+                                  prefix=f"{regime[0]}{split[0]}"):
+                write_flight(flight_path(root, regime, split, f.flight_id), f.data, f.meta)
+    return root
+
+
+@pytest.fixture
+def config(tmp_path):
+    p = tmp_path / "fit.toml"
+    p.write_text("max_terms = 4\n[scheduling]\ntas_kt = 1\n")
+    return p
+
+
+def run(args, capsys):
+    try:
+        main([str(a) for a in args])
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.err
+
+
+def test_fit_every_regime_into_a_folder(dataset, config, tmp_path, capsys):
+    out = tmp_path / "models"
+    code, err = run(["fit", dataset, "--out", out, "--config", config], capsys)
+    assert code == 0, err
+    assert sorted(p.name for p in out.iterdir()) == ["clean.json", "landing.json"]
+    landing = load_model(out / "landing.json")
+    assert landing.structure_flights_ == ["ls0000", "ls0001"]
+    assert all(fid.startswith("le") for fid in landing.estimation_flights_)
+    clean = load_model(out / "clean.json")  # no structure split: estimation serves
+    assert clean.structure_flights_ == clean.estimation_flights_
+    assert "ax_g[t]" in err and "phase (a)" in err  # progress: selected terms on stderr
+    doc = json.loads((out / "landing.json").read_text())
+    assert not any("lv" in f for f in doc["training_flights"]["estimation"])
+
+
+def test_fit_one_regime_to_a_file(dataset, config, tmp_path, capsys):
+    out = tmp_path / "landing.json"
+    code, err = run(["fit", dataset, "--regime", "landing", "--out", out, "--config", config,
+                     "--quiet"], capsys)
+    assert code == 0 and err == ""
+    m = load_model(out)
+    assert m.regime_ == "landing" and len(m.terms_) == 4
+    y = m.simulate(make_flights(_system, 1, 200, seed=99)[0])
+    assert np.isfinite(y).all()
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--config", "BADCFG"], "unknown key(s) colour"),
+    (["--regime", "takeoff"], "no flights of regime 'takeoff'"),
+    ([], "give a folder or --regime"),
+])
+def test_fit_errors_are_one_line_and_write_nothing(dataset, tmp_path, capsys, extra, message):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("colour = 1\n")
+    extra = [bad if a == "BADCFG" else a for a in extra]
+    out = tmp_path / "m.json"
+    code, err = run(["fit", dataset, "--out", out, *extra], capsys)
+    assert code != 0
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_fit_missing_dataset(tmp_path, capsys):
+    code, err = run(["fit", tmp_path / "nope", "--out", tmp_path / "m"], capsys)
+    assert code != 0 and "no such dataset directory" in err
