@@ -11,6 +11,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
+import scipy.signal
 
 from ..dataset import PAPER_INPUTS, Flight, FlightMeta
 
@@ -32,11 +33,8 @@ System = Callable[[Mapping[str, np.ndarray], np.random.Generator], np.ndarray]
 def smooth_noise(n: int, rng: np.random.Generator, pole: float = 0.97) -> np.ndarray:
     """Unit-variance first-order low-pass filtered white noise (stationary start)."""
     e = rng.standard_normal(n) * np.sqrt(1.0 - pole**2)
-    x = np.empty(n)
-    x[0] = rng.standard_normal()
-    for t in range(1, n):
-        x[t] = pole * x[t - 1] + e[t]
-    return x
+    e[0] = rng.standard_normal()  # stationary start
+    return scipy.signal.lfilter([1.0], [1.0, -pole], e)
 
 
 def make_signals(n: int, rng: np.random.Generator, names: Sequence[str] = PAPER_INPUTS,
