@@ -1,0 +1,60 @@
+"""``aoa-vs monitor MODEL.json DATA --out DIR``: the vane fault monitor on a dataset."""
+
+from __future__ import annotations
+
+import time
+
+import click
+
+
+@click.command("monitor")
+@click.argument("model", type=click.Path(dir_okay=False))
+@click.argument("data", type=click.Path(file_okay=False))
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False),
+              help="Report directory (replaced only by a complete new report).")
+@click.option("--calibration", type=click.Path(file_okay=False), default=None,
+              help="Dataset whose fault-free flights calibrate the monitor [default: DATA].")
+@click.option("--calibration-split", "cal_splits", multiple=True,
+              default=("structure", "estimation"), show_default=True,
+              help="Split(s) of the calibration dataset to use (repeatable).")
+@click.option("--split", "splits", multiple=True, default=("validation",), show_default=True,
+              help="Split(s) of DATA to monitor (repeatable).")
+@click.option("--far-per-hour", type=float, default=1e-3, show_default=True,
+              help="Target false alarms per flight hour (all tests together).")
+@click.option("--bias-deg", type=float, default=1.0, show_default=True,
+              help="Residual shift the mean test is tuned for.")
+@click.option("--inflation", type=float, default=1.0, show_default=True,
+              help="Margin on the calibrated innovation standard deviation.")
+@click.option("--figures/--no-figures", default=True, show_default=True)
+def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
+            inflation, figures) -> None:
+    """Detect vane faults in DATA with MODEL's virtual sensor; write alarms and statistics."""
+    from ..errors import ConfigError
+    from ..monitor.detector import MonitorConfig
+    from ..monitor.report import monitor_dataset
+
+    if not inflation >= 1.0:
+        raise ConfigError(f"--inflation must be >= 1, got {inflation!r}")
+    cfg = MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg)
+    t0 = time.perf_counter()
+    s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,
+                        calibration_splits=cal_splits, splits=splits, inflation=inflation,
+                        figures=figures, progress=lambda m: click.echo(m, err=True))
+    fl = s["flights"]
+    click.echo(f"{s['regime']}: {fl['total']} flights ({fl['faulty']} faulty), "
+               f"{fl['hours']:.2f} flight hours")
+    for kind, d in s["monitor"]["detection"].items():
+        fx = s["fixed_threshold_5p5deg"]["detection"].get(kind, {})
+        med = d["delay"]["median_s"]
+        click.echo(f"  {kind:>11}: detected {d['detected']:4d}/{d['n']:<4d} ({d['rate']:.1%}), "
+                   f"median delay {'-' if med is None else f'{med:.2f} s'}; "
+                   f"fixed 5.5 deg: {fx.get('rate', 0):.1%}")
+    for turb, d in s["monitor"]["false_alarms"].items():
+        fx = s["fixed_threshold_5p5deg"]["false_alarms"][turb]
+        click.echo(f"  false alarms, {turb}: {d['false_alarms']} in {d['hours']:.2f} h "
+                   f"({d['per_flight_hour'] or 0:.3g}/h); fixed 5.5 deg: {fx['false_alarms']}")
+    for name, d in s["targets"].items():
+        mon = d["monitor"]
+        click.echo(f"  target {name}: {'met' if mon.get('met') else 'NOT met'} "
+                   f"({mon.get('rate', mon.get('false_alarms'))})")
+    click.echo(f"report: {out} ({time.perf_counter() - t0:.1f} s)", err=True)

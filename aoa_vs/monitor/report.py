@@ -1,0 +1,232 @@
+"""``monitor_dataset``: calibrate, run and score the vane monitor on a dataset, write the report.
+
+REPORT layout (built in a staged directory, so it appears complete or not at all)::
+
+    OUT/summary.json         detection per fault kind and size, delays, false alarms per flight
+                             hour per turbulence level, the issue's targets, fixed 5.5 deg rule
+    OUT/monitor.json         what an on-board monitor needs: noise model, config, thresholds
+    OUT/flights.parquet      one row per monitored flight (fault, outcome, delay, class)
+    OUT/alarms.parquet       every alarm of every flight (monitor and fixed threshold)
+    OUT/traces/<id>.parquet  residual and statistics of the flights in the figures
+    OUT/figures/*.png        example flights per fault kind, worst fault-free flight,
+                             delay distribution, detection rate against size
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..dataset import SPLITS, Flight, list_flight_files, read_flight
+from ..errors import DataError
+from ..fileio import staged_directory
+from ..flightgen.faults import FAULT_KINDS
+from .calibration import NoiseModel
+from .detector import MonitorConfig, design_thresholds
+from .evaluate import (
+    NOFAULT_COLUMN,
+    calibrate_on_flights,
+    events_frame,
+    fault_of,
+    model_virtual_sensor,
+    monitor_flight,
+    scores_frame,
+)
+from .summary import summarize
+
+MONITOR_SCHEMA_VERSION = 1
+
+
+def _load(
+    root: str | Path, regime: str, splits: Sequence[str], cols: Sequence[str]
+) -> list[Flight]:
+    files: list[Path] = []
+    for s in splits:
+        if s not in SPLITS:
+            raise DataError(f"unknown split {s!r} (one of {', '.join(SPLITS)})")
+        files += list_flight_files(root, regime, s)
+    out = []
+    for p in files:
+        f = read_flight(p)
+        missing = [c for c in cols if c not in f.data.columns]
+        if missing:
+            raise DataError(f"{p}: missing column(s) {', '.join(missing)} the model needs")
+        out.append(f)
+    return out
+
+
+def monitor_dataset(
+    model_path: str | Path,
+    data: str | Path,
+    out: str | Path,
+    *,
+    config: MonitorConfig | None = None,
+    calibration: str | Path | None = None,
+    calibration_splits: Sequence[str] = ("structure", "estimation"),
+    splits: Sequence[str] = ("validation",),
+    inflation: float = 1.0,
+    figures: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Calibrate the monitor on fault-free flights, run it on ``data`` and write ``out``."""
+    from ..ident import load_model
+
+    say = progress or (lambda _m: None)
+    config = config or MonitorConfig()
+    model = load_model(model_path)
+    regime = model.regime_
+    vs = model_virtual_sensor(model)
+    need = list(model.required_columns_)
+    cal_root = Path(calibration) if calibration is not None else Path(data)
+    cal = _load(cal_root, regime, calibration_splits, need)
+    if not cal:
+        raise DataError(
+            f"{cal_root}: no {regime} flights in split(s) {', '.join(calibration_splits)} to "
+            "calibrate the monitor on (use --calibration DIR, e.g. the model's training data)"
+        )
+    say(f"calibrating on {len(cal)} fault-free {regime} flight(s) of {cal_root}")
+    noise = calibrate_on_flights(cal, vs, inflation=inflation, source=str(cal_root))
+    thresholds = design_thresholds(noise, config)
+    flights = _load(data, regime, splits, need)
+    if not flights:
+        raise DataError(f"{data}: no {regime} flights in split(s) {', '.join(splits)} to monitor")
+    say(f"monitoring {len(flights)} flight(s) of {data}")
+    scores, events, runs = [], [], {}
+    for i, f in enumerate(flights):
+        trace, run, score = monitor_flight(f, vs, noise, config)
+        scores.append(score)
+        events += run.events
+        runs[f.flight_id] = (f, trace, run)
+        if (i + 1) % 100 == 0:
+            say(f"  {i + 1}/{len(flights)}")
+    sdf = scores_frame(scores)
+    edf = events_frame(events)
+    summary = {
+        "schema_version": MONITOR_SCHEMA_VERSION,
+        "model": str(model_path),
+        "regime": regime,
+        "data": str(data),
+        "splits": list(splits),
+        "calibration": {
+            "data": str(cal_root),
+            "splits": list(calibration_splits),
+            "flights": noise.n_flights,
+            "hours": noise.n_samples / noise.rate_hz / 3600.0,
+        },
+        "noise_model": {k: v for k, v in noise.to_dict().items() if k != "per_flight"},
+        "model_sigma_deg": _model_sigma(model),
+        "config": asdict(config),
+        "thresholds": asdict(thresholds),
+        "predicted_mean_test_delay_s": {
+            f"{b:g}deg": thresholds.predicted_mean_delay_s(b, noise) for b in (0.5, 1.0, 2.0, 4.0)
+        },
+        **summarize(sdf),
+    }
+    monitor_doc = {
+        "schema_version": MONITOR_SCHEMA_VERSION,
+        "regime": regime,
+        "model": str(model_path),
+        "noise_model": noise.to_dict(),
+        "config": asdict(config),
+        "thresholds": asdict(thresholds),
+    }
+    with staged_directory(out) as tmp:
+        (tmp / "summary.json").write_text(_dumps(summary), encoding="utf-8")
+        (tmp / "monitor.json").write_text(_dumps(monitor_doc), encoding="utf-8")
+        sdf.to_parquet(tmp / "flights.parquet", index=False)
+        edf.to_parquet(tmp / "alarms.parquet", index=False)
+        if figures:
+            _figures(tmp, sdf, runs, noise, config)
+    return summary
+
+
+def load_monitor(path: str | Path) -> tuple[NoiseModel, MonitorConfig]:
+    """Read ``monitor.json`` back: ``VaneMonitor(*load_monitor(p))`` is the on-board monitor."""
+    try:
+        d = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise DataError(f"{path}: cannot read monitor file ({exc})") from None
+    if d.get("schema_version") != MONITOR_SCHEMA_VERSION:
+        raise DataError(f"{path}: monitor schema {d.get('schema_version')!r}, expected "
+                        f"{MONITOR_SCHEMA_VERSION}")
+    cfg = dict(d["config"])
+    cfg["tests"] = tuple(cfg["tests"])
+    return NoiseModel.from_dict(d["noise_model"]), MonitorConfig(**cfg)
+
+
+def _model_sigma(model: Any) -> dict[str, float] | None:
+    s2 = getattr(model, "sigma2_", None)
+    if not s2:
+        return None
+    s = np.sqrt(np.array(list(s2.values()), dtype=float))
+    return {"flights": int(s.size), "min": float(s.min()), "median": float(np.median(s)),
+            "max": float(s.max()), "target": getattr(model, "target_", None)}
+
+
+def _figures(tmp: Path, sdf: pd.DataFrame, runs: dict, noise: NoiseModel,
+             config: MonitorConfig) -> None:
+    from .figures import delay_figure, flight_figure, rate_figure
+
+    figdir = tmp / "figures"
+    trdir = tmp / "traces"
+    figdir.mkdir()
+    trdir.mkdir()
+    th = design_thresholds(noise, config)
+    picks: list[tuple[str, str]] = []
+    for kind in FAULT_KINDS:
+        g = sdf[sdf["fault_kind"] == kind]
+        if g.empty:
+            continue
+        det = g[g["detected"]]
+        if len(det):
+            picks.append((f"{kind}_detected", det["flight_id"].iloc[0]))
+        miss = g[~g["detected"]]
+        if len(miss):
+            picks.append((f"{kind}_missed", miss["flight_id"].iloc[0]))
+    clean = sdf[~sdf["faulty"]]
+    if len(clean):
+        worst = clean.sort_values(["false_alarms", "flight_id"], ascending=[False, True])
+        picks.append(("fault_free_worst", worst["flight_id"].iloc[0]))
+    for label, fid in picks:
+        f, trace, run = runs[fid]
+        flight_figure(figdir / f"flight_{label}.png", f"{fid}", trace, run, th, fault_of(f))
+        cols = ["time_s", "alpha_true_deg", "alpha_vane_deg", "alpha_vs_deg", "residual_deg"]
+        if NOFAULT_COLUMN in trace:
+            cols.insert(3, NOFAULT_COLUMN)
+        tr = trace[cols].reset_index(drop=True)
+        st = run.stats.drop(columns=["time_s"]).reset_index(drop=True)
+        # the CUSUM statistics are dimensionless log-likelihood ratios
+        st.columns = [c if c == "alarm_bool" else f"cusum_{c}_norm" for c in st.columns]
+        pd.concat([tr, st], axis=1).to_parquet(trdir / f"{fid}.parquet", index=False)
+    if sdf["faulty"].any():
+        delay_figure(figdir / "delays.png", sdf)
+        rate_figure(figdir / "detection_vs_size.png", sdf)
+
+
+def _dumps(d: dict[str, Any]) -> str:
+    return json.dumps(_finite(d), indent=2, sort_keys=True, default=_default) + "\n"
+
+
+def _finite(o: Any) -> Any:
+    """JSON has no inf/NaN: a disabled test's infinite threshold is written as null."""
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_finite(v) for v in o]
+    if isinstance(o, float | np.floating) and not np.isfinite(o):
+        return None
+    return o
+
+
+def _default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, tuple):
+        return list(o)
+    raise TypeError(type(o).__name__)

@@ -1,0 +1,160 @@
+"""`aoa-vs monitor` end to end on short JSBSim flights with injected faults."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aoa_vs.cli import main
+from aoa_vs.dataset import list_flight_files, read_flight
+from aoa_vs.monitor.detector import VaneMonitor
+from aoa_vs.monitor.report import load_monitor
+
+SCENARIO = """
+name = "mon-test"
+aircraft = "fokker100"
+regime = "landing"
+seed = 4242
+
+[simulation]
+max_attempts = 40
+
+[splits.estimation]
+flights = 8
+duration_s = 40.0
+
+[splits.validation]
+flights = 6
+duration_s = 30.0
+
+[turbulence]
+level = "light"
+
+[faults]
+probability = 1.0
+splits = ["validation"]
+onset_s = [12.0, 16.0]
+[faults.stuck]
+offset_deg = [3.0, 5.0]
+[faults.bias]
+size_deg = [3.0, 4.0]
+[faults.drift]
+rate_dps = [1.5, 2.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def pipeline(tmp_path_factory):
+    root = tmp_path_factory.mktemp("monitor")
+    scen = root / "mon-test.toml"
+    scen.write_text(SCENARIO)
+    data, model = root / "data", root / "landing.json"
+    main(["generate", str(scen), "--out", str(data), "--jobs", "1"])
+    main(["fit", str(data), "--regime", "landing", "--out", str(model)])
+    return root, data, model
+
+
+def _run(pipeline, out_name, *extra):
+    root, data, model = pipeline
+    out = root / out_name
+    main(["monitor", str(model), str(data), "--out", str(out), "--calibration-split",
+          "estimation", *extra])
+    return out
+
+
+def test_monitor_detects_injected_faults(pipeline, capsys):
+    root, data, model = pipeline
+    out = _run(pipeline, "report")
+    printed = capsys.readouterr().out
+    assert "landing: 6 flights (6 faulty)" in printed
+    for name in ("summary.json", "monitor.json", "flights.parquet", "alarms.parquet",
+                 "figures/delays.png", "figures/detection_vs_size.png"):
+        assert (out / name).is_file(), name
+    assert list((out / "figures").glob("flight_*_detected.png"))
+    flights = pd.read_parquet(out / "flights.parquet")
+    alarms = pd.read_parquet(out / "alarms.parquet")
+    assert len(flights) == 6 and flights["faulty"].all()
+    # the faults are large: every one is seen within 2 s of its onset
+    assert flights["detected"].all()
+    assert (flights["delay_s"] >= 0).all() and (flights["delay_s"] <= 2.0).all()
+    # the recorded fault is the one in the flight file
+    for _, row in flights.iterrows():
+        f = read_flight(next(p for p in list_flight_files(data, "landing", "validation")
+                             if p.stem == row["flight_id"]))
+        rec = f.meta.extra["faults"]
+        assert rec["kind"] == row["fault_kind"] and rec["onset_s"] == row["fault_onset_s"]
+        nofault = f.data["alpha_vane_nofault_deg"].to_numpy()
+        vane = f.data["alpha_vane_deg"].to_numpy()
+        before = f.data["time_s"].to_numpy() < rec["onset_s"]
+        assert np.array_equal(vane[before], nofault[before])
+        assert not np.array_equal(vane[~before], nofault[~before])
+        # flights.parquet agrees with alarms.parquet
+        ev = alarms[(alarms["flight_id"] == row["flight_id"]) & (alarms["detector"] == "cusum")
+                    & ~alarms["false_alarm"]]
+        assert ev["alarm_time_s"].min() - row["fault_onset_s"] == pytest.approx(row["delay_s"])
+    stuck = flights[flights["fault_kind"] == "stuck"]
+    assert (stuck["fault_class"] == "stuck").all()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["flights"]["faulty"] == 6
+    det = summary["monitor"]["detection"]
+    assert sum(d["n"] for d in det.values()) == 6
+    assert all(d["rate"] == 1.0 for d in det.values())
+    assert summary["thresholds"]["h_mean"] > 0 and summary["noise_model"]["n_flights"] == 8
+    # the on-board monitor is rebuilt from monitor.json with the same thresholds
+    mon = VaneMonitor(*load_monitor(out / "monitor.json"))
+    assert mon.thresholds_.h_mean == pytest.approx(summary["thresholds"]["h_mean"])
+
+
+def test_monitor_is_reproducible(pipeline):
+    a = _run(pipeline, "rep-a", "--no-figures")
+    b = _run(pipeline, "rep-b", "--no-figures")
+    for name in ("summary.json", "monitor.json", "flights.parquet", "alarms.parquet"):
+        if name == "summary.json":
+            da, db = (json.loads((d / name).read_text()) for d in (a, b))
+            assert da == db
+        else:
+            assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def _fails(pipeline, capsys, args, words, out_name="bad"):
+    root = pipeline[0]
+    out = root / out_name
+    with pytest.raises(SystemExit) as exc:
+        main(["monitor", *args, "--out", str(out)])
+    assert exc.value.code != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and err[-1].startswith("aoa-vs: error:") and words in err[-1], err
+    assert not out.exists()
+
+
+def test_bad_inputs_are_one_line_errors(pipeline, capsys, tmp_path):
+    root, data, model = pipeline
+    _fails(pipeline, capsys, [str(root / "nope.json"), str(data)], "nope.json")
+    _fails(pipeline, capsys, [str(model), str(tmp_path / "nodata")], "nodata")
+    # no calibration flights in the requested split
+    _fails(pipeline, capsys, [str(model), str(data), "--calibration-split", "structure"],
+           "calibrate")
+    _fails(pipeline, capsys, [str(model), str(data), "--far-per-hour", "0"], "far_per_hour")
+    # a corrupt flight file
+    bad = tmp_path / "data"
+    import shutil
+
+    shutil.copytree(data, bad)
+    victim = list_flight_files(bad, "landing", "validation")[0]
+    victim.write_bytes(b"not parquet")
+    _fails(pipeline, capsys, [str(model), str(bad), "--calibration", str(data),
+                              "--calibration-split", "estimation"], victim.name)
+
+
+def test_existing_report_survives_a_failed_run(pipeline, capsys):
+    root, data, model = pipeline
+    out = _run(pipeline, "keep", "--no-figures")
+    before = (out / "summary.json").read_bytes()
+    with pytest.raises(SystemExit):
+        main(["monitor", str(model), str(data), "--out", str(out), "--split", "structure",
+              "--calibration-split", "estimation"])
+    capsys.readouterr()
+    assert (out / "summary.json").read_bytes() == before
