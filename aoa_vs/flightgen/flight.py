@@ -11,7 +11,8 @@ load factor, +1 in level flight (positive up, JSBSim's Nz); ``ax_g`` is positive
 ``ay_g`` positive right.
 
 A flight is rejected (and the campaign draws a replacement) when its trim fails or, while it
-is flown, it stalls (AoA above the regime's limit), overspeeds, exceeds the bank limit, leaves
+is flown, it stalls (AoA above the regime's limit, filtered over :data:`ALPHA_CHECK_TAU_S`),
+overspeeds (CAS filtered over :data:`SPEED_CHECK_TAU_S`), exceeds the bank limit, leaves
 the regime's speed band by more than :data:`SPEED_MARGIN_KT`, descends below
 :data:`MIN_ALTITUDE_FT`, or diverges. The reason names the signal, value and time.
 """
@@ -41,6 +42,10 @@ from .trim import Condition, Trimmed, trim_flight
 LOG_RATE_HZ = 50
 SPEED_MARGIN_KT = 15.0
 MIN_ALTITUDE_FT = 300.0
+#: The AoA and speed checks look at first-order filtered values, so that a gust spike shorter
+#: than these time constants (severe turbulence) does not count as a stall or an overspeed.
+ALPHA_CHECK_TAU_S = 0.5
+SPEED_CHECK_TAU_S = 1.0
 FT_PER_IN = 1.0 / 12.0
 KT_PER_FPS = 1.0 / 1.6878098571011957
 
@@ -196,9 +201,14 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     buf = np.empty((n_log, len(keys)))
     thr_log = np.empty(n_log)
     degs = 180.0 / math.pi
+    k_alpha = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * ALPHA_CHECK_TAU_S))
+    k_cas = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * SPEED_CHECK_TAU_S))
+    alpha_f, cas_f = tr.alpha_deg, tr.kcas
     for k in range(n_total):
         row = [g() for g in getters]
-        reason = _check(row, i_alpha, i_cas, i_phi, i_alt, lim, lo_kt, hi_kt)
+        alpha_f += k_alpha * (row[i_alpha] - alpha_f)
+        cas_f += k_cas * (row[i_cas] - cas_f)
+        reason = _check(row, alpha_f, cas_f, i_phi, i_alt, lim, lo_kt, hi_kt)
         if reason:
             return {}, f"{reason} at t={(k - n_settle) / LOG_RATE_HZ:.2f} s", k
         elev, ail, rud, thr = loop.commands(row[i_theta], row[i_q] * degs, row[i_phi],
@@ -224,21 +234,21 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     return raw, "", n_total
 
 
-def _check(row: list[float], i_alpha: int, i_cas: int, i_phi: int, i_alt: int, lim: Any,
+def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, lim: Any,
            lo_kt: float, hi_kt: float) -> str:
-    alpha, cas, phi, alt = row[i_alpha], row[i_cas], row[i_phi], row[i_alt]
+    phi, alt = row[i_phi], row[i_alt]
     if not all(math.isfinite(v) for v in row):
         return "diverged: non-finite state"
     if alpha > lim.max_alpha_deg:
-        return f"stall: AoA {alpha:.2f} deg > {lim.max_alpha_deg:g} deg"
+        return f"stall: AoA (filtered) {alpha:.2f} deg > {lim.max_alpha_deg:g} deg"
     if alpha < lim.min_alpha_deg:
-        return f"AoA {alpha:.2f} deg < {lim.min_alpha_deg:g} deg"
+        return f"AoA (filtered) {alpha:.2f} deg < {lim.min_alpha_deg:g} deg"
     if cas > lim.max_kcas:
-        return f"overspeed: {cas:.1f} KCAS > {lim.max_kcas:g}"
+        return f"overspeed: {cas:.1f} KCAS (filtered) > {lim.max_kcas:g}"
     if abs(phi) > lim.max_bank_deg:
         return f"bank: |phi| {abs(phi):.1f} deg > {lim.max_bank_deg:g} deg"
     if not lo_kt <= cas <= hi_kt:
-        return f"left regime: {cas:.1f} KCAS outside [{lo_kt:g}, {hi_kt:g}]"
+        return f"left regime: {cas:.1f} KCAS (filtered) outside [{lo_kt:g}, {hi_kt:g}]"
     if alt < MIN_ALTITUDE_FT:
         return f"left regime: altitude {alt:.0f} ft < {MIN_ALTITUDE_FT:g} ft"
     return ""
