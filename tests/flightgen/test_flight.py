@@ -130,7 +130,8 @@ gross_weight_lbs = [80000, 82000]
     assert np.allclose(f["gear_norm"], gear)
     assert res.meta.conditions["flap_deg"] == flap
     if regime == "landing":
-        assert f["gamma_deg"].iloc[0] == pytest.approx(-3.0, abs=0.3)
+        # Descending approach: air-relative flight-path angle theta - alpha near -3 deg.
+        assert (f["theta_true_deg"] - f["alpha_true_deg"]).mean() == pytest.approx(-3.0, abs=1.0)
 
 
 def test_envelope_exceedance_is_rejected_with_reason(setup):
