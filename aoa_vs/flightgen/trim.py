@@ -138,9 +138,11 @@ def new_fdm(airframe: Airframe, rate_hz: float) -> jsbsim.FGFDMExec:
     fdm.set_aircraft_path(str(aircraft_path(airframe)))
     for prop, value in airframe.presets:
         fdm[prop] = value
+    # FCS components (actuators, kinematics, integrators, filters) take dt when they are
+    # built: set it before loading, or they run at the default 120 Hz while time runs at ours.
+    fdm.set_dt(1.0 / rate_hz)
     if not fdm.load_model(airframe.model):
         raise ConfigError(f"{airframe.path}: model: JSBSim could not load {airframe.model!r}")
-    fdm.set_dt(1.0 / rate_hz)
     fdm["atmosphere/turb-type"] = 0
     fdm["propulsion/set-running"] = -1
     return fdm
