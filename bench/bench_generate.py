@@ -24,7 +24,7 @@ from aoa_vs.flightgen.scenario import parse_scenario
 from aoa_vs.flightgen.trim import Condition, trim_flight
 
 RESULTS = Path(__file__).resolve().parent / "results" / "generate.json"
-N_FLIGHTS = 16
+N_FLIGHTS = 40
 DURATION_S = 100.0
 RATE_HZ = 100
 
@@ -49,12 +49,12 @@ def bare_stepping(seconds: float = 300.0) -> dict:
     fdm["atmosphere/turbulence/milspec/severity"] = 3
     n = int(seconds * RATE_HZ)
     run = fdm.run
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(n):
         run()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"steps": n, "wall_s": wall, "steps_per_s": n / wall,
-            "sim_s_per_wall_s": seconds / wall}
+            "sim_s_per_wall_s": seconds / wall, "sim_s_per_cpu_s": seconds / cpu}
 
 
 def campaign(jobs: int) -> dict:
@@ -68,7 +68,8 @@ def campaign(jobs: int) -> dict:
             "wall_s": wall, "flights_per_s": s.generated / wall,
             "simulated_s": s.simulated_s, "logged_s": logged,
             "sim_s_per_wall_s": s.simulated_s / wall,
-            "sim_s_per_wall_s_per_core": s.simulated_s / wall / jobs}
+            "sim_s_per_wall_s_per_core": s.simulated_s / wall / jobs,
+            "cpu_s": s.cpu_s, "sim_s_per_cpu_s": s.simulated_s / s.cpu_s}
 
 
 def main() -> None:
@@ -83,6 +84,7 @@ def main() -> None:
         "generate_jobs_1": one,
         "generate_jobs_2": two,
         "overhead_vs_bare": bare["sim_s_per_wall_s"] / one["sim_s_per_wall_s_per_core"],
+        "overhead_vs_bare_cpu": bare["sim_s_per_cpu_s"] / one["sim_s_per_cpu_s"],
         "speedup_1_to_2_jobs": two["flights_per_s"] / one["flights_per_s"],
         "machine": {"cpus": os.cpu_count(), "loadavg_1min_at_start": load0,
                     "python": sys.version.split()[0], "platform": platform.platform(),

@@ -71,6 +71,7 @@ class TaskResult:
     simulated_s: float
     wall_s: float
     skipped: bool = False
+    cpu_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,7 @@ class CampaignSummary:
     rejected: int
     simulated_s: float
     wall_s: float
+    #: CPU seconds the flights took in their workers (load-independent cost).
     cpu_s: float
     manifest: Path
 
@@ -138,6 +140,7 @@ def existing_is_valid(task: FlightTask) -> bool:
 
 def run_task(task: FlightTask) -> TaskResult:
     """Produce one flight (or keep a valid existing one); raise if every attempt is rejected."""
+    c0 = time.process_time()
     if existing_is_valid(task):
         return TaskResult(task.flight_id, 0, 0.0, 0.0, skipped=True)
     sc = task.scenario
@@ -156,7 +159,8 @@ def run_task(task: FlightTask) -> TaskResult:
             meta = replace(res.meta, extra={**res.meta.extra, "rejected_attempts": rejected,
                                             "duration_s": task.duration_s})
             write_flight(task.path, res.frame, meta)
-            return TaskResult(task.flight_id, len(rejected), simulated, wall)
+            return TaskResult(task.flight_id, len(rejected), simulated, wall,
+                              cpu_s=time.process_time() - c0)
         rejected.append({"attempt": attempt, "reason": res.reason, **draw.conditions(),
                          "seeds": draw.seeds()})
     last = rejected[-1]["reason"]
@@ -273,7 +277,7 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
     ``executor`` (e.g. a Dask ``distributed.Client.get_executor()``) takes precedence over
     ``jobs``; ``jobs=1`` without an executor runs in this process.
     """
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0 = time.perf_counter()
     root = Path(root)
     check_scenarios(scenarios)
     tasks = plan(scenarios, root)
@@ -301,7 +305,7 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
         rejected=sum(r.rejected for r in generated),
         simulated_s=sum(r.simulated_s for r in generated),
         wall_s=time.perf_counter() - t0,
-        cpu_s=sum(r.wall_s for r in generated) or (time.process_time() - c0),
+        cpu_s=sum(r.cpu_s for r in generated),
         manifest=manifest,
     )
 

@@ -224,6 +224,9 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
             s(thr)
         for _ in range(steps):
             run()
+    if not np.isfinite(buf).all():
+        col = keys[int(np.argwhere(~np.isfinite(buf))[0][1])]
+        return {}, f"diverged: non-finite {col}", n_total
     raw = {k: buf[:, i].copy() for k, i in ix.items()}
     raw["stab"] = raw["stab"] * stab_scale
     raw["flap"] = raw["flap"] / af.scaling.flap_pos_per_deg
@@ -237,17 +240,20 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
 def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, lim: Any,
            lo_kt: float, hi_kt: float) -> str:
     phi, alt = row[i_phi], row[i_alt]
-    if not all(math.isfinite(v) for v in row):
-        return "diverged: non-finite state"
-    if alpha > lim.max_alpha_deg:
-        return f"stall: AoA (filtered) {alpha:.2f} deg > {lim.max_alpha_deg:g} deg"
-    if alpha < lim.min_alpha_deg:
-        return f"AoA (filtered) {alpha:.2f} deg < {lim.min_alpha_deg:g} deg"
+    # A NaN anywhere reaches AoA and speed within a step; NaN fails every comparison below.
+    if not (lim.min_alpha_deg <= alpha <= lim.max_alpha_deg):
+        if alpha > lim.max_alpha_deg:
+            return f"stall: AoA (filtered) {alpha:.2f} deg > {lim.max_alpha_deg:g} deg"
+        if alpha < lim.min_alpha_deg:
+            return f"AoA (filtered) {alpha:.2f} deg < {lim.min_alpha_deg:g} deg"
+        return "diverged: non-finite AoA"
     if cas > lim.max_kcas:
         return f"overspeed: {cas:.1f} KCAS (filtered) > {lim.max_kcas:g}"
     if abs(phi) > lim.max_bank_deg:
         return f"bank: |phi| {abs(phi):.1f} deg > {lim.max_bank_deg:g} deg"
     if not lo_kt <= cas <= hi_kt:
+        if cas != cas:
+            return "diverged: non-finite airspeed"
         return f"left regime: {cas:.1f} KCAS (filtered) outside [{lo_kt:g}, {hi_kt:g}]"
     if alt < MIN_ALTITUDE_FT:
         return f"left regime: altitude {alt:.0f} ft < {MIN_ALTITUDE_FT:g} ft"
