@@ -78,10 +78,10 @@ def _k(e: float) -> float:
 
 
 CONFIGS = (
-    Config(0, 0, 0.25, 0.092, 1.45, 3.0, -14.0, 0.0255, _k(0.78), 0.15, -0.11, 0.30),
+    Config(0, 0, 0.25, 0.092, 1.45, 3.0, -14.0, 0.0270, _k(0.78), 0.15, -0.11, 0.30),
     Config(20, 0, 0.85, 0.096, 1.90, 3.0, -12.0, 0.0555, _k(0.72), 0.45, -0.21, 0.35),
     Config(40, 0, 1.45, 0.098, 2.25, 3.0, -11.0, 0.1105, _k(0.68), 0.95, -0.33, 0.40),
-    Config(0, 25, 0.22, 0.092, 2.05, 4.0, -14.0, 0.0335, _k(0.78), 0.15, -0.09, 0.35),
+    Config(0, 25, 0.22, 0.092, 2.05, 4.0, -14.0, 0.0350, _k(0.78), 0.15, -0.09, 0.35),
     Config(20, 25, 0.82, 0.096, 2.35, 4.0, -12.0, 0.0635, _k(0.72), 0.45, -0.19, 0.40),
     Config(40, 25, 1.41, 0.098, 2.72, 4.0, -12.0, 0.1185, _k(0.68), 0.95, -0.31, 0.45),
 )
@@ -166,12 +166,16 @@ def _table3(fn, name: str) -> str:
 
 
 def _ground_effect() -> str:
-    """McCormick's induced-drag factor (16h/b)^2/(1+(16h/b)^2), CL gain ~ (1-phi)*0.12."""
+    """Induced drag x McCormick's (16h/b)^2/(1+(16h/b)^2); lift x 1 + 0.15 exp(-(h/b)/0.18).
+
+    The lift gain is an exponential fit to the classical flapped-wing increments (about +9 %
+    at h/b = 0.1, +5 % at 0.2, nil above 0.6).
+    """
     rows_cl, rows_cd = [], []
     for hb in (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.5):
         x = (16 * hb) ** 2
         phi = x / (1 + x)
-        rows_cl.append(f"        {hb:5.2f} {1 + 0.12 * (1 - phi):.4f}")
+        rows_cl.append(f"        {hb:5.2f} {1 + 0.15 * math.exp(-hb / 0.18):.4f}")
         rows_cd.append(f"        {hb:5.2f} {1 - phi:.4f}")
     return (
         '    <function name="aero/function/kCLge">\n     <table>\n'
