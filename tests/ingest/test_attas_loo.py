@@ -1,0 +1,101 @@
+"""Leave-one-manoeuvre-out virtual sensors on the ATTAS flight-test data, end to end.
+
+Measured numbers are in examples/results/attas_loo.md (examples/attas_loo.py); the bounds here
+sit just above them so that a regression in import, fit or simulation shows.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from aoa_vs import dataset
+from aoa_vs.cli import main
+from aoa_vs.errors import ModelError
+from aoa_vs.ident import FPNARX, FitConfig
+from aoa_vs.ingest.importer import import_logs
+from aoa_vs.ingest.loo import leave_one_out, worst
+
+REPO = Path(__file__).resolve().parents[2]
+ATTAS = REPO.parent / "shared" / "flight-test" / "attas"
+MAPPING = REPO / "mappings" / "attas.toml"
+CRUISE = ("fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat")
+STALL = "fAttas_qst01.asc"
+VS = FitConfig(inputs=("cl_norm", "elevator_deg", "qhat_norm"), nu=0, degree=1,
+               selection="all", scheduling={})
+LS120 = FitConfig(selection="all", scheduling={})  # paper inputs, lags 0..1, degree 2
+
+pytestmark = pytest.mark.skipif(
+    not ATTAS.is_dir(), reason=f"ATTAS flight-test data not found at {ATTAS} (see README, "
+                               "'Flight-test data')")
+
+
+@pytest.fixture(scope="module")
+def manoeuvres(tmp_path_factory):
+    out = tmp_path_factory.mktemp("attas")
+    res = import_logs([ATTAS / f for f in (*CRUISE, STALL)], MAPPING, out, "clean", "estimation")
+    return {r.flight_id: dataset.read_flight(r.path) for r in res}
+
+
+def test_lift_equation_sensor_meets_the_peak_goal_on_unseen_cruise_manoeuvres(manoeuvres):
+    flights = list(manoeuvres.values())
+    vs = {r.flight_id: r for r in leave_one_out(flights, VS)}
+    ls = {r.flight_id: r for r in leave_one_out(flights, LS120)}
+    cruise = [Path(f).stem for f in CRUISE]
+    vs_mse, vs_pse = worst([vs[f] for f in cruise])
+    ls_mse, ls_pse = worst([ls[f] for f in cruise])
+    assert vs_pse < 1.1  # measured 0.97 (Ail1)
+    assert vs_mse < 0.14  # measured 0.132 (Elv1, a +0.1 deg flight-to-flight bias)
+    assert ls_pse > 3.0 and ls_mse > 0.5  # measured 4.31 / 0.61: the 120 terms overfit
+    assert vs[Path(STALL).stem].mean_abs_error_deg < 0.6  # measured 0.475: extrapolation
+    assert ls[Path(STALL).stem].diverged  # the 120-term model leaves +-50 deg at low speed
+    assert {r.n_terms for r in vs.values()} == {4} and {r.n_terms for r in ls.values()} == {120}
+
+
+def run(argv):
+    try:
+        main([str(a) for a in argv])
+    except SystemExit as exc:
+        assert exc.code == 0, exc
+
+
+def test_import_fit_validate_cli_on_one_fold(tmp_path):
+    """Held-out elevator manoeuvre: import into the validation split, fit with a config file on
+    the others, validate against the measured AoA; the report holds the numbers of the API."""
+    data = tmp_path / "data"
+    run(["import", *(ATTAS / f for f in (*CRUISE[1:], STALL)), "--mapping", MAPPING,
+         "--out", data, "--regime", "clean", "--split", "estimation"])
+    run(["import", ATTAS / CRUISE[0], "--mapping", MAPPING, "--out", data, "--regime", "clean",
+         "--split", "validation"])
+    cfg = tmp_path / "vs.toml"
+    cfg.write_text('[fit]\ninputs = ["cl_norm", "elevator_deg", "qhat_norm"]\nnu = 0\n'
+                   'degree = 1\nselection = "all"\nscheduling = {}\n')
+    model = tmp_path / "clean.json"
+    run(["fit", data, "--regime", "clean", "--out", model, "--config", cfg, "--quiet"])
+    assert json.loads(model.read_text())["sample_rate_hz"] == 25.0
+    report = tmp_path / "report"
+    run(["validate", model, data, "--out", report, "--against", "vane", "--no-figures"])
+    summary = json.loads((report / "summary.json").read_text())
+    val = summary["regimes"]["clean"]["validation"]
+    flights = [dataset.read_flight(p) for p in dataset.list_flight_files(data)]
+    order = sorted(flights, key=lambda f: f.split != "validation")  # Elv1 first
+    api = leave_one_out(order, VS)[0]
+    assert api.flight_id == "fAttasElv1"
+    assert val["n_flights"] == 1
+    assert val["max_mean_abs_error_deg"] == pytest.approx(api.mean_abs_error_deg, rel=1e-9)
+    assert val["max_peak_abs_error_deg"] == pytest.approx(api.peak_abs_error_deg, rel=1e-9)
+
+
+def test_a_model_refuses_another_rate_until_the_log_is_resampled(manoeuvres, tmp_path):
+    train = [manoeuvres["fAttasAil1"], manoeuvres["fAttasRud1"], manoeuvres["fAttas_qst01"]]
+    model = FPNARX(VS).fit(train, train)
+    (fast,) = import_logs([ATTAS / CRUISE[0]], MAPPING, tmp_path / "d50", "clean", "validation",
+                          resample_hz=50.0)
+    f50 = dataset.read_flight(fast.path)
+    assert f50.meta.sample_rate_hz == 50.0 and len(f50) == 1251
+    with pytest.raises(ModelError, match="50 Hz.*25"):
+        model.simulate(f50)
+    (back,) = import_logs([ATTAS / CRUISE[0]], MAPPING, tmp_path / "d25", "clean", "validation",
+                          resample_hz=25.0)
+    y = model.simulate(dataset.read_flight(back.path))
+    assert len(y) == 626
