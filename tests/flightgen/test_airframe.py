@@ -13,8 +13,10 @@ from aoa_vs.flightgen.airframe import AIRCRAFT_DIR, known_airframes, load_airfra
 SHIPPED = known_airframes()
 
 
-def test_shipped_descriptions_include_the_stock_fokker100() -> None:
-    assert "fokker100" in SHIPPED
+def test_shipped_descriptions_are_the_project_and_two_stock_aircraft() -> None:
+    assert {"rj90", "fokker100", "737"} <= set(SHIPPED)
+    assert load_airframe("rj90").source == "project"
+    assert load_airframe("737").source == "jsbsim"
 
 
 @pytest.mark.parametrize("name", SHIPPED)
