@@ -16,7 +16,8 @@ A (normalised control, random sign).
 
 :class:`PilotLoop` is the stabilising pilot the manoeuvres are added to: pitch-attitude hold with
 pitch-rate damping on the stick, a wing leveller on the wheel and a PI speed hold on the
-throttle (with throttle fixed at trim the speed wanders 20-40 kt within a flight). Its gains are
+throttle acting on CAS low-passed over ``speed_filter_s`` (with throttle fixed at trim the speed
+wanders 20-40 kt within a flight; chasing every gust would make the throttle noise). Its gains are
 deliberately low so that the manoeuvres, not the loop, dominate above ~0.2 Hz.
 """
 
@@ -168,6 +169,7 @@ class PilotLoop:
     kcas_ref: float
     dt_s: float
     speed_integral_kt_s: float = 0.0
+    kcas_filtered: float | None = None
 
     def commands(self, theta_deg: float, q_dps: float, phi_deg: float, p_dps: float,
                  kcas: float, stick: float = 0.0, wheel: float = 0.0,
@@ -178,7 +180,12 @@ class PilotLoop:
                 - g.theta_norm_per_deg * (self.theta_ref_deg - theta_deg)
                 + g.q_norm_per_dps * q_dps)
         ail = self.aileron_trim + wheel - g.phi_norm_per_deg * phi_deg - g.p_norm_per_dps * p_dps
-        err = self.kcas_ref - kcas
+        if self.kcas_filtered is None or g.speed_filter_s <= 0.0:
+            self.kcas_filtered = kcas
+        else:
+            self.kcas_filtered += (1.0 - math.exp(-self.dt_s / g.speed_filter_s)) * (
+                kcas - self.kcas_filtered)
+        err = self.kcas_ref - self.kcas_filtered
         thr = self.throttle_trim + g.speed_norm_per_kt * err \
             + g.speed_int_norm_per_kt_s * self.speed_integral_kt_s
         # Anti-windup: integrate only while the throttle is not saturated in that direction.

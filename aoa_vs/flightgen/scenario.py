@@ -125,6 +125,8 @@ class LoopGains:
     p_norm_per_dps: float = 0.02
     speed_norm_per_kt: float = 0.02
     speed_int_norm_per_kt_s: float = 0.002
+    #: The speed hold sees CAS through this first-order filter (a pilot does not chase gusts).
+    speed_filter_s: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -477,7 +479,8 @@ def _pilot(t: _Ctx) -> PilotSpec:
         kinds = tuple(v)
     g = t.table("loop")
     dg = LoopGains()
-    loop = LoopGains(**{k: g.number(k, getattr(dg, k), lo=0.0, hi=10.0)
+    loop = LoopGains(**{k: g.number(k, getattr(dg, k), lo=0.0, hi=60.0 if k.endswith("_s")
+                                    else 10.0)
                         for k in dg.__dataclass_fields__})
     g.done()
     spec = PilotSpec(
