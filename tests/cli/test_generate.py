@@ -20,7 +20,7 @@ def test_generate_writes_dataset_and_summary(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("text, words", [
-    ("aircraft = 'fokker100'\nregime = 'takeoff'\nseed = 1\n[splits.structure]\nflights = 1\n"
+    ("aircraft = 'rj90'\nregime = 'takeoff'\nseed = 1\n[splits.structure]\nflights = 1\n"
      "duration_s = 3\nwat = 1\n", "unknown key 'splits.structure.wat'"),
     ("aircraft = 'no-such-plane'\nregime = 'takeoff'\nseed = 1\n[splits.structure]\n"
      "flights = 1\nduration_s = 3\n", "unknown aircraft"),

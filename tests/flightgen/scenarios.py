@@ -1,11 +1,11 @@
-"""Small scenario files for the flight-generation tests (stock fokker100: trims reliably)."""
+"""Small scenario files for the flight-generation tests (the project aircraft rj90)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 BASE = """
-aircraft = "fokker100"
+aircraft = "rj90"
 regime = "takeoff"
 seed = {seed}
 
@@ -22,8 +22,8 @@ flights = {estimation}
 duration_s = {duration}
 
 [conditions]
-gross_weight_lbs = [78000, 88000]
-kcas = [165, 180]
+gross_weight_lbs = [68000, 78000]
+kcas = [160, 180]
 
 [turbulence]
 level = "{turbulence}"

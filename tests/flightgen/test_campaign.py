@@ -101,11 +101,11 @@ def test_refuses_output_of_another_scenario_unless_forced(tmp_path):
 
 
 def test_rejected_draws_are_replaced_and_listed(tmp_path):
-    # Below ~140 KCAS the take-off configuration cannot trim: those draws are rejected.
+    # Far below the take-off speeds the aircraft cannot trim: those draws are rejected.
     sc = load_scenario(write_scenario(tmp_path, structure=0, estimation=4, duration=3.0,
                                       extra=""))
-    sc_text = (tmp_path / "tiny.toml").read_text().replace("kcas = [165, 180]",
-                                                            "kcas = [100, 180]")
+    sc_text = (tmp_path / "tiny.toml").read_text().replace("kcas = [160, 180]",
+                                                            "kcas = [60, 180]")
     (tmp_path / "tiny.toml").write_text(sc_text)
     sc = load_scenario(tmp_path / "tiny.toml")
     s = run_campaign([sc], tmp_path / "out", jobs=1)
@@ -120,7 +120,7 @@ def test_rejected_draws_are_replaced_and_listed(tmp_path):
 
 def test_untrimmable_scenario_names_flight_conditions_and_reason(tmp_path):
     p = write_scenario(tmp_path, structure=1, estimation=0, duration=3.0)
-    p.write_text(p.read_text().replace("kcas = [165, 180]", "kcas = [60, 70]")
+    p.write_text(p.read_text().replace("kcas = [160, 180]", "kcas = [50, 60]")
                  .replace("settle_s = 2.0", "settle_s = 2.0\nmax_attempts = 2"))
     with pytest.raises(TrimError) as err:
         run_campaign([load_scenario(p)], tmp_path / "out", jobs=1)

@@ -35,7 +35,7 @@ def test_draws_lie_in_scenario_ranges_else_regime_ranges(tmp_path):
     draws = [draw_flight(sc, reg, "validation", i) for i in range(200)]
     kcas = np.array([d.kcas for d in draws])
     alt = np.array([d.altitude_ft for d in draws])
-    assert kcas.min() >= 165 and kcas.max() <= 180 and np.ptp(kcas) > 12
+    assert kcas.min() >= 160 and kcas.max() <= 180 and np.ptp(kcas) > 15
     assert alt.min() >= reg.altitude_ft.lo and alt.max() <= reg.altitude_ft.hi
     assert all(0 <= d.wind_from_deg <= 360 for d in draws)
 

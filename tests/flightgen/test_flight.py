@@ -1,4 +1,4 @@
-"""Real JSBSim on short flights (stock fokker100)."""
+"""Real JSBSim on short flights (the project aircraft rj90)."""
 
 from __future__ import annotations
 
@@ -62,7 +62,7 @@ def test_sensor_errors_present_at_default_levels(flown):
 def test_metadata_records_conditions_seeds_and_settings(flown, setup):
     sc, af, _ = setup
     m = flown.meta
-    assert m.regime == "takeoff" and m.split == "estimation" and m.aircraft == "fokker100"
+    assert m.regime == "takeoff" and m.split == "estimation" and m.aircraft == "rj90"
     assert m.sample_rate_hz == 50.0 and m.scenario == sc.name
     for key in ("gross_weight_lbs", "cg_pct_mac", "altitude_ft", "kcas_kt", "isa_dev_degc",
                 "wind_speed_kt", "flap_deg", "gear_down_bool"):
@@ -90,7 +90,7 @@ def test_same_draw_same_flight_other_turbulence_seed_differs(setup, flown):
 def test_specific_force_belongs_to_the_same_instant(setup):
     """JSBSim's Nz lags one step; -fbz/W does not (what the log uses)."""
     _, af, _ = setup
-    tr = trim_flight(af, "takeoff", Condition(85000, 20, 3000, 170), 100)
+    tr = trim_flight(af, "takeoff", Condition(72000, 25, 3000, 170), 100)
     fdm = tr.fdm
     fdm["fcs/elevator-cmd-norm"] = 0.2
     nz, fz = [], []
@@ -102,14 +102,15 @@ def test_specific_force_belongs_to_the_same_instant(setup):
     assert np.abs(nz[1:] - fz[:-1]).max() < 1e-6 < np.abs(nz - fz).max()
 
 
-@pytest.mark.parametrize("regime, flap, gear, extra", [
-    ("landing", 42.0, 1.0, "kcas = [122, 128]"),
-    ("clean", 0.0, 0.0, "kcas = [240, 250]\naltitude_ft = [12000, 14000]"),
+@pytest.mark.parametrize("regime, flap, slat, gear, extra", [
+    ("landing", 40.0, 25.0, 1.0, "kcas = [128, 135]\naltitude_ft = [3000, 3500]"),
+    ("takeoff", 20.0, 25.0, 0.0, "kcas = [165, 170]"),
+    ("clean", 0.0, 0.0, 0.0, "kcas = [240, 250]\naltitude_ft = [12000, 14000]"),
 ])
-def test_regime_configuration_in_the_log(tmp_path, regime, flap, gear, extra):
+def test_regime_configuration_in_the_log(tmp_path, regime, flap, slat, gear, extra):
     p = tmp_path / f"{regime}.toml"
     p.write_text(f"""
-aircraft = "fokker100"
+aircraft = "rj90"
 regime = "{regime}"
 seed = 1
 [simulation]
@@ -118,7 +119,7 @@ settle_s = 1.0
 flights = 1
 duration_s = 5.0
 [conditions]
-gross_weight_lbs = [80000, 82000]
+gross_weight_lbs = [68000, 70000]
 {extra}
 """)
     sc = load_scenario(p)
@@ -127,8 +128,9 @@ gross_weight_lbs = [80000, 82000]
     assert res.ok, res.reason
     f = res.frame
     assert np.allclose(f["flap_true_deg"], flap, atol=0.01)
+    assert np.allclose(f["slat_true_deg"], slat, atol=0.01)
     assert np.allclose(f["gear_norm"], gear)
-    assert res.meta.conditions["flap_deg"] == flap
+    assert res.meta.conditions["flap_deg"] == flap and res.meta.conditions["slat_deg"] == slat
     if regime == "landing":
         # Descending approach: air-relative flight-path angle theta - alpha near -3 deg.
         assert (f["theta_true_deg"] - f["alpha_true_deg"]).mean() == pytest.approx(-3.0, abs=1.0)

@@ -10,11 +10,11 @@ from .scenarios import scenario_text, write_scenario
 
 def test_parses_and_fills_defaults(tmp_path):
     sc = load_scenario(write_scenario(tmp_path, "tiny", seed=5))
-    assert sc.name == "tiny" and sc.aircraft == "fokker100" and sc.regime == "takeoff"
+    assert sc.name == "tiny" and sc.aircraft == "rj90" and sc.regime == "takeoff"
     assert sc.seed == 5 and sc.simulation.rate_hz == 100
     assert list(sc.splits) == ["structure", "estimation"]
     assert sc.splits["estimation"].flights == 2 and sc.splits["estimation"].duration_s == 10.0
-    assert sc.conditions.kcas == (165.0, 180.0) and sc.conditions.altitude_ft is None
+    assert sc.conditions.kcas == (160.0, 180.0) and sc.conditions.altitude_ft is None
     assert (sc.turbulence.windspeed_at_20ft_fps, sc.turbulence.severity) == \
         TURBULENCE_LEVELS["light"]
 

@@ -27,7 +27,7 @@ def test_dryden_sigmas_known_values():
 def _scenario(tmp_path, level: str, altitude: float):
     p = tmp_path / f"turb-{level}.toml"
     p.write_text(f"""
-aircraft = "fokker100"
+aircraft = "rj90"
 regime = "clean"
 seed = 3
 [configuration]
