@@ -1,0 +1,36 @@
+"""aircraft/characterise.py: the README figures come from the script, not from a keyboard."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import pytest
+
+from aoa_vs.flightgen.airframe import AIRCRAFT_DIR, load_airframe
+
+
+@pytest.fixture(scope="module")
+def script():
+    spec = importlib.util.spec_from_file_location("aircraft_characterise",
+                                                  AIRCRAFT_DIR / "characterise.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("aircraft_characterise", mod)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_readme_static_and_trim_tables_are_current(script) -> None:
+    readme = (AIRCRAFT_DIR / "README.md").read_text(encoding="utf-8")
+    af = load_airframe("rj90")
+    for row in script.static_rows(af) + script.trim_rows(af):
+        assert row in readme, f"stale README row (run aircraft/characterise.py): {row}"
+
+
+def test_replace_block_only_touches_its_markers(script) -> None:
+    text = "a\n<!-- characterise:x:begin -->\nold\n<!-- characterise:x:end -->\nb\n"
+    new = script.replace_block(text, "x", "new \\1 table")
+    assert new == ("a\n<!-- characterise:x:begin -->\nnew \\1 table\n"
+                   "<!-- characterise:x:end -->\nb\n")
+    with pytest.raises(SystemExit, match="no '<!-- characterise:y:begin -->'"):
+        script.replace_block(text, "y", "t")
