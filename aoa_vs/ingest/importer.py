@@ -127,7 +127,8 @@ def build_flights(
         checks.check_varies(data, expected, where, describe)
         checks.check_magnitudes(data, where, describe,
                                 {c: s.range for c, s in specs.items() if s.range})
-        checks.check_consistency(data, where, describe)
+        if fm.checks["consistency"]:
+            checks.check_consistency(data, where, describe)
         extra = _extra(raw, fm, mapping, specs, path, sha, timing, (k, len(parts)), data)
         meta = FlightMeta(flight_id=fid, regime=regime, split=split,
                           sample_rate_hz=timing["sample_rate_hz"], aircraft=mapping.aircraft,

@@ -28,7 +28,10 @@ is in; the contract unit comes from the column name's suffix); optional ``note``
 inputs and targets except the stabilizer), ``optional`` (skip the column where the channel is
 absent), ``range = [lo, hi]`` (plausible range in contract units, replaces the default).
 An override may also set ``flight_id``, ``split_at_gaps``, ``[source]`` keys and
-``[conditions]`` (known flight conditions, stored in the flight metadata).
+``[conditions]`` (known flight conditions, stored in the flight metadata). A top-level
+``[checks]`` table can switch off the cross-checks between columns (``consistency = false``,
+e.g. for logs whose altitude is not a pressure or geometric height the climb rate can use);
+the per-column checks always run.
 """
 
 from __future__ import annotations
@@ -49,7 +52,9 @@ from .units import dimension_of, get_unit
 
 FORMATS = ("auto", "csv", "ascii", "mat")
 _TOP_KEYS = {"name", "aircraft", "description", "source", "columns", "overrides", "conditions",
-             "split_at_gaps"}
+             "split_at_gaps", "checks"}
+#: Checks a mapping may switch off (``[checks] consistency = false``), each on by default.
+CHECK_KEYS = ("consistency",)
 _SOURCE_KEYS = {"format", "channel_names", "encoding", "delimiter", "variable"}
 _COLUMN_KEYS = {"channel", "expr", "unit", "note", "varies", "optional", "range"}
 _OVERRIDE_KEYS = {"match", "columns", "source", "conditions", "flight_id", "split_at_gaps"}
@@ -109,6 +114,7 @@ class FileMapping:
     split_at_gaps: bool = False
     conditions: dict[str, Any] = field(default_factory=dict)
     overrides: tuple[str, ...] = ()
+    checks: dict[str, bool] = field(default_factory=lambda: dict.fromkeys(CHECK_KEYS, True))
 
 
 @dataclass(frozen=True)
@@ -190,6 +196,13 @@ class Mapping:
                 cols[col] = merged
         if not isinstance(split_at_gaps, bool):
             raise ConfigError(f"{self.source}: split_at_gaps must be true or false")
+        checks = self.raw.get("checks", {})
+        if not isinstance(checks, dict):
+            raise ConfigError(f"{self.source}: [checks] must be a table")
+        _unknown(checks, set(CHECK_KEYS), self.source, "checks.")
+        for key, value in checks.items():
+            if not isinstance(value, bool):
+                raise ConfigError(f"{self.source}: checks.{key} must be true or false")
         missing = [c for c in REQUIRED_COLUMNS if c not in cols]
         if missing:
             raise ConfigError(f"{self.source}: [columns] lacks contract column(s) "
@@ -201,6 +214,7 @@ class Mapping:
             split_at_gaps=split_at_gaps,
             conditions=conditions,
             overrides=tuple(matched),
+            checks={**dict.fromkeys(CHECK_KEYS, True), **checks},
         )
 
 

@@ -188,3 +188,36 @@ def test_conversion_table_is_what_is_applied(tmp_path):
                     "estimation")[0]
     da, db = dataset.read_flight(a.path).data, dataset.read_flight(b.path).data
     np.testing.assert_allclose(da.to_numpy(), db.to_numpy(), rtol=1e-12)
+
+
+def test_optional_columns_and_switching_off_cross_checks(tmp_path):
+    mapping = write_mapping(tmp_path / "m.toml")
+    text = mapping.read_text().replace(
+        '[columns]', '[columns]\nq_dps = { channel = "Q", unit = "rad/s", optional = true }', 1)
+    mapping.write_text(text)
+    log = synth_log()
+    log["THETA"] = np.radians(log["THETA"])  # pitch in rad, declared deg
+    src = write_csv(tmp_path / "a.csv", log)
+    with pytest.raises(DataError, match="an angle in rad declared as deg"):
+        import_logs([src], mapping, tmp_path / "d", "clean", "estimation")
+    mapping.write_text(text + "\n[checks]\nconsistency = false\n")
+    (res,) = import_logs([src], mapping, tmp_path / "d", "clean", "estimation")
+    f = dataset.read_flight(res.path)
+    assert "q_dps" not in f.data.columns
+    assert f.meta.extra["skipped_optional_columns"] == ["q_dps"]
+
+
+def test_mat_with_several_arrays_needs_a_variable(tmp_path, mapping):
+    import scipy.io
+
+    from tests.ingest.synth import as_matrix
+
+    log = synth_log()
+    p = tmp_path / "two.mat"
+    scipy.io.savemat(p, {"flight": as_matrix(log), "calib": np.eye(3)})
+    with pytest.raises(DataError, match="several 2-D arrays .calib, flight.; name one"):
+        import_logs([p], mapping, tmp_path / "d", "clean", "estimation")
+    mapping.write_text(mapping.read_text() + '\n[[overrides]]\nmatch = "two.mat"\n'
+                       'source.variable = "flight"\n')
+    (res,) = import_logs([p], mapping, tmp_path / "d", "clean", "estimation")
+    assert res.n_samples == 500

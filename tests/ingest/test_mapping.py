@@ -62,6 +62,8 @@ def test_overrides_merge_in_order():
         (lambda d: d["columns"]["tas_kt"].update(optional=True), "cannot be optional"),
         (lambda d: d["source"].update(format="xlsx"), "source.format 'xlsx'"),
         (lambda d: d.update(overrides=[{"columns": {}}]), r"overrides\[0\]\.match"),
+        (lambda d: d.update(checks={"ranges": False}), r"unknown key checks\.ranges"),
+        (lambda d: d.update(checks={"consistency": "no"}), "checks.consistency must be true"),
         (lambda d: d.update(overrides=[{"match": "*", "colour": 1}]), r"overrides\[0\]\.colour"),
         (lambda d: d.update(overrides=[{"match": "*.mat", "columns": {"az_g": {"unit": "s"}}}]),
          r"columns\.az_g\.unit: s is a time"),
