@@ -103,3 +103,23 @@ def test_auto_trim_only_when_enabled_and_airborne(rj90, setting: str) -> None:
     tr.fdm["fcs/elevator-cmd-norm"] = -0.08
     _run(tr.fdm, 2.0)
     assert tr.fdm["fcs/stabilizer-pos-deg"] == pytest.approx(tr.stabilizer_deg, abs=1e-9)
+
+
+def test_stands_on_its_gear_and_rolls_with_thrust(rj90) -> None:
+    from aoa_vs.flightgen.trim import set_mass
+
+    fdm = new_fdm(rj90, 100.0)
+    fdm["ic/h-agl-ft"] = 0.0
+    fdm["ic/vc-kts"] = 0.0
+    fdm["gear/gear-cmd-norm"] = 1.0
+    set_mass(fdm, rj90, 70000.0, 25.0)
+    fdm.run_ic()
+    _run(fdm, 10.0)
+    assert [fdm[f"gear/unit[{i}]/WOW"] for i in range(3)] == [1.0, 1.0, 1.0]
+    assert abs(fdm["attitude/theta-deg"]) < 1.0
+    assert fdm["forces/fbz-gear-lbs"] == pytest.approx(-70000.0, rel=0.01)
+    for i in range(2):
+        fdm[f"fcs/throttle-cmd-norm[{i}]"] = 1.0
+    _run(fdm, 20.0)
+    assert fdm["velocities/vc-kts"] > 80.0
+    assert abs(fdm["attitude/phi-deg"]) < 0.5
