@@ -10,7 +10,9 @@ turbulence enabled before trim yields NaN), so the loop seeds and enables it aft
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
@@ -28,8 +30,6 @@ _MAX_RESIDUAL_ANG = 0.01
 #: Achieved gross weight / CG must match the request to this (lbs, %MAC).
 _MASS_TOL_LBS = 1.0
 _CG_TOL_PCT = 0.05
-
-_derived_dirs: dict[str, Path] = {}
 
 
 @dataclass(frozen=True)
@@ -87,21 +87,24 @@ def aircraft_path(airframe: Airframe) -> Path:
     stock = Path(jsbsim.get_default_root_dir()) / "aircraft"
     if not (airframe.derive.strip_io or airframe.derive.payload_pointmass_at):
         return stock
-    key = str(airframe.path)
-    if key not in _derived_dirs:
-        _derived_dirs[key] = _derive_model(airframe, stock)
-    return _derived_dirs[key]
+    return _derive_model(airframe, stock)
 
 
 def _derive_model(airframe: Airframe, stock: Path) -> Path:
-    """Write a private copy of a stock model with sockets/outputs removed or a payload added.
+    """A copy of a stock model with sockets/outputs removed or a payload point mass added.
 
-    Stock files are never edited; the copy lives in a per-process temporary directory.
+    Stock files are never edited. The copy lives in the temporary directory under a name
+    hashed from the stock file and the changes, so every process (and every campaign worker)
+    reuses the same bytes and nothing accumulates; it is built in a sibling and renamed.
     """
     src_dir = stock / airframe.model
     src = src_dir / f"{airframe.model}.xml"
     if not src.is_file():
         raise ConfigError(f"{airframe.path}: model: no JSBSim aircraft {src}")
+    digest = hashlib.sha256(src.read_bytes() + repr(airframe.derive).encode()).hexdigest()[:16]
+    out_root = Path(tempfile.gettempdir()) / f"aoa_vs_{airframe.model}_{digest}"
+    if (out_root / airframe.model / f"{airframe.model}.xml").is_file():
+        return out_root
     tree = ET.parse(src)
     root = tree.getroot()
     if airframe.derive.strip_io:
@@ -118,13 +121,21 @@ def _derive_model(airframe: Airframe, stock: Path) -> Path:
         loc = ET.SubElement(pm, "location", unit="IN")
         for axis, val in zip("xyz", (at.x_in, at.y_in, at.z_in), strict=True):
             ET.SubElement(loc, axis).text = repr(val)
-    out_root = Path(tempfile.mkdtemp(prefix=f"aoa_vs_{airframe.name}_"))
-    out_dir = out_root / airframe.model
-    out_dir.mkdir()
-    tree.write(out_dir / f"{airframe.model}.xml", encoding="utf-8", xml_declaration=True)
-    for sub in ("Systems", "Engines"):
-        if (src_dir / sub).is_dir():
-            shutil.copytree(src_dir / sub, out_dir / sub)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out_root.name}.", dir=out_root.parent))
+    try:
+        (staging / airframe.model).mkdir()
+        tree.write(staging / airframe.model / f"{airframe.model}.xml", encoding="utf-8",
+                   xml_declaration=True)
+        for sub in ("Systems", "Engines"):
+            if (src_dir / sub).is_dir():
+                shutil.copytree(src_dir / sub, staging / airframe.model / sub)
+        try:
+            os.replace(staging, out_root)
+        except OSError:  # another process won the race: its copy has the same bytes
+            if not out_root.is_dir():
+                raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     return out_root
 
 
