@@ -52,6 +52,8 @@ CONFIGS: dict[str, FitConfig] = {
         inputs=LIFT_INPUTS, nu=0, degree=1, selection="all", scheduling={"tas_kt": 2}),
     "lift inputs, degree 2, SDC 7 terms": FitConfig(
         inputs=LIFT_INPUTS, nu=0, degree=2, max_terms=7, scheduling={}),
+    "lift inputs + kinematic AoA rate, degree 1, lag 0": FitConfig(
+        inputs=(*LIFT_INPUTS, "adothat_norm"), nu=0, degree=1, selection="all", scheduling={}),
     "lift inputs, degree 1, lags 0..1": FitConfig(
         inputs=LIFT_INPUTS, nu=1, degree=1, selection="all", scheduling={}),
     "lift inputs, degree 1, lag 0 (chosen)": FitConfig(
