@@ -21,6 +21,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import scipy.linalg
+import scipy.linalg.lapack
 
 #: Relative residual energy under which an orthogonalised candidate counts as dependent.
 DEPENDENT_TOL = 1e-16
@@ -30,13 +32,42 @@ NmseFunction = Callable[[list[int], np.ndarray, np.ndarray, np.ndarray], np.ndar
 
 
 def compress(p: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Square triangular factor ``R`` of ``[p | y]`` (rows padded with zeros if few samples)."""
+    """Square triangular factor ``R`` of ``[p | y]`` (rows padded with zeros if few samples).
+
+    CholeskyQR2 (two Cholesky-QR passes: as accurate as Householder QR for condition numbers up
+    to ~1e7, and 2-3x faster as it is matrix-matrix work); Householder QR whenever the first
+    Cholesky factor reveals a worse-conditioned or rank-deficient matrix.
+    """
     a = np.column_stack([p, y])
     k = a.shape[1]
-    r = np.linalg.qr(a, mode="r")
-    if r.shape[0] < k:
-        r = np.vstack([r, np.zeros((k - r.shape[0], k))])
+    r = _cholesky_qr2(a)
+    if r is None:
+        r = np.linalg.qr(a, mode="r")
+        if r.shape[0] < k:
+            r = np.vstack([r, np.zeros((k - r.shape[0], k))])
     return r
+
+
+def _cholesky_qr2(a: np.ndarray) -> np.ndarray | None:
+    if a.shape[0] < 4 * a.shape[1]:
+        return None
+    try:
+        r1 = scipy.linalg.cholesky(a.T @ a, lower=False, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    d = np.abs(np.diag(r1))
+    if not np.all(np.isfinite(d)) or d.min() <= 1e-7 * d.max():
+        return None  # condition ~> 1e7: CholeskyQR would lose digits
+    # a @ inv(r1) as one matrix product: the second pass absorbs the inverse's rounding
+    r1_inv, info = scipy.linalg.lapack.dtrtri(r1, lower=0)
+    if info != 0:
+        return None
+    q1 = a @ r1_inv
+    try:
+        r2 = scipy.linalg.cholesky(q1.T @ q1, lower=False, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    return r2 @ r1
 
 
 @dataclass(frozen=True)
@@ -138,6 +169,7 @@ def select_terms(
     forced: Sequence[int] = (),
     allowed: np.ndarray | None = None,
     simulate_nmse: NmseFunction | None = None,
+    feedback: np.ndarray | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> Selection:
     """Forward selection of regressors by ERR (eq. 2) or SDC (eq. 3) averaged over flights.
@@ -146,7 +178,9 @@ def select_terms(
     candidate names; ``forced`` candidates enter first (the constant). With ``criterion="sdc"``
     the NMSE of eqs. (4)-(5) comes from ``simulate_nmse`` (free-run simulation, needed when the
     model has output lags) or, when it is ``None``, exactly from the orthogonal decomposition
-    (``ny = 0``: simulation equals one-step prediction).
+    (``ny = 0``: simulation equals one-step prediction). ``feedback`` marks the candidates with
+    output lags: while none is selected, models without them are evaluated exactly as well, and
+    only those with them are simulated.
     """
     orth = _Orthogonaliser(blocks)
     n_cand = orth.n_cand
@@ -169,13 +203,16 @@ def select_terms(
             break
         err_mean = 100.0 * err[:, cand].mean(axis=0)
         if criterion == "sdc" or stop in ("aic", "bic"):
-            if simulate_nmse is None:
-                rr = orth.residual_energy()[:, None]
-                yy = np.where(orth.yy > 0, orth.yy, 1.0)[:, None]
-                nmse_new = 100.0 * (rr - g[:, cand] ** 2 * qq[:, cand]) / yy
-            else:
-                th_c, th_n = orth.thetas(g, cand)
-                nmse_new = simulate_nmse(list(orth.chosen), th_c, th_n, cand)
+            rr = orth.residual_energy()[:, None]
+            yy = np.where(orth.yy > 0, orth.yy, 1.0)[:, None]
+            nmse_new = 100.0 * (rr - g[:, cand] ** 2 * qq[:, cand]) / yy  # one-step = free run
+            if simulate_nmse is not None:
+                fb = np.ones(n_cand, bool) if feedback is None else np.asarray(feedback, bool)
+                sim = cand if fb[orth.chosen].any() else cand[fb[cand]]
+                if sim.size:
+                    th_c, th_n = orth.thetas(g, sim)
+                    nmse_new[:, np.isin(cand, sim)] = simulate_nmse(list(orth.chosen), th_c,
+                                                                    th_n, sim)
             nmse_new = np.where(np.isfinite(nmse_new), nmse_new, np.inf)
             dnmse = nmse_now.mean() - nmse_new.mean(axis=0)
         else:

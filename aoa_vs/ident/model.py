@@ -51,7 +51,7 @@ from .pooling import (
     pooled_block,
     pooled_fit,
 )
-from .simulate import TermSplit, coefficient_series, recurse, split_terms
+from .simulate import CandidateSimulator, coefficient_series, recurse, split_terms
 
 MODEL_SCHEMA = "aoa-vs/fp-narx"
 MODEL_SCHEMA_VERSION = 1
@@ -171,13 +171,14 @@ class FPNARX:
             n_rows.append(len(y))
             if need_sim:
                 kept.append((p, y, s[cfg.target][lag - split.ny: lag]))
-        nmse_fn = _candidate_nmse(kept, monos, split, self.bound_) if need_sim else None
+        nmse_fn = CandidateSimulator(kept, monos, split, self.bound_) if need_sim else None
         sel = select_terms(
             blocks, names, n_rows=n_rows,
             criterion="sdc" if cfg.selection == "sdc" else "err",
             alpha=cfg.alpha, beta=cfg.beta, max_terms=cfg.max_terms, stop=cfg.stop,
             threshold=cfg.threshold, forced=[0] if cfg.constant else [], allowed=allowed,
-            simulate_nmse=nmse_fn, progress=say,
+            simulate_nmse=nmse_fn, feedback=np.array([bool(y) for y in split.ymono]),
+            progress=say,
         )
         return [monos[i] for i in sel.terms], [s.to_dict() for s in sel.history]
 
@@ -510,51 +511,6 @@ def _fingerprint(series: Sequence[tuple[str, dict[str, np.ndarray]]], cols: Sequ
             h.update(c.encode())
             h.update(np.ascontiguousarray(arr[c], dtype="<f8").tobytes())
     return "sha256:" + h.hexdigest()
-
-
-def _candidate_nmse(kept, monos, split: TermSplit, bound: float,
-                    budget_bytes: float = 2.0e8):
-    """NMSE (eq. 5) of free-run simulations of every candidate model, for SDC (eq. 3).
-
-    ``kept`` holds per structure flight ``(P, y, y_history)`` with ``P`` all candidate columns.
-    """
-    pos = {m: i for i, m in enumerate(monos)}
-    ucols = [pos[u] for u in split.umono]
-    t_max = max(len(y) for _, y, _ in kept)
-    n_fl = len(kept)
-    nm = len(split.ymonos)
-    yy = np.array([max(float(y @ y), 1e-300) for _, y, _ in kept])
-
-    def nmse(chosen: list[int], th_c: np.ndarray, th_n: np.ndarray, cand: np.ndarray
-             ) -> np.ndarray:
-        out = np.empty((n_fl, cand.size))
-        chunk = max(1, int(budget_bytes // (8.0 * t_max * n_fl * (nm + 2))))
-        for lo in range(0, cand.size, chunk):
-            sl = slice(lo, min(lo + chunk, cand.size))
-            nc = sl.stop - sl.start
-            c0 = np.zeros((t_max, n_fl * nc))
-            cm = np.zeros((nm, t_max, n_fl * nc))
-            y0 = np.zeros((split.ny, n_fl * nc))
-            for k, (p, y, yh) in enumerate(kept):
-                theta = np.zeros((len(monos), nc))
-                if chosen:
-                    theta[chosen] = th_c[k][:, sl]
-                theta[cand[sl], np.arange(nc)] += th_n[k, sl]
-                a0, am = coefficient_series(p, theta, split, ucols)
-                cols = slice(k * nc, (k + 1) * nc)
-                c0[: len(y), cols] = a0
-                cm[:, : len(y), cols] = am
-                y0[:, cols] = yh[:, None]
-            ysim, bad = recurse(c0, cm, split.ymonos, y0, bound)
-            for k, (_, y, _) in enumerate(kept):
-                cols = slice(k * nc, (k + 1) * nc)
-                e = ysim[: len(y), cols] - y[:, None]
-                val = 100.0 * np.einsum("tc,tc->c", e, e) / yy[k]
-                val[bad[cols] >= 0] = np.inf
-                out[k, sl] = val
-        return out
-
-    return nmse
 
 
 def describe(model: FPNARX) -> str:

@@ -70,6 +70,9 @@ def recurse(
     ny = y_init.shape[0]
     if not ymonos:
         y = c0
+    elif all(set(m) == {1} for m in ymonos) and \
+            [len(m) for m in ymonos] == list(range(1, len(ymonos) + 1)):
+        y = _recurse_powers_of_last(c0, cm, y_init[-1])
     else:
         hist = np.empty((t_len + ny, batch))
         hist[:ny] = y_init
@@ -89,6 +92,85 @@ def recurse(
         bad = ~(np.abs(y) <= bound)
     first_bad = np.where(bad.any(axis=0), bad.argmax(axis=0), -1)
     return y, first_bad
+
+
+def _recurse_powers_of_last(c0: np.ndarray, cm: np.ndarray, y0: np.ndarray) -> np.ndarray:
+    """Horner form of ``y[t] = c0 + c1 y[t-1] + c2 y[t-1]^2 + ...`` (the usual n_y = 1 case)."""
+    t_len, batch = c0.shape
+    y = np.empty((t_len, batch))
+    prev = y0.astype(np.float64, copy=True)
+    acc = np.empty(batch)
+    top = cm.shape[0] - 1
+    with np.errstate(over="ignore", invalid="ignore"):
+        for t in range(t_len):
+            np.multiply(cm[top, t], prev, out=acc)
+            for k in range(top - 1, -1, -1):
+                acc += cm[k, t]
+                acc *= prev
+            np.add(acc, c0[t], out=y[t])
+            prev = y[t]
+    return y
+
+
+class CandidateSimulator:
+    """NMSE (eq. 5, %) of the free-run simulation of many candidate models on structure flights.
+
+    Called by SDC (eq. 3) at every selection step with, per flight, the parameters of the
+    selected terms plus one candidate (``theta_chosen`` (M, s, n), ``theta_new`` (M, n)). Uses
+    the sparsity of that set: the ``c`` series are products of the few selected columns, plus
+    one column per candidate; all (flight, candidate) pairs run as one batch.
+
+    ``kept`` holds per flight ``(P, y, y_history)``: all candidate columns (measured signals),
+    the scaled target rows and the outputs just before the first row.
+    """
+
+    def __init__(self, kept, monos: Sequence[Monomial], split: TermSplit, bound: float,
+                 budget_bytes: float = 1.5e8):
+        pos = {m: i for i, m in enumerate(monos)}
+        self.kept = kept
+        self.split = split
+        self.ucols = np.array([pos[u] for u in split.umono])
+        self.group = np.asarray(split.group)
+        self.bound = bound
+        self.t_max = max(len(y) for _, y, _ in kept)
+        self.yy = np.array([max(float(y @ y), 1e-300) for _, y, _ in kept])
+        self.budget = budget_bytes
+
+    def __call__(self, chosen: list[int], th_c: np.ndarray, th_n: np.ndarray,
+                 cand: np.ndarray) -> np.ndarray:
+        n_fl, nm = len(self.kept), len(self.split.ymonos)
+        out = np.empty((n_fl, cand.size))
+        chosen_arr = np.asarray(chosen, dtype=int)
+        chunk = max(1, int(self.budget // (8.0 * self.t_max * n_fl * (nm + 3))))
+        for lo in range(0, cand.size, chunk):
+            sl = slice(lo, min(lo + chunk, cand.size))
+            nc = sl.stop - sl.start
+            c0 = np.zeros((self.t_max, n_fl * nc))
+            cm = np.zeros((nm, self.t_max, n_fl * nc))
+            y0 = np.zeros((self.split.ny, n_fl * nc))
+            cj = cand[sl]
+            for k, (p, y, yh) in enumerate(self.kept):
+                cols = slice(k * nc, (k + 1) * nc)
+                n = len(y)
+                for g in range(-1, nm):
+                    dst = c0 if g < 0 else cm[g]
+                    mine = self.group[chosen_arr] == g if chosen else np.zeros(0, bool)
+                    if mine.any():
+                        dst[:n, cols] = p[:, self.ucols[chosen_arr[mine]]] @ th_c[k][mine, sl]
+                    new = self.group[cj] == g
+                    if new.any():
+                        idx = np.flatnonzero(new)
+                        dst[:n, k * nc + idx] += p[:, self.ucols[cj[idx]]] * th_n[k, sl][idx]
+                y0[:, cols] = yh[:, None]
+            ysim, bad = recurse(c0, cm, self.split.ymonos, y0, self.bound)
+            for k, (_, y, _) in enumerate(self.kept):
+                cols = slice(k * nc, (k + 1) * nc)
+                e = ysim[: len(y), cols]
+                e -= y[:, None]
+                val = 100.0 * np.einsum("tc,tc->c", e, e) / self.yy[k]
+                val[bad[cols] >= 0] = np.inf
+                out[k, sl] = val
+        return out
 
 
 def coefficient_series(
