@@ -54,8 +54,15 @@ def gross_weight(flight: Flight) -> np.ndarray:
 
 
 def kinematic_alpha_deg(ax_g: np.ndarray, az_g: np.ndarray) -> np.ndarray:
-    """AoA estimate atan(Nx/Nz) in degrees from body-axis specific forces in g."""
-    return np.degrees(np.arctan2(np.asarray(ax_g, float), np.asarray(az_g, float)))
+    """AoA estimate atan(Nx/Nz) in degrees from body-axis specific forces in g.
+
+    The principal value (|estimate| < 90 deg), so a push-over through zero g does not flip the
+    estimate by 180 deg. In steady flight the specific force is minus gravity, so this reads the
+    pitch attitude, i.e. AoA + flight-path angle: exact only in level flight.
+    """
+    ax = np.asarray(ax_g, float)
+    az = np.asarray(az_g, float)
+    return np.degrees(np.arctan2(ax * np.sign(az), np.abs(az)))
 
 
 @dataclass

@@ -18,6 +18,9 @@ def test_kinematic_sign_convention():
     a = np.radians(5.0)
     assert bl.kinematic_alpha_deg(np.sin(a), np.cos(a)) == pytest.approx(5.0)
     assert bl.kinematic_alpha_deg(-np.sin(a), np.cos(a)) == pytest.approx(-5.0)
+    # Through zero g the principal value stays bounded (atan, not atan2).
+    assert bl.kinematic_alpha_deg(0.05, -0.01) == pytest.approx(np.degrees(np.arctan(-5.0)))
+    assert bl.kinematic_alpha_deg(0.0, 0.0) == 0.0
 
 
 def test_kinematic_is_exact_on_consistent_flights(data):
