@@ -56,48 +56,36 @@ def aoa_like(s, rng):
     return alpha + 0.1 * rng.standard_normal(len(az))
 
 
-class Meter:
-    """Wall time and peak traced memory of a block."""
+def measure(fn, memory=True):
+    """Run ``fn`` untraced for the wall time, then traced for the peak memory above baseline.
 
-    def __enter__(self):
+    Returns ``(result, {"seconds", "peak_mb"})``; tracemalloc slows Python code, so it never
+    runs during the timed call.
+    """
+    gc.collect()
+    t0 = time.perf_counter()
+    out = fn()
+    row = {"seconds": round(time.perf_counter() - t0, 4)}
+    if memory:
+        del out
         gc.collect()
         tracemalloc.start()
-        tracemalloc.reset_peak()
-        self.base = tracemalloc.get_traced_memory()[0]
-        self.t0 = time.perf_counter()
-        return self
-
-    def __exit__(self, *exc):
-        self.seconds = time.perf_counter() - self.t0
-        self.peak_mb = (tracemalloc.get_traced_memory()[1] - self.base) / 2**20
+        base = tracemalloc.get_traced_memory()[0]
+        out = fn()
+        row["peak_mb"] = round((tracemalloc.get_traced_memory()[1] - base) / 2**20, 1)
         tracemalloc.stop()
-
-    def row(self, **extra):
-        return {"seconds": round(self.seconds, 4), "peak_mb": round(self.peak_mb, 1), **extra}
+    return out, row
 
 
-def phase_meter(model_cfg, struct, est):
-    """Fit once; split time and peak memory at the phase (b) progress message."""
-    marks = {}
-
-    def progress(msg):
-        if msg.startswith("phase (b)"):
-            marks["b"] = time.perf_counter()
-            marks["peak_a"] = tracemalloc.get_traced_memory()[1]
-            tracemalloc.reset_peak()
-
-    gc.collect()
-    tracemalloc.start()
-    base = tracemalloc.get_traced_memory()[0]
-    t0 = time.perf_counter()
-    model = FPNARX(model_cfg).fit(struct, est, progress=progress)
-    t1 = time.perf_counter()
-    peak_b = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    a = {"seconds": round(marks["b"] - t0, 4),
-         "peak_mb": round((marks["peak_a"] - base) / 2**20, 1)}
-    b = {"seconds": round(t1 - marks["b"], 4), "peak_mb": round((peak_b - base) / 2**20, 1)}
-    return model, a, b
+def phase_meter(model_cfg, struct, est, memory=True):
+    """Phase (a) and (b) of one fit, each timed untraced and then measured traced."""
+    # phase (a): pooling reduced to a one-flight, unscheduled solve (negligible)
+    model_a, a = measure(lambda: FPNARX(model_cfg.replace(scheduling={})).fit(struct, struct[:1]),
+                         memory)
+    # phase (b): the selected structure given as fixed terms, pooled over `est`
+    fixed = model_cfg.replace(terms=tuple(model_a.terms_))
+    model, b = measure(lambda: FPNARX(fixed).fit(est[:1], est), memory)
+    return model, a, b, model_a
 
 
 def candidate_matrix(flights, cfg):
@@ -123,15 +111,15 @@ def bench_size(n_flights, quick):
     rows = n_flights * (N_SAMPLES - 1)
     res["candidate_matrix_mb"] = round(rows * 120 * 8 / 2**20, 1)
 
-    model, a, b = phase_meter(cfg, flights, flights)
-    res["aoa_vs_err_selection"] = {**a, "terms": model.terms_}
+    model, a, b, model_a = phase_meter(cfg, flights, flights)
+    res["aoa_vs_err_selection"] = {**a, "terms": model_a.terms_}
     res["aoa_vs_pooling"] = {**b, "columns": int(model.coef_.size), "rank": model.rank_}
     print(f"[{n_flights}] aoa-vs ERR {a}  pooling {b}", flush=True)
 
     sim_rows = sum(len(f) for f in flights)
-    with Meter() as m:
-        model.simulate_many(flights)
-    res["aoa_vs_simulation_ny0"] = m.row(msamples_per_s=round(sim_rows / m.seconds / 1e6, 2))
+    _, m = measure(lambda: model.simulate_many(flights), memory=False)
+    res["aoa_vs_simulation_ny0"] = {**m, "msamples_per_s": round(sim_rows / m["seconds"] / 1e6,
+                                                                 2)}
 
     psi, y, names = candidate_matrix(flights, cfg)
     try:
@@ -139,11 +127,11 @@ def bench_size(n_flights, quick):
 
         frols = FROLS(n_terms=N_TERMS, order_selection=False)
         frols.max_lag = 0  # psi rows are already the regression rows
-        with Meter() as m:
-            _, piv, _ = frols.error_reduction_ratio(psi, y.reshape(-1, 1), N_TERMS)
+        (_, piv, _), m = measure(
+            lambda p=psi, v=y: frols.error_reduction_ratio(p, v.reshape(-1, 1), N_TERMS))
         terms = [names[int(i)] for i in piv]
-        res["sysidentpy_frols"] = m.row(terms=terms,
-                                        common_terms=len(set(terms) & set(model.terms_)))
+        res["sysidentpy_frols"] = {**m, "terms": terms,
+                                   "common_terms": len(set(terms) & set(model_a.terms_))}
         print(f"[{n_flights}] sysidentpy {res['sysidentpy_frols']['seconds']} s", flush=True)
     except ImportError as exc:
         res["sysidentpy_frols"] = {"skipped": str(exc)}
@@ -151,17 +139,18 @@ def bench_size(n_flights, quick):
         from fastcan import FastCan
         from fastcan.narx import make_narx
 
-        with Meter() as m:
-            sel = FastCan(n_features_to_select=N_TERMS - 1, verbose=0).fit(psi[:, 1:], y)
+        sel, m = measure(
+            lambda p=psi, v=y: FastCan(n_features_to_select=N_TERMS - 1, verbose=0).fit(p[:, 1:],
+                                                                                      v))
         terms = ["1"] + [names[int(i) + 1] for i in sel.indices_]
-        res["fastcan_fastcan"] = m.row(terms=terms,
-                                       common_terms=len(set(terms) & set(model.terms_)))
+        res["fastcan_fastcan"] = {**m, "terms": terms,
+                                  "common_terms": len(set(terms) & set(model_a.terms_))}
         x = np.vstack([f.data[list(PAPER_INPUTS)].to_numpy() for f in flights])
         yy = np.concatenate([f.data["alpha_vane_deg"].to_numpy() for f in flights])
-        with Meter() as m:
-            make_narx(x, yy, N_TERMS - 1, max_delay=1, poly_degree=2,
-                      session_sizes=[N_SAMPLES] * n_flights, verbose=0, refine_verbose=0)
-        res["fastcan_make_narx"] = m.row(note="own candidates incl. y lags, raw signals")
+        _, m = measure(lambda: make_narx(x, yy, N_TERMS - 1, max_delay=1, poly_degree=2,
+                                         session_sizes=[N_SAMPLES] * n_flights, verbose=0,
+                                         refine_verbose=0))
+        res["fastcan_make_narx"] = {**m, "note": "own candidates incl. y lags, raw signals"}
         print(f"[{n_flights}] fastcan {res['fastcan_fastcan']['seconds']} s, make_narx "
               f"{res['fastcan_make_narx']['seconds']} s", flush=True)
     except ImportError as exc:
@@ -171,15 +160,20 @@ def bench_size(n_flights, quick):
     if n_flights <= 30:
         for n_struct in (10, 30):
             sdc_cfg = FitConfig(selection="sdc", ny=1, max_terms=N_TERMS)
-            model, a, _ = phase_meter(sdc_cfg, flights[:n_struct], flights[:n_struct])
+            sub = flights[:n_struct]
+            model, a = measure(lambda sub=sub, c=sdc_cfg: FPNARX(c).fit(sub, sub[:1]),
+                               memory=False)
             res[f"aoa_vs_sdc_ny1_{n_struct}_flights"] = {
-                **a, "candidates": 136, "terms": model.terms_}
+                **a, "candidates": 136, "terms": model.terms_,
+                "ar_terms": [t for t in model.terms_ if "alpha_vane_deg" in t]}
             print(f"[{n_flights}] SDC ny=1 on {n_struct} flights: {a}", flush=True)
             if n_struct == 30 or quick:
-                with Meter() as m:
-                    model.simulate_many(flights)
-                res["aoa_vs_simulation_ny1"] = m.row(
-                    msamples_per_s=round(sim_rows / m.seconds / 1e6, 2))
+                ar = FPNARX(sdc_cfg.replace(selection="all", degree=1, scheduling={}))
+                ar.fit(flights, flights)  # a linear model with y[t-1]: exercises the recursion
+                _, m = measure(lambda ar=ar: ar.simulate_many(flights), memory=False)
+                res["aoa_vs_simulation_ny1"] = {
+                    **m, "msamples_per_s": round(sim_rows / m["seconds"] / 1e6, 2),
+                    "terms": len(ar.terms_)}
                 break
     return res
 

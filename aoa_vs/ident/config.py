@@ -54,6 +54,8 @@ class FitConfig:
     estimator : ``"ols"`` (eq. 20) or ``"wls"`` (weighted by the per-flight variances, eq. 14).
     rank_tol : relative singular-value tolerance below which pooled columns count as dependent.
     cv_folds : number of flight folds for ``scheduling_orders = "cv"``.
+    terms : a fixed structure, e.g. Table 1's 22 regressors as strings (``"az_g[t-1]"``,
+        ``"u[t]*v[t-1]"``, ``"ax_g[t]^2"``, ``"1"``); when given, phase (a) is skipped.
     """
 
     target: str = "alpha_vane_deg"
@@ -74,10 +76,12 @@ class FitConfig:
     estimator: str = "ols"
     rank_tol: float = 1e-9
     cv_folds: int = 5
+    terms: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "inputs", tuple(self.inputs))
+        set_(self, "terms", tuple(self.terms))
         if isinstance(self.nu, Mapping):
             set_(self, "nu", dict(self.nu))
         if isinstance(self.delay, Mapping):
@@ -112,6 +116,7 @@ class FitConfig:
         """Plain JSON/TOML-ready dict of every field."""
         d = dataclasses.asdict(self)
         d["inputs"] = list(self.inputs)
+        d["terms"] = list(self.terms)
         return d
 
     # -- loading --------------------------------------------------------------------------
@@ -174,9 +179,9 @@ def _coerce(key: str, value: Any, source: str) -> Any:
         if not isinstance(value, bool):
             raise bad("true or false")
         return value
-    if key == "inputs":
+    if key in ("inputs", "terms"):
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise bad("a list of column names")
+            raise bad("a list of strings")
         return tuple(value)
     if key in ("nu", "delay"):
         if isinstance(value, Mapping):
@@ -235,3 +240,4 @@ def _validate(c: FitConfig) -> None:
     need(all(0 <= r <= 6 for r in c.scheduling.values()), "scheduling", "orders must be in 0..6")
     need(0 < c.rank_tol < 1, "rank_tol", "must be in (0, 1)")
     need(c.cv_folds >= 2, "cv_folds", "must be >= 2")
+    need(len(set(c.terms)) == len(c.terms), "terms", "must not repeat a regressor")

@@ -23,7 +23,7 @@ import pandas as pd
 
 from .. import __version__
 from ..dataset import Flight, unit_of
-from ..errors import DataError, ModelError, SimulationDivergedError
+from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
 from .candidates import (
     Lagged,
@@ -154,6 +154,8 @@ class FPNARX:
     def _select_structure(self, struct: list[Flight], scaled: dict, say: Callable[[str], None]
                           ) -> tuple[list[Monomial], list[dict[str, Any]]]:
         cfg, signals, lag = self.config_, self.signals_, self.max_lag_
+        if cfg.terms:
+            return _fixed_terms(cfg, signals), []
         monos = monomials(len(signals), cfg.degree, constant=True)
         allowed = np.ones(len(monos), bool)
         allowed[0] = cfg.constant
@@ -470,6 +472,17 @@ def _signals_from_doc(d: dict[str, Any]) -> list[Lagged]:
     out: list[Lagged] = [(target, int(k)) for k in d["target"]["ar_lags"]]
     for inp in d["inputs"]:
         out += [(inp["name"], int(k)) for k in inp["lags"]]
+    return out
+
+
+def _fixed_terms(cfg: FitConfig, signals: Sequence[Lagged]) -> list[Monomial]:
+    """The configured fixed structure, checked against the configured lags."""
+    out = []
+    for t in cfg.terms:
+        try:
+            out.append(monomial_of(parse_term(t), signals))
+        except ModelError as exc:
+            raise ConfigError(f"key 'terms': {exc} (check inputs, nu, delay and ny)") from None
     return out
 
 

@@ -123,3 +123,12 @@ def test_basic_linear_and_all_candidate_variants_fit():
     assert len(lin.terms_) == 1 + 6
     full = FPNARX(base.replace(selection="all")).fit(flights, flights)
     assert len(full.terms_) == 28 and full.history_ == []
+
+
+def test_fixed_terms_skip_phase_a_and_bad_terms_name_the_key(flights):
+    terms = ("1", "az_g[t]", "ax_g[t-1]")
+    m = FPNARX(CFG.replace(terms=terms)).fit(flights[:1], flights)
+    assert tuple(m.terms_) == terms and m.history_ == []
+    from aoa_vs.errors import ConfigError
+    with pytest.raises(ConfigError, match="'terms'.*ax_g\\[t-3\\]"):
+        FPNARX(CFG.replace(terms=("ax_g[t-3]",))).fit(flights[:1], flights)
