@@ -26,7 +26,7 @@ from . import checks
 from .expr import CONSTANTS
 from .mapping import ColumnSpec, FileMapping, Mapping, load_mapping
 from .readers import RawLog, read_log
-from .resample import resample_columns
+from .resample import lowpass, resample_columns
 from .units import convert
 
 
@@ -123,6 +123,11 @@ def build_flights(
         where = source if len(parts) == 1 else f"{source} (part {k}, {t[a]:.6g} s..)"
         seg = {c: x[a:b] for c, x in columns.items()}
         data, timing = _on_uniform_grid(seg, step, resample_hz, where)
+        for col, spec in specs.items():
+            if spec.lowpass_hz is not None:
+                data[col] = lowpass(data[col], spec.lowpass_hz, timing["sample_rate_hz"],
+                                    order=spec.lowpass_order, zero_phase=spec.zero_phase,
+                                    source=where, column=col)
         expected = {c for c, s in specs.items() if s.varies}
         checks.check_varies(data, expected, where, describe)
         checks.check_magnitudes(data, where, describe,

@@ -26,7 +26,10 @@ Column keys: ``channel`` (name or 1-based position) or ``expr``; ``unit`` (what 
 is in; the contract unit comes from the column name's suffix); optional ``note``, ``varies``
 (the signal is expected to move: a constant channel is an error; default true for the paper's
 inputs and targets except the stabilizer), ``optional`` (skip the column where the channel is
-absent), ``range = [lo, hi]`` (plausible range in contract units, replaces the default).
+absent), ``range = [lo, hi]`` (plausible range in contract units, replaces the default),
+``lowpass_hz`` (Butterworth low-pass of that cut-off, ``lowpass_order`` 2 by default, applied
+after any resampling; causal, i.e. what an on-board sensor can do, unless ``zero_phase = true``
+for post-flight reconstruction).
 An override may also set ``flight_id``, ``split_at_gaps``, ``[source]`` keys and
 ``[conditions]`` (known flight conditions, stored in the flight metadata). A top-level
 ``[checks]`` table can switch off the cross-checks between columns (``consistency = false``,
@@ -56,7 +59,8 @@ _TOP_KEYS = {"name", "aircraft", "description", "source", "columns", "overrides"
 #: Checks a mapping may switch off (``[checks] consistency = false``), each on by default.
 CHECK_KEYS = ("consistency",)
 _SOURCE_KEYS = {"format", "channel_names", "encoding", "delimiter", "variable"}
-_COLUMN_KEYS = {"channel", "expr", "unit", "note", "varies", "optional", "range"}
+_COLUMN_KEYS = {"channel", "expr", "unit", "note", "varies", "optional", "range", "lowpass_hz",
+                "lowpass_order", "zero_phase"}
 _OVERRIDE_KEYS = {"match", "columns", "source", "conditions", "flight_id", "split_at_gaps"}
 #: Columns expected to move during a manoeuvre (a constant one means a dead channel).
 _VARYING_BY_DEFAULT = frozenset(REQUIRED_COLUMNS) - {"stabilizer_deg"}
@@ -86,6 +90,9 @@ class ColumnSpec:
     varies: bool = False
     optional: bool = False
     range: tuple[float, float] | None = None
+    lowpass_hz: float | None = None
+    lowpass_order: int = 2
+    zero_phase: bool = False
 
     @property
     def source_text(self) -> str:
@@ -99,6 +106,9 @@ class ColumnSpec:
         d: dict[str, Any] = {"from": self.source_text, "unit_from": self.unit,
                              "unit_to": unit_of(self.name)}
         d["kind"] = "expr" if self.expr is not None else "channel"
+        if self.lowpass_hz is not None:
+            d["lowpass"] = {"hz": self.lowpass_hz, "order": self.lowpass_order,
+                            "zero_phase": self.zero_phase}
         if self.note:
             d["note"] = self.note
         return d
@@ -289,7 +299,14 @@ def _column_spec(name: str, e: Any, source: str) -> ColumnSpec:
                 or not all(isinstance(v, int | float) for v in rng) or rng[0] >= rng[1]):
             raise ConfigError(f"{source}: {where}.range must be [low, high] with low < high")
         rng = (float(rng[0]), float(rng[1]))
-    for key in ("varies", "optional"):
+    lowpass = e.get("lowpass_hz")
+    if lowpass is not None and (isinstance(lowpass, bool) or not isinstance(lowpass, int | float)
+                                or lowpass <= 0):
+        raise ConfigError(f"{source}: {where}.lowpass_hz must be a positive number of Hz")
+    order = e.get("lowpass_order", 2)
+    if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 8:
+        raise ConfigError(f"{source}: {where}.lowpass_order must be an integer 1..8")
+    for key in ("varies", "optional", "zero_phase"):
         if key in e and not isinstance(e[key], bool):
             raise ConfigError(f"{source}: {where}.{key} must be true or false")
     if name in REQUIRED_COLUMNS and e.get("optional", False):
@@ -300,5 +317,8 @@ def _column_spec(name: str, e: Any, source: str) -> ColumnSpec:
         varies=e.get("varies", name in _VARYING_BY_DEFAULT),
         optional=e.get("optional", False),
         range=rng,
+        lowpass_hz=float(lowpass) if lowpass is not None else None,
+        lowpass_order=order,
+        zero_phase=e.get("zero_phase", False),
     )
 

@@ -1,4 +1,4 @@
-"""Resampling of a log onto a uniform time grid, for sources with another or an irregular rate.
+"""Resampling of a log onto a uniform time grid, and the low-pass filters the mapping can ask for.
 
 Lags of an identified model are counted in samples of the rate it was fitted at, so a log of
 another rate must be brought to that rate explicitly (``--resample-hz``), never silently.
@@ -55,3 +55,23 @@ def resample_columns(t: np.ndarray, columns: Mapping[str, np.ndarray], rate_hz: 
               "anti_alias": (f"butterworth order {_FILTER_ORDER}, zero-phase, "
                              f"{ANTI_ALIAS_FRACTION * 0.5 * rate_hz:g} Hz") if filtered else None}
     return grid, out, record
+
+
+def lowpass(x: np.ndarray, cutoff_hz: float, rate_hz: float, *, order: int = 2,
+            zero_phase: bool = False, source: str = "", column: str = "") -> np.ndarray:
+    """Butterworth low-pass of ``x`` sampled at ``rate_hz``.
+
+    Causal by default (started in steady state at the first sample, so there is no start-up
+    transient): what a sensor on board can compute. ``zero_phase`` filters forward and backward
+    (no delay, order doubled), for post-flight reconstruction only.
+    """
+    from scipy.signal import butter, sosfilt, sosfilt_zi, sosfiltfilt
+
+    if not 0 < cutoff_hz < 0.5 * rate_hz:
+        raise DataError(f"{source}: column {column!r}: lowpass_hz {cutoff_hz:g} must lie below "
+                        f"the Nyquist frequency {0.5 * rate_hz:g} Hz")
+    sos = butter(order, cutoff_hz, fs=rate_hz, output="sos")
+    if zero_phase:
+        return sosfiltfilt(sos, x, padlen=min(3 * (2 * len(sos) + 1), len(x) - 1))
+    y, _ = sosfilt(sos, x, zi=sosfilt_zi(sos) * x[0])
+    return y

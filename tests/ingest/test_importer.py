@@ -221,3 +221,28 @@ def test_mat_with_several_arrays_needs_a_variable(tmp_path, mapping):
                        'source.variable = "flight"\n')
     (res,) = import_logs([p], mapping, tmp_path / "d", "clean", "estimation")
     assert res.n_samples == 500
+
+
+def test_lowpass_columns(tmp_path):
+    mapping = write_mapping(tmp_path / "m.toml")
+    mapping.write_text(mapping.read_text().replace(
+        "[columns]", "[columns]\nelevator_lp_deg = { channel = \"DE\", unit = \"deg\", "
+        "lowpass_hz = 2.0 }\nelevator_zp_deg = { channel = \"DE\", unit = \"deg\", "
+        "lowpass_hz = 2.0, zero_phase = true }", 1))
+    log = synth_log()
+    slow = log["DE"].copy()
+    log["DE"] = slow + 0.3 * np.sin(2 * np.pi * 8.0 * log["T"])  # 8 Hz vibration
+    (res,) = import_logs([write_csv(tmp_path / "a.csv", log)], mapping, tmp_path / "d", "clean",
+                         "estimation")
+    f = dataset.read_flight(res.path)
+    np.testing.assert_array_equal(f.data["elevator_deg"], log["DE"])  # unfiltered stays raw
+    zp = f.data["elevator_zp_deg"].to_numpy()
+    assert np.abs(zp - slow)[25:-25].max() < 0.01  # vibration gone, no delay
+    lp = f.data["elevator_lp_deg"].to_numpy()
+    assert np.abs(lp - slow)[25:].max() < 0.06  # causal: vibration gone, a little delay
+    assert f.meta.extra["columns"]["elevator_lp_deg"]["lowpass"] == {
+        "hz": 2.0, "order": 2, "zero_phase": False}
+    mapping.write_text(mapping.read_text().replace("lowpass_hz = 2.0 }", "lowpass_hz = 20.0 }"))
+    with pytest.raises(DataError, match="'elevator_lp_deg': lowpass_hz 20 must lie below the "
+                                        "Nyquist frequency 12.5 Hz"):
+        import_logs([tmp_path / "a.csv"], mapping, tmp_path / "e", "clean", "estimation")
