@@ -34,6 +34,10 @@ def _mid(r) -> float:
 
 
 def _span(values: list[float], fmt: str = "{:.1f}") -> str:
+    """'lo .. hi' of the values a fit produced (NaN = mode not separated; none -> n/a)."""
+    values = [v for v in values if not math.isnan(v)]
+    if not values:
+        return "n/a"
     lo, hi = min(values), max(values)
     return fmt.format(lo) if math.isclose(lo, hi, abs_tol=1e-9) else \
         f"{fmt.format(lo)} .. {fmt.format(hi)}"
@@ -95,9 +99,13 @@ def mode_rows(af: Airframe) -> list[str]:
     for reg in af.regimes:
         lv = ch.LEVEL1[reg.name]
         sp_w, sp_z, cap, ph_t, ph_z, dr_w, dr_z, roll, spiral = ([] for _ in range(9))
-        for c in _corners(reg, speeds=False):
-            lon = ch.longitudinal_modes(af, reg.name, c)
-            lat = ch.lateral_modes(af, reg.name, c)
+        corners = _corners(reg, speeds=False)
+        for c in corners:
+            try:
+                lon = ch.longitudinal_modes(af, reg.name, c)
+                lat = ch.lateral_modes(af, reg.name, c)
+            except AoaVsError:  # a corner that does not trim in level flight: reported below
+                continue
             sp, ph = lon["short_period"], lon["phugoid"]
             sp_w.append(sp.omega_rad_s)
             sp_z.append(sp.zeta)
@@ -108,9 +116,9 @@ def mode_rows(af: Airframe) -> list[str]:
             dr = lat.get("dutch_roll")
             dr_w.append(dr.omega_rad_s if dr else math.nan)
             dr_z.append(dr.zeta if dr else math.nan)
-            roll.append(lat["roll"].time_constant_s)
-            s = lat["spiral"].eigenvalues[0].real
-            spiral.append(math.log(2) / s if s > 0 else math.inf)
+            roll.append(lat["roll"].time_constant_s if "roll" in lat else math.nan)
+            s = lat["spiral"].eigenvalues[0].real if "spiral" in lat else math.nan
+            spiral.append(math.log(2) / s if s > 0 else math.inf if s <= 0 else math.nan)
         ok = (all(lv["sp_zeta"][0] <= z <= lv["sp_zeta"][1] for z in sp_z)
               and all(lv["cap"][0] <= x <= lv["cap"][1] for x in cap)
               and all(z >= lv["ph_zeta_min"] for z in ph_z)
@@ -119,10 +127,15 @@ def mode_rows(af: Airframe) -> list[str]:
                                                                           strict=True))
               and all(t <= lv["roll_tau_max_s"] for t in roll)
               and all(t >= lv["spiral_t2_min_s"] for t in spiral))
+        if not sp_w:
+            out.append(f"| {reg.name} | no corner trims in level flight |" + " |" * 9)
+            continue
+        ok = ok and len(sp_w) == len(corners)
         spiral_txt = ("stable" if all(math.isinf(t) for t in spiral)
                       else _span([t for t in spiral if math.isfinite(t)], "{:.0f}"))
+        name = reg.name if len(sp_w) == len(corners) else f"{reg.name} ({len(sp_w)}/4 trim)"
         out.append(
-            f"| {reg.name} | {_span(sp_w, '{:.2f}')} | {_span(sp_z, '{:.2f}')} | "
+            f"| {name} | {_span(sp_w, '{:.2f}')} | {_span(sp_z, '{:.2f}')} | "
             f"{_span(cap, '{:.2f}')} | {_span(ph_t, '{:.0f}')} | {_span(ph_z, '{:.3f}')} | "
             f"{_span(dr_w, '{:.2f}')} | {_span(dr_z, '{:.2f}')} | {_span(roll, '{:.2f}')} | "
             f"{spiral_txt} | {'yes' if ok else 'NO'} |")

@@ -223,7 +223,8 @@ def longitudinal_modes(airframe: Airframe, regime: str, condition: Condition
 def lateral_modes(airframe: Airframe, regime: str, condition: Condition) -> dict[str, Mode]:
     """Dutch roll, roll subsidence and spiral from the response to a 1 s rudder pulse.
 
-    The aircraft's yaw damper stays on (as flown); its washout state is part of the fit.
+    The aircraft's yaw damper stays on (as flown); the rj90's washout state is part of the fit.
+    Modes the fit does not separate (no oscillatory pair, roll and spiral coupled) are absent.
     """
     tr = _level_trim(airframe, regime, condition)
     states = ["velocities/v-fps", "velocities/p-rad_sec", "velocities/r-rad_sec",
@@ -234,10 +235,13 @@ def lateral_modes(airframe: Airframe, regime: str, condition: Condition) -> dict
     eigs = fit_modes(x, 0.1)
     complex_ = [e for e in eigs if e.imag > 1e-9]
     real = sorted((e for e in eigs if abs(e.imag) <= 1e-9), key=lambda e: e.real)
-    dr = max(complex_, key=lambda e: abs(e)) if complex_ else None
-    out = {"roll": Mode("roll", (real[0],)), "spiral": Mode("spiral", (real[-1],))}
-    if dr is not None:
+    out = {}
+    if complex_:
+        dr = max(complex_, key=lambda e: abs(e))
         out["dutch_roll"] = Mode("dutch_roll", (dr, dr.conjugate()))
+    if len(real) >= 2:  # else roll and spiral coupled into an oscillation: left out
+        out["roll"] = Mode("roll", (real[0],))
+        out["spiral"] = Mode("spiral", (real[-1],))
     return out
 
 
