@@ -23,8 +23,9 @@ import click
               help="Target false alarms per flight hour (all tests together).")
 @click.option("--bias-deg", type=float, default=1.0, show_default=True,
               help="Residual shift the mean test is tuned for.")
-@click.option("--inflation", type=float, default=1.0, show_default=True,
-              help="Margin on the calibrated innovation standard deviation.")
+@click.option("--inflation", default="auto", show_default=True,
+              help="Factor (>= 1) on the calibrated innovation standard deviation, or 'auto': "
+                   "the smallest that keeps the calibration flights free of alarms.")
 @click.option("--figures/--no-figures", default=True, show_default=True)
 def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
             inflation, figures) -> None:
@@ -33,8 +34,13 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
     from ..monitor.detector import MonitorConfig
     from ..monitor.report import monitor_dataset
 
-    if not inflation >= 1.0:
-        raise ConfigError(f"--inflation must be >= 1, got {inflation!r}")
+    if inflation != "auto":
+        try:
+            inflation = float(inflation)
+        except ValueError:
+            inflation = -1.0
+        if not inflation >= 1.0:
+            raise ConfigError("--inflation must be 'auto' or a number >= 1")
     cfg = MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg)
     t0 = time.perf_counter()
     s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,

@@ -45,6 +45,7 @@ class NoiseModel:
     excess_kurtosis: float = 0.0
     per_flight: dict[str, dict[str, float]] = field(default_factory=dict)
     source: str = "calibration"
+    inflation: float = 1.0
 
     @property
     def long_run_sigma_deg(self) -> float:
@@ -138,4 +139,13 @@ def calibrate(
         excess_kurtosis=kurt,
         per_flight=per,
         source=source,
+        inflation=float(inflation),
     )
+
+
+def inflate(noise: NoiseModel, factor: float) -> NoiseModel:
+    """The same noise model with its innovation standard deviation scaled by ``factor``."""
+    from dataclasses import replace
+
+    return replace(noise, sigma_e_deg=noise.sigma_e_deg * factor / noise.inflation,
+                   inflation=float(factor))

@@ -57,11 +57,15 @@ class MonitorConfig:
     together); ``bias_deg`` the sustained residual shift the mean test is tuned for;
     ``variance_ratio`` the residual standard-deviation increase and ``stuck_ratio`` the
     vane-change standard-deviation collapse the other two tests are tuned for.
+
+    The defaults suit a virtual sensor whose error excursions reach 1-2 deg on fault-free
+    flights (as on the stock fokker100 campaigns): a design shift below about twice the
+    largest nominal excursion turns manoeuvre-driven model error into false alarms.
     """
 
     far_per_hour: float = 1e-3
-    bias_deg: float = 1.0
-    variance_ratio: float = 2.0
+    bias_deg: float = 3.0
+    variance_ratio: float = 3.0
     stuck_ratio: float = 0.2
     classify_window_s: float = 2.0
     buffer_s: float = 30.0

@@ -22,7 +22,7 @@ import pandas as pd
 from ..dataset import Flight
 from ..errors import DataError, ModelError
 from ..flightgen.faults import FaultSpec
-from .calibration import NoiseModel, calibrate
+from .calibration import NoiseModel, calibrate, inflate
 from .detector import EXPECTED_CLASS, MonitorConfig, VaneMonitor
 
 FIXED_THRESHOLD_DEG = 5.5
@@ -90,10 +90,26 @@ def residual_trace(flight: Flight, vs: VirtualSensor) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+#: Inflation factors tried by ``inflation="auto"``, smallest first.
+AUTO_INFLATION = (1.0, 1.1, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0)
+
+
 def calibrate_on_flights(
-    flights: Sequence[Flight], vs: VirtualSensor, *, inflation: float = 1.0, source: str
+    flights: Sequence[Flight],
+    vs: VirtualSensor,
+    *,
+    inflation: float | str = 1.0,
+    config: MonitorConfig | None = None,
+    source: str,
 ) -> NoiseModel:
-    """:func:`.calibration.calibrate` on the fault-free ones among ``flights``."""
+    """:func:`.calibration.calibrate` on the fault-free ones among ``flights``.
+
+    ``inflation="auto"``: the residual of a real virtual sensor is neither Gaussian nor AR(1)
+    (its model error follows the manoeuvres), so the thresholds the theory gives for the fitted
+    noise model alarm more often than designed. The smallest factor of :data:`AUTO_INFLATION`
+    under which the monitor (with ``config``) stays silent on every calibration flight is
+    taken: the training flights, which are fault-free by construction, must not alarm.
+    """
     clean = [f for f in flights if fault_of(f) is None]
     if not clean:
         raise DataError(f"{source}: no fault-free flight to calibrate the monitor on")
@@ -101,13 +117,33 @@ def calibrate_on_flights(
     if len(rates) != 1:
         raise DataError(f"{source}: calibration flights have several sample rates {sorted(rates)}")
     traces = {f.flight_id: residual_trace(f, vs) for f in clean}
-    return calibrate(
+    noise = calibrate(
         {k: t["residual_deg"].to_numpy() for k, t in traces.items()},
         {k: t["alpha_vane_deg"].to_numpy() for k, t in traces.items()},
         rates.pop(),
-        inflation=inflation,
+        inflation=1.0 if inflation == "auto" else float(inflation),
         source=source,
     )
+    if inflation != "auto":
+        return noise
+    config = config or MonitorConfig()
+    for factor in AUTO_INFLATION:
+        cand = inflate(noise, factor)
+        if not any(_alarms(t, cand, config) for t in traces.values()):
+            return cand
+    raise DataError(
+        f"{source}: the monitor alarms on fault-free calibration flights even with the "
+        f"innovation deviation inflated {AUTO_INFLATION[-1]:g}x (virtual sensor too poor?)"
+    )
+
+
+def _alarms(trace: pd.DataFrame, noise: NoiseModel, config: MonitorConfig) -> bool:
+    mon = VaneMonitor(noise, config)
+    for v, y in zip(trace["alpha_vane_deg"].to_numpy(), trace["alpha_vs_deg"].to_numpy(),
+                    strict=True):
+        if mon.update(v, y).alarm:
+            return True
+    return False
 
 
 @dataclass(frozen=True)

@@ -125,7 +125,7 @@ def rate_figure(path: Path, scores: pd.DataFrame, within_s: float = 2.0) -> Path
     for a, k in zip(axes, kinds, strict=False):
         g = scores[scores["fault_kind"] == k]
         col = "stuck_offset_true_deg" if k == "stuck" else "fault_size"
-        x = g[col].abs().to_numpy(dtype=float)
+        x = pd.to_numeric(g[col], errors="coerce").abs().to_numpy(dtype=float)
         edges = np.quantile(x, np.linspace(0, 1, 7)) if len(x) > 6 else np.array([x.min(), x.max()])
         edges = np.unique(edges)
         mids, rate, fast, fixed = [], [], [], []

@@ -70,7 +70,7 @@ def monitor_dataset(
     calibration: str | Path | None = None,
     calibration_splits: Sequence[str] = ("structure", "estimation"),
     splits: Sequence[str] = ("validation",),
-    inflation: float = 1.0,
+    inflation: float | str = "auto",
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
@@ -91,7 +91,9 @@ def monitor_dataset(
             "calibrate the monitor on (use --calibration DIR, e.g. the model's training data)"
         )
     say(f"calibrating on {len(cal)} fault-free {regime} flight(s) of {cal_root}")
-    noise = calibrate_on_flights(cal, vs, inflation=inflation, source=str(cal_root))
+    noise = calibrate_on_flights(cal, vs, inflation=inflation, config=config,
+                                 source=str(cal_root))
+    say(f"innovation deviation {noise.sigma_e_deg:.3f} deg (inflation {noise.inflation:g})")
     thresholds = design_thresholds(noise, config)
     flights = _load(data, regime, splits, need)
     if not flights:

@@ -25,6 +25,11 @@ TARGETS = {
 }
 
 
+def _num(col: pd.Series) -> pd.Series:
+    """A numeric column (None for flights the quantity does not apply to becomes NaN)."""
+    return pd.to_numeric(col, errors="coerce").astype(float)
+
+
 def delay_stats(delays: pd.Series) -> dict[str, float | None]:
     d = pd.to_numeric(delays, errors="coerce").dropna().to_numpy(dtype=float)
     if d.size == 0:
@@ -54,7 +59,7 @@ def detection_table(scores: pd.DataFrame, prefix: str = "") -> dict[str, Any]:
         if g.empty:
             continue
         size_col = "stuck_offset_true_deg" if kind == "stuck" else "fault_size"
-        size = g[size_col].abs()
+        size = _num(g[size_col]).abs()
         edges = SIZE_BINS[SIZE_UNITS[kind]]
         bins = []
         for lo, hi in zip(edges[:-1], edges[1:], strict=True):
@@ -124,11 +129,11 @@ def target_table(scores: pd.DataFrame) -> dict[str, Any]:
     """The issue's pass/fail targets, for the monitor and the fixed threshold."""
     out: dict[str, Any] = {}
     for name, (kind, size_min, size_col, limit_s, rate_req) in TARGETS.items():
-        g = scores[(scores["fault_kind"] == kind) & (scores[size_col].abs() >= size_min)]
+        g = scores[(scores["fault_kind"] == kind) & (_num(scores[size_col]).abs() >= size_min)]
         rec: dict[str, Any] = {"n": int(len(g)), "required_rate": rate_req}
         for label, prefix in (("monitor", ""), ("fixed_5p5deg", "fixed_")):
             det, delay, _ = _detector_cols(prefix)
-            ok = g[det] & (pd.to_numeric(g[delay], errors="coerce") <= limit_s)
+            ok = g[det].astype(bool) & (_num(g[delay]) <= limit_s)
             rate = float(ok.mean()) if len(g) else None
             rec[label] = {"rate": rate, "met": bool(rate is not None and rate >= rate_req)}
         out[name] = rec

@@ -23,6 +23,9 @@ from aoa_vs.monitor.theory import siegmund_arl, two_sided_arl
 
 from ._synth import RATE, ar1, flight
 
+#: On a Gaussian AR(1) residual the theory holds, so the sensitive design is the right one.
+CFG = MonitorConfig(bias_deg=1.0, variance_ratio=2.0)
+
 
 def _noise(phi=0.0, sigma_e=1.0, sigma_dv=1.0) -> NoiseModel:
     return NoiseModel(rate_hz=RATE, phi=phi, mean_deg=0.0, sigma_e_deg=sigma_e,
@@ -94,7 +97,7 @@ def test_step_delay_matches_siegmund_in_white_noise():
 
 
 def test_stuck_delay_is_threshold_over_llr_per_sample(calibrated):
-    cfg = MonitorConfig()
+    cfg = CFG
     th = design_thresholds(calibrated, cfg)
     t, a, v, vs = flight(50)
     spec = FaultSpec("stuck", onset_s=40.0)  # frozen at its current value
@@ -124,7 +127,7 @@ def test_each_fault_kind_detected_and_classified(calibrated, spec, max_delay_s):
     n_ok = 0
     for seed in range(60, 65):
         t, a, v, vs = flight(seed)
-        run = run_series(t, apply_vane_fault(t, v, spec), vs, calibrated, MonitorConfig(),
+        run = run_series(t, apply_vane_fault(t, v, spec), vs, calibrated, CFG,
                          fault=spec)
         cusum = [e for e in run.events if e.detector == "cusum"]
         assert not any(e.false_alarm for e in cusum)
@@ -137,7 +140,7 @@ def test_each_fault_kind_detected_and_classified(calibrated, spec, max_delay_s):
 def test_no_false_alarm_on_fault_free_flights(calibrated):
     for seed in range(100, 115):
         t, a, v, vs = flight(seed)
-        run = run_series(t, v, vs, calibrated, MonitorConfig())
+        run = run_series(t, v, vs, calibrated, CFG)
         assert [e for e in run.events if e.detector == "cusum"] == []
 
 
@@ -145,12 +148,12 @@ def test_online_object_equals_batch_and_latches(calibrated):
     t, a, v, vs = flight(3)
     spec = FaultSpec("bias", onset_s=20.0, size=2.0)
     vf = apply_vane_fault(t, v, spec)
-    mon = VaneMonitor(calibrated)
+    mon = VaneMonitor(calibrated, CFG)
     states = [mon.update(x, y) for x, y in zip(vf, vs, strict=True)]
     first = next(s for s in states if s.alarm)
     assert all(s.alarm for s in states[first.index:])  # latched
     assert states[-1].fault_class == "bias"
-    run = run_series(t, vf, vs, calibrated, MonitorConfig(), fault=spec)
+    run = run_series(t, vf, vs, calibrated, CFG, fault=spec)
     ev = next(e for e in run.events if e.detector == "cusum")
     assert ev.alarm_time_s == t[first.index]
     np.testing.assert_allclose(run.stats["mean_up"].to_numpy()[: first.index + 1],
@@ -181,6 +184,6 @@ def test_bad_monitor_config(kw):
 
 
 def test_non_finite_sample_is_refused(calibrated):
-    mon = VaneMonitor(calibrated)
+    mon = VaneMonitor(calibrated, CFG)
     with pytest.raises(ValueError, match="not finite"):
         mon.update(float("nan"), 1.0)

@@ -1,0 +1,105 @@
+"""Scoring flights against their injected faults, the fixed threshold, auto inflation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aoa_vs.dataset import Flight, FlightMeta
+from aoa_vs.errors import DataError
+from aoa_vs.flightgen.faults import FaultSpec, apply_vane_fault
+from aoa_vs.monitor.detector import MonitorConfig
+from aoa_vs.monitor.evaluate import (
+    AUTO_INFLATION,
+    calibrate_on_flights,
+    fault_of,
+    fixed_threshold_events,
+    monitor_flight,
+    turbulence_of,
+)
+from aoa_vs.monitor.summary import summarize
+
+from ._synth import RATE, flight
+
+CFG = MonitorConfig(bias_deg=1.0, variance_ratio=2.0)
+
+
+def _flight(seed: int, fault: FaultSpec | None = None, split: str = "validation",
+            spikes: bool = False) -> Flight:
+    t, a, v, vs = flight(seed)
+    if spikes:  # heavy-tailed model error: short 1 deg excursions the AR(1) fit does not expect
+        rng = np.random.default_rng(seed)
+        for c in rng.integers(100, len(t) - 100, 6):
+            vs[c:c + 40] += rng.choice([-1, 1]) * 1.0
+    data = pd.DataFrame({"time_s": t, "alpha_true_deg": a,
+                         "alpha_vane_deg": apply_vane_fault(t, v, fault),
+                         "alpha_vane_nofault_deg": v, "alpha_vs_deg": vs})
+    extra = {"turbulence": {"level": "light", "severity": 3}}
+    if fault is not None:
+        extra["faults"] = fault.to_dict()
+    meta = FlightMeta(flight_id=f"f{seed:04d}", regime="landing", split=split,
+                      sample_rate_hz=RATE, aircraft="synthetic", extra=extra)
+    return Flight(data=data, meta=meta)
+
+
+def _vs(f: Flight):
+    return f.data["alpha_vs_deg"].to_numpy(), 0
+
+
+def test_fault_and_turbulence_from_metadata():
+    spec = FaultSpec("drift", onset_s=10.0, size=0.5)
+    f = _flight(1, spec)
+    assert fault_of(f) == spec and turbulence_of(f) == "light"
+    assert fault_of(_flight(2)) is None
+    bad = Flight(data=f.data, meta=FlightMeta(**{**f.meta.__dict__,
+                                                 "extra": {"faults": {"kind": "icing",
+                                                                      "onset_s": 1.0}}}))
+    with pytest.raises(Exception, match="icing"):
+        fault_of(bad)
+
+
+def test_score_false_alarm_detection_and_fixed_rule():
+    cal = [_flight(s, split="estimation") for s in range(20)]
+    noise = calibrate_on_flights(cal, _vs, source="synthetic")
+    spec = FaultSpec("bias", onset_s=50.0, size=6.0)
+    f = _flight(30, spec)
+    # a false alarm before the onset: a 3 deg glitch in the vane at 20 s
+    f.data.loc[(f.data.time_s >= 20.0) & (f.data.time_s < 21.0), "alpha_vane_deg"] += 3.0
+    trace, run, score = monitor_flight(f, _vs, noise, CFG)
+    assert score.faulty and score.fault_kind == "bias"
+    assert score.false_alarms >= 1 and score.detected
+    assert 0 <= score.delay_s < 0.1 and score.fault_class == "bias" and score.class_correct
+    assert score.fixed_detected and score.fixed_false_alarms == 0
+    assert score.exposure_s == pytest.approx(50.0)
+    s = summarize(pd.DataFrame([score.__dict__]))
+    assert s["monitor"]["detection"]["bias"]["rate"] == 1.0
+    assert s["monitor"]["false_alarms"]["before_fault_onset"]["false_alarms"] >= 1
+
+
+def test_fixed_threshold_counts_excursions():
+    t = np.arange(10) / RATE
+    r = np.array([0, 6, 6, 0, 0, -7, 0, 6, 0, 0], dtype=float)
+    ev = fixed_threshold_events(t, r, onset_s=t[6])
+    assert [e.alarm_time_s for e in ev] == [t[1], t[5], t[7]]
+    assert [e.false_alarm for e in ev] == [True, True, False]
+
+
+def test_auto_inflation_silences_calibration_flights():
+    gauss = [_flight(s, split="estimation") for s in range(10)]
+    assert calibrate_on_flights(gauss, _vs, inflation="auto", config=CFG,
+                                source="s").inflation == 1.0
+    heavy = [_flight(s, split="estimation", spikes=True) for s in range(10)]
+    plain = calibrate_on_flights(heavy, _vs, source="s")
+    auto = calibrate_on_flights(heavy, _vs, inflation="auto", config=CFG, source="s")
+    assert auto.inflation > 1.0 and auto.inflation in AUTO_INFLATION
+    assert auto.sigma_e_deg == pytest.approx(plain.sigma_e_deg * auto.inflation)
+    for f in heavy:
+        assert not [e for e in monitor_flight(f, _vs, auto, CFG)[1].events
+                    if e.detector == "cusum"]
+
+
+def test_calibration_needs_fault_free_flights():
+    with pytest.raises(DataError, match="no fault-free"):
+        calibrate_on_flights([_flight(1, FaultSpec("bias", onset_s=1.0, size=1.0))], _vs,
+                             source="x")
