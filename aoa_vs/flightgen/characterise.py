@@ -247,7 +247,9 @@ def lateral_modes(airframe: Airframe, regime: str, condition: Condition) -> dict
 
 # --- doublets in turbulence ---------------------------------------------------------------
 
-TURBULENCE = {"none": (0.0, 0), "light": (25.0, 3), "moderate": (50.0, 4)}
+#: level -> (W20 ft/s, MIL-F-8785C severity index), as JSBSim's Milspec model defines them.
+TURBULENCE = {"none": (0.0, 0), "light": (25.0, 3), "moderate": (50.0, 4),
+              "severe": (75.0, 6)}
 
 
 @dataclass(frozen=True)

@@ -70,3 +70,10 @@ def test_light_fast_approach_reaches_negative_aoa_safely(rj90) -> None:
     d = fly_doublets(rj90, "landing", cond, "light", seed=5)
     assert d.controlled, d.reason
     assert d.alpha_min_deg < -6.0  # the lift model holds here (linear to -12 deg)
+
+
+def test_severe_turbulence_approach_stays_controlled(rj90) -> None:
+    cond = mid_condition(rj90, "landing", altitude_ft=rj90.regime("landing").altitude_ft.hi)
+    d = fly_doublets(rj90, "landing", cond, "severe", seed=1)
+    assert d.controlled, d.reason
+    assert d.alpha_max_deg - d.alpha_min_deg > 8.0  # severe gusts: much wider AoA excursions
