@@ -229,19 +229,19 @@ class _Reader:
             raise ConfigError(f"{self.where(key)}: missing")
         return default
 
-    def str(self, key: str, default: Any = None) -> str:
+    def text(self, key: str, default: Any = None) -> str:
         val = self._get(key, _REQUIRED if default is None else default)
         if not isinstance(val, str):
             raise ConfigError(f"{self.where(key)}: expected a string, got {val!r}")
         return val
 
-    def bool(self, key: str, default: Any = None) -> bool:
+    def flag(self, key: str, default: Any = None) -> bool:
         val = self._get(key, _REQUIRED if default is None else default)
         if not isinstance(val, bool):
             raise ConfigError(f"{self.where(key)}: expected true/false, got {val!r}")
         return val
 
-    def num(self, key: str, default: Any = None, positive: bool = False) -> float:
+    def number(self, key: str, default: Any = None, positive: bool = False) -> float:
         val = self._get(key, _REQUIRED if default is None else default)
         if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
             raise ConfigError(f"{self.where(key)}: expected a finite number, got {val!r}")
@@ -249,13 +249,13 @@ class _Reader:
             raise ConfigError(f"{self.where(key)}: must be > 0, got {val!r}")
         return float(val)
 
-    def int(self, key: str, default: Any = None) -> int:
+    def index(self, key: str, default: Any = None) -> int:
         val = self._get(key, _REQUIRED if default is None else default)
         if isinstance(val, bool) or not isinstance(val, int) or val < 0:
             raise ConfigError(f"{self.where(key)}: expected a non-negative integer, got {val!r}")
         return val
 
-    def range(self, key: str) -> Range:
+    def interval(self, key: str) -> Range:
         val = self._get(key, _REQUIRED)
         ok = (isinstance(val, list) and len(val) == 2
               and all(isinstance(v, int | float) and not isinstance(v, bool) for v in val))
@@ -272,7 +272,7 @@ class _Reader:
     def point(self, key: str) -> Point:
         sub = self.sub(key)
         sub.check_keys({"x_in", "y_in", "z_in"})
-        return Point(sub.num("x_in"), sub.num("y_in"), sub.num("z_in"))
+        return Point(sub.number("x_in"), sub.number("y_in"), sub.number("z_in"))
 
 
 _REQUIRED = object()
@@ -281,10 +281,10 @@ _REQUIRED = object()
 def _parse(raw: Mapping[str, Any], path: Path) -> Airframe:
     top = _Reader(raw, path)
     top.check_keys(_TOP_KEYS)
-    source = top.str("source")
+    source = top.text("source")
     if source not in SOURCES:
         raise ConfigError(f"{top.where('source')}: must be one of {SOURCES}, got {source!r}")
-    has_slats, has_stab = top.bool("has_slats"), top.bool("has_stabilizer")
+    has_slats, has_stab = top.flag("has_slats"), top.flag("has_stabilizer")
 
     props = _parse_properties(top.sub("properties"), has_slats, has_stab)
     scaling = _parse_scaling(top.sub("scaling"), has_slats, has_stab)
@@ -292,17 +292,20 @@ def _parse(raw: Mapping[str, Any], path: Path) -> Airframe:
     derive = _parse_derive(top.sub("derive", required=False))
 
     presets_r = top.sub("presets", required=False)
-    presets = tuple((k, presets_r.num(k)) for k in presets_r.table)
+    presets = tuple((k, presets_r.number(k)) for k in presets_r.table)
 
     regimes_r = top.sub("regimes")
     regimes_r.check_keys(set(REGIMES))
     regimes = tuple(_parse_regime(regimes_r.sub(name), name, has_slats) for name in REGIMES)
 
+    n_engines = top.index("n_engines")
+    if n_engines < 1:
+        raise ConfigError(f"{top.where('n_engines')}: must be >= 1, got {n_engines}")
     return Airframe(
-        name=top.str("name"), model=top.str("model"), source=source, path=path,
-        description=top.str("description", ""), n_engines=top.int("n_engines"),
+        name=top.text("name"), model=top.text("model"), source=source, path=path,
+        description=top.text("description", ""), n_engines=n_engines,
         has_slats=has_slats, has_stabilizer=has_stab,
-        mac_in=top.num("mac_in", positive=True), lemac_in=top.num("lemac_in"),
+        mac_in=top.number("mac_in", positive=True), lemac_in=top.number("lemac_in"),
         vane=top.point("vane"), properties=props, scaling=scaling, mass=mass,
         presets=presets, derive=derive, regimes=regimes,
     )
@@ -318,8 +321,8 @@ def _parse_properties(r: _Reader, has_slats: bool, has_stab: bool) -> Properties
         required += ["slat_cmd", "slat_pos_deg"]
     if has_stab:
         required.append("stabilizer_pos_deg")
-    vals = {k: r.str(k) for k in required}
-    vals.update({k: r.str(k, "") for k in optional if k not in vals})
+    vals = {k: r.text(k) for k in required}
+    vals.update({k: r.text(k, "") for k in optional if k not in vals})
     for k, v in vals.items():
         if k in required and not v:
             raise ConfigError(f"{r.where(k)}: empty property name")
@@ -330,12 +333,12 @@ def _parse_scaling(r: _Reader, has_slats: bool, has_stab: bool) -> Scaling:
     r.check_keys({"flap_cmd_per_deg", "flap_pos_per_deg", "slat_cmd_per_deg",
                   "pitch_trim_deg_per_norm"})
     return Scaling(
-        flap_cmd_per_deg=r.num("flap_cmd_per_deg", positive=True),
-        flap_pos_per_deg=r.num("flap_pos_per_deg", 1.0, positive=True),
-        slat_cmd_per_deg=(r.num("slat_cmd_per_deg", positive=True) if has_slats
-                          else r.num("slat_cmd_per_deg", 0.0)),
-        pitch_trim_deg_per_norm=(r.num("pitch_trim_deg_per_norm", 0.0) if has_stab
-                                 else r.num("pitch_trim_deg_per_norm", positive=True)),
+        flap_cmd_per_deg=r.number("flap_cmd_per_deg", positive=True),
+        flap_pos_per_deg=r.number("flap_pos_per_deg", 1.0, positive=True),
+        slat_cmd_per_deg=(r.number("slat_cmd_per_deg", positive=True) if has_slats
+                          else r.number("slat_cmd_per_deg", 0.0)),
+        pitch_trim_deg_per_norm=(r.number("pitch_trim_deg_per_norm", 0.0) if has_stab
+                                 else r.number("pitch_trim_deg_per_norm", positive=True)),
     )
 
 
@@ -346,33 +349,33 @@ def _parse_mass(r: _Reader) -> Mass:
             or not all(isinstance(t, int) and not isinstance(t, bool) and t >= 0
                        for t in tanks)):
         raise ConfigError(f"{r.where('fuel_tanks')}: expected a list of tank indices")
-    return Mass(payload_pointmass=r.int("payload_pointmass"),
-                payload_x_range_in=r.range("payload_x_range_in"),
-                fuel_lbs=r.num("fuel_lbs", positive=True), fuel_tanks=tuple(tanks))
+    return Mass(payload_pointmass=r.index("payload_pointmass"),
+                payload_x_range_in=r.interval("payload_x_range_in"),
+                fuel_lbs=r.number("fuel_lbs", positive=True), fuel_tanks=tuple(tanks))
 
 
 def _parse_derive(r: _Reader) -> Derive:
     r.check_keys({"strip_io", "payload_pointmass_at"})
     at = r.point("payload_pointmass_at") if "payload_pointmass_at" in r.table else None
-    return Derive(strip_io=r.bool("strip_io", False), payload_pointmass_at=at)
+    return Derive(strip_io=r.flag("strip_io", False), payload_pointmass_at=at)
 
 
 def _parse_regime(r: _Reader, name: str, has_slats: bool) -> Regime:
     r.check_keys({"flap_deg", "slat_deg", "gear_down", "gamma_deg", "kcas", "gross_weight_lbs",
                   "cg_pct_mac", "altitude_ft", "limits"})
-    slat = r.num("slat_deg", 0.0)
+    slat = r.number("slat_deg", 0.0)
     if slat and not has_slats:
         raise ConfigError(f"{r.where('slat_deg')}: aircraft has no slats (has_slats = false)")
     lim = r.sub("limits")
     lim.check_keys({"max_alpha_deg", "min_alpha_deg", "max_kcas", "max_bank_deg"})
-    limits = Limits(max_alpha_deg=lim.num("max_alpha_deg"),
-                    min_alpha_deg=lim.num("min_alpha_deg", -10.0),
-                    max_kcas=lim.num("max_kcas", positive=True),
-                    max_bank_deg=lim.num("max_bank_deg", positive=True))
-    reg = Regime(name=name, flap_deg=r.num("flap_deg"), slat_deg=slat,
-                 gear_down=r.bool("gear_down"), gamma_deg=r.num("gamma_deg"),
-                 kcas=r.range("kcas"), gross_weight_lbs=r.range("gross_weight_lbs"),
-                 cg_pct_mac=r.range("cg_pct_mac"), altitude_ft=r.range("altitude_ft"),
+    limits = Limits(max_alpha_deg=lim.number("max_alpha_deg"),
+                    min_alpha_deg=lim.number("min_alpha_deg", -10.0),
+                    max_kcas=lim.number("max_kcas", positive=True),
+                    max_bank_deg=lim.number("max_bank_deg", positive=True))
+    reg = Regime(name=name, flap_deg=r.number("flap_deg"), slat_deg=slat,
+                 gear_down=r.flag("gear_down"), gamma_deg=r.number("gamma_deg"),
+                 kcas=r.interval("kcas"), gross_weight_lbs=r.interval("gross_weight_lbs"),
+                 cg_pct_mac=r.interval("cg_pct_mac"), altitude_ft=r.interval("altitude_ft"),
                  limits=limits)
     if reg.kcas.hi > limits.max_kcas:
         raise ConfigError(f"{r.where('kcas')}: upper speed {reg.kcas.hi} exceeds "

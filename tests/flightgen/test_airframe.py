@@ -67,6 +67,8 @@ def _variant(tmp_path: Path, old: str, new: str) -> Path:
         ('elevator_cmd = "fcs/elevator-cmd-norm"', "", r"properties.elevator_cmd: missing"),
         ("gear_down = true", 'gear_down = "yes"', r"gear_down: expected true/false"),
         ("fuel_tanks = [0, 1]", "fuel_tanks = []", r"mass.fuel_tanks: expected a list"),
+        ("n_engines = 2", "n_engines = 0", r"n_engines: must be >= 1"),
+        ("[presets]", "[presetz]", r"presetz: unknown key"),
     ],
 )
 def test_bad_description_names_file_and_key(tmp_path: Path, old: str, new: str,
