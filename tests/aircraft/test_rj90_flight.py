@@ -77,3 +77,15 @@ def test_severe_turbulence_approach_stays_controlled(rj90) -> None:
     d = fly_doublets(rj90, "landing", cond, "severe", seed=1)
     assert d.controlled, d.reason
     assert d.alpha_max_deg - d.alpha_min_deg > 8.0  # severe gusts: much wider AoA excursions
+
+
+@pytest.mark.parametrize("regime", REGIMES)
+def test_short_period_level_1_at_the_aft_cg_limit(rj90, regime: str) -> None:
+    # the least stable corner: aft CG, light weight (lowest static margin and CAP)
+    r = rj90.regime(regime)
+    cond = mid_condition(rj90, regime, cg_pct_mac=r.cg_pct_mac.hi,
+                         gross_weight_lbs=r.gross_weight_lbs.lo)
+    m = longitudinal_modes(rj90, regime, cond)
+    lv = LEVEL1[regime]
+    assert lv["cap"][0] <= m["cap"] <= lv["cap"][1]
+    assert lv["sp_zeta"][0] <= m["short_period"].zeta <= lv["sp_zeta"][1]
