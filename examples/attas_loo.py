@@ -37,8 +37,10 @@ from aoa_vs.ingest.loo import (  # noqa: E402
 
 MANOEUVRES = ("fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat", "fAttas_qst01.asc")
 LIFT_INPUTS = ("cl_norm", "elevator_deg", "qhat_norm")
+ONBOARD_INPUTS = ("cl_lp_norm", "elevator_lp_deg", "qhat_lp_norm", "adothat_lp_norm")
+POSTFLIGHT_INPUTS = ("cl_zp_norm", "elevator_zp_deg", "qhat_zp_norm", "adothat_zp_norm")
 
-#: label -> configuration. The first is the issue's reference, the last the chosen sensor.
+#: label -> configuration. The first is the issue's reference; figures are drawn for CHOSEN.
 CONFIGS: dict[str, FitConfig] = {
     "least squares, all 120 degree-2 candidates, paper inputs, lags 0..1":
         FitConfig(selection="all", scheduling={}),
@@ -54,12 +56,16 @@ CONFIGS: dict[str, FitConfig] = {
         inputs=LIFT_INPUTS, nu=0, degree=2, max_terms=7, scheduling={}),
     "lift inputs + kinematic AoA rate, degree 1, lag 0": FitConfig(
         inputs=(*LIFT_INPUTS, "adothat_norm"), nu=0, degree=1, selection="all", scheduling={}),
+    "lift + kinematic rate, low-passed 2 Hz (causal, on-board)": FitConfig(
+        inputs=ONBOARD_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
+    "lift + kinematic rate, low-passed 1.5 Hz zero-phase (post-flight)": FitConfig(
+        inputs=POSTFLIGHT_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
     "lift inputs, degree 1, lags 0..1": FitConfig(
         inputs=LIFT_INPUTS, nu=1, degree=1, selection="all", scheduling={}),
-    "lift inputs, degree 1, lag 0 (chosen)": FitConfig(
+    "lift inputs, degree 1, lag 0": FitConfig(
         inputs=LIFT_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
 }
-CHOSEN = "lift inputs, degree 1, lag 0 (chosen)"
+CHOSEN = "lift + kinematic rate, low-passed 2 Hz (causal, on-board)"
 IN_SAMPLE = "the chosen sensor fitted on all four (in-sample, not held out)"
 
 

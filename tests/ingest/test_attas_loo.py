@@ -24,6 +24,10 @@ STALL = "fAttas_qst01.asc"
 VS = FitConfig(inputs=("cl_norm", "elevator_deg", "qhat_norm"), nu=0, degree=1,
                selection="all", scheduling={})
 LS120 = FitConfig(selection="all", scheduling={})  # paper inputs, lags 0..1, degree 2
+ONBOARD = FitConfig(inputs=("cl_lp_norm", "elevator_lp_deg", "qhat_lp_norm", "adothat_lp_norm"),
+                    nu=0, degree=1, selection="all", scheduling={})
+POSTFLIGHT = FitConfig(inputs=("cl_zp_norm", "elevator_zp_deg", "qhat_zp_norm",
+                               "adothat_zp_norm"), nu=0, degree=1, selection="all", scheduling={})
 
 pytestmark = pytest.mark.skipif(
     not ATTAS.is_dir(), reason=f"ATTAS flight-test data not found at {ATTAS} (see README, "
@@ -50,6 +54,20 @@ def test_lift_equation_sensor_meets_the_peak_goal_on_unseen_cruise_manoeuvres(ma
     assert vs[Path(STALL).stem].mean_abs_error_deg < 0.6  # measured 0.475: extrapolation
     assert ls[Path(STALL).stem].diverged  # the 120-term model leaves +-50 deg at low speed
     assert {r.n_terms for r in vs.values()} == {4} and {r.n_terms for r in ls.values()} == {120}
+
+
+def test_filtered_lift_and_kinematic_rate_sensors_cover_the_stall_approach(manoeuvres):
+    """Low-passed inputs remove the accelerometer noise and buffet of the stall record; the
+    kinematic AoA rate restores what the filter delays."""
+    flights = list(manoeuvres.values())
+    onboard = {r.flight_id: r for r in leave_one_out(flights, ONBOARD)}
+    post = {r.flight_id: r for r in leave_one_out(flights, POSTFLIGHT)}
+    cruise = [Path(f).stem for f in CRUISE]
+    assert worst(onboard.values())[1] < 1.3  # measured 1.23 (qst01)
+    cruise_mse, cruise_pse = worst([onboard[f] for f in cruise])
+    assert cruise_mse < 0.19 and cruise_pse < 0.9  # measured 0.177 / 0.85
+    assert worst(post.values())[1] < 1.1  # measured 1.03 (qst01): the peak goal everywhere
+    assert worst(post.values())[0] < 0.35  # measured 0.323 (qst01, a -0.3 deg offset)
 
 
 def run(argv):
