@@ -41,6 +41,7 @@ from ..dataset import (
 from ..errors import ConfigError, DataError, TrimError
 from .airframe import Airframe, load_airframe
 from .conditions import draw_flight
+from .faults import manifest_columns
 from .flight import effective_regime, fly
 from .scenario import Scenario
 
@@ -265,7 +266,8 @@ def _rows(meta: FlightMeta, rel: Path) -> list[dict[str, Any]]:
                      "turbulence_seed": seeds.get("turbulence")})
     rows.append({**base, "attempt": ex.get("attempt"), "status": "ok", "reason": "",
                  "path": rel.as_posix(), **meta.conditions,
-                 "turbulence_seed": ex.get("seeds", {}).get("turbulence")})
+                 "turbulence_seed": ex.get("seeds", {}).get("turbulence"),
+                 **manifest_columns(ex)})
     return rows
 
 

@@ -371,3 +371,17 @@ def draw_fault(campaign: FaultCampaign | None, rng: np.random.Generator) -> Faul
 
 def _lerp(r: tuple[float, float], u: float) -> float:
     return r[0] + (r[1] - r[0]) * float(u)
+
+
+#: The manifest's fault columns (one row per flight; None on a fault-free flight).
+MANIFEST_COLUMNS = ("kind", "onset_s", "size", "size_unit", "duration_s", "value_deg",
+                    "frequency_hz")
+
+
+def manifest_columns(extra: Mapping[str, Any]) -> dict[str, Any]:
+    """``fault_*`` manifest columns from a flight's metadata ``extra`` (``{}`` if the scenario
+    has no ``[faults]`` table, so fault-free campaigns keep their manifest unchanged)."""
+    if "faults" not in extra:
+        return {}
+    rec = extra.get("faults") or {}
+    return {f"fault_{k}": rec.get(k) for k in MANIFEST_COLUMNS}

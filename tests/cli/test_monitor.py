@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from aoa_vs.cli import main
-from aoa_vs.dataset import list_flight_files, read_flight
+from aoa_vs.dataset import list_flight_files, read_flight, read_manifest
 from aoa_vs.monitor.detector import VaneMonitor
 from aoa_vs.monitor.report import load_monitor
 
@@ -95,6 +95,12 @@ def test_monitor_detects_injected_faults(pipeline, capsys):
         ev = alarms[(alarms["flight_id"] == row["flight_id"]) & (alarms["detector"] == "cusum")
                     & ~alarms["false_alarm"]]
         assert ev["alarm_time_s"].min() - row["fault_onset_s"] == pytest.approx(row["delay_s"])
+    # the manifest records the injected faults
+    man = read_manifest(data)
+    man = man[(man["status"] == "ok") & (man["split"] == "validation")].set_index("flight_id")
+    for _, row in flights.iterrows():
+        assert man.loc[row["flight_id"], "fault_kind"] == row["fault_kind"]
+        assert man.loc[row["flight_id"], "fault_onset_s"] == row["fault_onset_s"]
     stuck = flights[flights["fault_kind"] == "stuck"]
     assert (stuck["fault_class"] == "stuck").all()
     summary = json.loads((out / "summary.json").read_text())

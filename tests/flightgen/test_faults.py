@@ -191,3 +191,15 @@ def test_missing_onset_and_no_kinds():
         parse_fault_config({"onset_s": 1.0}, "s")
     with pytest.raises(ConfigError, match="drift"):
         parse_fault_config({"onset_s": 1.0, "kinds": ["drift"]}, "s")
+
+
+def test_manifest_columns():
+    from aoa_vs.flightgen.faults import manifest_columns
+
+    assert manifest_columns({}) == {}  # scenario without [faults]: manifest unchanged
+    none = manifest_columns({"faults": None})
+    assert set(none) >= {"fault_kind", "fault_onset_s", "fault_size"}
+    assert all(v is None for v in none.values())
+    rec = FaultSpec("drift", onset_s=3.0, size=0.5).to_dict()
+    cols = manifest_columns({"faults": rec})
+    assert cols["fault_kind"] == "drift" and cols["fault_size_unit"] == "deg/s"
