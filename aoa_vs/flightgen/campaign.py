@@ -9,9 +9,9 @@ the rejected attempts with their reasons in the file's metadata. Hence:
   1 or N jobs, a local pool or a Dask cluster, in any completion order;
 * a killed run leaves complete files and ignorable ``.*.tmp`` leftovers; running the same
   command again keeps every valid file of the same scenario and flies only the rest;
-* ``OUT/manifest.parquet`` is rebuilt from the files' metadata at the end of every run (one row
-  per attempt: ``status`` ``ok`` or ``rejected`` with the ``reason``), so it always matches
-  what is on disk.
+* ``OUT/manifest.parquet`` is rebuilt from the files' metadata at the end of every run, also
+  one that failed or was interrupted (one row per attempt: ``status`` ``ok`` or ``rejected``
+  with the ``reason``; ``invalid`` for an unreadable file), so it matches what is on disk.
 
 An output directory that holds flights of the same regime from another scenario (different
 name or content hash) is refused unless ``force=True``, which deletes those flights first.
@@ -246,8 +246,15 @@ def manifest_rows(root: str | Path) -> list[dict[str, Any]]:
     """One row per attempt of every flight under ``root``, from the files' metadata."""
     rows: list[dict[str, Any]] = []
     for path in list_flight_files(root):
-        meta = read_meta(path)
-        rows.extend(_rows(meta, path.relative_to(root)))
+        rel = path.relative_to(root)
+        try:
+            meta = read_meta(path)
+        except DataError as exc:  # listed, not dropped: the next run of its scenario redoes it
+            rows.append({"flight_id": path.stem, "regime": rel.parts[0].removeprefix("regime="),
+                         "split": rel.parts[1].removeprefix("split="), "status": "invalid",
+                         "reason": str(exc), "path": rel.as_posix()})
+            continue
+        rows.extend(_rows(meta, rel))
     return rows
 
 
@@ -292,15 +299,18 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
         if progress is not None:
             progress(r)
 
-    if executor is None and jobs <= 1:
-        for task in tasks:
-            done(run_task(task))
-    elif executor is not None:
-        _drain(executor, tasks, done)
-    else:
-        with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-            _drain(pool, tasks, done)
-    manifest = write_manifest(root, manifest_rows(root))
+    try:
+        if executor is None and jobs <= 1:
+            for task in tasks:
+                done(run_task(task))
+        elif executor is not None:
+            _drain(executor, tasks, done)
+        else:
+            with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+                _drain(pool, tasks, done)
+    finally:
+        # Also after an error or Ctrl-C: the manifest then lists what is on disk.
+        manifest = write_manifest(root, manifest_rows(root))
     generated = [r for r in results if not r.skipped]
     return CampaignSummary(
         planned=len(tasks), generated=len(generated), skipped=len(results) - len(generated),

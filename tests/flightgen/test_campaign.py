@@ -127,3 +127,18 @@ def test_untrimmable_scenario_names_flight_conditions_and_reason(tmp_path):
     msg = str(err.value)
     assert "tiny-structure-0000" in msg and "KCAS" in msg and "lbs" in msg
     assert "all 2 attempts rejected" in msg and "\n" not in msg
+    assert len(read_manifest(tmp_path / "out")) == 0  # written, and empty
+
+
+def test_manifest_lists_unreadable_files(tmp_path):
+    sc = load_scenario(write_scenario(tmp_path, structure=1, estimation=0, duration=3.0))
+    out = tmp_path / "out"
+    run_campaign([sc], out, jobs=1)
+    stray = out / "regime=clean" / "split=validation" / "x.parquet"
+    stray.parent.mkdir(parents=True)
+    stray.write_bytes(b"junk")
+    run_campaign([sc], out, jobs=1)
+    man = read_manifest(out)
+    bad = man[man.status == "invalid"]
+    assert list(bad.flight_id) == ["x"] and "x.parquet" in bad.reason.iloc[0]
+    assert (man.status == "ok").sum() == 1
