@@ -41,6 +41,7 @@ from .validate import (
     VS_NOISE_FREE,
     Assessment,
     assess,
+    noise_free_view,
     write_report,
 )
 
@@ -143,9 +144,34 @@ def diagnostics(a: Assessment) -> dict[str, Any]:
             "conditions": {k2: v for k2, v in worst.flight.meta.conditions.items()
                            if isinstance(v, int | float | str)},
         }
+        d["one_input_noise_free"] = one_input_noise_free(a, regime, sel)
         peaks = np.array([m.peak_abs_error_deg for m in vs])
         d["flights_over_goal_pse"] = int((peaks > GOAL_PSE_DEG).sum())
         out[regime] = d
+    return out
+
+
+def one_input_noise_free(a: Assessment, regime: str, sel) -> dict[str, dict[str, float]]:
+    """MSE/PSE with one measured input at a time replaced by its noise-free value.
+
+    Tells which sensor's errors (bias, noise, lag, quantisation) limit the virtual sensor.
+    """
+    model = a.predictors.get(regime)
+    if model is None:
+        return {}
+    out = {}
+    for col in model.required_columns_:
+        if col == model.target_:
+            continue
+        views = [noise_free_view(r.flight, [col]) for r in sel]
+        if any(v is None for v in views):
+            continue
+        mae, peak = [], []
+        for r, v in zip(sel, views, strict=True):
+            e = r.target - np.asarray(model.simulate(v))[r.start - model.max_lag_:]
+            mae.append(float(np.mean(np.abs(e))))
+            peak.append(float(np.max(np.abs(e))))
+        out[col] = {"max_mean_abs_error_deg": max(mae), "max_peak_abs_error_deg": max(peak)}
     return out
 
 
@@ -224,6 +250,17 @@ def markdown_table(summary: dict[str, Any], diag: dict[str, Any], timing: dict[s
                 + f" | {bands} | {w['flight_id']}: {w['peak_abs_error_deg']:.3f} at "
                   f"t={w['at_time_s']:.1f} s, AoA {w['alpha_true_deg']:.1f} deg |"
             )
+    sens = {r: d["one_input_noise_free"] for r, d in diag.items() if d.get("one_input_noise_free")}
+    if sens:
+        cols = list(dict.fromkeys(c for v in sens.values() for c in v))
+        lines += ["", "Validation max MSE / PSE with ONE input made noise-free (which sensor "
+                      "limits the error):", "",
+                  "| regime | " + " | ".join(cols) + " |",
+                  "|---|" + "---|" * len(cols)]
+        for regime, v in sens.items():
+            cells = [f"{_fmt(v[c]['max_mean_abs_error_deg'])} / "
+                     f"{_fmt(v[c]['max_peak_abs_error_deg'])}" if c in v else "-" for c in cols]
+            lines.append(f"| {regime} | " + " | ".join(cells) + " |")
     if summary["notes"]:
         lines += ["", "Notes: " + "; ".join(summary["notes"])]
     total = sum(timing.values())

@@ -110,6 +110,7 @@ class Assessment:
     data: dict[str, str]
     main_label: str
     notes: list[str]
+    predictors: dict[str, Any] = field(default_factory=dict)
 
     def select(self, *, dataset=None, regime=None, split=None) -> list[FlightResult]:
         return [
@@ -185,7 +186,7 @@ def _aligned(model, flight: Flight, start: int) -> np.ndarray:
     return _simulate(model, flight)[start - model.max_lag_ :]
 
 
-def _noise_free_view(flight: Flight, columns: Sequence[str]) -> Flight | None:
+def noise_free_view(flight: Flight, columns: Sequence[str]) -> Flight | None:
     """The flight with each measured input replaced by its noise-free ``_true`` column."""
     swaps = {c: true_name(c) for c in columns}
     swaps = {c: t for c, t in swaps.items() if t in flight.data.columns}
@@ -331,7 +332,7 @@ def assess(
         res = FlightResult(flight=f, dataset=label, start=start, target=y)
         res.estimates[VS] = _aligned(m, f, start)
         if noise_study:
-            clean = _noise_free_view(f, m.required_columns_)
+            clean = noise_free_view(f, m.required_columns_)
             if clean is not None:
                 res.estimates[VS_NOISE_FREE] = _aligned(m, clean, start)
         if against == "true":
@@ -362,6 +363,7 @@ def assess(
         data={k: str(v) for k, v in data.items()},
         main_label=main_label,
         notes=notes,
+        predictors=by_regime,
     )
 
 

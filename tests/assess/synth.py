@@ -43,6 +43,7 @@ def flight_frame(n: int, seed: int, weight_lbs: float, noise_g: float = 0.0) -> 
             "theta_deg": alpha + 1.0,
             "az_true_g": az,
             "ax_true_g": ax,
+            "qbar_true_psf": qbar,
             "gross_weight_lbs": np.full(n, weight_lbs),
         }
     )

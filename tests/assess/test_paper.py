@@ -33,6 +33,13 @@ def test_diagnostics(assessed):
     assert -0.2 < d["flight_bias_deg"]["min"] <= d["flight_bias_deg"]["max"] < 0.0
     assert "slope_deg_per_klbs" in d["bias_vs_weight"]
     assert d["worst_flight"]["flight_id"].startswith("lval")
+    # The stand-in reads ax_g and az_g: making either noise-free removes part of the error,
+    # qbar_psf (not used by its output) changes nothing.
+    one = d["one_input_noise_free"]
+    vs = assessed.select(dataset="light", split="validation")
+    full = max(r.metrics["fp-narx"].peak_abs_error_deg for r in vs)
+    assert one["qbar_psf"]["max_peak_abs_error_deg"] == pytest.approx(full)
+    assert one["ax_g"]["max_peak_abs_error_deg"] < full
 
 
 def test_markdown_table(assessed):
@@ -43,6 +50,7 @@ def test_markdown_table(assessed):
     assert "| landing | validation | 3 | " in md and f"{pse:.3f}" in md
     assert "| moderate | landing | validation | 2 |" in md
     assert "kinematic atan(Nx/Nz)" in md
+    assert "ONE input made noise-free" in md
     assert "Run time 0.1 min" in md and "test host" in md
 
 
