@@ -12,7 +12,10 @@ so tests and reports can compare what was flown with what was asked for:
 * in between: linear in altitude from the low-altitude model at 1000 ft to the table at
   2000 ft.
 
-The altitude is above sea level (JSBSim uses it so), in ft; speeds in ft/s.
+The altitude is above sea level (JSBSim uses it so), in ft; speeds in ft/s. Flown with
+rj90 (4 flights x 150 s each, no mean wind), JSBSim's measured sigma_u and sigma_v come out
+7-10 % below these values and sigma_w 0-8 % above (light 800 ft, moderate 10,000 ft, light
+3000 ft, severe 800 ft), see ``tests/flightgen/test_turbulence.py``.
 """
 
 from __future__ import annotations

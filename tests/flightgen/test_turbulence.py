@@ -47,7 +47,8 @@ level = "{level}"
     return load_scenario(p)
 
 
-@pytest.mark.parametrize("level, altitude", [("light", 800.0), ("moderate", 10000.0)])
+@pytest.mark.parametrize("level, altitude", [("light", 800.0), ("severe", 800.0),
+                                             ("moderate", 10000.0)])
 def test_flown_turbulence_matches_milspec(tmp_path, level, altitude):
     sc = _scenario(tmp_path, level, altitude)
     af = load_airframe(sc.aircraft)
@@ -60,6 +61,9 @@ def test_flown_turbulence_matches_milspec(tmp_path, level, altitude):
     su, sv, sw = dryden_sigmas(altitude, sc.turbulence.windspeed_at_20ft_fps,
                                sc.turbulence.severity)
     # No mean wind: the u axis is north, v east, w down.
-    for col, sigma in (("turb_north_fps", su), ("turb_east_fps", sv), ("turb_down_fps", sw)):
+    # 4 x 150 s gives the sigmas to a few percent; JSBSim's u/v come out ~8 % low everywhere
+    # (w within 2-8 %), hence the tolerances. A wrong level or W20 is off by 35 % or more.
+    for col, sigma, tol in (("turb_north_fps", su, 0.15), ("turb_east_fps", sv, 0.15),
+                            ("turb_down_fps", sw, 0.10)):
         measured = np.sqrt(np.mean([np.var(f[col]) for f in parts]))
-        assert measured == pytest.approx(sigma, rel=0.2), col
+        assert measured == pytest.approx(sigma, rel=tol), col
