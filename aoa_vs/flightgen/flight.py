@@ -168,6 +168,9 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
         ("elevator", p.elevator_pos_deg), ("aileron", p.aileron_pos_deg),
         ("rudder", p.rudder_pos_deg), ("flap", p.flap_pos), ("gear", p.gear_pos_norm),
         ("stab", stab_prop),
+        # The commands in effect during the step that produced this state.
+        ("stick", p.elevator_cmd), ("wheel", p.aileron_cmd), ("pedal", p.rudder_cmd),
+        ("throttle", f"{p.throttle_cmd}[0]"),
     ]
     if af.has_slats:
         props.append(("slat", p.slat_pos_deg))
@@ -199,7 +202,6 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     lim = reg.limits
     lo_kt, hi_kt = speed_band[0] - SPEED_MARGIN_KT, speed_band[1] + SPEED_MARGIN_KT
     buf = np.empty((n_log, len(keys)))
-    thr_log = np.empty(n_log)
     degs = 180.0 / math.pi
     k_alpha = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * ALPHA_CHECK_TAU_S))
     k_cas = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * SPEED_CHECK_TAU_S))
@@ -216,7 +218,6 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
                                             pedal[k])
         if k >= n_settle:
             buf[k - n_settle] = row
-            thr_log[k - n_settle] = thr
         set_elev(elev)
         set_ail(ail)
         set_rud(rud)
@@ -232,7 +233,6 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     raw["flap"] = raw["flap"] / af.scaling.flap_pos_per_deg
     if not af.has_slats:
         raw["slat"] = np.zeros(n_log)
-    raw["throttle"] = thr_log
     raw["_manoeuvres"] = programme.manoeuvres  # type: ignore[assignment]
     return raw, "", n_total
 
@@ -314,6 +314,9 @@ def _columns(raw: dict[str, np.ndarray], af: Airframe, scenario: Scenario,
         "gamma_deg": raw["gamma"],
         "gear_norm": raw["gear"],
         "throttle_norm": raw["throttle"],
+        "stick_norm": raw["stick"],
+        "wheel_norm": raw["wheel"],
+        "pedal_norm": raw["pedal"],
         "gross_weight_lbs": raw["weight"],
         "cg_x_in": raw["cg_x"],
         "cg_mac_pct": 100.0 * (raw["cg_x"] - af.lemac_in) / af.mac_in,
