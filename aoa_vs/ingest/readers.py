@@ -91,6 +91,8 @@ def _read_text(path: Path, encoding: str) -> str:
     raw = path.read_bytes()
     if b"\x00" in raw[:4096]:
         raise DataError(f"{path}: binary content, not a text log")
+    if raw.startswith(b"\xef\xbb\xbf"):  # spreadsheet exports often start with a UTF-8 BOM
+        raw, encoding = raw[3:], "utf-8"
     try:
         return raw.decode(encoding)
     except (UnicodeDecodeError, LookupError) as exc:
@@ -104,26 +106,59 @@ def read_text(text: str, source: str, fmt: str, options: SourceOptions) -> RawLo
     column gives the names, a second such line the units, others are kept as preamble.
     """
     lines = text.splitlines()
-    if fmt == "csv":
-        rows = list(csv.reader(io.StringIO(text), delimiter=options.delimiter))
-        rows = [[c.strip() for c in r] for r in rows]
-    else:
-        rows = [ln.split() for ln in lines]
-    header: list[tuple[int, list[str]]] = []
+    header: list[list[str]] = []
     first_data = None
-    for i, row in enumerate(rows):
+    for i, line in enumerate(lines):
+        row = _split(line, fmt, options.delimiter)
         if not any(row):
             continue
         if _numeric(row) is not None:
             first_data = i
             break
-        header.append((i, row))
+        header.append(row)
     if first_data is None:
         raise DataError(f"{source}: no numeric data lines")
-    ncols = len(rows[first_data])
+    ncols = len(_split(lines[first_data], fmt, options.delimiter))
+    data = _parse_fast(text, first_data, ncols, fmt, options.delimiter)
+    if data is None:  # the slow path finds and names the bad line
+        data = _parse_slow(lines, first_data, ncols, fmt, options.delimiter, source)
+    named = [row for row in header if len(row) == ncols]
+    preamble = tuple(" ".join(row) for row in header if len(row) != ncols)
+    names = tuple(named[0]) if named else None
+    units = tuple(named[1]) if len(named) > 1 else None
+    return RawLog(source=source, format=fmt, names=_names(names, ncols, options, source),
+                  data=data, header_units=units, preamble=preamble)
+
+
+def _split(line: str, fmt: str, delimiter: str) -> list[str]:
+    if fmt == "csv":
+        return [c.strip() for c in next(csv.reader([line], delimiter=delimiter), [])]
+    return line.split()
+
+
+def _parse_fast(text: str, first: int, ncols: int, fmt: str, delimiter: str
+                ) -> np.ndarray | None:
+    """pandas' C parser for a clean table (correctly rounded floats); None for anything else
+    (ragged lines, text, empty cells), which the slow path then reports or reads."""
+    import pandas as pd
+
+    try:
+        df = pd.read_csv(io.StringIO(text), sep=delimiter if fmt == "csv" else r"\s+",
+                         header=None, skiprows=first, skip_blank_lines=True, dtype=float,
+                         engine="c")
+    except (ValueError, pd.errors.ParserError):
+        return None
+    data = df.to_numpy(dtype=float)
+    if data.shape[1] != ncols or np.isnan(data).any():
+        return None
+    return data
+
+
+def _parse_slow(lines: Sequence[str], first: int, ncols: int, fmt: str, delimiter: str,
+                source: str) -> np.ndarray:
     values: list[list[float]] = []
-    for i in range(first_data, len(rows)):
-        row = rows[i]
+    for i in range(first, len(lines)):
+        row = _split(lines[i], fmt, delimiter)
         if not any(row):
             continue
         nums = _numeric(row)
@@ -132,13 +167,7 @@ def read_text(text: str, source: str, fmt: str, options: SourceOptions) -> RawLo
         if len(nums) != ncols:
             raise DataError(f"{source}: line {i + 1} has {len(nums)} values, expected {ncols}")
         values.append(nums)
-    data = np.asarray(values, dtype=float)
-    named = [row for _, row in header if len(row) == ncols]
-    preamble = tuple(" ".join(row) for _, row in header if len(row) != ncols)
-    names = tuple(named[0]) if named else None
-    units = tuple(named[1]) if len(named) > 1 else None
-    return RawLog(source=source, format=fmt, names=_names(names, ncols, options, source),
-                  data=data, header_units=units, preamble=preamble)
+    return np.asarray(values, dtype=float)
 
 
 def _numeric(row: Sequence[str]) -> list[float] | None:

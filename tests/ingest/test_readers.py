@@ -102,3 +102,19 @@ def test_missing_channel_suggests_close_names(tmp_path, log):
         raw.channel("ALPHAA")
     with pytest.raises(DataError, match="no channel at position 11"):
         raw.channel(11)
+
+
+def test_utf8_bom_and_blank_lines(tmp_path):
+    p = tmp_path / "excel.csv"
+    p.write_bytes(b"\xef\xbb\xbfT,V\n\n0,1.5\n0.5,2.5\n\n")
+    raw = read_log(p)
+    assert raw.names == ("T", "V")
+    np.testing.assert_array_equal(raw.data, [[0.0, 1.5], [0.5, 2.5]])
+
+
+def test_large_table_reads_fast_and_exactly(tmp_path):
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(20000, 12)) * 10.0 ** rng.integers(-6, 6, (20000, 12))
+    p = tmp_path / "big.asc"
+    p.write_text("\n".join(" ".join(repr(float(v)) for v in row) for row in x) + "\n")
+    np.testing.assert_array_equal(read_log(p).data, x)
