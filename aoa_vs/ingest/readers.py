@@ -219,6 +219,7 @@ def read_mat(path: Path, options: SourceOptions) -> RawLog:
             raise DataError(f"{path}: no variable {options.variable!r} (has "
                             f"{', '.join(sorted(variables)) or 'none'})")
         variables = {options.variable: variables[options.variable]}
+    variables = _expand_structs(variables)
     arrays = {k: v for k, v in variables.items()
               if isinstance(v, np.ndarray) and v.dtype.kind in "fiub" and v.ndim == 2}
     matrices = {k: v for k, v in arrays.items() if min(v.shape) > 1}
@@ -234,7 +235,9 @@ def read_mat(path: Path, options: SourceOptions) -> RawLog:
     if len(matrices) > 1:
         raise DataError(f"{path}: several 2-D arrays ({', '.join(sorted(matrices))}); name "
                         "one with source.variable in the mapping")
-    vectors = {k: v.ravel().astype(float) for k, v in arrays.items() if min(v.shape) == 1}
+    # Scalars (a sample rate, a flight number) are metadata, not channels.
+    vectors = {k: v.ravel().astype(float) for k, v in arrays.items()
+               if min(v.shape) == 1 and v.size > 1}
     if not vectors:
         raise DataError(f"{path}: no numeric array or channel vectors found")
     lengths = {len(v) for v in vectors.values()}
@@ -244,6 +247,22 @@ def read_mat(path: Path, options: SourceOptions) -> RawLog:
     names = tuple(sorted(vectors))
     return RawLog(source=str(path), format="mat", names=names,
                   data=np.column_stack([vectors[n] for n in names]))
+
+
+def _expand_structs(variables: dict[str, object]) -> dict[str, object]:
+    """Replace 1x1 MATLAB structs by their fields: named ``field`` when the file holds just
+    that struct, else ``struct.field`` (reach those with ``ch("struct.field")``)."""
+    structs = {k: v for k, v in variables.items()
+               if isinstance(v, np.ndarray) and v.dtype.names and v.size == 1}
+    if not structs:
+        return variables
+    out = {k: v for k, v in variables.items() if k not in structs}
+    bare = len(variables) == 1
+    for name, st in structs.items():
+        rec = st.ravel()[0]
+        for fld in st.dtype.names:
+            out[fld if bare else f"{name}.{fld}"] = rec[fld]
+    return out
 
 
 def _one_line(exc: BaseException) -> str:

@@ -118,3 +118,18 @@ def test_large_table_reads_fast_and_exactly(tmp_path):
     p = tmp_path / "big.asc"
     p.write_text("\n".join(" ".join(repr(float(v)) for v in row) for row in x) + "\n")
     np.testing.assert_array_equal(read_log(p).data, x)
+
+
+def test_mat_struct_of_channels_and_scalar_metadata(tmp_path, log):
+    import scipy.io
+
+    scipy.io.savemat(tmp_path / "s.mat", {"flight": {c: log[c] for c in CHANNELS}})
+    raw = read_log(tmp_path / "s.mat")
+    assert set(raw.names) == set(CHANNELS)
+    np.testing.assert_array_equal(raw.channel("V"), log["V"])
+    scipy.io.savemat(tmp_path / "s2.mat", {"flight": {c: log[c] for c in CHANNELS},
+                                           "fs": 25.0, "note": "test"})
+    raw = read_log(tmp_path / "s2.mat")
+    np.testing.assert_array_equal(raw.channel("flight.ALPHA"), log["ALPHA"])
+    raw = read_log(tmp_path / "s2.mat", SourceOptions(variable="flight"))
+    np.testing.assert_array_equal(raw.channel("ALPHA"), log["ALPHA"])
