@@ -60,6 +60,8 @@ def test_same_inputs_same_bytes_and_rerun_is_unchanged(tmp_path, mapping):
     a = import_logs([src], mapping, tmp_path / "a", "clean", "estimation")[0]
     b = import_logs([src], mapping, tmp_path / "b", "clean", "estimation")[0]
     assert a.path.read_bytes() == b.path.read_bytes()
+    manifest = dataset.MANIFEST_NAME
+    assert (tmp_path / "a" / manifest).read_bytes() == (tmp_path / "b" / manifest).read_bytes()
     again = import_logs([src], mapping, tmp_path / "a", "clean", "estimation")[0]
     assert again.status == "unchanged"
 
