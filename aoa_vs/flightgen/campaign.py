@@ -204,42 +204,53 @@ def check_scenarios(scenarios: Sequence[Scenario]) -> None:
             raise ConfigError(f"{sc.source}: {exc}") from None
 
 
-def check_output(scenarios: Sequence[Scenario], root: str | Path, force: bool) -> list[Path]:
-    """Refuse (or, with ``force``, delete) flights of another scenario in our regimes.
+def check_output(scenarios: Sequence[Scenario], tasks: Sequence[FlightTask], root: str | Path,
+                 force: bool) -> list[Path]:
+    """Refuse (or, with ``force``, delete) files in our regimes that the plan does not own.
 
-    Returns the files deleted.
+    That is: flights of another scenario, of another version of the same scenario, beyond
+    the current split sizes, or unreadable files under names the plan does not use. Unreadable
+    files under planned names are ours and get regenerated. Returns the files deleted.
     """
     root = Path(root)
     if not root.exists():
         return []
     if not root.is_dir():
         raise DataError(f"{root}: exists and is not a directory")
+    planned = {t.path: t for t in tasks}
     deleted: list[Path] = []
     for sc in scenarios:
         part = root / f"regime={sc.regime}"
         if not part.is_dir():
             continue
-        for split_dir in part.glob("split=*"):
-            for tmp in split_dir.glob(".*.tmp"):
-                tmp.unlink(missing_ok=True)
+        for tmp in part.glob("split=*/.*.tmp"):
+            tmp.unlink(missing_ok=True)
         for path in list_flight_files(root, sc.regime):
-            try:
-                meta = read_meta(path)
-                same = (meta.scenario == sc.name
-                        and meta.extra.get("scenario_hash") == sc.digest)
-            except DataError:
-                continue  # unreadable: resume regenerates or the manifest step reports it
-            if same:
+            problem = _foreign(path, sc, path in planned)
+            if not problem:
                 continue
             if not force:
-                what = (f"scenario {meta.scenario!r}" if meta.scenario != sc.name
-                        else f"another version of scenario {sc.name!r}")
                 raise ConfigError(
-                    f"{root}: regime={sc.regime} holds flights of {what} ({path.name}); "
-                    f"refusing to mix them with {sc.source} (use --force to replace them)")
+                    f"{root}: regime={sc.regime} holds {problem} ({path.name}); refusing to "
+                    f"mix it with {sc.source} (use --force to replace it)")
             path.unlink()
             deleted.append(path)
     return deleted
+
+
+def _foreign(path: Path, sc: Scenario, is_planned: bool) -> str:
+    """Why ``path`` does not belong to scenario ``sc`` ('' if it does)."""
+    try:
+        meta = read_meta(path)
+    except DataError:
+        return "" if is_planned else "an unreadable file"
+    if meta.scenario != sc.name:
+        return f"flights of scenario {meta.scenario!r}"
+    if meta.extra.get("scenario_hash") != sc.digest:
+        return f"flights of another version of scenario {sc.name!r}"
+    if not is_planned:
+        return "a flight beyond the scenario's split sizes"
+    return ""
 
 
 def manifest_rows(root: str | Path) -> list[dict[str, Any]]:
@@ -290,7 +301,7 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
     root = Path(root)
     check_scenarios(scenarios)
     tasks = plan(scenarios, root)
-    check_output(scenarios, root, force)
+    check_output(scenarios, tasks, root, force)
     root.mkdir(parents=True, exist_ok=True)
     results: list[TaskResult] = []
 

@@ -191,8 +191,15 @@ class Scenario:
 
     @property
     def digest(self) -> str:
-        """SHA-256 over the canonical JSON of everything that shapes the flights."""
-        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """SHA-256 over the canonical JSON of everything that shapes each flight.
+
+        Flight counts and the description are left out: flight k does not depend on them, so
+        a campaign can grow (resume adds the new flights) without invalidating its files.
+        """
+        d = self.to_dict()
+        d.pop("description")
+        d["splits"] = {k: v["duration_s"] for k, v in d["splits"].items()}
+        blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()
 
     @property

@@ -92,7 +92,7 @@ def test_refuses_output_of_another_scenario_unless_forced(tmp_path):
     assert "alpha" in str(err.value)
     changed = load_scenario(write_scenario(tmp_path, "alpha", seed=6, structure=1,
                                            estimation=0, duration=3.0))
-    with pytest.raises(ConfigError, match="another version of scenario 'alpha'"):
+    with pytest.raises(ConfigError, match="flights of another version of scenario 'alpha'"):
         run_campaign([changed], out, jobs=1)
     run_campaign([b], out, jobs=1, force=True)
     names = [p.name for p in list_flight_files(out)]
@@ -142,3 +142,22 @@ def test_manifest_lists_unreadable_files(tmp_path):
     bad = man[man.status == "invalid"]
     assert list(bad.flight_id) == ["x"] and "x.parquet" in bad.reason.iloc[0]
     assert (man.status == "ok").sum() == 1
+
+
+def test_campaign_grows_by_resume_and_refuses_to_shrink(tmp_path):
+    small = load_scenario(write_scenario(tmp_path, structure=1, estimation=1, duration=3.0))
+    out = tmp_path / "out"
+    run_campaign([small], out, jobs=1)
+    before = _bytes(out)
+    grown = load_scenario(write_scenario(tmp_path, structure=1, estimation=3, duration=3.0))
+    assert grown.digest == small.digest  # flight counts do not change what flight k is
+    s = run_campaign([grown], out, jobs=1)
+    assert (s.skipped, s.generated) == (2, 2)
+    after = _bytes(out)
+    assert all(after[k] == v for k, v in before.items()) and len(after) == 4
+    with pytest.raises(ConfigError, match="beyond the scenario's split sizes"):
+        run_campaign([small], out, jobs=1)
+    run_campaign([small], out, jobs=1, force=True)
+    assert _bytes(out) == before
+    longer = load_scenario(write_scenario(tmp_path, structure=1, estimation=1, duration=4.0))
+    assert longer.digest != small.digest
