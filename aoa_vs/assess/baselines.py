@@ -82,47 +82,86 @@ class KinematicAoA:
         return kinematic_alpha_deg(_column(flight, AX_COLUMN), _column(flight, AZ_COLUMN))
 
 
-def _lift_regressors(flight: Flight, mach_term: bool) -> np.ndarray:
+def _lift_signals(flight: Flight, controls: Sequence[str], pitch_rate: bool,
+                  mach_term: bool) -> list[np.ndarray]:
     nz = _column(flight, AZ_COLUMN)
     qbar = _column(flight, "qbar_psf")
     if np.any(qbar <= 0.0):
         raise ModelError(f"{flight.source}: qbar_psf <= 0, the lift equation is undefined")
-    cols = [np.ones(len(flight)), gross_weight(flight) * nz / qbar]
+    sig = [gross_weight(flight) * nz / qbar]
+    sig += [_column(flight, c) for c in controls]
+    if pitch_rate:
+        # q c / 2V up to the constant c/2: the pitch-rate lift term CL_q q-hat.
+        sig.append(_column(flight, "q_dps") / _column(flight, "tas_kt"))
     if mach_term:
-        cols.append(_column(flight, "mach_mach"))
+        sig.append(_column(flight, "mach_mach"))
+    return sig
+
+
+def _lift_regressors(flight: Flight, controls: Sequence[str] = (), pitch_rate: bool = False,
+                     mach_term: bool = False, lags: int = 0) -> np.ndarray:
+    """Rows t = lags..N-1 of [1, s(t), s(t-1), ..., s(t-lags)] for each lift signal s."""
+    n = len(flight)
+    cols = [np.ones(n - lags)]
+    for s in _lift_signals(flight, controls, pitch_rate, mach_term):
+        cols += [s[lags - k : n - k] for k in range(lags + 1)]
     return np.column_stack(cols)
 
 
 @dataclass
 class LiftEquationAoA:
-    """Synthetic AoA from the lift equation: alpha = a + b W Nz / qbar (+ c Mach).
+    """Synthetic AoA from the lift equation solved for AoA.
+
+    ``CL = W Nz / (qbar S) = CL_0 + CL_alpha alpha + sum_c CL_c c + CL_q q c/2V`` gives
+    ``alpha = a + b W Nz / qbar + sum_c k_c c + k_q q / V`` (+ a Mach term), linear in its
+    coefficients, fitted by least squares. With no controls, no pitch rate and no lag it is
+    the classic two-parameter synthetic AoA ``a + b W Nz / qbar``.
 
     Parameters
     ----------
     target : column the coefficients are fitted to (the model's own target).
-    mach_term : add a Mach term (compressibility shifts the lift slope), if logs carry Mach.
+    controls : surface-position columns whose lift enters (elevator, stabilizer).
+    pitch_rate : add the pitch-rate lift term ``q_dps / tas_kt``.
+    mach_term : add a Mach term (compressibility shifts the lift slope).
+    lags : also use each signal at t-1..t-lags (compensates sensor lags, as NARX lags do).
     """
 
     target: str = "alpha_vane_deg"
+    controls: tuple[str, ...] = ()
+    pitch_rate: bool = False
     mach_term: bool = False
+    lags: int = 0
     name: str = "lift equation a + b W Nz/qbar"
+
+    def _x(self, flight: Flight) -> np.ndarray:
+        if len(flight) <= self.lags:
+            raise ModelError(f"{flight.source}: {len(flight)} sample(s), lift-equation "
+                             f"baseline needs more than {self.lags}")
+        return _lift_regressors(flight, self.controls, self.pitch_rate, self.mach_term,
+                                self.lags)
 
     def fit(self, structure_flights: Sequence[Flight], estimation_flights: Sequence[Flight]):
         flights = [*structure_flights, *estimation_flights]
         if not flights:
             raise ModelError("lift-equation baseline: no training flights")
-        x = np.vstack([_lift_regressors(f, self.mach_term) for f in flights])
-        y = np.concatenate([_column(f, self.target) for f in flights])
+        x = np.vstack([self._x(f) for f in flights])
+        y = np.concatenate([_column(f, self.target)[self.lags :] for f in flights])
         coef, *_ = np.linalg.lstsq(x, y, rcond=None)
         self.coef_ = coef
         self.training_flights_ = [f.flight_id for f in flights]
-        self.max_lag_ = 0
-        self.required_columns_ = (AZ_COLUMN, "qbar_psf") + (("mach_mach",) * self.mach_term)
+        self.max_lag_ = self.lags
+        cols = [AZ_COLUMN, "qbar_psf", *self.controls]
+        cols += ["q_dps", "tas_kt"] * self.pitch_rate + ["mach_mach"] * self.mach_term
+        self.required_columns_ = tuple(cols)
         self.n_parameters_ = int(coef.size)
         return self
 
     def simulate(self, flight: Flight) -> np.ndarray:
-        return _lift_regressors(flight, self.mach_term) @ self.coef_
+        return self._x(flight) @ self.coef_
+
+
+#: The full lift equation: elevator and stabilizer lift, pitch-rate lift, one lag of each.
+FULL_LIFT = {"controls": ("elevator_deg", "stabilizer_deg"), "pitch_rate": True, "lags": 1}
 
 
 #: (key, label, FitConfig overrides) of the baselines built by the identification stage.

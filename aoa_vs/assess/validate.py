@@ -61,6 +61,7 @@ ESTIMATOR_LABELS = {
     "narx": "basic NARX, no pooling",
     "linear": "linear model, same inputs",
     "lift": "lift equation a + b W Nz/qbar",
+    "lift-full": "full lift equation (W Nz/qbar, surfaces, q/V; 1 lag)",
     "kinematic": "kinematic atan(Nx/Nz)",
 }
 
@@ -250,7 +251,12 @@ def fit_baselines(
                 notes.append(f"{model.regime_}: baseline {key} not fitted ({exc})")
             notes.extend(f"{model.regime_}: baseline {key}: {w.message}" for w in caught)
     target = getattr(model, "target_", "alpha_vane_deg")
-    for key, est in (("lift", bl.LiftEquationAoA(target=target)), ("kinematic", bl.KinematicAoA())):
+    simple = (
+        ("lift", bl.LiftEquationAoA(target=target)),
+        ("lift-full", bl.LiftEquationAoA(target=target, **bl.FULL_LIFT)),
+        ("kinematic", bl.KinematicAoA()),
+    )
+    for key, est in simple:
         try:
             out[key] = est.fit(structure, estimation)
         except AoaVsError as exc:

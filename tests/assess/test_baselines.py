@@ -60,3 +60,38 @@ def test_lift_equation_rejects_nonpositive_qbar(data):
     est = bl.LiftEquationAoA().fit([], [f])
     with pytest.raises(ModelError, match="qbar_psf"):
         est.simulate(type(f)(data=d, meta=f.meta, path=f.path))
+
+
+def test_full_lift_equation_recovers_control_and_pitch_rate_terms(tmp_path):
+    from aoa_vs.dataset import Flight
+
+    from .synth import flight_frame
+
+    a0, b, k_e, k_s, k_q = -2.0, 0.006, 0.3, -0.2, 40.0
+    flights = []
+    for i in range(4):
+        d = flight_frame(600, 30 + i, 70000.0 + 3000 * i)
+        t = d["time_s"].to_numpy()
+        d["stabilizer_deg"] = -1.0 + 0.3 * np.sin(0.05 * t + i)
+        d["q_dps"] = 2.0 * np.sin(1.1 * t + i)
+        lift = (d["alpha_true_deg"] - a0 - k_e * d["elevator_deg"] - k_s * d["stabilizer_deg"]
+                - k_q * d["q_dps"] / d["tas_kt"])
+        d["qbar_psf"] = b * d["gross_weight_lbs"] * d["az_g"] / lift
+        flights.append(Flight(data=d, meta=_meta(f"f{i}")))
+    est = bl.LiftEquationAoA(target="alpha_true_deg", **bl.FULL_LIFT).fit(flights[:1], flights[1:3])
+    assert est.max_lag_ == 1 and est.n_parameters_ == 9
+    # [1, x(t), x(t-1), de(t), de(t-1), ih(t), ih(t-1), q/V(t), q/V(t-1)]
+    np.testing.assert_allclose(est.coef_, [a0, b, 0, k_e, 0, k_s, 0, k_q, 0], atol=1e-6)
+    f = flights[3]
+    np.testing.assert_allclose(est.simulate(f), f.data["alpha_true_deg"].iloc[1:], atol=1e-8)
+    assert set(est.required_columns_) == {"az_g", "qbar_psf", "elevator_deg", "stabilizer_deg",
+                                          "q_dps", "tas_kt"}
+    classic = bl.LiftEquationAoA(target="alpha_true_deg").fit([], flights[:3])
+    assert np.max(np.abs(classic.simulate(f) - f.data["alpha_true_deg"])) > 0.1
+
+
+def _meta(fid):
+    from aoa_vs.dataset import FlightMeta
+
+    return FlightMeta(flight_id=fid, regime="landing", split="estimation", sample_rate_hz=50.0,
+                      aircraft="synthetic")

@@ -84,7 +84,7 @@ def test_validate_writes_the_report(report, campaign):
     model = json.loads((campaign / "models" / "landing.json").read_text())
     trained = sorted(_training_ids(model))
     bls = summary["models"]["landing"]["baselines"]
-    assert set(bls) == {"narx", "linear", "lift", "kinematic"}
+    assert set(bls) == {"narx", "linear", "lift", "lift-full", "kinematic"}
     for info in bls.values():
         assert info["training_flights"] == trained
     html = (out / "report.html").read_text()
