@@ -85,9 +85,8 @@ def test_import_fit_validate_cli_on_one_fold(tmp_path):
          "--out", data, "--regime", "clean", "--split", "estimation"])
     run(["import", ATTAS / CRUISE[0], "--mapping", MAPPING, "--out", data, "--regime", "clean",
          "--split", "validation"])
-    cfg = tmp_path / "vs.toml"
-    cfg.write_text('[fit]\ninputs = ["cl_norm", "elevator_deg", "qhat_norm"]\nnu = 0\n'
-                   'degree = 1\nselection = "all"\nscheduling = {}\n')
+    cfg = REPO / "examples" / "attas_onboard_fit.toml"  # the README's example
+    assert FitConfig.from_toml(cfg) == ONBOARD
     model = tmp_path / "clean.json"
     run(["fit", data, "--regime", "clean", "--out", model, "--config", cfg, "--quiet"])
     assert json.loads(model.read_text())["sample_rate_hz"] == 25.0
@@ -97,7 +96,7 @@ def test_import_fit_validate_cli_on_one_fold(tmp_path):
     val = summary["regimes"]["clean"]["validation"]
     flights = [dataset.read_flight(p) for p in dataset.list_flight_files(data)]
     order = sorted(flights, key=lambda f: f.split != "validation")  # Elv1 first
-    api = leave_one_out(order, VS)[0]
+    api = leave_one_out(order, ONBOARD)[0]
     assert api.flight_id == "fAttasElv1"
     assert val["n_flights"] == 1
     assert val["max_mean_abs_error_deg"] == pytest.approx(api.mean_abs_error_deg, rel=1e-9)
