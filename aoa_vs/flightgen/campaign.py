@@ -23,6 +23,7 @@ import concurrent.futures as cf
 import contextlib
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
@@ -169,27 +170,43 @@ def run_task(task: FlightTask) -> TaskResult:
                     f"attempts rejected; last: {last}")
 
 
+_QUIET_LOCK = threading.Lock()
+_quiet_depth = 0
+_quiet_saved: tuple[int, int, Any] | None = None
+
+
 @contextlib.contextmanager
 def quiet_native_stdout() -> Iterator[None]:
     """Silence JSBSim's chatter (banner, 'Sorry, ... not trimmable') on stdout.
 
-    It writes to file descriptor 1 from C++ or through Python's ``sys.stdout``: both are
-    redirected to the null device while a flight is set up and flown.
+    It writes to file descriptor 1 from C++ or through Python's ``sys.stdout``: both go to the
+    null device while any flight is being flown. Reference-counted under a lock, so threads
+    (e.g. a threaded Dask worker) flying at once restore the real stdout only when the last
+    one leaves.
     """
+    global _quiet_depth, _quiet_saved
+    with _QUIET_LOCK:
+        if _quiet_depth == 0:
+            with contextlib.suppress(AttributeError, OSError, ValueError):
+                sys.stdout.flush()
+            saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            _quiet_saved = (saved, devnull, sys.stdout)
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - closed on the last exit
+        _quiet_depth += 1
     try:
-        sys.stdout.flush()
-    except (AttributeError, OSError, ValueError):
-        pass
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
-            yield
+        yield
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
+        with _QUIET_LOCK:
+            _quiet_depth -= 1
+            if _quiet_depth == 0 and _quiet_saved is not None:
+                saved, devnull, py_stdout = _quiet_saved
+                sys.stdout.close()
+                sys.stdout = py_stdout
+                os.dup2(saved, 1)
+                os.close(saved)
+                os.close(devnull)
+                _quiet_saved = None
 
 
 # --- the campaign -------------------------------------------------------------------------

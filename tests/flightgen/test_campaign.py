@@ -161,3 +161,27 @@ def test_campaign_grows_by_resume_and_refuses_to_shrink(tmp_path):
     assert _bytes(out) == before
     longer = load_scenario(write_scenario(tmp_path, structure=1, estimation=1, duration=4.0))
     assert longer.digest != small.digest
+
+
+def test_quiet_stdout_is_safe_across_threads(capfd):
+    import threading
+
+    from aoa_vs.flightgen.campaign import quiet_native_stdout
+
+    barrier = threading.Barrier(4)
+
+    def work():
+        with quiet_native_stdout():
+            barrier.wait()
+            os.write(1, b"native chatter\n")
+            print("python chatter")
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    os.write(1, b"after\n")
+    print("still here")
+    out = capfd.readouterr().out
+    assert "chatter" not in out and "after" in out and "still here" in out
