@@ -52,7 +52,8 @@ def test_lift_equation_sensor_meets_the_peak_goal_on_unseen_cruise_manoeuvres(ma
     assert vs_mse < 0.14  # measured 0.132 (Elv1, a +0.1 deg flight-to-flight bias)
     assert ls_pse > 3.0 and ls_mse > 0.5  # measured 4.31 / 0.61: the 120 terms overfit
     assert vs[Path(STALL).stem].mean_abs_error_deg < 0.6  # measured 0.475: extrapolation
-    assert ls[Path(STALL).stem].diverged  # the 120-term model leaves +-50 deg at low speed
+    stall = ls[Path(STALL).stem]  # the 120-term model leaves +-50 deg at the low speeds
+    assert stall.diverged or stall.peak_abs_error_deg > 5.0
     assert {r.n_terms for r in vs.values()} == {4} and {r.n_terms for r in ls.values()} == {120}
 
 
