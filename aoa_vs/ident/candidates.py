@@ -135,19 +135,37 @@ def fit_scaling(series: Sequence[Mapping[str, np.ndarray]], names: Sequence[str]
 
 
 def signal_arrays(
-    data: pd.DataFrame, names: Sequence[str], source: str, error: type[AoaVsError] = ModelError
+    data: pd.DataFrame,
+    names: Sequence[str],
+    source: str,
+    error: type[AoaVsError] = ModelError,
+    derived: Mapping[str, str] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Float64 columns of a flight table; ``error`` naming ``source`` if any is missing/bad."""
-    missing = [n for n in names if n not in data.columns]
+    """Float64 signals of a flight table, derived signals computed from their expressions.
+
+    Raises ``error`` naming ``source`` for a missing column or a NaN/inf value.
+    """
+    from .config import expand_derived, parsed_derived
+
+    derived = derived or {}
+    raw = expand_derived(names, derived)
+    missing = [n for n in raw if n not in data.columns]
     if missing:
         raise error(f"{source}: missing column(s) {', '.join(missing)}")
     out = {}
-    for n in names:
+    for n in raw:
         x = np.ascontiguousarray(data[n].to_numpy(dtype=np.float64))
         if not np.isfinite(x).all():
             raise error(f"{source}: column {n!r} has NaN/inf values")
         out[n] = x
-    return out
+    exprs = parsed_derived({n: derived[n] for n in names if n in derived})
+    for n, expr in exprs.items():
+        x = np.ascontiguousarray(expr.evaluate(out.__getitem__, out.__contains__), np.float64)
+        x = np.broadcast_to(x, (len(data),)).copy()
+        if not np.isfinite(x).all():
+            raise error(f"{source}: derived signal {n!r} = {derived[n]!r} has NaN/inf values")
+        out[n] = x
+    return {n: out[n] for n in names}
 
 
 def lagged_matrix(scaled: Mapping[str, np.ndarray], signals: Sequence[Lagged], lag: int

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -54,6 +54,11 @@ class FitConfig:
     estimator : ``"ols"`` (eq. 20) or ``"wls"`` (weighted by the per-flight variances, eq. 14).
     rank_tol : relative singular-value tolerance below which pooled columns count as dependent.
     cv_folds : number of flight folds for ``scheduling_orders = "cv"``.
+    derived : extra signals computed from data columns, name -> expression (the
+        :mod:`aoa_vs.ingest.expr` language: ``+ - * / **``, ``sqrt``, ``atan2``, ...), e.g.
+        ``{"cl_proxy_norm": "gross_weight_lbs * az_g / qbar_psf / 1000"}``; usable in ``inputs``
+        and ``scheduling`` like any column (the lift-equation regressor W nz / qbar is not a
+        polynomial of the paper's inputs).
     terms : a fixed structure, e.g. Table 1's 22 regressors as strings (``"az_g[t-1]"``,
         ``"u[t]*v[t-1]"``, ``"ax_g[t]^2"``, ``"1"``); when given, phase (a) is skipped.
     """
@@ -77,6 +82,7 @@ class FitConfig:
     rank_tol: float = 1e-9
     cv_folds: int = 5
     terms: tuple[str, ...] = ()
+    derived: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -87,6 +93,7 @@ class FitConfig:
         if isinstance(self.delay, Mapping):
             set_(self, "delay", dict(self.delay))
         set_(self, "scheduling", dict(self.scheduling))
+        set_(self, "derived", dict(self.derived))
         _validate(self)
 
     # -- derived quantities -------------------------------------------------------------
@@ -99,11 +106,16 @@ class FitConfig:
         return self.delay if isinstance(self.delay, int) else int(self.delay.get(name, 0))
 
     @property
-    def columns(self) -> tuple[str, ...]:
-        """Every data column a fit needs: target, inputs and scheduling signals."""
+    def signal_names(self) -> tuple[str, ...]:
+        """Target, inputs and scheduling signals (derived signals by their names)."""
         out = [self.target, *self.inputs]
         out += [s for s in self.scheduling if s not in out]
         return tuple(out)
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Every data column a fit reads (derived signals replaced by the columns they use)."""
+        return expand_derived(self.signal_names, self.derived)
 
     def replace(self, **changes: Any) -> FitConfig:
         """A copy with some fields changed (validated like a new config)."""
@@ -192,6 +204,10 @@ def _coerce(key: str, value: Any, source: str) -> Any:
         if isinstance(value, bool) or not isinstance(value, int):
             raise bad("an integer or a table input -> integer")
         return value
+    if key == "derived":
+        if not isinstance(value, Mapping) or not all(isinstance(v, str) for v in value.values()):
+            raise bad("a table name -> expression string")
+        return dict(value)
     if key == "scheduling":
         if not isinstance(value, Mapping):
             raise bad("a table signal -> order")
@@ -202,12 +218,38 @@ def _coerce(key: str, value: Any, source: str) -> Any:
     return value  # pragma: no cover - every field is handled above
 
 
+def parsed_derived(derived: Mapping[str, str]) -> dict[str, Any]:
+    """Parsed expressions of the derived signals (:class:`ConfigError` naming the key)."""
+    from ..ingest.expr import parse_expression
+
+    out = {}
+    for name, text in derived.items():
+        expr = parse_expression(text, f"key 'derived.{name}'")
+        bad = [c for c in expr.channels if not isinstance(c, str) or c in derived]
+        if bad:
+            raise ConfigError(f"key 'derived.{name}': refers to {bad[0]!r} (use data column "
+                              "names; derived signals cannot use each other)")
+        out[name] = expr
+    return out
+
+
+def expand_derived(names: Sequence[str], derived: Mapping[str, str]) -> tuple[str, ...]:
+    """``names`` with each derived signal replaced by the data columns its expression reads."""
+    exprs = parsed_derived({n: derived[n] for n in names if n in derived})
+    out: list[str] = []
+    for n in names:
+        for c in (exprs[n].channels if n in exprs else (n,)):
+            if c not in out:
+                out.append(c)
+    return tuple(out)
+
+
 def _validate(c: FitConfig) -> None:
     def need(ok: bool, key: str, what: str) -> None:
         if not ok:
             raise ConfigError(f"key {key!r} {what}, got {getattr(c, key.split('.')[0])!r}")
 
-    for col in (c.target, *c.inputs, *c.scheduling):
+    for col in (c.target, *c.inputs, *c.scheduling, *c.derived):
         try:
             unit_of(col)
         except DataError:
@@ -241,3 +283,5 @@ def _validate(c: FitConfig) -> None:
     need(0 < c.rank_tol < 1, "rank_tol", "must be in (0, 1)")
     need(c.cv_folds >= 2, "cv_folds", "must be >= 2")
     need(len(set(c.terms)) == len(c.terms), "terms", "must not repeat a regressor")
+    need(c.target not in c.derived, "target", "must be a data column, not a derived signal")
+    parsed_derived(c.derived)

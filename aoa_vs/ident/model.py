@@ -41,7 +41,7 @@ from .candidates import (
     signal_arrays,
     term_name,
 )
-from .config import FitConfig
+from .config import FitConfig, expand_derived
 from .frols import compress, select_terms
 from .pooling import (
     basis_matrix,
@@ -111,7 +111,7 @@ class FPNARX:
         lag = max_lag(signals)
         series = {}
         for fid, f in everyone.items():
-            arr = signal_arrays(f.data, cfg.columns, f.source, DataError)
+            arr = signal_arrays(f.data, cfg.signal_names, f.source, DataError, cfg.derived)
             if len(f.data) <= lag + 1:
                 raise DataError(f"{f.source}: {len(f.data)} samples, the model lags need "
                                 f"more than {lag + 1}")
@@ -136,7 +136,8 @@ class FPNARX:
         self.structure_flights_ = [f.flight_id for f in struct]
         self.estimation_flights_ = [f.flight_id for f in est]
         self.training_flights_ = list(everyone)
-        self.fingerprint_ = _fingerprint([(fid, series[fid]) for fid in everyone], cfg.columns)
+        self.fingerprint_ = _fingerprint([(fid, series[fid]) for fid in everyone],
+                                         cfg.signal_names)
         ymax = max(float(np.abs(s[cfg.target]).max()) for s in scaled.values())
         self.bound_ = DIVERGENCE_FACTOR * max(ymax, 1.0)
 
@@ -237,7 +238,8 @@ class FPNARX:
             used.add(cfg.target)  # initial conditions of the recursion
         cols = [c for c in [cfg.target, *cfg.inputs] if c in used]
         cols += [s for s in self.scheduling_ if s not in cols]
-        self.required_columns_ = cols
+        self.required_signals_ = cols
+        self.required_columns_ = list(expand_derived(cols, cfg.derived))
 
     # ------------------------------------------------------------------ running
     def simulate(self, flight: FlightLike) -> np.ndarray:
@@ -310,11 +312,11 @@ class FPNARX:
         return theta * self.scaling_.scale[self.target_] / scale
 
     def _scaled(self, f: Flight, with_target: bool) -> dict[str, np.ndarray]:
-        cols = list(self.required_columns_)
+        cols = list(self.required_signals_)
         if len(f.data) <= self.max_lag_:
             raise ModelError(f"{f.source}: {len(f.data)} samples, shorter than the model's "
                              f"lags ({self.max_lag_} samples)")
-        arr = signal_arrays(f.data, cols, f.source, ModelError)
+        arr = signal_arrays(f.data, cols, f.source, ModelError, self.config_.derived)
         s = {n: self.scaling_.apply(n, arr[n]) for n in self.scaling_.center if n in arr}
         for name, _ in self.signals_:
             if name not in s:  # a signal no selected regressor uses

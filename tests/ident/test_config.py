@@ -54,3 +54,13 @@ def test_fit_table_is_accepted(tmp_path):
     p = tmp_path / "fit.toml"
     p.write_text("[fit]\nny = 1\n")
     assert FitConfig.from_toml(p).ny == 1
+
+
+def test_derived_signals_expand_to_their_columns_and_bad_ones_name_the_key():
+    c = FitConfig(inputs=("az_g", "cl_norm"), scheduling={},
+                  derived={"cl_norm": "gross_weight_lbs * az_g / qbar_psf"})
+    assert c.columns == ("alpha_vane_deg", "az_g", "gross_weight_lbs", "qbar_psf")
+    with pytest.raises(ConfigError, match="derived.cl_norm"):
+        FitConfig(derived={"cl_norm": "az_g +* 2"})
+    with pytest.raises(ConfigError, match="derived.cl_norm"):
+        FitConfig(derived={"cl_norm": "__import__('os')"})

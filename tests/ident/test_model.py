@@ -132,3 +132,22 @@ def test_fixed_terms_skip_phase_a_and_bad_terms_name_the_key(flights):
     from aoa_vs.errors import ConfigError
     with pytest.raises(ConfigError, match="'terms'.*ax_g\\[t-3\\]"):
         FPNARX(CFG.replace(terms=("ax_g[t-3]",))).fit(flights[:1], flights)
+
+
+def test_derived_lift_signal_is_computed_fitted_and_required_by_its_columns():
+    def system(s, rng):
+        return 0.5 + 4.0 * s["az_g"] / s["qbar_psf"]
+
+    levels = dict(LEVELS, qbar_psf=(60.0, 5.0, 3.0))
+    flights = make_flights(system, 3, 400, seed=6, inputs=("az_g", "qbar_psf"), levels=levels)
+    cfg = FitConfig(inputs=("cl_norm",), nu=0, degree=1, selection="all", scheduling={},
+                    derived={"cl_norm": "az_g / qbar_psf"})
+    m = FPNARX(cfg).fit(flights, flights)
+    assert m.required_columns_ == ["az_g", "qbar_psf"]
+    np.testing.assert_allclose(m.parameters()[0], [0.5, 4.0], rtol=1e-9)
+    f = flights[0]
+    np.testing.assert_allclose(m.simulate(f), f.data["alpha_vane_deg"].to_numpy(), atol=1e-10)
+    bad = f.data.copy()
+    bad["qbar_psf"] = 0.0
+    with pytest.raises(ModelError, match="derived signal 'cl_norm'"):
+        m.simulate(Flight(bad, f.meta))
