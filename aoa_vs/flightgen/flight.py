@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from ..dataset import FlightMeta
-from ..errors import TrimError
+from ..errors import ConfigError, TrimError
 from . import sensors as sens
 from . import turbulence as turb
 from .airframe import Airframe, Regime
@@ -138,6 +138,11 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
         trimmed = trim_flight(af, scenario.regime, _condition(draw), sim.rate_hz)
     except TrimError as exc:
         return FlightResult(draw, reason=f"trim: {exc}", wall_s=time.perf_counter() - t_wall)
+    except ConfigError as exc:
+        # An infeasible mass set-up is a scenario range the aircraft cannot fly: say so, do
+        # not quietly reshape the drawn distribution by rejecting.
+        raise ConfigError(f"{scenario.source}: flight {flight_id} "
+                          f"(attempt {draw.attempt}): {exc}") from None
     turb.enable_turbulence(trimmed.fdm, scenario.turbulence, draw.turbulence_seed)
     n_settle = round(sim.settle_s * LOG_RATE_HZ)
     n_log = round(duration_s * LOG_RATE_HZ) + 1

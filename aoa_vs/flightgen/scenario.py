@@ -202,10 +202,6 @@ class Scenario:
         blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()
 
-    @property
-    def sample_rate_hz(self) -> float:
-        return 50.0
-
 
 def _plain(obj: Any) -> Any:
     if hasattr(obj, "__dataclass_fields__"):

@@ -185,3 +185,11 @@ def test_quiet_stdout_is_safe_across_threads(capfd):
     print("still here")
     out = capfd.readouterr().out
     assert "chatter" not in out and "after" in out and "still here" in out
+
+
+def test_infeasible_mass_names_the_flight(tmp_path):
+    p = write_scenario(tmp_path, structure=1, estimation=0, duration=3.0)
+    p.write_text(p.read_text().replace("gross_weight_lbs = [68000, 78000]",
+                                       "gross_weight_lbs = [20000, 21000]"))
+    with pytest.raises(ConfigError, match=r"tiny\.toml: flight tiny-structure-0000 .*empty"):
+        run_campaign([load_scenario(p)], tmp_path / "out", jobs=1)
