@@ -39,7 +39,9 @@ class ImportedFlight:
     source: str
     n_samples: int
     sample_rate_hz: float
-    status: str  # "written", "unchanged" or "replaced"
+    status: str  # "written", "unchanged", "replaced" or "checked" (dry run)
+    duration_s: float = 0.0
+    alpha_range_deg: tuple[float, float] = (0.0, 0.0)
 
 
 def import_logs(
@@ -52,6 +54,7 @@ def import_logs(
     resample_hz: float | None = None,
     split_at_gaps: bool | None = None,
     overwrite: bool = False,
+    dry_run: bool = False,
 ) -> list[ImportedFlight]:
     """Convert flight logs to contract Parquet flights under ``out`` and update its manifest.
 
@@ -59,7 +62,8 @@ def import_logs(
     resamples every flight to that rate (otherwise the rate is the source's own, which must be
     uniform). ``split_at_gaps`` (default: the mapping's setting) turns a time gap into a split
     into numbered flights instead of an error. An existing flight file is left alone if the new
-    one would be identical, and replaced only with ``overwrite``.
+    one would be identical, and replaced only with ``overwrite``. ``dry_run`` reads, maps and
+    checks everything but writes nothing (status ``"checked"``).
     """
     if regime not in REGIMES:
         raise ConfigError(f"unknown regime {regime!r} (one of {', '.join(REGIMES)})")
@@ -84,6 +88,9 @@ def import_logs(
                                 f"{origin[flight.flight_id]}; set flight_id in an override")
             origin[flight.flight_id] = path
             flights.append(flight)
+    if dry_run:
+        return [_result(f, dataset.flight_path(out, f.regime, f.split, f.flight_id), "checked")
+                for f in flights]
     return _write(flights, out, overwrite)
 
 
@@ -251,13 +258,20 @@ def _write(flights: Sequence[Flight], out: Path, overwrite: bool) -> list[Import
             if status != "unchanged":
                 target.parent.mkdir(parents=True, exist_ok=True)
                 os.replace(staged, target)
-            done.append(ImportedFlight(flight_id=f.flight_id, path=target,
-                                       source=f.meta.extra["source_file"], n_samples=len(f),
-                                       sample_rate_hz=f.meta.sample_rate_hz, status=status))
+            done.append(_result(f, target, status))
         _update_manifest(out, flights)
         return done
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def _result(f: Flight, path: Path, status: str) -> ImportedFlight:
+    t = f.data["time_s"]
+    return ImportedFlight(flight_id=f.flight_id, path=path, source=f.meta.extra["source_file"],
+                          n_samples=len(f), sample_rate_hz=f.meta.sample_rate_hz, status=status,
+                          duration_s=float(t.iloc[-1] - t.iloc[0]),
+                          alpha_range_deg=(float(f.data["alpha_vane_deg"].min()),
+                                           float(f.data["alpha_vane_deg"].max())))
 
 
 def _update_manifest(out: Path, flights: Sequence[Flight]) -> None:

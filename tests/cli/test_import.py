@@ -23,7 +23,7 @@ def test_import_writes_the_dataset(tmp_path, capsys):
     code, stdout, _ = run(["import", str(a), str(b), "--mapping", str(m), "--out", str(out),
                            "--regime", "clean", "--split", "validation"], capsys)
     assert code == 0
-    assert "a: 500 samples at 25 Hz from a.csv, written" in stdout
+    assert "a: 500 samples at 25 Hz (19.96 s, AoA 1.5 to 4.5 deg) from a.csv, written" in stdout
     assert "imported 2 flight(s) from 2 file(s)" in stdout
     assert [f.flight_id for f in dataset.load_flights(out, "clean", "validation")] == ["a", "b"]
 
@@ -61,3 +61,13 @@ def test_unknown_regime_is_a_usage_error(tmp_path, capsys):
     code, _, err = run(["import", "x.csv", "--mapping", "m.toml", "--out", str(tmp_path),
                         "--regime", "cruise", "--split", "estimation"], capsys)
     assert code == 2 and "cruise" in err
+
+
+def test_dry_run_checks_and_writes_nothing(tmp_path, capsys):
+    m = write_mapping(tmp_path / "m.toml")
+    a = write_csv(tmp_path / "a.csv", synth_log())
+    out = tmp_path / "data"
+    code, stdout, _ = run(["import", str(a), "--mapping", str(m), "--out", str(out),
+                           "--regime", "clean", "--split", "validation", "--dry-run"], capsys)
+    assert code == 0 and "a.csv, checked" in stdout and "nothing written" in stdout
+    assert not out.exists()
