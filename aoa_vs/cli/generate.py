@@ -16,7 +16,8 @@ import click
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Local worker processes [default: all cores].")
 @click.option("--dask", "dask_address", default=None, metavar="ADDRESS",
-              help="Run the flights on a Dask distributed scheduler (e.g. tcp://host:8786).")
+              help="Run the flights on a Dask distributed scheduler (e.g. tcp://host:8786); "
+                   "the workers write into --out, which they must all see.")
 @click.option("--force", is_flag=True,
               help="Replace flights of another scenario found in OUT for the same regime.")
 def generate(scenarios: tuple[str, ...], out: str, jobs: int | None, dask_address: str | None,
