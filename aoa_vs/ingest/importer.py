@@ -27,7 +27,7 @@ from .expr import CONSTANTS
 from .mapping import ColumnSpec, FileMapping, Mapping, load_mapping
 from .readers import RawLog, read_log
 from .resample import lowpass, resample_columns
-from .units import convert
+from .units import convert, get_unit
 
 
 @dataclass(frozen=True)
@@ -228,10 +228,30 @@ def _extra(raw: RawLog, fm: FileMapping, mapping: Mapping, specs: dict[str, Colu
         **{k: v for k, v in timing.items() if k != "sample_rate_hz"},
     }
     if raw.header_units is not None:
-        extra["header_units"] = dict(zip(raw.names, raw.header_units, strict=True))
+        header = dict(zip(raw.names, raw.header_units, strict=True))
+        extra["header_units"] = header
+        extra["header_unit_overridden"] = _header_disagreements(header, specs, raw)
     if raw.preamble:
         extra["preamble"] = list(raw.preamble[:5])
     return extra
+
+
+def _header_disagreements(header: dict[str, str], specs: dict[str, ColumnSpec], raw: RawLog
+                          ) -> dict[str, dict[str, str]]:
+    """Columns whose mapping unit differs from the file's unit line (the mapping wins; this
+    records that it did, e.g. ATTAS angles stored in rad under a DEG header)."""
+    out = {}
+    for col, spec in specs.items():
+        if spec.expr is not None:
+            continue
+        name = raw.name_of(spec.channel)
+        try:
+            declared = get_unit(header.get(name, "")).name
+        except ConfigError:
+            continue  # a unit spelling the table does not know: nothing to compare
+        if declared != spec.unit:
+            out[col] = {"channel": name, "header": header[name], "mapping": spec.unit}
+    return out
 
 
 def _write(flights: Sequence[Flight], out: Path, overwrite: bool) -> list[ImportedFlight]:

@@ -82,6 +82,14 @@ def test_header_file_equals_the_plain_file(imported):
     np.testing.assert_allclose(b.to_numpy(), a.to_numpy(), rtol=1e-6, atol=1e-5)
 
 
+def test_the_header_units_the_mapping_overrides_are_recorded(imported):
+    extra = imported["fAttas_qst01_withHeader"].meta.extra
+    assert extra["header_units"]["THE"] == "DEG"
+    assert extra["header_unit_overridden"]["theta_deg"] == {"channel": "THE", "header": "DEG",
+                                                            "mapping": "rad"}
+    assert "alpha_vane_deg" not in extra["header_unit_overridden"]  # ALCG really is in deg
+
+
 def test_ailrud_is_ail_then_rud(imported):
     for part, single in [("fAttasAilRud1_part1", "fAttasAil1"),
                          ("fAttasAilRud1_part2", "fAttasRud1")]:
