@@ -248,3 +248,24 @@ def test_lowpass_columns(tmp_path):
     with pytest.raises(DataError, match="'elevator_lp_deg': lowpass_hz 20 must lie below the "
                                         "Nyquist frequency 12.5 Hz"):
         import_logs([tmp_path / "a.csv"], mapping, tmp_path / "e", "clean", "estimation")
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda log: log["T"].__setitem__(300, log["T"][298]),
+         r"b.asc: time is not increasing at sample 301 \(11.96 s then 11.92 s\)"),
+        (lambda log: log.__setitem__("DE", np.full(500, -2.0)),
+         r"b.asc: column 'elevator_deg' \(from DE in deg\) is constant at -2; a signal is "
+         r"expected"),
+        (lambda log: log.__setitem__("AZ", -log["AZ"]),
+         r"b.asc: column 'az_g' \(from -AZ in m/s\^2\) has median -1.* flip the sign"),
+    ],
+)
+def test_bad_ascii_logs_name_file_column_and_channel(tmp_path, mapping, edit, message):
+    log = synth_log()
+    edit(log)
+    src = write_ascii(tmp_path / "b.asc", log)
+    with pytest.raises(DataError, match=message):
+        import_logs([src], mapping, tmp_path / "d", "clean", "estimation")
+    assert flights_in(tmp_path / "d") == []
