@@ -6,6 +6,10 @@ import time
 
 import click
 
+from ..monitor.detector import MonitorConfig
+
+_D = MonitorConfig()
+
 
 @click.command("monitor")
 @click.argument("model", type=click.Path(dir_okay=False))
@@ -19,19 +23,20 @@ import click
               help="Split(s) of the calibration dataset to use (repeatable).")
 @click.option("--split", "splits", multiple=True, default=("validation",), show_default=True,
               help="Split(s) of DATA to monitor (repeatable).")
-@click.option("--far-per-hour", type=float, default=1e-3, show_default=True,
+@click.option("--far-per-hour", type=float, default=_D.far_per_hour, show_default=True,
               help="Target false alarms per flight hour (all tests together).")
-@click.option("--bias-deg", type=float, default=1.0, show_default=True,
+@click.option("--bias-deg", type=float, default=_D.bias_deg, show_default=True,
               help="Residual shift the mean test is tuned for.")
+@click.option("--variance-ratio", type=float, default=_D.variance_ratio, show_default=True,
+              help="Residual standard-deviation increase the variance test is tuned for.")
 @click.option("--inflation", default="auto", show_default=True,
               help="Factor (>= 1) on the calibrated innovation standard deviation, or 'auto': "
                    "the smallest that keeps the calibration flights free of alarms.")
 @click.option("--figures/--no-figures", default=True, show_default=True)
 def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
-            inflation, figures) -> None:
+            variance_ratio, inflation, figures) -> None:
     """Detect vane faults in DATA with MODEL's virtual sensor; write alarms and statistics."""
     from ..errors import ConfigError
-    from ..monitor.detector import MonitorConfig
     from ..monitor.report import monitor_dataset
 
     if inflation != "auto":
@@ -41,7 +46,8 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
             inflation = -1.0
         if not inflation >= 1.0:
             raise ConfigError("--inflation must be 'auto' or a number >= 1")
-    cfg = MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg)
+    cfg = MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg,
+                        variance_ratio=variance_ratio)
     t0 = time.perf_counter()
     s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,
                         calibration_splits=cal_splits, splits=splits, inflation=inflation,

@@ -7,8 +7,9 @@ Three log-likelihood-ratio CUSUMs run side by side, one sample at a time:
   the reference value is k = (1 - phi) b_design / (2 sigma_e) and the threshold follows from the
   target in-control ARL by Siegmund's approximation (:func:`.theory.siegmund_threshold`).
   A step additionally shows as one innovation of size b at its onset.
-* **variance increase**: on x^2, for a standard deviation ``variance_ratio`` times the nominal
-  (noise bursts, oscillation).
+* **variance increase**: on min(x^2, ``variance_clip``), for a standard deviation
+  ``variance_ratio`` times the nominal (noise bursts, oscillation); the cap keeps one
+  outlier of the heavy-tailed model error from raising an alarm alone.
 * **stuck**: variance *decrease* of the vane's own change d[t] = vane[t] - vane[t-1]: a frozen
   (or sluggish) vane stops moving, whatever the residual does.
 
@@ -56,7 +57,9 @@ class MonitorConfig:
     ``far_per_hour`` is the target false-alarm rate (alarms per flight hour, all tests
     together); ``bias_deg`` the sustained residual shift the mean test is tuned for;
     ``variance_ratio`` the residual standard-deviation increase and ``stuck_ratio`` the
-    vane-change standard-deviation collapse the other two tests are tuned for.
+    vane-change standard-deviation collapse the other two tests are tuned for;
+    ``variance_clip`` caps x^2 in the variance test (a single heavy-tailed innovation cannot
+    alarm by itself; the threshold accounts for the cap).
 
     The defaults suit a virtual sensor whose error excursions reach 1-2 deg on fault-free
     flights (as on the stock fokker100 campaigns): a design shift below about twice the
@@ -66,6 +69,7 @@ class MonitorConfig:
     far_per_hour: float = 1e-3
     bias_deg: float = 3.0
     variance_ratio: float = 3.0
+    variance_clip: float = 9.0
     stuck_ratio: float = 0.2
     classify_window_s: float = 2.0
     buffer_s: float = 30.0
@@ -76,6 +80,7 @@ class MonitorConfig:
             ("far_per_hour", self.far_per_hour > 0),
             ("bias_deg", self.bias_deg > 0),
             ("variance_ratio", self.variance_ratio > 1),
+            ("variance_clip", self.variance_clip > 1),
             ("stuck_ratio", 0 < self.stuck_ratio < 1),
             ("classify_window_s", self.classify_window_s >= 0),
             ("buffer_s", self.buffer_s > self.classify_window_s),
@@ -117,7 +122,8 @@ def design_thresholds(noise: NoiseModel, config: MonitorConfig) -> Thresholds:
         arl0_samples=arl0,
         k_mean=k,
         h_mean=h_mean,
-        h_variance=chi2_llr_threshold(arl0, v0, v1) if "variance" in config.tests else math.inf,
+        h_variance=(chi2_llr_threshold(arl0, v0, v1, config.variance_clip)
+                    if "variance" in config.tests else math.inf),
         h_stuck=chi2_llr_threshold(arl0, s0, s1) if "stuck" in config.tests else math.inf,
         predicted_far_per_hour=config.far_per_hour,
     )
@@ -170,6 +176,7 @@ class VaneMonitor:
         self._n_cls = int(round(self.config.classify_window_s * noise.rate_hz))
         self._on = {t: t in self.config.tests for t in TESTS}
         self._var_c0, self._var_c1 = variance_llr(self.config.variance_ratio)
+        self._clip = self.config.variance_clip
         c0, c1 = variance_llr(self.config.stuck_ratio)
         self._stuck_c0, self._stuck_c1 = c0, c1 / noise.sigma_dvane_deg**2
         self.reset()
@@ -216,7 +223,7 @@ class VaneMonitor:
             if s["mean_down"] > th.h_mean:
                 hit.append("mean_down")
         if self._on["variance"]:
-            self._step("variance", self._var_c0 + self._var_c1 * x * x, i)
+            self._step("variance", self._var_c0 + self._var_c1 * min(x * x, self._clip), i)
             if s["variance"] > th.h_variance:
                 hit.append("variance")
         if self._on["stuck"] and dv is not None:

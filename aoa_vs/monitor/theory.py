@@ -100,10 +100,15 @@ def run_lengths(z: np.ndarray, h: float, chunk: int = 4096) -> np.ndarray:
     return np.asarray(alarms, dtype=int)
 
 
-def chi2_llr_arl(h: float, c0: float, c1: float, mean_shift: float = 0.0, m: int = 400) -> float:
-    """ARL of the CUSUM with increments z = c0 + c1 x^2, x ~ N(mean_shift, 1), threshold ``h``.
+def chi2_llr_arl(
+    h: float, c0: float, c1: float, mean_shift: float = 0.0, m: int = 400,
+    clip: float | None = None,
+) -> float:
+    """ARL of the CUSUM with increments z = c0 + c1 min(x^2, clip), x ~ N(mean_shift, 1).
 
-    The variance-change log-likelihood ratios have this form (x the standardised observation).
+    The variance-change log-likelihood ratios have this form (x the standardised observation);
+    ``clip`` bounds what one sample can add (a robust, Huber-like variant: one outlier of a
+    heavy-tailed residual cannot raise an alarm by itself).
     Computed with the Markov-chain approximation of Brook & Evans (1972): the statistic on
     [0, h] is discretised into ``m`` states (plus the absorbing alarm), and ARL = (I - P)^-1 1
     from the zero state.
@@ -126,6 +131,8 @@ def chi2_llr_arl(h: float, c0: float, c1: float, mean_shift: float = 0.0, m: int
             p = chi2.cdf(np.maximum(q, 0.0), 1)
         else:
             p = ncx2.cdf(np.maximum(q, 0.0), 1, mean_shift**2)
+        if clip is not None:  # min(x^2, clip) <= q holds surely once q >= clip
+            p = np.where(q >= clip, 1.0, p)
         return p if c1 > 0 else 1.0 - p
 
     up = cdf_z(edges[None, 1:] - centers[:, None])
@@ -136,14 +143,14 @@ def chi2_llr_arl(h: float, c0: float, c1: float, mean_shift: float = 0.0, m: int
 
 
 @functools.lru_cache(maxsize=64)
-def chi2_llr_threshold(arl0: float, c0: float, c1: float) -> float:
+def chi2_llr_threshold(arl0: float, c0: float, c1: float, clip: float | None = None) -> float:
     """Threshold of the variance-change CUSUM for an in-control ARL of ``arl0`` samples.
 
     Never above Lorden's bound ``log(arl0)``, which guarantees ARL0 >= ``arl0`` for any
     log-likelihood-ratio CUSUM but is loose by an order of magnitude here.
     """
     hi = lorden_threshold(arl0)
-    f = lambda h: math.log(chi2_llr_arl(h, c0, c1)) - math.log(arl0)  # noqa: E731
+    f = lambda h: math.log(chi2_llr_arl(h, c0, c1, clip=clip)) - math.log(arl0)  # noqa: E731
     if f(hi) <= 0:
         return hi
     return float(brentq(f, 1e-6, hi, xtol=1e-4))

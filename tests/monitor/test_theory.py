@@ -88,6 +88,15 @@ def test_variance_cusum_arl_matches_markov_chain(ratio, arl0):
     assert abs(rl1.mean() - pred) < 0.1 * pred + 0.5
 
 
+def test_clipped_variance_cusum_arl_matches_markov_chain():
+    c0, c1, clip = -math.log(3.0), 0.5 * (1 - 1 / 9.0), 4.0
+    h = chi2_llr_threshold(2000.0, c0, c1, clip)
+    assert h < chi2_llr_threshold(2000.0, c0, c1)  # smaller steps need a lower threshold
+    x = np.random.default_rng(12).normal(size=1_500_000)
+    rl = np.diff(np.r_[-1, run_lengths(c0 + c1 * np.minimum(x * x, clip), h)])
+    assert abs(rl.mean() - 2000.0) < 4 * 2000.0 / math.sqrt(len(rl)) + 100.0
+
+
 def test_run_lengths_restart():
     z = np.array([1.0, 1.0, 1.0, -5.0, 1.0, 1.0, 1.0, 1.0])
     assert run_lengths(z, 1.5).tolist() == [1, 5, 7]
