@@ -147,6 +147,11 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
     n_settle = round(sim.settle_s * LOG_RATE_HZ)
     n_log = round(duration_s * LOG_RATE_HZ) + 1
     speed_band = condition_ranges(scenario, reg)["kcas"]
+    trim_record = {"alpha_deg": trimmed.alpha_deg, "theta_deg": trimmed.theta_deg,
+                   "elevator_deg": trimmed.elevator_deg,
+                   "stabilizer_deg": trimmed.stabilizer_deg,
+                   "throttle_norm": trimmed.throttle_norm, "tas_kt": trimmed.tas_kt,
+                   "payload_lbs": trimmed.payload_lbs}
     try:
         raw, reason, frames = _loop(trimmed, af, reg, scenario, draw, n_settle, n_log,
                                     speed_band)
@@ -157,6 +162,7 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
         return FlightResult(draw, reason=reason, simulated_s=simulated,
                             wall_s=time.perf_counter() - t_wall)
     frame, extra_meta = _columns(raw, af, scenario, draw)
+    extra_meta["trim"] = trim_record
     meta = _meta(scenario, af, reg, draw, flight_id, raw, extra_meta)
     return FlightResult(draw, frame=frame, meta=meta, simulated_s=simulated,
                         wall_s=time.perf_counter() - t_wall)
@@ -268,7 +274,7 @@ def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, l
 def _node(pm: Any, name: str) -> Any:
     node = pm.get_node(name, False)
     if node is None:
-        raise TrimError(f"JSBSim property {name!r} does not exist")
+        raise ConfigError(f"JSBSim property {name!r} (aircraft description) does not exist")
     return node
 
 

@@ -72,6 +72,7 @@ def test_metadata_records_conditions_seeds_and_settings(flown, setup):
     assert ex["turbulence"]["turb_type"] == 3 and ex["turbulence"]["seed"] >= 2
     assert ex["sensors"]["vane"]["noise_std"] >= 0.1
     assert ex["pilot"]["manoeuvres"] and "jsbsim_version" in ex
+    assert -5 < ex["trim"]["alpha_deg"] < 15 and 0 < ex["trim"]["throttle_norm"] < 1
     burnt = m.conditions["gross_weight_lbs"] - flown.frame["gross_weight_lbs"].iloc[0]
     assert 0 < burnt < 30  # fuel burnt while settling
 
