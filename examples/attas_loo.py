@@ -56,6 +56,8 @@ CONFIGS: dict[str, FitConfig] = {
         inputs=LIFT_INPUTS, nu=0, degree=2, max_terms=7, scheduling={}),
     "lift inputs + kinematic AoA rate, degree 1, lag 0": FitConfig(
         inputs=(*LIFT_INPUTS, "adothat_norm"), nu=0, degree=1, selection="all", scheduling={}),
+    "least squares, all 45 degree-2 candidates of the on-board inputs, lags 0..1": FitConfig(
+        inputs=ONBOARD_INPUTS, selection="all", scheduling={}),
     "lift + kinematic rate, low-passed 2 Hz (causal, on-board)": FitConfig(
         inputs=ONBOARD_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
     "lift + kinematic rate, low-passed 1.5 Hz zero-phase (post-flight)": FitConfig(
