@@ -193,3 +193,23 @@ def test_infeasible_mass_names_the_flight(tmp_path):
                                        "gross_weight_lbs = [20000, 21000]"))
     with pytest.raises(ConfigError, match=r"tiny\.toml: flight tiny-structure-0000 .*empty"):
         run_campaign([load_scenario(p)], tmp_path / "out", jobs=1)
+
+
+def test_faults_table_injects_and_keeps_the_fault_free_vane(tmp_path):
+    extra = ('\n[faults]\nprobability = 1.0\nsplits = ["estimation"]\nonset_s = [1.0, 2.0]\n'
+             '[faults.bias]\nsize_deg = [2.0, 3.0]\n')
+    sc = load_scenario(write_scenario(tmp_path, structure=1, estimation=1, duration=4.0,
+                                      extra=extra))
+    run_campaign([sc], tmp_path / "out", jobs=1)
+    man = read_manifest(tmp_path / "out").set_index("split")
+    est = read_flight(tmp_path / "out" / man.loc["estimation", "path"])
+    fault = est.meta.extra["faults"]
+    d = est.data
+    diff = d["alpha_vane_deg"] - d["alpha_vane_nofault_deg"]
+    on = d["time_s"] >= fault["onset_s"]
+    assert fault["kind"] == "bias" and 2.0 <= abs(fault["size"]) <= 3.0
+    assert (diff[~on] == 0).all() and abs(diff[on] - fault["size"]).max() < 1e-9
+    assert man.loc["estimation", "fault_kind"] == "bias"
+    struct = read_flight(tmp_path / "out" / man.loc["structure", "path"])
+    assert struct.meta.extra["faults"] is None and pd.isna(man.loc["structure", "fault_kind"])
+    assert (struct.data["alpha_vane_deg"] == struct.data["alpha_vane_nofault_deg"]).all()
