@@ -302,7 +302,7 @@ def _rows(meta: FlightMeta, rel: Path) -> list[dict[str, Any]]:
     rows.append({**base, "attempt": ex.get("attempt"), "status": "ok", "reason": "",
                  "path": rel.as_posix(), **meta.conditions,
                  "turbulence_seed": ex.get("seeds", {}).get("turbulence"),
-                 **manifest_columns(ex)})
+                 **ex.get("summary", {}), **manifest_columns(ex)})
     return rows
 
 

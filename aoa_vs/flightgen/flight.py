@@ -163,6 +163,7 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
                             wall_s=time.perf_counter() - t_wall)
     frame, extra_meta = _columns(raw, af, scenario, draw)
     extra_meta["trim"] = trim_record
+    extra_meta["summary"] = summary(frame)
     meta = _meta(scenario, af, reg, draw, flight_id, raw, extra_meta)
     return FlightResult(draw, frame=frame, meta=meta, simulated_s=simulated,
                         wall_s=time.perf_counter() - t_wall)
@@ -269,6 +270,19 @@ def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, l
     if alt < MIN_ALTITUDE_FT:
         return f"left regime: altitude {alt:.0f} ft < {MIN_ALTITUDE_FT:g} ft"
     return ""
+
+
+def summary(frame: pd.DataFrame) -> dict[str, float]:
+    """Envelope covered by a flight (true values), for the manifest and coverage checks."""
+    out: dict[str, float] = {}
+    for col in ("alpha_true_deg", "az_true_g", "cas_true_kt", "theta_true_deg", "phi_true_deg"):
+        stem, unit = col.rsplit("_", 1)
+        x = frame[col].to_numpy()
+        out[f"{stem}_min_{unit}"] = float(x.min())
+        out[f"{stem}_max_{unit}"] = float(x.max())
+    out["altitude_start_ft"] = float(frame["altitude_true_ft"].iloc[0])
+    out["altitude_end_ft"] = float(frame["altitude_true_ft"].iloc[-1])
+    return out
 
 
 def _node(pm: Any, name: str) -> Any:

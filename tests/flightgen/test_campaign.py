@@ -33,7 +33,10 @@ def test_same_bytes_with_one_or_two_jobs(tmp_path):
     man = read_manifest(tmp_path / "a")
     ok = man[man.status == "ok"]
     assert sorted(ok.flight_id) == sorted(p.split("/")[-1][:-8] for p in a)
-    assert {"gross_weight_lbs", "kcas_kt", "turbulence_seed", "reason", "path"} <= set(man)
+    assert {"gross_weight_lbs", "kcas_kt", "turbulence_seed", "reason", "path",
+            "alpha_true_min_deg", "alpha_true_max_deg", "cas_true_max_kt"} <= set(man)
+    first = read_flight(tmp_path / "a" / ok.path.iloc[0]).data
+    assert ok.alpha_true_max_deg.iloc[0] == first.alpha_true_deg.max()
     pd.testing.assert_frame_equal(man, read_manifest(tmp_path / "b"))
     # Different seed: other conditions and turbulence.
     other = load_scenario(write_scenario(tmp_path, "tiny2", seed=99, structure=1,
