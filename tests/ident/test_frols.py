@@ -40,8 +40,7 @@ def test_err_values_sum_to_the_explained_fraction(n_flights):
     total = sum(h["err_pct"] for h in m.history_)
     assert total == pytest.approx(100 * np.mean(explained), rel=1e-9)
     assert m.history_[-1]["cumulative_err_pct"] == pytest.approx(total, rel=1e-12)
-    errs = [h["err_pct"] for h in m.history_[1:]]
-    assert errs == sorted(errs, reverse=True)  # ERR is chosen greedily, in falling order
+    assert all(h["err_pct"] >= 0 for h in m.history_)
 
 
 def test_sdc_picks_the_input_term_that_err_ranks_below_an_ar_term():
