@@ -164,11 +164,20 @@ class LiftEquationAoA:
 FULL_LIFT = {"controls": ("elevator_deg", "stabilizer_deg"), "pitch_rate": True, "lags": 1}
 
 
-#: (key, label, FitConfig overrides) of the baselines built by the identification stage.
-IDENTIFIED_VARIANTS = (
-    ("narx", "basic NARX, no pooling", {"scheduling": {}}),
-    ("linear", "linear, same inputs", {"scheduling": {}, "degree": 1, "selection": "all"}),
-)
+def identified_variants(model) -> tuple[tuple[str, dict], ...]:
+    """(key, FitConfig overrides) of the baselines built by the identification stage.
+
+    ``narx``: the model's own selected structure (fixed ``terms``) estimated without pooling,
+    i.e. the basic NARX of phase (a); ``linear``: every degree-1 regressor of the same inputs.
+    """
+    narx: dict = {"scheduling": {}}
+    terms = getattr(model, "terms_", None)
+    if terms:
+        narx["terms"] = tuple(terms)
+    return (
+        ("narx", narx),
+        ("linear", {"scheduling": {}, "degree": 1, "selection": "all", "terms": ()}),
+    )
 
 
 def model_config(model):

@@ -241,7 +241,7 @@ def fit_baselines(
     if cfg is not None:
         from ..ident import FPNARX
 
-        for key, _label, overrides in bl.IDENTIFIED_VARIANTS:
+        for key, overrides in bl.identified_variants(model):
             try:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")

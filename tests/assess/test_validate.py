@@ -273,3 +273,24 @@ def test_assess_writes_nothing(noisy, tmp_path):
     a = assess(_models(), noisy)
     assert len(a.results) == 12
     assert list(tmp_path.iterdir()) == []
+
+
+def test_identified_baselines_share_structure_and_flights(noisy):
+    import warnings
+
+    from aoa_vs.assess.validate import fit_baselines
+    from aoa_vs.ident import FPNARX, FitConfig
+
+    s = load_flights(noisy, "landing", "structure")
+    e = load_flights(noisy, "landing", "estimation")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = FPNARX(FitConfig(max_terms=6)).fit(s, e)
+    notes: list[str] = []
+    out = fit_baselines(model, s, e, notes)
+    narx, linear = out["narx"], out["linear"]
+    assert narx.terms_ == model.terms_  # phase (a) structure, re-estimated without pooling
+    assert narx.scheduling_ == {} and model.scheduling_
+    assert all("[t" in t and "*" not in t and "^" not in t for t in linear.terms_[1:])
+    for est in out.values():
+        assert sorted(est.training_flights_) == sorted(model.training_flights_)
