@@ -38,11 +38,16 @@ def compress(p: np.ndarray, y: np.ndarray) -> np.ndarray:
     to ~1e7, and 2-3x faster as it is matrix-matrix work); Householder QR whenever the first
     Cholesky factor reveals a worse-conditioned or rank-deficient matrix.
     """
-    a = np.column_stack([p, y])
+    a = np.empty((p.shape[0], p.shape[1] + 1), order="F")
+    a[:, :-1] = p
+    a[:, -1] = y
     k = a.shape[1]
     r = _cholesky_qr2(a)
     if r is None:
-        r = np.linalg.qr(a, mode="r")
+        qr, _, _, info = scipy.linalg.lapack.dgeqrf(a, overwrite_a=True)
+        if info != 0:  # pragma: no cover - LAPACK argument error
+            raise RuntimeError(f"dgeqrf failed (info={info})")
+        r = np.triu(qr[: min(a.shape)])
         if r.shape[0] < k:
             r = np.vstack([r, np.zeros((k - r.shape[0], k))])
     return r
