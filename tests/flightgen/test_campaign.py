@@ -216,3 +216,11 @@ def test_faults_table_injects_and_keeps_the_fault_free_vane(tmp_path):
     struct = read_flight(tmp_path / "out" / man.loc["structure", "path"])
     assert struct.meta.extra["faults"] is None and pd.isna(man.loc["structure", "fault_kind"])
     assert (struct.data["alpha_vane_deg"] == struct.data["alpha_vane_nofault_deg"]).all()
+
+
+def test_two_scenarios_of_one_regime_cannot_share_an_output(tmp_path):
+    a = load_scenario(write_scenario(tmp_path, "one", structure=1, estimation=0))
+    b = load_scenario(write_scenario(tmp_path, "two", structure=1, estimation=0))
+    with pytest.raises(ConfigError, match="two scenarios for regime 'takeoff'"):
+        run_campaign([a, b], tmp_path / "out", jobs=1)
+    assert not (tmp_path / "out").exists()
