@@ -69,7 +69,9 @@ def campaign(jobs: int) -> dict:
             "simulated_s": s.simulated_s, "logged_s": logged,
             "sim_s_per_wall_s": s.simulated_s / wall,
             "sim_s_per_wall_s_per_core": s.simulated_s / wall / jobs,
-            "cpu_s": s.cpu_s, "sim_s_per_cpu_s": s.simulated_s / s.cpu_s}
+            "cpu_s": s.cpu_s, "sim_s_per_cpu_s": s.simulated_s / s.cpu_s,
+            # Share of the requested cores the flights actually got (1.0 on an idle machine).
+            "core_share": s.cpu_s / (wall * jobs)}
 
 
 def main() -> None:
