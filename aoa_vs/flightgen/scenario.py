@@ -123,8 +123,8 @@ class LoopGains:
     q_norm_per_dps: float = 0.03
     phi_norm_per_deg: float = 0.02
     p_norm_per_dps: float = 0.02
-    speed_norm_per_kt: float = 0.02
-    speed_int_norm_per_kt_s: float = 0.002
+    speed_norm_per_kt: float = 0.05
+    speed_int_norm_per_kt_s: float = 0.01
     #: The speed hold sees CAS through this first-order filter (a pilot does not chase gusts).
     speed_filter_s: float = 2.0
 
