@@ -166,8 +166,11 @@ def run_task(task: FlightTask) -> TaskResult:
         rejected.append({"attempt": attempt, "reason": res.reason, **draw.conditions(),
                          "seeds": draw.seeds()})
     last = rejected[-1]["reason"]
-    raise TrimError(f"{sc.source}: flight {task.flight_id}: all {sc.simulation.max_attempts} "
-                    f"attempts rejected; last: {last}")
+    # Trim failures keep their type; envelope exceedances mean the scenario's ranges or pilot
+    # programme do not fit the aircraft.
+    error = TrimError if last.startswith("trim: ") else ConfigError
+    raise error(f"{sc.source}: flight {task.flight_id}: all {sc.simulation.max_attempts} "
+                f"attempts rejected; last: {last}")
 
 
 _QUIET_LOCK = threading.Lock()

@@ -224,3 +224,13 @@ def test_two_scenarios_of_one_regime_cannot_share_an_output(tmp_path):
     with pytest.raises(ConfigError, match="two scenarios for regime 'takeoff'"):
         run_campaign([a, b], tmp_path / "out", jobs=1)
     assert not (tmp_path / "out").exists()
+
+
+def test_envelope_failures_on_every_attempt_are_a_scenario_error(tmp_path):
+    p = write_scenario(tmp_path, structure=1, estimation=0, duration=20.0,
+                       extra="\n[pilot]\nstick_norm = [1.0, 1.0]\nmanoeuvres = ['doublet']\n"
+                             "pulse_s = [3.0, 3.0]\ngap_s = [0.0, 0.0]\n")
+    p.write_text(p.read_text().replace("settle_s = 2.0", "settle_s = 2.0\nmax_attempts = 2"))
+    with pytest.raises(ConfigError, match="all 2 attempts rejected; last: (stall|AoA|bank|over"
+                                          "speed|left regime)"):
+        run_campaign([load_scenario(p)], tmp_path / "out", jobs=1)
