@@ -40,4 +40,5 @@ bench: venv
 ## paper: the paper's experiment (3 regimes, paper flight counts, light/moderate/severe
 ## turbulence) -> $(OUT)/paper/report/report.html and bench/results/paper.md
 paper: venv
-	$(BIN)/python -m aoa_vs.assess.paper --out $(OUT)/paper --jobs $(JOBS)
+	$(BIN)/python -m aoa_vs.assess.paper --out $(OUT)/paper --jobs $(JOBS) \
+		--fit-config aoa_vs/assess/paper_fit.toml
