@@ -77,6 +77,7 @@ _COMMON_PROPS = (
     ("turb_n", "atmosphere/turb-north-fps"),
     ("turb_e", "atmosphere/turb-east-fps"),
     ("turb_d", "atmosphere/turb-down-fps"),
+    ("sim_time", "simulation/sim-time-sec"),
 )
 
 #: The measured columns, in file order after ``time_s`` and the two AoA columns.
@@ -164,6 +165,8 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
     frame, extra_meta = _columns(raw, af, scenario, draw)
     extra_meta["trim"] = trim_record
     extra_meta["summary"] = summary(frame)
+    # JSBSim's own clock at the first and last sample (trim leaves it at 0).
+    extra_meta["jsbsim_time_s"] = [float(raw["sim_time"][0]), float(raw["sim_time"][-1])]
     meta = _meta(scenario, af, reg, draw, flight_id, raw, extra_meta)
     return FlightResult(draw, frame=frame, meta=meta, simulated_s=simulated,
                         wall_s=time.perf_counter() - t_wall)

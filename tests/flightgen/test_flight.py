@@ -43,6 +43,8 @@ def test_exact_50hz_samples_and_contract(flown):
     for c in MEASURED:
         assert true_name(c) in f.columns
     assert flown.simulated_s == pytest.approx(12.0 + 0.02)
+    # JSBSim's clock: sample k is at settle_s + k / 50 s exactly.
+    assert flown.meta.extra["jsbsim_time_s"] == pytest.approx([2.0, 12.0], abs=1e-9)
 
 
 def test_sensor_errors_present_at_default_levels(flown):
