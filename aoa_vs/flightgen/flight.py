@@ -23,6 +23,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import jsbsim
@@ -367,7 +368,8 @@ def _meta(scenario: Scenario, af: Airframe, reg: Regime, draw: FlightDraw, fligh
                        "gear_down_bool": reg.gear_down, "gamma_deg": reg.gamma_deg})
     extra = {
         "scenario_hash": scenario.digest,
-        "scenario_file": scenario.source,
+        # The file name only: the same scenario run from another directory gives the same bytes.
+        "scenario_file": Path(scenario.source).name,
         "jsbsim_version": jsbsim.__version__,
         "integration_rate_hz": scenario.simulation.rate_hz,
         "settle_s": scenario.simulation.settle_s,

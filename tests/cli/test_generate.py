@@ -47,3 +47,13 @@ def test_dask_executor_gives_the_same_bytes(tmp_path, capsys):
     a = {p.name: p.read_bytes() for p in list_flight_files(tmp_path / "local")}
     b = {p.name: p.read_bytes() for p in list_flight_files(tmp_path / "dask")}
     assert a == b and len(a) == 2
+
+
+def test_same_bytes_whatever_the_path_to_the_scenario(tmp_path, monkeypatch, capsys):
+    scen = write_scenario(tmp_path, structure=1, estimation=0, duration=3.0)
+    main(["generate", str(scen), "--out", str(tmp_path / "abs"), "--jobs", "1"])
+    monkeypatch.chdir(tmp_path)
+    main(["generate", scen.name, "--out", "rel", "--jobs", "1"])
+    a = {p.name: p.read_bytes() for p in list_flight_files(tmp_path / "abs")}
+    b = {p.name: p.read_bytes() for p in list_flight_files(tmp_path / "rel")}
+    assert a == b and len(a) == 1
