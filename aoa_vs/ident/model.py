@@ -447,6 +447,16 @@ class FPNARX:
         m._finish()
         return m
 
+    def check_dataset(self, root: str | Path, regime: str | None = None) -> None:
+        """Raise :class:`ModelError` naming the first flight file of ``root`` (of ``regime``,
+        default the model's) that lacks a column the model needs; reads only file schemas."""
+        import pyarrow.parquet as pq
+
+        from ..dataset import list_flight_files
+
+        for path in list_flight_files(root, regime or self.regime_):
+            self.check_columns(pq.read_schema(path).names, str(path))
+
     def check_columns(self, columns: Sequence[str], source: str) -> None:
         """Raise :class:`ModelError` naming the required columns ``columns`` lacks."""
         missing = [c for c in self.required_columns_ if c not in set(columns)]

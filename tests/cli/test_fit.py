@@ -87,3 +87,18 @@ def test_fit_errors_are_one_line_and_write_nothing(dataset, tmp_path, capsys, ex
 def test_fit_missing_dataset(tmp_path, capsys):
     code, err = run(["fit", tmp_path / "nope", "--out", tmp_path / "m"], capsys)
     assert code != 0 and "no such dataset directory" in err
+
+
+def test_model_check_dataset_names_the_missing_input(dataset, config, tmp_path, capsys):
+    from aoa_vs.errors import ModelError
+    from aoa_vs.ident import FitConfig, fit_dataset
+
+    cfg = FitConfig(inputs=("az_g", "ax_g", "gross_weight_lbs"), max_terms=3, scheduling={})
+    with pytest.raises(Exception, match="gross_weight_lbs"):  # the dataset lacks it
+        fit_dataset(dataset, "landing", cfg)
+    m = fit_dataset(dataset, "landing", FitConfig(max_terms=4, scheduling={"tas_kt": 1}))
+    m.check_dataset(dataset)  # complete: no error
+    m.required_columns_.append("rudder_deg")
+    with pytest.raises(ModelError, match=r"le0000.parquet: lacks the model's input column\(s\) "
+                                         "rudder_deg"):
+        m.check_dataset(dataset)
