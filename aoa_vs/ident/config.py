@@ -48,6 +48,8 @@ class FitConfig:
     stop : ``"max_terms"``; ``"threshold"`` (also stop when the best criterion, in %, falls below
         ``threshold``); ``"aic"`` / ``"bic"`` (stop when the information criterion of the
         flight-averaged simulation error stops falling).
+    sdc_parameters : ``"flight"`` (each structure flight's own least-squares parameters behind the
+        simulation error of SDC) or ``"pooled"`` (one parameter vector for all structure flights).
     scheduling : scheduling signal -> polynomial order ``r_s`` (eq. 7); ``{}`` gives a plain NARX.
     scheduling_orders : ``"fixed"`` uses ``scheduling`` as given; ``"cv"`` (leave-flights-out
         cross-validation) or ``"bic"`` choose each order in ``0..r_s`` from the data.
@@ -76,6 +78,7 @@ class FitConfig:
     max_terms: int = 22
     stop: str = "max_terms"
     threshold: float = 0.0
+    sdc_parameters: str = "flight"
     scheduling: dict[str, int] = field(default_factory=_default_scheduling)
     scheduling_orders: str = "fixed"
     estimator: str = "ols"
@@ -168,7 +171,7 @@ class FitConfig:
 
 _INT_KEYS = ("ny", "degree", "max_terms", "cv_folds")
 _FLOAT_KEYS = ("alpha", "beta", "threshold", "rank_tol")
-_STR_KEYS = ("target", "selection", "stop", "scheduling_orders", "estimator")
+_STR_KEYS = ("target", "selection", "stop", "scheduling_orders", "estimator", "sdc_parameters")
 
 
 def _coerce(key: str, value: Any, source: str) -> Any:
@@ -272,6 +275,8 @@ def _validate(c: FitConfig) -> None:
     need(1 <= c.degree <= 4, "degree", "must be in 1..4")
     need(c.selection in SELECTIONS, "selection", f"must be one of {', '.join(SELECTIONS)}")
     need(c.stop in STOPS, "stop", f"must be one of {', '.join(STOPS)}")
+    need(c.sdc_parameters in ("flight", "pooled"), "sdc_parameters",
+         "must be 'flight' or 'pooled'")
     need(c.estimator in ESTIMATORS, "estimator", f"must be one of {', '.join(ESTIMATORS)}")
     need(c.scheduling_orders in ORDER_CHOICES, "scheduling_orders",
          f"must be one of {', '.join(ORDER_CHOICES)}")

@@ -175,6 +175,7 @@ def select_terms(
     allowed: np.ndarray | None = None,
     simulate_nmse: NmseFunction | None = None,
     feedback: np.ndarray | None = None,
+    pooled_parameters: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> Selection:
     """Forward selection of regressors by ERR (eq. 2) or SDC (eq. 3) averaged over flights.
@@ -185,9 +186,13 @@ def select_terms(
     model has output lags) or, when it is ``None``, exactly from the orthogonal decomposition
     (``ny = 0``: simulation equals one-step prediction). ``feedback`` marks the candidates with
     output lags: while none is selected, models without them are evaluated exactly as well, and
-    only those with them are simulated.
+    only those with them are simulated. ``pooled_parameters``: the simulated models use one
+    least-squares parameter vector for all flights (favours terms that hold across flights)
+    instead of each flight's own; ERR stays per flight.
     """
     orth = _Orthogonaliser(blocks)
+    pooled = _Orthogonaliser([_stack_factor(blocks)]) if pooled_parameters else None
+    stacked = np.array(blocks) if pooled_parameters else None
     n_cand = orth.n_cand
     avail = np.ones(n_cand, bool) if allowed is None else np.asarray(allowed, bool).copy()
     n_rows = np.asarray(n_rows, dtype=float)
@@ -208,14 +213,26 @@ def select_terms(
             break
         err_mean = 100.0 * err[:, cand].mean(axis=0)
         if criterion == "sdc" or stop in ("aic", "bic"):
-            rr = orth.residual_energy()[:, None]
             yy = np.where(orth.yy > 0, orth.yy, 1.0)[:, None]
-            nmse_new = 100.0 * (rr - g[:, cand] ** 2 * qq[:, cand]) / yy  # one-step = free run
+            if pooled is None:
+                rr = orth.residual_energy()[:, None]
+                nmse_new = 100.0 * (rr - g[:, cand] ** 2 * qq[:, cand]) / yy  # one-step = free run
+                src, gs = orth, g
+            else:
+                _, gs, _ = pooled.scores()
+                th_c, th_n = pooled.thetas(gs, cand)
+                nmse_new = 100.0 * _one_step_energy(stacked, orth.chosen, th_c[0], th_n[0],
+                                                    cand) / yy
+                src = pooled
             if simulate_nmse is not None:
                 fb = np.ones(n_cand, bool) if feedback is None else np.asarray(feedback, bool)
                 sim = cand if fb[orth.chosen].any() else cand[fb[cand]]
                 if sim.size:
-                    th_c, th_n = orth.thetas(g, sim)
+                    th_c, th_n = src.thetas(gs, sim)
+                    m_fl = len(blocks)
+                    if th_c.shape[0] != m_fl:
+                        th_c = np.broadcast_to(th_c, (m_fl, *th_c.shape[1:]))
+                        th_n = np.broadcast_to(th_n, (m_fl, *th_n.shape[1:]))
                     nmse_new[:, np.isin(cand, sim)] = simulate_nmse(list(orth.chosen), th_c,
                                                                     th_n, sim)
             nmse_new = np.where(np.isfinite(nmse_new), nmse_new, np.inf)
@@ -240,6 +257,8 @@ def select_terms(
             forced.pop(0)
         m = int(cand[best])
         orth.add(m)
+        if pooled is not None:
+            pooled.add(m)
         avail[m] = False
         cum += float(err_mean[best])
         if nmse_new is not None:
@@ -255,6 +274,25 @@ def select_terms(
             progress(f"  {len(history):3d} {step.term:<40s} ERR {step.err_pct:8.4f} %  "
                      f"dNMSE {step.delta_nmse_pct:8.4f} %  NMSE {step.nmse_pct:8.4f} %")
     return Selection(list(orth.chosen), history)
+
+
+def _stack_factor(blocks: Sequence[np.ndarray]) -> np.ndarray:
+    """Triangular factor of all flights' blocks stacked (the pooled least-squares problem)."""
+    stacked = np.vstack(blocks)
+    return compress(stacked[:, :-1], stacked[:, -1])
+
+
+def _one_step_energy(blocks: np.ndarray, chosen: list[int], th_c: np.ndarray, th_n: np.ndarray,
+                     cand: np.ndarray) -> np.ndarray:
+    """Per flight residual energy of ``chosen + [j]`` with given parameters, from the factors."""
+    n_cand = blocks.shape[2] - 1
+    theta = np.zeros((n_cand + 1, cand.size))
+    if chosen:
+        theta[chosen] = th_c
+    theta[cand, np.arange(cand.size)] += th_n
+    theta[-1] = -1.0
+    e = blocks @ theta  # (M, K, n): R_k [theta; -1] = residual in flight k's Q basis
+    return np.einsum("mkn,mkn->mn", e, e)
 
 
 def _ic(nmse: np.ndarray, n_terms: int, n_rows: np.ndarray, pen: float | None) -> float:

@@ -181,6 +181,7 @@ class FPNARX:
             alpha=cfg.alpha, beta=cfg.beta, max_terms=cfg.max_terms, stop=cfg.stop,
             threshold=cfg.threshold, forced=[0] if cfg.constant else [], allowed=allowed,
             simulate_nmse=nmse_fn, feedback=np.array([bool(y) for y in split.ymono]),
+            pooled_parameters=cfg.sdc_parameters == "pooled",
             progress=say,
         )
         return [monos[i] for i in sel.terms], [s.to_dict() for s in sel.history]

@@ -99,3 +99,20 @@ def test_stop_rules_threshold_and_bic_stop_early():
     bic = FPNARX(base.replace(stop="bic")).fit(flights, flights)
     assert TRUE_STATIC_TERMS <= set(thr.terms_) and len(thr.terms_) < 20
     assert TRUE_STATIC_TERMS <= set(bic.terms_) and len(bic.terms_) < 12
+
+
+def test_pooled_sdc_parameters_give_the_pooled_fits_simulation_error():
+    flights = static_flights(n_flights=3, noise=0.3, seed=9)
+    cfg = FitConfig(inputs=INPUTS3, max_terms=4, scheduling={}, sdc_parameters="pooled")
+    m = FPNARX(cfg).fit(flights, flights)
+    p = np.vstack([raw_monomials(f, m.terms_, 1) for f in flights])
+    y = np.concatenate([f.data["alpha_vane_deg"].to_numpy()[1:] for f in flights])
+    coef, *_ = np.linalg.lstsq(p, y, rcond=None)
+    nmse = []
+    for f in flights:
+        pk, yk = raw_monomials(f, m.terms_, 1), f.data["alpha_vane_deg"].to_numpy()[1:]
+        r = yk - pk @ coef
+        nmse.append(100 * (r @ r) / (yk @ yk))
+    assert m.history_[-1]["nmse_pct"] == pytest.approx(np.mean(nmse), rel=1e-9)
+    flight_cfg = FPNARX(cfg.replace(sdc_parameters="flight")).fit(flights, flights)
+    assert flight_cfg.history_[-1]["nmse_pct"] < m.history_[-1]["nmse_pct"]
