@@ -265,7 +265,7 @@ def write_flight(
     table = pa.Table.from_pandas(data.reset_index(drop=True), preserve_index=False)
     table = table.replace_schema_metadata({METADATA_KEY: meta.to_json(units)})
     with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+        pq.write_table(table, tmp, compression="zstd", use_dictionary=False)
     return path
 
 
