@@ -35,6 +35,7 @@ clean:
 
 ## bench: every bench/bench_*.py, each writing bench/results/<name>.json
 bench: venv
+	$(BIN)/pip install --quiet -e ".[bench]"
 	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b; done
 
 ## paper: the paper's experiment (3 regimes, paper flight counts, light/moderate/severe
