@@ -40,6 +40,7 @@ from .validate import (
     VS,
     VS_NOISE_FREE,
     Assessment,
+    _umask,
     assess,
     noise_free_view,
     write_report,
@@ -324,8 +325,10 @@ def run_paper(
         "fit_config": str(fit_config) if fit_config else "default",
         "report": str(out / "report" / "report.html"),
     }
-    write_text_atomic(results / "paper.md", table)
-    write_text_atomic(results / "paper.json", json.dumps(payload, indent=2) + "\n")
+    for name, text in (("paper.md", table), ("paper.json", json.dumps(payload, indent=2) + "\n")):
+        write_text_atomic(results / name, text)
+        # mkstemp creates the file 0600; results are committed and shared like any other file.
+        os.chmod(results / name, 0o666 & ~_umask())
     payload["table_md"] = table
     log(f"report: {out / 'report' / 'report.html'}; table: {results / 'paper.md'}")
     return payload

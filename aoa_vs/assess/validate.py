@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -550,6 +551,8 @@ def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True) ->
 
     summary = build_summary(a)
     with staged_directory(out_dir) as tmp:
+        # mkdtemp makes the staging directory private (0700); a report is meant to be shared.
+        os.chmod(tmp, 0o777 & ~_umask())
         for r in a.results:
             _write_prediction(prediction_path(tmp, r, a.main_label), r)
         flights_table(a).to_parquet(tmp / "flights.parquet", index=False, compression="zstd")
@@ -558,6 +561,12 @@ def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True) ->
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
         report.write_html(a, summary, pngs, tmp / "report.html")
     return summary
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def validate(

@@ -294,3 +294,16 @@ def test_identified_baselines_share_structure_and_flights(noisy):
     assert all("[t" in t and "*" not in t and "^" not in t for t in linear.terms_[1:])
     for est in out.values():
         assert sorted(est.training_flights_) == sorted(model.training_flights_)
+
+
+def test_report_directory_is_not_private(report):
+    out, _ = report
+    assert out.stat().st_mode & 0o055 == 0o055 & ~_umask_now()
+
+
+def _umask_now():
+    import os
+
+    m = os.umask(0)
+    os.umask(m)
+    return m
