@@ -101,7 +101,7 @@ def run_lengths(z: np.ndarray, h: float, chunk: int = 4096) -> np.ndarray:
 
 
 def chi2_llr_arl(
-    h: float, c0: float, c1: float, mean_shift: float = 0.0, m: int = 400,
+    h: float, c0: float, c1: float, mean_shift: float = 0.0, m: int = 200,
     clip: float | None = None,
 ) -> float:
     """ARL of the CUSUM with increments z = c0 + c1 min(x^2, clip), x ~ N(mean_shift, 1).
@@ -118,12 +118,12 @@ def chi2_llr_arl(
     if h <= 0:
         return 1.0
     w = h / m
-    centers = (np.arange(m) + 0.5) * w
-    centers[0] = 0.0  # the chain restarts from exactly 0 after a reset
-    edges = np.arange(m + 1) * w  # state j covers [edges[j], edges[j+1]); j = 0 also z <= 0
+    # State i >= 1 sits at (i + 1/2) w, state 0 at exactly 0 (where the chain restarts); state
+    # j covers [j w, (j + 1) w), and state 0 also takes every step to <= 0. On the uniform grid
+    # the transition probabilities depend on j - i only: evaluate the CDF once per offset.
 
     def cdf_z(v: np.ndarray) -> np.ndarray:
-        # P(c0 + c1 x^2 <= v)
+        # P(c0 + c1 min(x^2, clip) <= v)
         q = (v - c0) / c1
         if mean_shift == 0.0:
             from scipy.stats import chi2
@@ -135,8 +135,16 @@ def chi2_llr_arl(
             p = np.where(q >= clip, 1.0, p)
         return p if c1 > 0 else 1.0 - p
 
-    up = cdf_z(edges[None, 1:] - centers[:, None])
-    lo = np.concatenate([np.zeros((m, 1)), cdf_z(edges[None, 1:-1] - centers[:, None])], axis=1)
+    offsets = np.arange(-m, m + 1)  # d = j - i
+    f_half = cdf_z((offsets + 0.5) * w)  # F((d + 1/2) w)
+    i = np.arange(m)[:, None]
+    j = np.arange(m)[None, :]
+    d = j - i + m  # index into offsets
+    up = f_half[d]
+    lo = np.where(j >= 1, f_half[np.maximum(d - 1, 0)], 0.0)
+    row0 = cdf_z(np.arange(m + 1) * w)  # from exactly 0: F(j w)
+    up[0] = row0[1:]
+    lo[0] = np.r_[0.0, row0[1:-1]]
     p = np.clip(up - lo, 0.0, 1.0)  # from state i into state j, j = 0 includes "to zero"
     arl = np.linalg.solve(np.eye(m) - p, np.ones(m))
     return float(arl[0])

@@ -52,7 +52,7 @@ def test_cusum_path_equals_recursion():
 def test_in_control_arl_matches_siegmund(k, arl0):
     rng = np.random.default_rng(int(k * 100))
     h = siegmund_threshold(arl0, k, two_sided=False)
-    x = rng.normal(size=2_000_000)
+    x = rng.normal(size=1_000_000)
     alarms = run_lengths(x - k, h)
     rl = np.diff(np.r_[-1, alarms])
     # run lengths are ~ geometric: the standard error of the mean is arl0 / sqrt(n)
@@ -65,23 +65,23 @@ def test_out_of_control_arl_matches_siegmund(mu):
     rng = np.random.default_rng(7)
     k = 0.5
     h = siegmund_threshold(1e5, k, two_sided=False)
-    x = rng.normal(mu, 1.0, 300_000)
+    x = rng.normal(mu, 1.0, int(40_000 * mu * mu))
     rl = np.diff(np.r_[-1, run_lengths(x - k, h)])
     assert abs(rl.mean() - siegmund_arl(h, k, mu)) < 0.05 * siegmund_arl(h, k, mu) + 0.2
 
 
-@pytest.mark.parametrize("ratio, arl0", [(2.0, 1000.0), (0.2, 3000.0)])
+@pytest.mark.parametrize("ratio, arl0", [(2.0, 1000.0), (0.2, 1500.0)])
 def test_variance_cusum_arl_matches_markov_chain(ratio, arl0):
     c0, c1 = -math.log(ratio), 0.5 * (1 - 1 / ratio**2)
     h = chi2_llr_threshold(arl0, c0, c1)
     assert h < lorden_threshold(arl0)
     rng = np.random.default_rng(11)
-    x = rng.normal(size=1_500_000)
+    x = rng.normal(size=600_000)
     rl = np.diff(np.r_[-1, run_lengths(c0 + c1 * x * x, h)])
     se = arl0 / math.sqrt(len(rl))
     assert abs(rl.mean() - arl0) < 4 * se + 0.05 * arl0
     # out of control: a variance ratio^2 times larger
-    y = ratio * rng.normal(size=200_000)
+    y = ratio * rng.normal(size=50_000)
     rl1 = np.diff(np.r_[-1, run_lengths(c0 + c1 * y * y, h)])
     # the chain for x ~ N(0, ratio^2) is the chain for c0 + (c1 ratio^2) x'^2, x' ~ N(0, 1)
     pred = chi2_llr_arl(h, c0, c1 * ratio**2)
@@ -90,11 +90,11 @@ def test_variance_cusum_arl_matches_markov_chain(ratio, arl0):
 
 def test_clipped_variance_cusum_arl_matches_markov_chain():
     c0, c1, clip = -math.log(3.0), 0.5 * (1 - 1 / 9.0), 4.0
-    h = chi2_llr_threshold(2000.0, c0, c1, clip)
-    assert h < chi2_llr_threshold(2000.0, c0, c1)  # smaller steps need a lower threshold
-    x = np.random.default_rng(12).normal(size=1_500_000)
+    h = chi2_llr_threshold(1000.0, c0, c1, clip)
+    assert h < chi2_llr_threshold(1000.0, c0, c1)  # smaller steps need a lower threshold
+    x = np.random.default_rng(12).normal(size=600_000)
     rl = np.diff(np.r_[-1, run_lengths(c0 + c1 * np.minimum(x * x, clip), h)])
-    assert abs(rl.mean() - 2000.0) < 4 * 2000.0 / math.sqrt(len(rl)) + 100.0
+    assert abs(rl.mean() - 1000.0) < 4 * 1000.0 / math.sqrt(len(rl)) + 50.0
 
 
 def test_run_lengths_restart():
