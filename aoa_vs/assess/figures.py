@@ -179,10 +179,19 @@ def summary_bars(
         axes[1].axhline(goal_pse_deg, color="g", ls="--", lw=1, label=f"goal {goal_pse_deg} deg")
     if goal_mse_deg is not None:
         axes[0].axhline(goal_mse_deg, color="g", ls="--", lw=1, label=f"goal {goal_mse_deg} deg")
-    for ax in axes:
-        ax.legend(fontsize=8, loc="upper left")
+    _legend_below(fig, axes)
     fig.suptitle(title)
     return fig
+
+
+def _legend_below(fig: Figure, axes) -> None:
+    """One legend under the panels (never over a bar label), each entry once."""
+    entries: dict[str, object] = {}
+    for ax in axes:
+        for handle, name in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(name, handle)
+    fig.legend(list(entries.values()), list(entries), loc="outside lower center",
+               ncols=min(6, len(entries)), fontsize=9)
 
 
 def estimator_bars(
@@ -305,6 +314,7 @@ def dataset_bars(
     *,
     title: str,
     goal_pse_deg: float | None = None,
+    goal_mse_deg: float | None = None,
 ) -> Figure:
     """Validation max MSE and PSE per regime for each data set (``values[label][regime]``)."""
     labels = list(values)
@@ -330,8 +340,9 @@ def dataset_bars(
         ax.margins(y=0.2)
     if goal_pse_deg is not None:
         axes[1].axhline(goal_pse_deg, color="g", ls="--", lw=1, label=f"goal {goal_pse_deg} deg")
-    for ax in axes:
-        ax.legend(fontsize=8, loc="upper left")
+    if goal_mse_deg is not None:
+        axes[0].axhline(goal_mse_deg, color="g", ls="--", lw=1, label=f"goal {goal_mse_deg} deg")
+    _legend_below(fig, axes)
     fig.suptitle(title)
     return fig
 

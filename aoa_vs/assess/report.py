@@ -173,7 +173,8 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         save(
             fg.dataset_bars(vals, title="Validation flights per data set (models trained on "
                                         f"{a.main_label})",
-                            goal_pse_deg=GOAL_PSE_DEG if a.against == "true" else None),
+                            goal_pse_deg=GOAL_PSE_DEG if a.against == "true" else None,
+                            goal_mse_deg=GOAL_MSE_DEG if a.against == "true" else None),
             "datasets.png",
             "The same models on other data sets (e.g. moderate and severe turbulence).",
         )
