@@ -307,3 +307,17 @@ def _umask_now():
     m = os.umask(0)
     os.umask(m)
     return m
+
+
+class _Diverging(StandInModel):
+    def simulate(self, flight):
+        y = super().simulate(flight)
+        if flight.flight_id == "lval001":
+            y[len(y) // 2 :] = np.inf
+        return y
+
+
+def test_unstable_model_output(noisy, existing):
+    with pytest.raises(ModelError, match=r"lval001.*not finite"):
+        validate([_Diverging("landing", 0.0)], noisy, existing)
+    _untouched(existing)
