@@ -34,15 +34,19 @@ def _parse_extra(values: tuple[str, ...]) -> dict[str, str]:
               help="Name of DATA in the report (e.g. 'light').")
 @click.option("--baselines/--no-baselines", default=True, show_default=True,
               help="Fit and assess the baselines on the models' training flights.")
+@click.option("--split", "splits", multiple=True,
+              type=click.Choice(["structure", "estimation", "validation"]),
+              help="Splits to assess, repeatable [default: estimation and validation].")
 @click.option("--figures/--no-figures", default=True, show_default=True)
-def validate(models, data, out, against, extra, label, baselines, figures) -> None:
+def validate(models, data, out, against, extra, label, baselines, splits, figures) -> None:
     """Run each MODEL.json (one per regime) on its regime's flights in DATA; write a report."""
-    from ..assess.validate import VS
+    from ..assess.validate import DEFAULT_SPLITS, VS
     from ..assess.validate import validate as run
 
     t0 = time.perf_counter()
     summary = run(list(models), data, out, against=against, baselines=baselines,
-                  extra_data=_parse_extra(extra), main_label=label, figures=figures)
+                  extra_data=_parse_extra(extra), main_label=label, figures=figures,
+                  splits=splits or DEFAULT_SPLITS)
     click.echo(f"errors against {summary['target_description']}", err=True)
     for row in summary["rows"]:
         if row["estimator"] != VS:

@@ -102,9 +102,12 @@ def _training_ids(model_doc):
 def test_against_vane(campaign, tmp_path):
     out = tmp_path / "vane"
     aoa_vs("validate", campaign / "models" / "landing.json", campaign / "data", "--out", out,
-           "--against", "vane", "--no-baselines", "--no-figures")
+           "--against", "vane", "--no-baselines", "--no-figures", "--split", "structure",
+           "--split", "validation")
     s = json.loads((out / "summary.json").read_text())
     assert s["against"] == "vane" and s["target_column"] == "alpha_vane_deg"
+    assert sorted(s["regimes"]["landing"]) == ["structure", "validation"]
+    assert s["figures"] == [] and s["models"]["landing"]["baselines"] == {}
     assert "measured AoA vane" in (out / "report.html").read_text()
 
 
