@@ -60,3 +60,51 @@ def test_scenario_files(tmp_path):
     assert scenario_files(tmp_path, ["landing"], "moderate") == [tmp_path / "landing-moderate.toml"]
     with pytest.raises(ConfigError, match="clean.toml"):
         scenario_files(tmp_path, ["landing", "clean"], None)
+
+
+TINY = """
+name = "{name}"
+aircraft = "fokker100"
+regime = "landing"
+seed = 5
+{splits}
+[turbulence]
+level = "{level}"
+"""
+SPLITS = """
+[splits.structure]
+flights = 2
+duration_s = 20.0
+[splits.estimation]
+flights = 3
+duration_s = 20.0
+"""
+VALIDATION = """
+[splits.validation]
+flights = 2
+duration_s = 20.0
+"""
+
+
+def test_run_paper_end_to_end(tmp_path):
+    """The whole driver on a tiny real JSBSim campaign: generate, fit, assess, table."""
+    import json
+
+    from aoa_vs.assess.paper import run_paper
+
+    sc = tmp_path / "scenarios"
+    sc.mkdir()
+    (sc / "landing.toml").write_text(TINY.format(name="landing", splits=SPLITS + VALIDATION,
+                                                 level="light"))
+    (sc / "landing-moderate.toml").write_text(TINY.format(name="landing-moderate",
+                                                          splits=VALIDATION, level="moderate"))
+    logs: list[str] = []
+    payload = run_paper(tmp_path / "out", scenarios=sc, results=tmp_path / "results", jobs=1,
+                        regimes=("landing",), turbulence=("moderate",), log=logs.append)
+    md = (tmp_path / "results" / "paper.md").read_text()
+    on_disk = json.loads((tmp_path / "results" / "paper.json").read_text())
+    assert on_disk["regimes"] == payload["regimes"]
+    assert "| landing | validation | 2 |" in md and "| moderate | landing | validation | 2 |" in md
+    assert set(payload["timing_s"]) == {"generate", "fit", "validate"}
+    assert (tmp_path / "out" / "report" / "report.html").is_file()
+    assert any(line.startswith("$ aoa-vs fit") for line in logs)
