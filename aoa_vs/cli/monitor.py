@@ -67,6 +67,9 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
                    f"({d['per_flight_hour'] or 0:.3g}/h); fixed 5.5 deg: {fx['false_alarms']}")
     for name, d in s["targets"].items():
         mon = d["monitor"]
-        click.echo(f"  target {name}: {'met' if mon.get('met') else 'NOT met'} "
-                   f"({mon.get('rate', mon.get('false_alarms'))})")
+        if not d.get("n", d.get("flights")):
+            click.echo(f"  target {name}: n/a (no such flights)")
+            continue
+        value = mon["rate"] if "rate" in mon else f"{mon['false_alarms']} false alarms"
+        click.echo(f"  target {name}: {'met' if mon.get('met') else 'NOT met'} ({value})")
     click.echo(f"report: {out} ({time.perf_counter() - t0:.1f} s)", err=True)

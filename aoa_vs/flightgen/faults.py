@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -193,7 +193,6 @@ class FaultCampaign:
     onset_range_s: tuple[float, float]
     kinds: tuple[KindDraw, ...]
     splits: tuple[str, ...] = ("validation",)
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def applies_to(self, split: str) -> bool:
         return split in self.splits
