@@ -120,10 +120,10 @@ class FPNARX:
         scaling = fit_scaling([series[f] for f in everyone], reg_cols)
         sched_scaling = fit_scaling([series[f] for f in everyone], list(cfg.scheduling),
                                     center=True)
-        scaled = {fid: {n: scaling.apply(n, a[n]) for n in reg_cols}
-                  for fid, a in series.items()}
-        sched = {fid: {n: sched_scaling.apply(n, a[n][lag:]) for n in cfg.scheduling}
-                 for fid, a in series.items()}
+        # scaled on demand, one flight at a time: memory holds the raw signals only once
+        scaled = _OnDemand(lambda fid: {n: scaling.apply(n, series[fid][n]) for n in reg_cols})
+        sched = _OnDemand(lambda fid: {n: sched_scaling.apply(n, series[fid][n][lag:])
+                                       for n in cfg.scheduling})
 
         self.config_ = cfg
         self.signals_ = signals
@@ -138,7 +138,8 @@ class FPNARX:
         self.training_flights_ = list(everyone)
         self.fingerprint_ = _fingerprint([(fid, series[fid]) for fid in everyone],
                                          cfg.signal_names)
-        ymax = max(float(np.abs(s[cfg.target]).max()) for s in scaled.values())
+        ymax = max(float(np.abs(scaling.apply(cfg.target, a[cfg.target])).max())
+                   for a in series.values())
         self.bound_ = DIVERGENCE_FACTOR * max(ymax, 1.0)
 
         say(f"phase (a): structure from {len(struct)} flight(s), selection={cfg.selection}")
@@ -486,6 +487,16 @@ def _signals_from_doc(d: dict[str, Any]) -> list[Lagged]:
     for inp in d["inputs"]:
         out += [(inp["name"], int(k)) for k in inp["lags"]]
     return out
+
+
+class _OnDemand:
+    """``d[key]`` computed by ``fn(key)`` at each access (nothing cached)."""
+
+    def __init__(self, fn: Callable[[str], dict[str, np.ndarray]]):
+        self._fn = fn
+
+    def __getitem__(self, key: str) -> dict[str, np.ndarray]:
+        return self._fn(key)
 
 
 def _fixed_terms(cfg: FitConfig, signals: Sequence[Lagged]) -> list[Monomial]:
