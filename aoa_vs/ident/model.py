@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
-from ..dataset import Flight, unit_of
+from ..dataset import Flight, FlightMeta, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
 from .candidates import (
@@ -31,7 +31,6 @@ from .candidates import (
     Scaling,
     fit_scaling,
     lagged_matrix,
-    lagged_name,
     lagged_signals,
     max_lag,
     monomial_matrix,
@@ -512,8 +511,6 @@ def _fixed_terms(cfg: FitConfig, signals: Sequence[Lagged]) -> list[Monomial]:
 
 def _as_flights(flights: Sequence[FlightLike], rate: float | None = None) -> list[Flight]:
     """Flights from Flight objects or DataFrames; checks the sample rate against ``rate``."""
-    from ..dataset import FlightMeta
-
     out = []
     for i, f in enumerate(flights):
         if isinstance(f, pd.DataFrame):
@@ -560,4 +557,4 @@ def describe(model: FPNARX) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["FPNARX", "load_model", "describe", "lagged_name"]
+__all__ = ["FPNARX", "load_model", "describe"]

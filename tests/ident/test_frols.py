@@ -79,6 +79,9 @@ def test_sdc_with_ar_term_recovers_a_true_narx_system():
     sim = m.simulate(flights[0])
     y = flights[0].data["alpha_vane_deg"].to_numpy()[1:]
     assert np.max(np.abs(sim - y)) < 1e-8
+    assert np.max(np.abs(m.predict(flights[0]) - y)) < 1e-8  # one step ahead, measured y lags
+    from aoa_vs.ident.model import describe
+    assert "alpha_vane_deg[t-1]*elevator_deg[t-1]" in describe(m)
 
 
 def test_dependent_candidates_are_never_selected():
