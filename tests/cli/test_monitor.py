@@ -77,9 +77,11 @@ def test_monitor_detects_injected_faults(pipeline, capsys):
     flights = pd.read_parquet(out / "flights.parquet")
     alarms = pd.read_parquet(out / "alarms.parquet")
     assert len(flights) == 6 and flights["faulty"].all()
-    # the faults are large: every one is seen within 2 s of its onset
-    assert flights["detected"].all()
-    assert (flights["delay_s"] >= 0).all() and (flights["delay_s"] <= 2.0).all()
+    # the faults are large: every one is seen, a step or a frozen vane within 1 s, a drift of
+    # 1.5-2 deg/s within 4 s (the mean test is tuned for 3 deg)
+    assert flights["detected"].all() and (flights["delay_s"] >= 0).all()
+    limit = flights["fault_kind"].map({"stuck": 1.0, "bias": 1.0, "drift": 4.0})
+    assert (flights["delay_s"] <= limit).all(), flights[["fault_kind", "delay_s"]]
     # the recorded fault is the one in the flight file
     for _, row in flights.iterrows():
         f = read_flight(next(p for p in list_flight_files(data, "landing", "validation")
