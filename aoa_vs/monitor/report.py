@@ -15,6 +15,7 @@ REPORT layout (built in a staged directory, so it appears complete or not at all
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -122,7 +123,7 @@ def monitor_dataset(
             "hours": noise.n_samples / noise.rate_hz / 3600.0,
         },
         "noise_model": {k: v for k, v in noise.to_dict().items() if k != "per_flight"},
-        "model_sigma_deg": _model_sigma(model),
+        "model_sigma_deg": _model_sigma(model, noise),
         "config": asdict(config),
         "thresholds": asdict(thresholds),
         "predicted_mean_test_delay_s": {
@@ -162,13 +163,24 @@ def load_monitor(path: str | Path) -> tuple[NoiseModel, MonitorConfig]:
     return NoiseModel.from_dict(d["noise_model"]), MonitorConfig(**cfg)
 
 
-def _model_sigma(model: Any) -> dict[str, float] | None:
+def _model_sigma(model: Any, noise: NoiseModel) -> dict[str, Any] | None:
+    """The pooled model's per-flight residual deviations (sqrt sigma_ek^2, eq. 14), and how
+    they compare with the calibration's on the same flights (they agree when the model's
+    target is the vane: the same residual, but free-run here)."""
     s2 = getattr(model, "sigma2_", None)
     if not s2:
         return None
     s = np.sqrt(np.array(list(s2.values()), dtype=float))
+    common = sorted(set(s2) & set(noise.per_flight))
+    pf = noise.per_flight
+    # RMS, not standard deviation: sigma_ek^2 includes the flight's own mean error
+    ratio = [math.hypot(pf[f]["mean_deg"], pf[f]["sigma_r_deg"]) / math.sqrt(s2[f])
+             for f in common if s2[f] > 0]
     return {"flights": int(s.size), "min": float(s.min()), "median": float(np.median(s)),
-            "max": float(s.max()), "target": getattr(model, "target_", None)}
+            "max": float(s.max()), "target": getattr(model, "target_", None),
+            "calibration_over_model": {"flights": len(ratio),
+                                       "min": float(min(ratio)) if ratio else None,
+                                       "max": float(max(ratio)) if ratio else None}}
 
 
 def _figures(tmp: Path, sdf: pd.DataFrame, runs: dict, noise: NoiseModel,

@@ -111,6 +111,13 @@ def test_monitor_detects_injected_faults(pipeline, capsys):
     assert sum(d["n"] for d in det.values()) == 6
     assert all(d["rate"] == 1.0 for d in det.values())
     assert summary["thresholds"]["h_mean"] > 0 and summary["noise_model"]["n_flights"] == 8
+    # the calibration residuals are the pooled model's (eq. 14): with n_y = 0 free-run is the
+    # one-step prediction, so its per-flight RMS equals sqrt(sigma_ek^2) on the same flights
+    if json.loads(model.read_text())["config"]["ny"] == 0:
+        ratio = summary["model_sigma_deg"]["calibration_over_model"]
+        assert ratio["flights"] == 8
+        assert ratio["min"] == pytest.approx(1.0, rel=1e-6)
+        assert ratio["max"] == pytest.approx(1.0, rel=1e-6)
     # the on-board monitor is rebuilt from monitor.json with the same thresholds
     mon = VaneMonitor(*load_monitor(out / "monitor.json"))
     assert mon.thresholds_.h_mean == pytest.approx(summary["thresholds"]["h_mean"])
