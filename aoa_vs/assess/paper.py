@@ -17,7 +17,6 @@ Usage: ``python -m aoa_vs.assess.paper --out out/paper [--jobs 2] [--fit-config 
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import subprocess
@@ -32,17 +31,15 @@ import numpy as np
 
 from ..errors import AoaVsError, ConfigError
 from ..fileio import write_text_atomic
-from .metrics import band_rms
+from .diagnostics import limit_tables
 from .validate import (
     GOAL_MSE_DEG,
     GOAL_PSE_DEG,
     PAPER_PSE_DEG,
     VS,
-    VS_NOISE_FREE,
-    Assessment,
     _umask,
     assess,
-    noise_free_view,
+    to_json,
     write_report,
 )
 
@@ -88,92 +85,6 @@ def scenario_files(scenarios: Path, regimes: Sequence[str], level: str | None) -
     if missing:
         raise ConfigError(f"scenario file(s) missing: {', '.join(missing)}")
     return paths
-
-
-# ----------------------------------------------------------------------------- diagnostics
-
-
-def diagnostics(a: Assessment) -> dict[str, Any]:
-    """What limits the error, per regime, on the main data set's validation flights.
-
-    - the noise-free-input rerun (sensor noise share of the error);
-    - the per-flight bias spread and its trend with gross weight (weight unknown to the sensor);
-    - the error RMS in frequency bands (slow bias vs. turbulence-band and high-frequency error);
-    - where the peak error sits (AoA, airspeed, time) on the worst flight.
-    """
-    out: dict[str, Any] = {}
-    bands = [(0.0, 0.1), (0.1, 0.5), (0.5, 2.0), (2.0, 1e9)]
-    for regime in a.regimes:
-        sel = a.select(dataset=a.main_label, regime=regime, split="validation")
-        if not sel:
-            continue
-        d: dict[str, Any] = {}
-        vs = [r.metrics[VS] for r in sel]
-        if all(VS_NOISE_FREE in r.metrics for r in sel):
-            nf = [r.metrics[VS_NOISE_FREE] for r in sel]
-            d["noise_free_inputs"] = {
-                "max_mean_abs_error_deg": max(m.mean_abs_error_deg for m in nf),
-                "max_peak_abs_error_deg": max(m.peak_abs_error_deg for m in nf),
-            }
-        bias = np.array([m.bias_deg for m in vs])
-        d["flight_bias_deg"] = {"min": float(bias.min()), "max": float(bias.max()),
-                                "std": float(bias.std())}
-        w = [r.flight.meta.conditions.get("gross_weight_lbs") for r in sel]
-        if all(isinstance(x, int | float) for x in w) and np.ptp(w) > 0:
-            w = np.asarray(w, float)
-            slope, icpt = np.polyfit(w / 1000.0, bias, 1)
-            resid = bias - (slope * w / 1000.0 + icpt)
-            d["bias_vs_weight"] = {
-                "slope_deg_per_klbs": float(slope),
-                "correlation": float(np.corrcoef(w, bias)[0, 1]),
-                "bias_std_after_weight_trend_deg": float(resid.std()),
-            }
-        rate = sel[0].flight.meta.sample_rate_hz
-        per = np.array([band_rms(r.error(), rate, bands) for r in sel])
-        names = [f"{lo:g}-{hi:g} Hz" if hi < 1e8 else f">{lo:g} Hz" for lo, hi in bands]
-        d["error_rms_by_band_deg"] = {
-            n: float(np.sqrt(np.mean(per[:, i] ** 2))) for i, n in enumerate(names)
-        }
-        worst = max(sel, key=lambda r: r.metrics[VS].peak_abs_error_deg)
-        k = int(np.argmax(np.abs(worst.error())))
-        d["worst_flight"] = {
-            "flight_id": worst.flight_id,
-            "peak_abs_error_deg": worst.metrics[VS].peak_abs_error_deg,
-            "at_time_s": float(worst.time_s[k]),
-            "alpha_true_deg": float(worst.column("alpha_true_deg")[k]),
-            "tas_kt": float(worst.column("tas_kt")[k]) if "tas_kt" in worst.flight.data else None,
-            "conditions": {k2: v for k2, v in worst.flight.meta.conditions.items()
-                           if isinstance(v, int | float | str)},
-        }
-        d["one_input_noise_free"] = one_input_noise_free(a, regime, sel)
-        peaks = np.array([m.peak_abs_error_deg for m in vs])
-        d["flights_over_goal_pse"] = int((peaks > GOAL_PSE_DEG).sum())
-        out[regime] = d
-    return out
-
-
-def one_input_noise_free(a: Assessment, regime: str, sel) -> dict[str, dict[str, float]]:
-    """MSE/PSE with one measured input at a time replaced by its noise-free value.
-
-    Tells which sensor's errors (bias, noise, lag, quantisation) limit the virtual sensor.
-    """
-    model = a.predictors.get(regime)
-    if model is None:
-        return {}
-    out = {}
-    for col in model.required_columns_:
-        if col == model.target_:
-            continue
-        views = [noise_free_view(r.flight, [col]) for r in sel]
-        if any(v is None for v in views):
-            continue
-        mae, peak = [], []
-        for r, v in zip(sel, views, strict=True):
-            e = r.target - np.asarray(model.simulate(v))[r.start - model.max_lag_:]
-            mae.append(float(np.mean(np.abs(e))))
-            peak.append(float(np.max(np.abs(e))))
-        out[col] = {"max_mean_abs_error_deg": max(mae), "max_peak_abs_error_deg": max(peak)}
-    return out
 
 
 # ----------------------------------------------------------------------------- the table
@@ -231,37 +142,10 @@ def markdown_table(summary: dict[str, Any], diag: dict[str, Any], timing: dict[s
             lines.append(f"| {r['regime']} | {r['label']} | {_fmt(r['max_mean_abs_error_deg'])} "
                          f"| {_fmt(r['max_peak_abs_error_deg'])} | {_fmt(r['rms_error_deg'])} | "
                          f"{_fmt(r['bias_deg'])} |")
-    if diag:
-        lines += ["", "What limits the error (validation flights):", "",
-                  "| regime | noise-free inputs MSE / PSE | flight bias range | bias vs weight "
-                  "(deg/klbs, r) | error RMS by band | worst flight |",
-                  "|---|---|---|---|---|---|"]
-        for regime, d in diag.items():
-            nf = d.get("noise_free_inputs")
-            bw = d.get("bias_vs_weight")
-            fb = d["flight_bias_deg"]
-            bands = ", ".join(f"{k} {v:.3f}" for k, v in d["error_rms_by_band_deg"].items())
-            w = d["worst_flight"]
-            lines.append(
-                f"| {regime} | "
-                + (f"{_fmt(nf['max_mean_abs_error_deg'])} / {_fmt(nf['max_peak_abs_error_deg'])}"
-                   if nf else "-")
-                + f" | {fb['min']:+.3f} .. {fb['max']:+.3f} | "
-                + (f"{bw['slope_deg_per_klbs']:+.4f}, {bw['correlation']:+.2f}" if bw else "-")
-                + f" | {bands} | {w['flight_id']}: {w['peak_abs_error_deg']:.3f} at "
-                  f"t={w['at_time_s']:.1f} s, AoA {w['alpha_true_deg']:.1f} deg |"
-            )
-    sens = {r: d["one_input_noise_free"] for r, d in diag.items() if d.get("one_input_noise_free")}
-    if sens:
-        cols = list(dict.fromkeys(c for v in sens.values() for c in v))
-        lines += ["", "Validation max MSE / PSE with ONE input made noise-free (which sensor "
-                      "limits the error):", "",
-                  "| regime | " + " | ".join(cols) + " |",
-                  "|---|" + "---|" * len(cols)]
-        for regime, v in sens.items():
-            cells = [f"{_fmt(v[c]['max_mean_abs_error_deg'])} / "
-                     f"{_fmt(v[c]['max_peak_abs_error_deg'])}" if c in v else "-" for c in cols]
-            lines.append(f"| {regime} | " + " | ".join(cells) + " |")
+    for title, headers, rows in limit_tables(diag):
+        lines += ["", title + ":", "", "| " + " | ".join(headers) + " |",
+                  "|" + "---|" * len(headers)]
+        lines += ["| " + " | ".join(row) + " |" for row in rows]
     if summary["notes"]:
         lines += ["", "Notes: " + "; ".join(summary["notes"])]
     total = sum(timing.values())
@@ -308,7 +192,7 @@ def run_paper(
     a = assess(model_paths, data["light"], extra_data={t: data[t] for t in turbulence},
                main_label="light")
     summary = write_report(a, out / "report")
-    diag = diagnostics(a)
+    diag = summary["diagnostics"]
     timing["validate"] = time.perf_counter() - t0
     host = machine()
     table = markdown_table(summary, diag, timing, host)
@@ -325,7 +209,7 @@ def run_paper(
         "fit_config": str(fit_config) if fit_config else "default",
         "report": str(out / "report" / "report.html"),
     }
-    for name, text in (("paper.md", table), ("paper.json", json.dumps(payload, indent=2) + "\n")):
+    for name, text in (("paper.md", table), ("paper.json", to_json(payload))):
         write_text_atomic(results / name, text)
         # mkstemp creates the file 0600; results are committed and shared like any other file.
         os.chmod(results / name, 0o666 & ~_umask())

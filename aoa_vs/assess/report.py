@@ -12,6 +12,7 @@ import numpy as np
 
 from ..flightgen.sensors import true_name
 from . import figures as fg
+from .diagnostics import limit_tables
 from .validate import (
     ESTIMATOR_LABELS,
     GOAL_MSE_DEG,
@@ -295,6 +296,10 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
                  for c in cols] for _, row in worst.head(10).iterrows()]
         parts.append("<h2>The ten flights with the largest peak error</h2>")
         parts.append(_table(cols, rows, left=3))
+
+    for title, headers, rows in limit_tables(summary.get("diagnostics", {})):
+        parts.append(f"<h2>{html.escape(title)}</h2>")
+        parts.append(_table(headers, [[html.escape(c) for c in r] for r in rows]))
 
     for name, caption in pngs.items():
         data = base64.b64encode((out / name).read_bytes()).decode("ascii")

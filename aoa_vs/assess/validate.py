@@ -548,8 +548,10 @@ def prediction_path(report_dir: Path, r: FlightResult, main_label: str) -> Path:
 def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True) -> dict[str, Any]:
     """Write the whole report directory atomically; return the summary."""
     from . import report
+    from .diagnostics import diagnostics
 
     summary = build_summary(a)
+    summary["diagnostics"] = diagnostics(a)
     with staged_directory(out_dir) as tmp:
         # mkdtemp makes the staging directory private (0700); a report is meant to be shared.
         os.chmod(tmp, 0o777 & ~_umask())
@@ -558,9 +560,27 @@ def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True) ->
         flights_table(a).to_parquet(tmp / "flights.parquet", index=False, compression="zstd")
         pngs = report.write_figures(a, summary, tmp) if figures else {}
         summary["figures"] = sorted(pngs)
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
+        (tmp / "summary.json").write_text(to_json(summary))
         report.write_html(a, summary, pngs, tmp / "report.html")
     return summary
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with non-finite floats as None, so the file is strict JSON (no NaN/Infinity)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return json_safe(obj.item())
+    return obj
+
+
+def to_json(obj: Any) -> str:
+    """Strict, stable JSON text of a summary."""
+    return json.dumps(json_safe(obj), indent=2, allow_nan=False) + "\n"
 
 
 def _umask() -> int:

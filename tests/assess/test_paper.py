@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from aoa_vs.assess.paper import diagnostics, markdown_table, scenario_files
+from aoa_vs.assess.diagnostics import diagnostics
+from aoa_vs.assess.paper import markdown_table, scenario_files
 from aoa_vs.assess.validate import assess, build_summary
 from aoa_vs.errors import ConfigError
 

@@ -93,6 +93,9 @@ def test_figures_and_page(report):
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(summary["figures"])
     assert "true aerodynamic AoA" in html
+    assert "What limits the error" in html and "ONE input made noise-free" in html
+    d = json.loads((out / "summary.json").read_text())["diagnostics"]
+    assert set(d) == set(REGIMES) and "qbar_psf" in d["landing"]["one_input_noise_free"]
     assert "src='summary_bars.png'" not in html  # self-contained
 
 
@@ -321,3 +324,10 @@ def test_unstable_model_output(noisy, existing):
     with pytest.raises(ModelError, match=r"lval001.*not finite"):
         validate([_Diverging("landing", 0.0)], noisy, existing)
     _untouched(existing)
+
+
+def test_summary_is_strict_json():
+    from aoa_vs.assess.validate import to_json
+
+    text = to_json({"a": float("nan"), "b": [1.0, float("inf")], "c": np.float64(2.5)})
+    assert json.loads(text) == {"a": None, "b": [1.0, None], "c": 2.5}
