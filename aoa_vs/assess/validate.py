@@ -304,19 +304,8 @@ def assess(
         raise ConfigError(f"extra data label {main_label!r} is taken by the main data set")
     data = {main_label: root, **extra}
 
-    # Load and check every flight before any output exists.
-    flights: list[tuple[str, Any, Flight]] = []
     notes: list[str] = []
-    for label, droot in data.items():
-        here = regimes_present(droot)
-        for regime, m in by_regime.items():
-            if regime not in here:
-                notes.append(f"{label}: no {regime} flights")
-                continue
-            for split in splits:
-                for f in load_flights(droot, regime, split):
-                    check_flight(m, f, target)
-                    flights.append((label, m, f))
+    flights = _load_checked(data, by_regime, splits, target, notes)
     if not any(label == main_label for label, _, _ in flights):
         raise ModelError(f"{root}: none of the splits {', '.join(splits)} has flights")
 
@@ -331,26 +320,10 @@ def assess(
             continue
         fitted[regime] = fit_baselines(m, *train, notes)
 
-    results = []
-    for label, m, f in flights:
-        preds = fitted[m.regime_]
-        start = max([m.max_lag_, *[p.max_lag_ for p in preds.values()]])
-        y = f.data[target].to_numpy(dtype=float)[start:]
-        res = FlightResult(flight=f, dataset=label, start=start, target=y)
-        res.estimates[VS] = _aligned(m, f, start)
-        if noise_study:
-            clean = noise_free_view(f, m.required_columns_)
-            if clean is not None:
-                res.estimates[VS_NOISE_FREE] = _aligned(m, clean, start)
-        if against == "true":
-            res.estimates[VANE] = f.data["alpha_vane_deg"].to_numpy(dtype=float)[start:]
-        for key, p in preds.items():
-            try:
-                res.estimates[key] = _aligned(p, f, start)
-            except AoaVsError as exc:
-                notes.append(f"{f.flight_id}: baseline {key} failed ({exc})")
-        res.metrics = {k: flight_metrics(y, v) for k, v in res.estimates.items()}
-        results.append(res)
+    results = [
+        _assess_flight(label, m, f, fitted[m.regime_], target, noise_study, notes)
+        for label, m, f in flights
+    ]
 
     model_info = {r: _model_info(m) for r, m in by_regime.items()}
     for regime, preds in fitted.items():
@@ -372,6 +345,49 @@ def assess(
         notes=notes,
         predictors=by_regime,
     )
+
+
+def _load_checked(data: Mapping[str, Path], by_regime: Mapping[str, Any],
+                  splits: Sequence[str], target: str, notes: list[str]):
+    """Every (label, model, flight) to assess, each checked before any output exists."""
+    out: list[tuple[str, Any, Flight]] = []
+    for label, droot in data.items():
+        here = regimes_present(droot)
+        for regime, m in by_regime.items():
+            if regime not in here:
+                notes.append(f"{label}: no {regime} flights")
+                continue
+            for split in splits:
+                for f in load_flights(droot, regime, split):
+                    check_flight(m, f, target)
+                    out.append((label, m, f))
+    return out
+
+
+def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], target: str,
+                   noise_study: bool, notes: list[str]) -> FlightResult:
+    """Run the model, its noise-free-input variant, the vane and the baselines on one flight.
+
+    All outputs start at the same sample (the largest lag among them) so they are compared on
+    the same instants.
+    """
+    start = max([model.max_lag_, *[p.max_lag_ for p in preds.values()]])
+    y = f.data[target].to_numpy(dtype=float)[start:]
+    res = FlightResult(flight=f, dataset=label, start=start, target=y)
+    res.estimates[VS] = _aligned(model, f, start)
+    if noise_study:
+        clean = noise_free_view(f, model.required_columns_)
+        if clean is not None:
+            res.estimates[VS_NOISE_FREE] = _aligned(model, clean, start)
+    if target != "alpha_vane_deg":
+        res.estimates[VANE] = f.data["alpha_vane_deg"].to_numpy(dtype=float)[start:]
+    for key, p in preds.items():
+        try:
+            res.estimates[key] = _aligned(p, f, start)
+        except AoaVsError as exc:
+            notes.append(f"{f.flight_id}: baseline {key} failed ({exc})")
+    res.metrics = {k: flight_metrics(y, v) for k, v in res.estimates.items()}
+    return res
 
 
 def _model_info(m) -> dict[str, Any]:
