@@ -41,6 +41,7 @@ from aoa_vs.ident.candidates import (  # noqa: E402
     monomials,
     term_name,
 )
+from aoa_vs.ident.frols import compress, select_terms  # noqa: E402
 from aoa_vs.ident.synthetic import make_flights  # noqa: E402
 
 OUT = Path(__file__).parent / "results" / "fit.json"
@@ -75,6 +76,16 @@ def measure(fn, memory=True):
         row["peak_mb"] = round((tracemalloc.get_traced_memory()[1] - base) / 2**20, 1)
         tracemalloc.stop()
     return out, row
+
+
+def best_of(fn, repeat=3):
+    """Best wall time of ``repeat`` runs (a shared machine only ever adds time)."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return {"seconds": round(min(times), 4), "best_of": repeat}
 
 
 def phase_meter(model_cfg, struct, est, memory=True):
@@ -117,7 +128,7 @@ def bench_size(n_flights, quick):
     print(f"[{n_flights}] aoa-vs ERR {a}  pooling {b}", flush=True)
 
     sim_rows = sum(len(f) for f in flights)
-    _, m = measure(lambda: model.simulate_many(flights), memory=False)
+    m = best_of(lambda: model.simulate_many(flights))
     res["aoa_vs_simulation_ny0"] = {**m, "msamples_per_s": round(sim_rows / m["seconds"] / 1e6,
                                                                  2)}
 
@@ -130,8 +141,14 @@ def bench_size(n_flights, quick):
         (_, piv, _), m = measure(
             lambda p=psi, v=y: frols.error_reduction_ratio(p, v.reshape(-1, 1), N_TERMS))
         terms = [names[int(i)] for i in piv]
+        # cross-check: our ERR on the flights pooled as one block is SysIdentPy's criterion
+        pooled = select_terms([compress(psi, y)], names, n_rows=[len(y)], criterion="err",
+                              max_terms=N_TERMS)
+        same = [names[i] for i in pooled.terms]
         res["sysidentpy_frols"] = {**m, "terms": terms,
-                                   "common_terms": len(set(terms) & set(model_a.terms_))}
+                                   "common_terms": len(set(terms) & set(model_a.terms_)),
+                                   "common_terms_with_aoa_vs_pooled_err": len(set(terms)
+                                                                              & set(same))}
         print(f"[{n_flights}] sysidentpy {res['sysidentpy_frols']['seconds']} s", flush=True)
     except ImportError as exc:
         res["sysidentpy_frols"] = {"skipped": str(exc)}
@@ -170,7 +187,7 @@ def bench_size(n_flights, quick):
             if n_struct == 30 or quick:
                 ar = FPNARX(sdc_cfg.replace(selection="all", degree=1, scheduling={}))
                 ar.fit(flights, flights)  # a linear model with y[t-1]: exercises the recursion
-                _, m = measure(lambda ar=ar: ar.simulate_many(flights), memory=False)
+                m = best_of(lambda ar=ar: ar.simulate_many(flights))
                 res["aoa_vs_simulation_ny1"] = {
                     **m, "msamples_per_s": round(sim_rows / m["seconds"] / 1e6, 2),
                     "terms": len(ar.terms_)}
