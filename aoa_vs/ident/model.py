@@ -104,6 +104,8 @@ class FPNARX:
         if len(rates) > 1:
             raise DataError(f"fit: flights have different sample rates {rates} Hz; "
                             "resample them to one rate first")
+        if not rates[0] > 0:
+            raise DataError("fit: unknown sample rate (give Flights, or frames with time_s)")
         say = progress or (lambda _msg: None)
 
         signals = lagged_signals(cfg)

@@ -151,3 +151,14 @@ def test_derived_lift_signal_is_computed_fitted_and_required_by_its_columns():
     bad["qbar_psf"] = 0.0
     with pytest.raises(ModelError, match="derived signal 'cl_norm'"):
         m.simulate(Flight(bad, f.meta))
+
+
+def test_fit_refuses_mixed_or_unknown_sample_rates(flights):
+    from dataclasses import replace
+
+    from aoa_vs.errors import DataError
+    other = Flight(flights[1].data, replace(flights[1].meta, sample_rate_hz=25.0))
+    with pytest.raises(DataError, match="different sample rates"):
+        FPNARX(CFG).fit([flights[0], other])
+    with pytest.raises(DataError, match="unknown sample rate"):
+        FPNARX(CFG).fit([flights[0].data.drop(columns="time_s")])
