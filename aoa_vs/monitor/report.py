@@ -44,22 +44,21 @@ from .summary import summarize
 MONITOR_SCHEMA_VERSION = 1
 
 
-def _load(
-    root: str | Path, regime: str, splits: Sequence[str], cols: Sequence[str]
-) -> list[Flight]:
+def _files(root: str | Path, regime: str, splits: Sequence[str]) -> list[Path]:
     files: list[Path] = []
     for s in splits:
         if s not in SPLITS:
             raise DataError(f"unknown split {s!r} (one of {', '.join(SPLITS)})")
         files += list_flight_files(root, regime, s)
-    out = []
-    for p in files:
-        f = read_flight(p)
-        missing = [c for c in cols if c not in f.data.columns]
-        if missing:
-            raise DataError(f"{p}: missing column(s) {', '.join(missing)} the model needs")
-        out.append(f)
-    return out
+    return files
+
+
+def _read(path: Path, cols: Sequence[str]) -> Flight:
+    f = read_flight(path)
+    missing = [c for c in cols if c not in f.data.columns]
+    if missing:
+        raise DataError(f"{path}: missing column(s) {', '.join(missing)} the model needs")
+    return f
 
 
 def monitor_dataset(
@@ -85,7 +84,7 @@ def monitor_dataset(
     vs = model_virtual_sensor(model)
     need = list(model.required_columns_)
     cal_root = Path(calibration) if calibration is not None else Path(data)
-    cal = _load(cal_root, regime, calibration_splits, need)
+    cal = [_read(p, need) for p in _files(cal_root, regime, calibration_splits)]
     if not cal:
         raise DataError(
             f"{cal_root}: no {regime} flights in split(s) {', '.join(calibration_splits)} to "
@@ -96,16 +95,18 @@ def monitor_dataset(
                                  source=str(cal_root))
     say(f"innovation deviation {noise.sigma_e_deg:.3f} deg (inflation {noise.inflation:g})")
     thresholds = design_thresholds(noise, config)
-    flights = _load(data, regime, splits, need)
+    flights = _files(data, regime, splits)
     if not flights:
         raise DataError(f"{data}: no {regime} flights in split(s) {', '.join(splits)} to monitor")
     say(f"monitoring {len(flights)} flight(s) of {data}")
-    scores, events, runs = [], [], {}
-    for i, f in enumerate(flights):
-        trace, run, score = monitor_flight(f, vs, noise, config)
+    # one flight in memory at a time; only scores and alarms are kept
+    scores, events, by_id = [], [], {}
+    for i, path in enumerate(flights):
+        f = _read(path, need)
+        _, run, score = monitor_flight(f, vs, noise, config)
         scores.append(score)
         events += run.events
-        runs[f.flight_id] = (f, trace, run)
+        by_id[f.flight_id] = path
         if (i + 1) % 100 == 0:
             say(f"  {i + 1}/{len(flights)}")
     sdf = scores_frame(scores)
@@ -145,7 +146,7 @@ def monitor_dataset(
         sdf.to_parquet(tmp / "flights.parquet", index=False)
         edf.to_parquet(tmp / "alarms.parquet", index=False)
         if figures:
-            _figures(tmp, sdf, runs, noise, config)
+            _figures(tmp, sdf, by_id, vs, noise, config)
     return summary
 
 
@@ -183,8 +184,8 @@ def _model_sigma(model: Any, noise: NoiseModel) -> dict[str, Any] | None:
                                        "max": float(max(ratio)) if ratio else None}}
 
 
-def _figures(tmp: Path, sdf: pd.DataFrame, runs: dict, noise: NoiseModel,
-             config: MonitorConfig) -> None:
+def _figures(tmp: Path, sdf: pd.DataFrame, flights: dict[str, Path], vs: Any,
+             noise: NoiseModel, config: MonitorConfig) -> None:
     from .figures import delay_figure, flight_figure, rate_figure
 
     figdir = tmp / "figures"
@@ -208,7 +209,8 @@ def _figures(tmp: Path, sdf: pd.DataFrame, runs: dict, noise: NoiseModel,
         worst = clean.sort_values(["false_alarms", "flight_id"], ascending=[False, True])
         picks.append(("fault_free_worst", worst["flight_id"].iloc[0]))
     for label, fid in picks:
-        f, trace, run = runs[fid]
+        f = read_flight(flights[fid])
+        trace, run, _ = monitor_flight(f, vs, noise, config)  # deterministic: same as scored
         flight_figure(figdir / f"flight_{label}.png", f"{fid}", trace, run, th, fault_of(f))
         cols = ["time_s", "alpha_true_deg", "alpha_vane_deg", "alpha_vs_deg", "residual_deg"]
         if NOFAULT_COLUMN in trace:
