@@ -20,8 +20,11 @@ from ..fileio import staged_directory
 @click.option("--config", "config", type=click.Path(path_type=Path), default=None,
               help="Fit configuration TOML (default: paper Table 1, see "
                    "aoa_vs/ident/default_fit.toml).")
+@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Processes reducing the estimation flights to pooling blocks.")
 @click.option("--quiet", is_flag=True, help="No progress on stderr.")
-def fit(data: Path, regime: str | None, out: Path, config: Path | None, quiet: bool) -> None:
+def fit(data: Path, regime: str | None, out: Path, config: Path | None, jobs: int,
+        quiet: bool) -> None:
     """Fit FP-NARX virtual sensors on DATA (a dataset written by `aoa-vs generate`).
 
     Structure (phase a) from the 'structure' split, pooling (phase b) from the 'estimation'
@@ -43,8 +46,18 @@ def fit(data: Path, regime: str | None, out: Path, config: Path | None, quiet: b
         raise ConfigError(f"--out {out}: {len(regimes)} regimes present "
                           f"({', '.join(regimes)}); give a folder or --regime")
     models = {}
+    pool = None
+    if jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(max_workers=jobs)
+    try:
+        for r in regimes:
+            models[r] = fit_dataset(data, r, cfg, progress=say, executor=pool)
+    finally:
+        if pool is not None:
+            pool.shutdown()
     for r in regimes:
-        models[r] = fit_dataset(data, r, cfg, progress=say)
         say(f"{r}: {len(models[r].terms_)} regressors, {models[r].coef_.size} coefficients")
     if single_file:
         models[regimes[0]].save(out)

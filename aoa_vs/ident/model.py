@@ -10,11 +10,13 @@ polynomial basis does not care); both scalings are part of the model.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import platform
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
-from ..dataset import Flight, FlightMeta, unit_of
+from ..dataset import Flight, FlightMeta, read_flight, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
 from .candidates import (
@@ -86,45 +88,37 @@ class FPNARX:
     def fit(
         self,
         structure_flights: Sequence[FlightLike],
-        estimation_flights: Sequence[FlightLike] | None = None,
+        estimation_flights: Sequence[FlightLike | str | Path] | None = None,
         progress: Progress = None,
+        executor: Any = None,
     ) -> FPNARX:
         """Phase (a) on ``structure_flights``, phase (b) on ``estimation_flights``.
 
         Either list may be empty/None, in which case the other serves for both phases.
+        Estimation flights may also be flight-file paths: each is then read, reduced to its
+        pooling block (:func:`estimation_block`) and dropped, optionally on ``executor`` (any
+        object with a ``concurrent.futures``-style ``map``, e.g. a process pool or
+        ``distributed.Client.get_executor()``), so they are reduced where they are.
         """
         cfg = self.config
-        struct = _as_flights(structure_flights or estimation_flights or [])
-        est = _as_flights(estimation_flights or structure_flights or [])
+        struct = _as_flights(structure_flights or estimation_flights or [],
+                             columns=cfg.columns)
+        est_items = [_as_item(f, i) for i, f in
+                     enumerate(estimation_flights or structure_flights or [])]
         if not struct:
             raise DataError("fit: no flights given")
-        everyone = {f.flight_id: f for f in [*struct, *est]}
-        regimes = sorted({f.regime for f in everyone.values()})
-        rates = sorted({float(f.meta.sample_rate_hz) for f in everyone.values()})
-        if len(rates) > 1:
-            raise DataError(f"fit: flights have different sample rates {rates} Hz; "
-                            "resample them to one rate first")
-        if not rates[0] > 0:
-            raise DataError("fit: unknown sample rate (give Flights, or frames with time_s)")
         say = progress or (lambda _msg: None)
 
         signals = lagged_signals(cfg)
         lag = max_lag(signals)
-        series = {}
-        for fid, f in everyone.items():
-            arr = signal_arrays(f.data, cfg.signal_names, f.source, DataError, cfg.derived)
-            if len(f.data) <= lag + 1:
-                raise DataError(f"{f.source}: {len(f.data)} samples, the model lags need "
-                                f"more than {lag + 1}")
-            series[fid] = arr
+        series = {f.flight_id: _flight_series(f, cfg, lag) for f in struct}
+        # scaling (conditioning only) from the structure flights, so that the estimation
+        # flights are touched by one per-flight function only: they can be read and reduced
+        # where they are (``executor``), and memory does not grow with their number
         reg_cols = [cfg.target, *cfg.inputs]
-        scaling = fit_scaling([series[f] for f in everyone], reg_cols)
-        sched_scaling = fit_scaling([series[f] for f in everyone], list(cfg.scheduling),
-                                    center=True)
-        # scaled on demand, one flight at a time: memory holds the raw signals only once
+        scaling = fit_scaling(list(series.values()), reg_cols)
+        sched_scaling = fit_scaling(list(series.values()), list(cfg.scheduling), center=True)
         scaled = _OnDemand(lambda fid: {n: scaling.apply(n, series[fid][n]) for n in reg_cols})
-        sched = _OnDemand(lambda fid: {n: sched_scaling.apply(n, series[fid][n][lag:])
-                                       for n in cfg.scheduling})
 
         self.config_ = cfg
         self.signals_ = signals
@@ -132,25 +126,40 @@ class FPNARX:
         self.scaling_ = scaling
         self.sched_scaling_ = sched_scaling
         self.target_ = cfg.target
-        self.regime_ = regimes[0] if len(regimes) == 1 else "+".join(regimes)
-        self.sample_rate_hz_ = rates[0]
-        self.structure_flights_ = [f.flight_id for f in struct]
-        self.estimation_flights_ = [f.flight_id for f in est]
-        self.training_flights_ = list(everyone)
-        self.fingerprint_ = _fingerprint([(fid, series[fid]) for fid in everyone],
-                                         cfg.signal_names)
         ymax = max(float(np.abs(scaling.apply(cfg.target, a[cfg.target])).max())
                    for a in series.values())
         self.bound_ = DIVERGENCE_FACTOR * max(ymax, 1.0)
+        self.structure_flights_ = [f.flight_id for f in struct]
 
         say(f"phase (a): structure from {len(struct)} flight(s), selection={cfg.selection}")
         terms, history = self._select_structure(struct, scaled, say)
         self.monos_ = terms
         self.terms_ = [term_name(m, signals) for m in terms]
         self.history_ = history
-        say(f"phase (b): pooling {len(self.terms_)} term(s) over {len(est)} flight(s), "
+        say(f"phase (b): pooling {len(self.terms_)} term(s) over {len(est_items)} flight(s), "
             f"scheduling {cfg.scheduling or 'none'}")
-        self._pool(est, scaled, sched, say)
+        spec = BlockSpec(cfg, tuple(signals), tuple(terms), scaling, sched_scaling)
+        mapper = executor.map if executor is not None else map
+        results = list(mapper(functools.partial(estimation_block, spec=spec), est_items))
+
+        metas = [f.meta for f in struct] + [r.meta for r in results]
+        regimes = sorted({m.regime for m in metas})
+        rates = sorted({float(m.sample_rate_hz) for m in metas})
+        if len(rates) > 1:
+            raise DataError(f"fit: flights have different sample rates {rates} Hz; "
+                            "resample them to one rate first")
+        if not rates[0] > 0:
+            raise DataError("fit: unknown sample rate (give Flights, or frames with time_s)")
+        self.regime_ = regimes[0] if len(regimes) == 1 else "+".join(regimes)
+        self.sample_rate_hz_ = rates[0]
+        self.estimation_flights_ = [r.meta.flight_id for r in results]
+        self.training_flights_ = list(dict.fromkeys(self.structure_flights_
+                                                    + self.estimation_flights_))
+        digests = [_digest(fid, series[fid], cfg.signal_names) for fid in series]
+        h = hashlib.sha256("".join(digests + [r.digest for r in results]).encode())
+        self.fingerprint_ = "sha256:" + h.hexdigest()
+        self.bound_ = DIVERGENCE_FACTOR * max(ymax, *(r.ymax for r in results), 1.0)
+        self._pool([r.block for r in results], [r.n_rows for r in results], say)
         self._finish()
         return self
 
@@ -188,22 +197,15 @@ class FPNARX:
         )
         return [monos[i] for i in sel.terms], [s.to_dict() for s in sel.history]
 
-    def _pool(self, est: list[Flight], scaled: dict, sched: dict, say: Callable[[str], None]
+    def _pool(self, blocks: list[np.ndarray], n_rows: list[int], say: Callable[[str], None]
               ) -> None:
         cfg = self.config_
-        lag = self.max_lag_
-        blocks, n_rows = [], []
-        for f in est:
-            s = scaled[f.flight_id]
-            p = monomial_matrix(lagged_matrix(s, self.signals_, lag), self.monos_)
-            ell = basis_matrix(sched[f.flight_id], cfg.scheduling, len(p))
-            blocks.append(pooled_block(p, ell, s[cfg.target][lag:]))
-            n_rows.append(len(p))
+        est_ids = self.estimation_flights_
         n_terms = len(self.monos_)
         orders = dict(cfg.scheduling)
         self.order_table_ = []
         if cfg.scheduling_orders != "fixed" and cfg.scheduling:
-            if cfg.scheduling_orders == "cv" and len(est) < 2:
+            if cfg.scheduling_orders == "cv" and len(blocks) < 2:
                 raise DataError("scheduling_orders = 'cv' needs at least 2 estimation flights")
             orders, self.order_table_ = choose_orders(
                 blocks, n_rows, n_terms, cfg.scheduling, method=cfg.scheduling_orders,
@@ -216,8 +218,8 @@ class FPNARX:
         self.basis_ = basis_names(self.scheduling_)
         self.coef_ = fit.coef.reshape(n_terms, len(self.basis_))
         unit_scale = self.scaling_.scale[cfg.target] ** 2
-        self.sigma2_ = {f.flight_id: float(v * unit_scale) for f, v in zip(est, sigma2,
-                                                                              strict=True)}
+        self.sigma2_ = {fid: float(v * unit_scale) for fid, v in zip(est_ids, sigma2,
+                                                                       strict=True)}
         self.rank_ = fit.rank
         nb = len(self.basis_)
         self.dependent_columns_ = [f"{self.terms_[c // nb]} x {self.basis_[c % nb]}"
@@ -500,6 +502,59 @@ class _OnDemand:
         return self._fn(key)
 
 
+@dataclass(frozen=True)
+class BlockSpec:
+    """What a worker needs to turn one estimation flight into its pooling block."""
+
+    config: FitConfig
+    signals: tuple[Lagged, ...]
+    monos: tuple[Monomial, ...]
+    scaling: Scaling
+    sched_scaling: Scaling
+
+
+@dataclass(frozen=True)
+class BlockResult:
+    """One estimation flight reduced: triangular factor of ``[Omega_k | y_k]`` (eq. 17)."""
+
+    meta: FlightMeta
+    block: np.ndarray
+    n_rows: int
+    ymax: float  # largest |scaled target|, for the divergence bound
+    digest: str  # sha256 of the flight's signals, for the model's data fingerprint
+
+
+def estimation_block(flight: Flight | pd.DataFrame | str | Path, spec: BlockSpec
+                     ) -> BlockResult:
+    """Phase (b) work of one flight (a pure function of the flight: runs anywhere)."""
+    cfg = spec.config
+    f = _as_flights([flight], columns=cfg.columns)[0]
+    lag = max_lag(spec.signals)
+    arr = _flight_series(f, cfg, lag)
+    s = {n: spec.scaling.apply(n, arr[n]) for n in [cfg.target, *cfg.inputs]}
+    z = {n: spec.sched_scaling.apply(n, arr[n][lag:]) for n in cfg.scheduling}
+    p = monomial_matrix(lagged_matrix(s, spec.signals, lag), spec.monos)
+    ell = basis_matrix(z, cfg.scheduling, len(p))
+    y = s[cfg.target]
+    return BlockResult(f.meta, pooled_block(p, ell, y[lag:]), len(p),
+                       float(np.abs(y).max()), _digest(f.flight_id, arr, cfg.signal_names))
+
+
+def _flight_series(f: Flight, cfg: FitConfig, lag: int) -> dict[str, np.ndarray]:
+    arr = signal_arrays(f.data, cfg.signal_names, f.source, DataError, cfg.derived)
+    if len(f.data) <= lag + 1:
+        raise DataError(f"{f.source}: {len(f.data)} samples, the model lags need "
+                        f"more than {lag + 1}")
+    return arr
+
+
+def _as_item(f: FlightLike | str | Path, i: int) -> Flight | str | Path:
+    """Estimation items: paths stay paths (read where they are reduced), frames get a meta."""
+    if isinstance(f, str | Path):
+        return f
+    return _as_flights([f], index0=i)[0]
+
+
 def _fixed_terms(cfg: FitConfig, signals: Sequence[Lagged]) -> list[Monomial]:
     """The configured fixed structure, checked against the configured lags."""
     out = []
@@ -511,10 +566,14 @@ def _fixed_terms(cfg: FitConfig, signals: Sequence[Lagged]) -> list[Monomial]:
     return out
 
 
-def _as_flights(flights: Sequence[FlightLike], rate: float | None = None) -> list[Flight]:
-    """Flights from Flight objects or DataFrames; checks the sample rate against ``rate``."""
+def _as_flights(flights: Sequence[FlightLike | str | Path], rate: float | None = None,
+                columns: Sequence[str] | None = None, index0: int = 0) -> list[Flight]:
+    """Flights from Flight objects, DataFrames or flight-file paths (reading ``columns``);
+    checks the sample rate against ``rate``."""
     out = []
-    for i, f in enumerate(flights):
+    for i, f in enumerate(flights, start=index0):
+        if isinstance(f, str | Path):
+            f = read_flight(f, columns)
         if isinstance(f, pd.DataFrame):
             hz = _rate_of(f)
             meta = FlightMeta(flight_id=f"frame{i}", regime="unknown", split="unknown",
@@ -538,15 +597,13 @@ def _rate_of(df: pd.DataFrame) -> float | None:
     return 1.0 / dt if dt > 0 else None
 
 
-def _fingerprint(series: Sequence[tuple[str, dict[str, np.ndarray]]], cols: Sequence[str]
-                 ) -> str:
-    h = hashlib.sha256()
-    for fid, arr in series:
-        h.update(fid.encode())
-        for c in cols:
-            h.update(c.encode())
-            h.update(np.ascontiguousarray(arr[c], dtype="<f8").tobytes())
-    return "sha256:" + h.hexdigest()
+def _digest(fid: str, arr: dict[str, np.ndarray], cols: Sequence[str]) -> str:
+    """sha256 of one flight's id and signals (combined over flights into the fingerprint)."""
+    h = hashlib.sha256(fid.encode())
+    for c in cols:
+        h.update(c.encode())
+        h.update(np.ascontiguousarray(arr[c], dtype="<f8").tobytes())
+    return h.hexdigest()
 
 
 def describe(model: FPNARX) -> str:

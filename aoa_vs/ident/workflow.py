@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ..dataset import list_flight_files, load_flights, regimes_present
 from ..errors import DataError
@@ -16,11 +17,14 @@ def fit_dataset(
     regime: str,
     config: FitConfig | None = None,
     progress: Callable[[str], None] | None = None,
+    executor: Any = None,
 ) -> FPNARX:
     """Fit ``regime``'s model: structure split for phase (a), estimation split for phase (b).
 
     A dataset without a structure split uses its estimation flights for both phases (and the
-    other way round). Only the columns the configuration needs are read.
+    other way round). Only the columns the configuration needs are read; estimation flights
+    are read and reduced to their pooling blocks one at a time (on ``executor`` if given, see
+    :meth:`FPNARX.fit`), so memory does not grow with their number.
     """
     cfg = config if config is not None else FitConfig()
     if regime not in regimes_present(root):
@@ -29,12 +33,13 @@ def fit_dataset(
     cols = list(cfg.columns)
     struct = load_flights(root, regime, "structure", cols) if list_flight_files(
         root, regime, "structure") else []
-    est = load_flights(root, regime, "estimation", cols) if list_flight_files(
-        root, regime, "estimation") else []
-    if not struct and not est:
+    est_paths = list_flight_files(root, regime, "estimation")
+    if not struct and not est_paths:
         raise DataError(f"{root}: regime {regime!r} has no structure or estimation flights "
                         "(validation flights are never used for fitting)")
     if progress is not None:
-        progress(f"{regime}: {len(struct)} structure and {len(est)} estimation flight(s)"
+        progress(f"{regime}: {len(struct)} structure and {len(est_paths)} estimation flight(s)"
                  + ("" if struct else "; estimation flights serve for structure"))
-    return FPNARX(cfg).fit(struct or est, est or struct, progress=progress)
+    if not struct:
+        struct = load_flights(root, regime, "estimation", cols)
+    return FPNARX(cfg).fit(struct, est_paths or struct, progress=progress, executor=executor)

@@ -102,3 +102,12 @@ def test_model_check_dataset_names_the_missing_input(dataset, config, tmp_path, 
     with pytest.raises(ModelError, match=r"le0000.parquet: lacks the model's input column\(s\) "
                                          "rudder_deg"):
         m.check_dataset(dataset)
+
+
+def test_parallel_pooling_gives_the_same_model_bytes(dataset, config, tmp_path, capsys):
+    one, two = tmp_path / "one.json", tmp_path / "two.json"
+    for out, jobs in ((one, "1"), (two, "2")):
+        code, err = run(["fit", dataset, "--regime", "landing", "--out", out, "--config",
+                         config, "--jobs", jobs, "--quiet"], capsys)
+        assert code == 0, err
+    assert one.read_bytes() == two.read_bytes()

@@ -162,3 +162,16 @@ def test_fit_refuses_mixed_or_unknown_sample_rates(flights):
         FPNARX(CFG).fit([flights[0], other])
     with pytest.raises(DataError, match="unknown sample rate"):
         FPNARX(CFG).fit([flights[0].data.drop(columns="time_s")])
+
+
+def test_estimation_flights_as_paths_on_an_executor_match_in_memory(flights, tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from aoa_vs.dataset import flight_path, write_flight
+
+    paths = [write_flight(flight_path(tmp_path, "landing", "estimation", f.flight_id), f.data,
+                          f.meta, required=list(f.data.columns)) for f in flights]
+    ref = FPNARX(CFG).fit(flights[:2], flights)
+    with ThreadPoolExecutor(2) as pool:
+        m = FPNARX(CFG).fit(flights[:2], paths, executor=pool)
+    assert m.to_dict() == ref.to_dict()
