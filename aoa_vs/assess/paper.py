@@ -37,7 +37,6 @@ from .validate import (
     GOAL_PSE_DEG,
     PAPER_PSE_DEG,
     VS,
-    _umask,
     assess,
     to_json,
     write_report,
@@ -211,8 +210,6 @@ def run_paper(
     }
     for name, text in (("paper.md", table), ("paper.json", to_json(payload))):
         write_text_atomic(results / name, text)
-        # mkstemp creates the file 0600; results are committed and shared like any other file.
-        os.chmod(results / name, 0o666 & ~_umask())
     payload["table_md"] = table
     log(f"report: {out / 'report' / 'report.html'}; table: {results / 'paper.md'}")
     return payload

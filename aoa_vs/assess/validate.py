@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -569,8 +568,6 @@ def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True) ->
     summary = build_summary(a)
     summary["diagnostics"] = diagnostics(a)
     with staged_directory(out_dir) as tmp:
-        # mkdtemp makes the staging directory private (0700); a report is meant to be shared.
-        os.chmod(tmp, 0o777 & ~_umask())
         for r in a.results:
             _write_prediction(prediction_path(tmp, r, a.main_label), r)
         flights_table(a).to_parquet(tmp / "flights.parquet", index=False, compression="zstd")
@@ -597,12 +594,6 @@ def json_safe(obj: Any) -> Any:
 def to_json(obj: Any) -> str:
     """Strict, stable JSON text of a summary."""
     return json.dumps(json_safe(obj), indent=2, allow_nan=False) + "\n"
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def validate(
