@@ -353,7 +353,22 @@ class FPNARX:
 
     # ------------------------------------------------------------------ file
     def to_dict(self) -> dict[str, Any]:
-        """The JSON document (schema ``aoa-vs/fp-narx`` version 1)."""
+        """The JSON document, schema ``aoa-vs/fp-narx`` version 1.
+
+        Keys: ``schema``, ``schema_version``; ``regime``, ``sample_rate_hz`` (lags are samples of
+        this rate); ``target`` (name, unit, ``ar_lags``); ``inputs`` (name, unit, lags);
+        ``max_lag``; ``scaling`` (per target/input: ``center`` 0 and ``scale``, z = x / scale);
+        ``regressors`` (monomials ``name[t-k]`` joined by ``*``, powers ``^p``, ``"1"``);
+        ``scheduling`` (``signals`` name -> order, ``basis`` names of ell (eq. 10),
+        ``scaling`` center/scale of the scheduling signals); ``coefficients.values`` (one row
+        a_i (eq. 12) per regressor, over the basis, scaled units); ``divergence_bound_scaled``;
+        ``sigma2`` (unit, per estimation flight: eq. 14); ``selection_history`` (term,
+        err_pct, delta_nmse_pct, criterion, cumulative_err_pct, nmse_pct); ``pooling``
+        (estimator, rank, n_columns, dependent_columns, order_table); ``training_flights``
+        (structure, estimation ids); ``data_fingerprint``; ``config`` (every FitConfig key);
+        ``software``. A model is evaluated as ``y = scale_y * sum_i (ell(z_sched) . a_i)
+        * prod z_factors``.
+        """
         self._check_fitted()
         cfg = self.config_
         inputs = []
