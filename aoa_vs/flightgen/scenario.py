@@ -65,7 +65,7 @@ TURBULENCE_LEVELS: dict[str, tuple[float, int]] = {
 }
 MANOEUVRES = ("doublet", "3211", "multisine", "random")
 SENSOR_CHANNELS = ("accel", "rate", "attitude", "heading", "qbar", "airspeed", "mach",
-                   "altitude", "vane", "surface")
+                   "altitude", "vane", "surface", "weight")
 CONFIGURATION_KEYS = ("flap_deg", "slat_deg", "gear_down", "gamma_deg")
 
 Range = tuple[float, float]

@@ -30,7 +30,17 @@ altitude   altitude_ft                  10.0       2.0        1.0         0.05
 vane       alpha_vane_deg               0.10       0.10       0.044       0.05
 surface    elevator/stabilizer/aileron/ 0.05       0.05       0.02        0.01
            rudder/flap/slat_deg
+weight     gross_weight_fms_lbs         0.01 (x W) 0          0           0
 =========  ==========================  =========  =========  ==========  =======
+
+The weight channel is the FMS gross weight, the only weight an on-board virtual sensor has: the
+zero-fuel weight from the load sheet plus the fuel quantity, then decremented by the fuel-flow
+integral. Its error is multiplicative and fixed for the flight, ``W_fms = W (1 + eps)`` with
+``eps ~ N(0, bias_std)`` (``bias_std`` and ``noise_std`` of this channel are FRACTIONS of the
+weight, ``resolution`` is in lbs): standard passenger and baggage masses (EASA/FAA standard-mass
+tables: +-5-10 % on the payload of a 90-seat aircraft, i.e. +-1-2 % of gross weight) and the
+fuel gauging tolerance (about +-1-2 % of the fuel on board) give about 1 % of gross weight.
+``gross_weight_lbs`` stays the truth (JSBSim's mass).
 
 The vane: ``alpha_vane_deg`` is the average of the two fuselage-side vanes at the vane
 station, so roll-rate and sideslip effects cancel to first order; the pitch rate q induces a
@@ -63,6 +73,7 @@ DEFAULTS: dict[str, ChannelSpec] = {
     "altitude": ChannelSpec(bias_std=10.0, noise_std=2.0, resolution=1.0, lag_s=0.05),
     "vane": ChannelSpec(bias_std=0.10, noise_std=0.10, resolution=0.044, lag_s=0.05),
     "surface": ChannelSpec(bias_std=0.05, noise_std=0.05, resolution=0.02, lag_s=0.01),
+    "weight": ChannelSpec(bias_std=0.01, noise_std=0.0, resolution=0.0, lag_s=0.0),
 }
 assert set(DEFAULTS) == set(SENSOR_CHANNELS)
 
@@ -77,11 +88,17 @@ CHANNEL_OF: dict[str, str] = {
     "rudder_deg": "surface", "flap_deg": "surface", "slat_deg": "surface",
 }
 
+#: The FMS gross weight (channel ``weight``, relative errors) and the true weight it measures.
+FMS_WEIGHT_COLUMN = "gross_weight_fms_lbs"
+TRUE_WEIGHT_COLUMN = "gross_weight_lbs"
+
 NOISE_FREE = ChannelSpec(bias_std=0.0, noise_std=0.0, resolution=0.0, lag_s=0.0)
 
 
 def true_name(column: str) -> str:
     """``az_g`` -> ``az_true_g``: the column holding the error-free value."""
+    if column == FMS_WEIGHT_COLUMN:
+        return TRUE_WEIGHT_COLUMN
     stem, unit = column.rsplit("_", 1)
     if unit == "mach":
         return f"{stem}_true_mach"
@@ -130,6 +147,20 @@ def measure(x: np.ndarray, channel: ChannelSpec, rng: np.random.Generator,
     bias = rng.standard_normal() * channel.bias_std
     noise = rng.standard_normal(len(x)) * channel.noise_std
     return quantise(first_order_lag(x, channel.lag_s, rate_hz) + bias + noise, channel.resolution)
+
+
+def measure_weight(weight_lbs: np.ndarray, channel: ChannelSpec, seed: int,
+                   rate_hz: float) -> np.ndarray:
+    """FMS gross weight: ``W (1 + eps + noise)``, eps drawn once per flight (module docstring).
+
+    The channel's ``bias_std`` and ``noise_std`` are fractions of the weight; the lag and the
+    quantisation (lbs) act as in :func:`measure`.
+    """
+    w = np.asarray(weight_lbs, dtype=float)
+    rel = measure(np.zeros(len(w)), replace(channel, resolution=0.0, lag_s=0.0),
+                  column_rng(seed, FMS_WEIGHT_COLUMN), rate_hz)
+    return quantise(first_order_lag(w, channel.lag_s, rate_hz) * (1.0 + rel),
+                    channel.resolution)
 
 
 def vane_local_alpha(alpha_deg: np.ndarray, q_rad_s: np.ndarray, tas_fps: np.ndarray,

@@ -51,6 +51,8 @@ def test_sensor_errors_present_at_default_levels(flown):
     f = flown.frame
     err = f["az_g"] - f["az_true_g"]
     assert 0.0025 < np.std(err) < 0.01
+    ratio = f["gross_weight_fms_lbs"] / f["gross_weight_lbs"]
+    assert np.ptp(ratio) < 1e-9 and 1e-5 < abs(ratio.iloc[0] - 1.0) < 0.05  # FMS weight
     vane_err = f["alpha_vane_deg"] - f["alpha_vane_true_deg"]
     assert np.std(vane_err) > 0.08
     # The local flow term: vane ahead of the CG reads alpha - q l / V.
@@ -155,6 +157,6 @@ def test_noise_free_mode_logs_true_values(tmp_path):
     af = load_airframe(sc.aircraft)
     res = fly(sc, af, draw_flight(sc, af.regime(sc.regime), "structure", 0), 4.0, "n0")
     f = res.frame
-    for c in ("az_g", "theta_deg", "qbar_psf", "elevator_deg"):
+    for c in ("az_g", "theta_deg", "qbar_psf", "elevator_deg", "gross_weight_fms_lbs"):
         assert np.array_equal(f[c], f[true_name(c)])
     assert np.array_equal(f["alpha_vane_deg"], f["alpha_vane_true_deg"])

@@ -71,3 +71,20 @@ def test_columns_draw_independent_reproducible_errors():
     assert np.array_equal(a["ax_g"], b["ax_g"])
     assert not np.array_equal(a["az_g"], a["ax_g"])
     assert s.true_name("az_g") == "az_true_g" and s.true_name("mach_mach") == "mach_true_mach"
+
+
+def test_fms_weight_relative_error_drawn_once_per_flight():
+    w = np.linspace(70_000.0, 69_800.0, 500)  # fuel burn within the flight
+    ch = s.resolve(SensorSpec())["weight"]
+    assert ch.bias_std == 0.01
+    eps = [s.measure_weight(w, ch, seed=i, rate_hz=RATE) / w - 1.0 for i in range(2000)]
+    assert all(np.ptp(e) < 1e-12 for e in eps)  # one factor per flight, follows the burn
+    e0 = np.array([e[0] for e in eps])
+    assert np.isclose(e0.std(), 0.01, rtol=0.06) and abs(e0.mean()) < 0.001
+    # Reproducible, independent of the other columns' draws, zero in noise-free mode.
+    assert np.array_equal(s.measure_weight(w, ch, 3, RATE), s.measure_weight(w, ch, 3, RATE))
+    free = s.resolve(SensorSpec(mode="noise-free"))["weight"]
+    assert np.array_equal(s.measure_weight(w, free, 3, RATE), w)
+    two = s.resolve(SensorSpec(overrides={"weight": {"bias_std": 0.02}}))["weight"]
+    assert two.bias_std == 0.02
+    assert s.true_name("gross_weight_fms_lbs") == "gross_weight_lbs"
