@@ -179,17 +179,22 @@ def lagged_matrix(scaled: Mapping[str, np.ndarray], signals: Sequence[Lagged], l
 
 
 def monomial_matrix(phi: np.ndarray, monos: Sequence[Monomial]) -> np.ndarray:
-    """Candidate matrix ``P`` (rows of ``phi``, len(monos)): each column a product of columns."""
-    p = np.ones((phi.shape[0], len(monos)))
-    by_degree: dict[int, list[int]] = {}
+    """Candidate matrix ``P`` (rows of ``phi``, len(monos)), Fortran-ordered (one contiguous
+    column per monomial); a monomial whose prefix is already a column costs one product."""
+    phi = np.asfortranarray(phi)
+    p = np.empty((phi.shape[0], len(monos)), order="F")
+    done: dict[Monomial, int] = {}
     for j, m in enumerate(monos):
-        by_degree.setdefault(len(m), []).append(j)
-    for d, cols in by_degree.items():
-        if d == 0:
-            continue
-        idx = np.array([monos[j] for j in cols])
-        block = phi[:, idx[:, 0]].copy()
-        for f in range(1, d):
-            block *= phi[:, idx[:, f]]
-        p[:, cols] = block
+        col = p[:, j]
+        if not m:
+            col[:] = 1.0
+        elif len(m) == 1:
+            col[:] = phi[:, m[0]]
+        elif m[:-1] in done:
+            np.multiply(p[:, done[m[:-1]]], phi[:, m[-1]], out=col)
+        else:
+            np.multiply(phi[:, m[0]], phi[:, m[1]], out=col)
+            for f in m[2:]:
+                col *= phi[:, f]
+        done[m] = j
     return p

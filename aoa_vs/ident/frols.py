@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
+from scipy.linalg import blas
 
 #: Relative residual energy under which an orthogonalised candidate counts as dependent.
 DEPENDENT_TOL = 1e-16
@@ -54,25 +55,27 @@ def compress(p: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _cholesky_qr2(a: np.ndarray) -> np.ndarray | None:
+    """``R`` of a Fortran-ordered tall ``a`` by CholeskyQR2, or None if ill-conditioned."""
     if a.shape[0] < 4 * a.shape[1]:
         return None
-    try:
-        r1 = scipy.linalg.cholesky(a.T @ a, lower=False, check_finite=False)
-    except np.linalg.LinAlgError:
+    r1 = _gram_cholesky(a)
+    if r1 is None:
         return None
     d = np.abs(np.diag(r1))
     if not np.all(np.isfinite(d)) or d.min() <= 1e-7 * d.max():
         return None  # condition ~> 1e7: CholeskyQR would lose digits
-    # a @ inv(r1) as one matrix product: the second pass absorbs the inverse's rounding
-    r1_inv, info = scipy.linalg.lapack.dtrtri(r1, lower=0)
-    if info != 0:
+    q1 = blas.dtrsm(1.0, r1, a, side=1, lower=0)  # a r1^-1 by triangular solve (BLAS-3)
+    r2 = _gram_cholesky(q1)
+    if r2 is None:  # pragma: no cover - q1 is orthonormal to ~1e-2 here
         return None
-    q1 = a @ r1_inv
-    try:
-        r2 = scipy.linalg.cholesky(q1.T @ q1, lower=False, check_finite=False)
-    except np.linalg.LinAlgError:
-        return None
-    return r2 @ r1
+    return blas.dtrmm(1.0, r2, r1, side=0, lower=0)
+
+
+def _gram_cholesky(a: np.ndarray) -> np.ndarray | None:
+    """Upper Cholesky factor of ``a^T a`` (BLAS syrk + LAPACK potrf), None if not positive."""
+    gram = blas.dsyrk(1.0, a, trans=1, lower=0)
+    r, info = scipy.linalg.lapack.dpotrf(gram, lower=0, clean=1, overwrite_a=1)
+    return r if info == 0 else None
 
 
 @dataclass(frozen=True)
