@@ -7,9 +7,10 @@ Three log-likelihood-ratio CUSUMs run side by side, one sample at a time:
   the reference value is k = (1 - phi) b_design / (2 sigma_e) and the threshold follows from the
   target in-control ARL by Siegmund's approximation (:func:`.theory.siegmund_threshold`).
   A step additionally shows as one innovation of size b at its onset.
-* **variance increase**: on min(x^2, ``variance_clip``), for a standard deviation
-  ``variance_ratio`` times the nominal (noise bursts, oscillation); the cap keeps one
-  outlier of the heavy-tailed model error from raising an alarm alone.
+* **variance increase**: on min((x - running mean of x)^2, ``variance_clip``), for a standard
+  deviation ``variance_ratio`` times the nominal (noise bursts, oscillation); the cap keeps one
+  outlier of the heavy-tailed model error from raising an alarm alone, the centring keeps a
+  mean shift out of it.
 * **stuck**: variance *decrease* of the vane's own change d[t] = vane[t] - vane[t-1]: a frozen
   (or sluggish) vane stops moving, whatever the residual does.
 
@@ -59,7 +60,9 @@ class MonitorConfig:
     ``variance_ratio`` the residual standard-deviation increase and ``stuck_ratio`` the
     vane-change standard-deviation collapse the other two tests are tuned for;
     ``variance_clip`` caps x^2 in the variance test (a single heavy-tailed innovation cannot
-    alarm by itself; the threshold accounts for the cap).
+    alarm by itself; the threshold accounts for the cap); the variance test sees x less its
+    running mean over ``variance_center_s`` (an EWMA), so a flight's own small bias, or a step
+    that the mean test is there to catch, does not read as a variance increase.
 
     The defaults suit a virtual sensor whose error excursions reach 1-2 deg on fault-free
     flights (as on the stock fokker100 campaigns): a design shift below about twice the
@@ -70,6 +73,7 @@ class MonitorConfig:
     bias_deg: float = 3.0
     variance_ratio: float = 3.0
     variance_clip: float = 9.0
+    variance_center_s: float = 2.0
     stuck_ratio: float = 0.2
     classify_window_s: float = 2.0
     buffer_s: float = 30.0
@@ -81,6 +85,7 @@ class MonitorConfig:
             ("bias_deg", self.bias_deg > 0),
             ("variance_ratio", self.variance_ratio > 1),
             ("variance_clip", self.variance_clip > 1),
+            ("variance_center_s", self.variance_center_s > 0),
             ("stuck_ratio", 0 < self.stuck_ratio < 1),
             ("classify_window_s", self.classify_window_s >= 0),
             ("buffer_s", self.buffer_s > self.classify_window_s),
@@ -177,6 +182,7 @@ class VaneMonitor:
         self._on = {t: t in self.config.tests for t in TESTS}
         self._var_c0, self._var_c1 = variance_llr(self.config.variance_ratio)
         self._clip = self.config.variance_clip
+        self._xm_a = 1.0 - math.exp(-1.0 / (self.config.variance_center_s * noise.rate_hz))
         c0, c1 = variance_llr(self.config.stuck_ratio)
         self._stuck_c0, self._stuck_c1 = c0, c1 / noise.sigma_dvane_deg**2
         self.reset()
@@ -195,6 +201,7 @@ class VaneMonitor:
         self._onset: int | None = None
         self._class: str | None = None
         self._stuck_seen = False
+        self._xm = 0.0
 
     def update(self, vane_deg: float, vs_deg: float) -> MonitorState:
         """Take one sample of the vane and the virtual sensor (deg); return the alarm state."""
@@ -223,7 +230,9 @@ class VaneMonitor:
             if s["mean_down"] > th.h_mean:
                 hit.append("mean_down")
         if self._on["variance"]:
-            self._step("variance", self._var_c0 + self._var_c1 * min(x * x, self._clip), i)
+            xc = x - self._xm
+            self._xm += self._xm_a * xc
+            self._step("variance", self._var_c0 + self._var_c1 * min(xc * xc, self._clip), i)
             if s["variance"] > th.h_variance:
                 hit.append("variance")
         if self._on["stuck"] and dv is not None:
