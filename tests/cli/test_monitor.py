@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -15,7 +16,7 @@ from aoa_vs.monitor.report import load_monitor
 
 SCENARIO = """
 name = "mon-test"
-aircraft = "fokker100"
+aircraft = "rj90"
 regime = "landing"
 seed = 4242
 
@@ -53,7 +54,8 @@ def pipeline(tmp_path_factory):
     scen.write_text(SCENARIO)
     data, model = root / "data", root / "landing.json"
     main(["generate", str(scen), "--out", str(data), "--jobs", "1"])
-    main(["fit", str(data), "--regime", "landing", "--out", str(model)])
+    main(["fit", str(data), "--regime", "landing", "--out", str(model), "--config",
+          str(Path(__file__).parents[2] / "scenarios" / "fit-monitor.toml")])
     return root, data, model
 
 
