@@ -64,9 +64,9 @@ class MonitorConfig:
     running mean over ``variance_center_s`` (an EWMA), so a flight's own small bias, or a step
     that the mean test is there to catch, does not read as a variance increase.
 
-    The defaults suit a virtual sensor whose error excursions reach 1-2 deg on fault-free
-    flights (as on the stock fokker100 campaigns): a design shift below about twice the
-    largest nominal excursion turns manoeuvre-driven model error into false alarms.
+    With the defaults, the rj90 fault campaigns (virtual sensor peak error ~0.6 deg) meet the
+    issue's targets in every regime (README, "Vane fault monitor"). A design shift below about
+    twice the largest nominal error excursion turns model error into false alarms.
     """
 
     far_per_hour: float = 1e-3
