@@ -11,8 +11,10 @@ Every estimator here follows the same small contract as the identified FP-NARX m
 - :class:`LiftEquationAoA`: the classic "synthetic AoA" from the lift equation,
   ``CL = W Nz / (qbar S)`` and ``alpha = alpha_0 + CL / CL_alpha``, so AoA = a + b W Nz / qbar
   (optionally + c Mach), fitted by least squares.
-- :func:`identified_baselines`: the basic NARX of phase (a) without pooling and a linear model of
+- :func:`identified_variants`: the basic NARX of phase (a) without pooling and a linear model of
   the same inputs, built by the identification stage with variants of the model's configuration.
+- :func:`study_configs`: the model with the exact (instead of the FMS) gross weight, and the
+  paper's Table-1 configuration, both fitted on the same flights.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ from ..errors import ModelError
 AX_COLUMN = "ax_g"
 AZ_COLUMN = "az_g"
 WEIGHT_COLUMN = "gross_weight_lbs"
+#: The FMS (measured) gross weight (``aoa_vs.flightgen.sensors``).
+FMS_WEIGHT_COLUMN = "gross_weight_fms_lbs"
 
 
 def _column(flight: Flight, name: str) -> np.ndarray:
@@ -41,7 +45,14 @@ def _column(flight: Flight, name: str) -> np.ndarray:
 
 
 def gross_weight(flight: Flight) -> np.ndarray:
-    """Gross weight per sample (lbs): the logged column, else the drawn condition (constant)."""
+    """Gross weight per sample (lbs) as the aircraft knows it.
+
+    The FMS weight (``gross_weight_fms_lbs``, with its per-flight error) when the flight has it,
+    so the lift-equation baselines use the same weight as the virtual sensor; else the logged
+    ``gross_weight_lbs`` (flight-test data: the recorded weight); else the drawn condition.
+    """
+    if FMS_WEIGHT_COLUMN in flight.data.columns:
+        return flight.data[FMS_WEIGHT_COLUMN].to_numpy(dtype=float)
     if WEIGHT_COLUMN in flight.data.columns:
         return flight.data[WEIGHT_COLUMN].to_numpy(dtype=float)
     w = flight.meta.conditions.get(WEIGHT_COLUMN)
@@ -178,6 +189,29 @@ def identified_variants(model) -> tuple[tuple[str, dict], ...]:
         ("narx", narx),
         ("linear", {"scheduling": {}, "degree": 1, "selection": "all", "terms": ()}),
     )
+
+
+def _uses(cfg, column: str) -> bool:
+    return column in cfg.inputs or any(column in e for e in cfg.derived.values())
+
+
+def study_configs(cfg) -> tuple[tuple[str, object], ...]:
+    """(key, FitConfig) of the study rows fitted beside the model on the same flights.
+
+    ``exact-weight``: the model's configuration with the FMS gross weight replaced by the true
+    one (only when the model uses the FMS weight): what a perfect load sheet would give.
+    ``table1``: the paper's own Table-1 configuration (the ident defaults: 7 inputs, SDC with
+    22 terms, pooled on ax and TAS), fitted to the model's target so the rows compare.
+    """
+    from ..ident import FitConfig
+
+    out: list[tuple[str, object]] = []
+    if _uses(cfg, FMS_WEIGHT_COLUMN):
+        swap = {k: e.replace(FMS_WEIGHT_COLUMN, WEIGHT_COLUMN) for k, e in cfg.derived.items()}
+        inputs = tuple(WEIGHT_COLUMN if c == FMS_WEIGHT_COLUMN else c for c in cfg.inputs)
+        out.append(("exact-weight", cfg.replace(derived=swap, inputs=inputs)))
+    out.append(("table1", FitConfig(target=cfg.target)))
+    return tuple(out)
 
 
 def model_config(model):

@@ -189,7 +189,7 @@ def run_paper(
     model_paths = [models_dir / f"{r}.json" for r in regimes]
     t0 = time.perf_counter()
     a = assess(model_paths, data["light"], extra_data={t: data[t] for t in turbulence},
-               main_label="light")
+               main_label="light", studies=True)
     summary = write_report(a, out / "report")
     diag = summary["diagnostics"]
     timing["validate"] = time.perf_counter() - t0

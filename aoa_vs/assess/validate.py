@@ -57,6 +57,8 @@ VANE = "vane"
 ESTIMATOR_LABELS = {
     VS: "FP-NARX virtual sensor",
     VS_NOISE_FREE: "FP-NARX, noise-free inputs (study)",
+    "exact-weight": "FP-NARX, exact weight instead of FMS weight (study)",
+    "table1": "paper Table-1 configuration (7 inputs, SDC 22 terms, pooled on ax, TAS)",
     VANE: "AoA vane (measured)",
     "narx": "basic NARX, no pooling",
     "linear": "linear model, same inputs",
@@ -229,9 +231,14 @@ def _training_flights(model, root: Path) -> tuple[list[Flight], list[Flight]] | 
 
 
 def fit_baselines(
-    model, structure: Sequence[Flight], estimation: Sequence[Flight], notes: list[str]
+    model, structure: Sequence[Flight], estimation: Sequence[Flight], notes: list[str],
+    studies: bool = False,
 ) -> dict[str, Any]:
-    """Fit every baseline on the flights the model was trained on; notes say what was skipped."""
+    """Fit every baseline on the flights the model was trained on; notes say what was skipped.
+
+    ``studies`` adds the study rows of :func:`aoa_vs.assess.baselines.study_configs` (the
+    exact-weight variant of the model and the paper's Table-1 configuration).
+    """
     out: dict[str, Any] = {}
     try:
         cfg = bl.model_config(model)
@@ -241,12 +248,14 @@ def fit_baselines(
     if cfg is not None:
         from ..ident import FPNARX
 
-        for key, overrides in bl.identified_variants(model):
+        variants = [(k, cfg.replace(**o)) for k, o in bl.identified_variants(model)]
+        if studies:
+            variants += list(bl.study_configs(cfg))
+        for key, config in variants:
             try:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
-                    est = FPNARX(cfg.replace(**overrides))
-                    out[key] = est.fit(list(structure), list(estimation))
+                    out[key] = FPNARX(config).fit(list(structure), list(estimation))
             except AoaVsError as exc:
                 notes.append(f"{model.regime_}: baseline {key} not fitted ({exc})")
             notes.extend(f"{model.regime_}: baseline {key}: {w.message}" for w in caught)
@@ -277,8 +286,12 @@ def assess(
     splits: Sequence[str] = DEFAULT_SPLITS,
     main_label: str = "main",
     noise_study: bool = True,
+    studies: bool = False,
 ) -> Assessment:
-    """Run every model (and its baselines) on its regime's flights; nothing is written."""
+    """Run every model (and its baselines) on its regime's flights; nothing is written.
+
+    ``studies``: also fit the exact-weight and Table-1 study rows (``make paper`` does).
+    """
     if against not in TARGETS:
         raise ConfigError(f"against={against!r}: must be one of {', '.join(TARGETS)}")
     target, _ = TARGETS[against]
@@ -317,7 +330,7 @@ def assess(
         if train is None:
             notes.append(f"{regime}: baselines skipped (model's training flights not in {root})")
             continue
-        fitted[regime] = fit_baselines(m, *train, notes)
+        fitted[regime] = fit_baselines(m, *train, notes, studies=studies)
 
     results = [
         _assess_flight(label, m, f, fitted[m.regime_], target, noise_study, notes)

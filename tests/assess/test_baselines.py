@@ -53,6 +53,14 @@ def test_lift_equation_falls_back_to_condition_weight(data):
         bl.gross_weight(h)
 
 
+def test_lift_equation_uses_the_fms_weight_when_logged(data):
+    f = load_flights(data, "landing", "validation")[0]
+    d = f.data.copy()
+    d["gross_weight_fms_lbs"] = 1.01 * d["gross_weight_lbs"]
+    g = type(f)(data=d, meta=f.meta, path=f.path)
+    np.testing.assert_allclose(bl.gross_weight(g), 1.01 * f.data["gross_weight_lbs"])
+
+
 def test_lift_equation_rejects_nonpositive_qbar(data):
     f = load_flights(data, "landing", "validation")[0]
     d = f.data.copy()

@@ -100,12 +100,20 @@ def test_run_paper_end_to_end(tmp_path):
     (sc / "landing-moderate.toml").write_text(TINY.format(name="landing-moderate",
                                                           splits=VALIDATION, level="moderate"))
     logs: list[str] = []
+    from pathlib import Path
+
+    fit_config = Path(__file__).parents[2] / "aoa_vs" / "assess" / "paper_fit.toml"
     payload = run_paper(tmp_path / "out", scenarios=sc, results=tmp_path / "results", jobs=1,
-                        regimes=("landing",), turbulence=("moderate",), log=logs.append)
+                        regimes=("landing",), turbulence=("moderate",), log=logs.append,
+                        fit_config=fit_config)
     md = (tmp_path / "results" / "paper.md").read_text()
     on_disk = json.loads((tmp_path / "results" / "paper.json").read_text())
     assert on_disk["regimes"] == payload["regimes"]
     assert "| landing | validation | 2 |" in md and "| moderate | landing | validation | 2 |" in md
     assert set(payload["timing_s"]) == {"generate", "fit", "validate"}
+    # The make-paper sensor uses the FMS weight; the study rows sit beside it.
+    assert "gross_weight_fms_lbs" in payload["models"]["landing"]["required_columns"]
+    assert "| landing | FP-NARX, exact weight instead of FMS weight (study) |" in md
+    assert "| landing | paper Table-1 configuration" in md
     assert (tmp_path / "out" / "report" / "report.html").is_file()
     assert any(line.startswith("$ aoa-vs fit") for line in logs)

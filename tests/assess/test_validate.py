@@ -331,3 +331,34 @@ def test_summary_is_strict_json():
 
     text = to_json({"a": float("nan"), "b": [1.0, float("inf")], "c": np.float64(2.5)})
     assert json.loads(text) == {"a": None, "b": [1.0, None], "c": 2.5}
+
+
+def test_study_rows_exact_weight_and_table1_on_same_flights(noisy):
+    import warnings
+
+    from aoa_vs.assess.validate import fit_baselines
+    from aoa_vs.ident import FPNARX, FitConfig
+
+    s = load_flights(noisy, "landing", "structure")
+    e = load_flights(noisy, "landing", "estimation")
+    for f in (*s, *e):  # an FMS weight 2 % high on every flight
+        f.data["gross_weight_fms_lbs"] = 1.02 * f.data["gross_weight_lbs"]
+    cfg = FitConfig(target="alpha_true_deg", inputs=("cls_norm", "az_g"), degree=1,
+                    selection="all", scheduling={},
+                    derived={"cls_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = FPNARX(cfg).fit(s, e)
+        notes: list[str] = []
+        out = fit_baselines(model, s, e, notes, studies=True)
+        plain = fit_baselines(model, s, e, [], studies=False)
+    assert "exact-weight" not in plain and "table1" not in plain
+    exact, table1 = out["exact-weight"], out["table1"]
+    assert "gross_weight_lbs" in exact.required_columns_
+    assert "gross_weight_fms_lbs" not in exact.required_columns_
+    assert table1.config_.inputs == FitConfig().inputs and table1.config_.target == cfg.target
+    for est in out.values():
+        assert sorted(est.training_flights_) == sorted(model.training_flights_)
+    # A weight error common to all flights is absorbed by the coefficient: same predictions.
+    f = e[0]
+    np.testing.assert_allclose(exact.simulate(f), model.simulate(f), atol=1e-8)
