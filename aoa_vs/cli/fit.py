@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import click
@@ -53,7 +54,11 @@ def fit(data: Path, regime: str | None, out: Path, config: Path | None, jobs: in
         pool = ProcessPoolExecutor(max_workers=jobs)
     try:
         for r in regimes:
-            models[r] = fit_dataset(data, r, cfg, progress=say, executor=pool)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                models[r] = fit_dataset(data, r, cfg, progress=say, executor=pool)
+            for w in caught:  # e.g. rank-deficient pooled columns: one line, always shown
+                click.echo(f"aoa-vs: warning: {r}: {w.message}", err=True)
     finally:
         if pool is not None:
             pool.shutdown()

@@ -228,7 +228,6 @@ class FPNARX:
             msg = (f"pooled regressor matrix has rank {fit.rank} of {cols.size}; dependent "
                    f"column(s): {', '.join(self.dependent_columns_)} (minimum-norm solution)")
             warnings.warn(msg, stacklevel=3)
-            say("  warning: " + msg)
 
     def _finish(self) -> None:
         """Derived state shared by fit and load."""

@@ -111,3 +111,16 @@ def test_parallel_pooling_gives_the_same_model_bytes(dataset, config, tmp_path, 
                          config, "--jobs", jobs, "--quiet"], capsys)
         assert code == 0, err
     assert one.read_bytes() == two.read_bytes()
+
+
+def test_rank_warning_is_one_line_even_when_quiet(dataset, tmp_path, capsys):
+    cfg = tmp_path / "fit.toml"
+    # every candidate, pooled on ax_g: ax_g[t] x ax_g is a combination of ax_g[t]^2 and ax_g[t]
+    cfg.write_text('selection = "all"\ninputs = ["az_g", "ax_g"]\n[scheduling]\nax_g = 1\n')
+    code, err = run(["fit", dataset, "--regime", "landing", "--out", tmp_path / "m.json",
+                     "--config", cfg, "--quiet"], capsys)
+    assert code == 0
+    lines = err.splitlines()
+    assert len(lines) == 1 and "ax_g[t" in lines[0]
+    assert all(line.startswith("aoa-vs: warning: landing: pooled regressor matrix has rank")
+               for line in lines)
