@@ -16,17 +16,16 @@ import json
 import platform
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from .. import __version__
-from ..dataset import Flight, FlightMeta, read_flight, unit_of
+from ..dataset import Flight, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
+from .blocks import BlockSpec, estimation_block
 from .candidates import (
     Lagged,
     Monomial,
@@ -43,13 +42,13 @@ from .candidates import (
     term_name,
 )
 from .config import FitConfig, expand_derived
+from .flights import FlightLike, as_flights, as_item, digest, flight_series
 from .frols import compress, select_terms
 from .pooling import (
     basis_matrix,
     basis_names,
     choose_orders,
     order_columns,
-    pooled_block,
     pooled_fit,
 )
 from .simulate import CandidateSimulator, coefficient_series, recurse, split_terms
@@ -61,7 +60,6 @@ MODEL_SCHEMA_VERSION = 1
 DIVERGENCE_FACTOR = 10.0
 
 Progress = Callable[[str], None] | None
-FlightLike = Flight | pd.DataFrame
 
 
 class FPNARX:
@@ -101,9 +99,9 @@ class FPNARX:
         ``distributed.Client.get_executor()``), so they are reduced where they are.
         """
         cfg = self.config
-        struct = _as_flights(structure_flights or estimation_flights or [],
+        struct = as_flights(structure_flights or estimation_flights or [],
                              columns=cfg.columns)
-        est_items = [_as_item(f, i) for i, f in
+        est_items = [as_item(f, i) for i, f in
                      enumerate(estimation_flights or structure_flights or [])]
         if not struct:
             raise DataError("fit: no flights given")
@@ -111,7 +109,7 @@ class FPNARX:
 
         signals = lagged_signals(cfg)
         lag = max_lag(signals)
-        series = {f.flight_id: _flight_series(f, cfg, lag) for f in struct}
+        series = {f.flight_id: flight_series(f, cfg, lag) for f in struct}
         # scaling (conditioning only) from the structure flights, so that the estimation
         # flights are touched by one per-flight function only: they can be read and reduced
         # where they are (``executor``), and memory does not grow with their number
@@ -155,7 +153,7 @@ class FPNARX:
         self.estimation_flights_ = [r.meta.flight_id for r in results]
         self.training_flights_ = list(dict.fromkeys(self.structure_flights_
                                                     + self.estimation_flights_))
-        digests = [_digest(fid, series[fid], cfg.signal_names) for fid in series]
+        digests = [digest(fid, series[fid], cfg.signal_names) for fid in series]
         h = hashlib.sha256("".join(digests + [r.digest for r in results]).encode())
         self.fingerprint_ = "sha256:" + h.hexdigest()
         self.bound_ = DIVERGENCE_FACTOR * max(ymax, *(r.ymax for r in results), 1.0)
@@ -256,7 +254,7 @@ class FPNARX:
     def simulate_many(self, flights: Sequence[FlightLike]) -> list[np.ndarray]:
         """Free-run simulation of several flights in one batch."""
         self._check_fitted()
-        fl = _as_flights(flights, rate=self.sample_rate_hz_)
+        fl = as_flights(flights, rate=self.sample_rate_hz_)
         parts = [self._series(f) for f in fl]
         lengths = [len(p[0]) for p in parts]
         t_max = max(lengths, default=0)
@@ -287,7 +285,7 @@ class FPNARX:
     def predict(self, flight: FlightLike) -> np.ndarray:
         """One-step-ahead prediction (measured output lags), length ``N - max_lag_``."""
         self._check_fitted()
-        f = _as_flights([flight], rate=self.sample_rate_hz_)[0]
+        f = as_flights([flight], rate=self.sample_rate_hz_)[0]
         s = self._scaled(f, with_target=bool(self.split_.ymonos))
         phi = lagged_matrix(s, self.signals_, self.max_lag_)
         p = monomial_matrix(phi, self.monos_)
@@ -516,59 +514,6 @@ class _OnDemand:
         return self._fn(key)
 
 
-@dataclass(frozen=True)
-class BlockSpec:
-    """What a worker needs to turn one estimation flight into its pooling block."""
-
-    config: FitConfig
-    signals: tuple[Lagged, ...]
-    monos: tuple[Monomial, ...]
-    scaling: Scaling
-    sched_scaling: Scaling
-
-
-@dataclass(frozen=True)
-class BlockResult:
-    """One estimation flight reduced: triangular factor of ``[Omega_k | y_k]`` (eq. 17)."""
-
-    meta: FlightMeta
-    block: np.ndarray
-    n_rows: int
-    ymax: float  # largest |scaled target|, for the divergence bound
-    digest: str  # sha256 of the flight's signals, for the model's data fingerprint
-
-
-def estimation_block(flight: Flight | pd.DataFrame | str | Path, spec: BlockSpec
-                     ) -> BlockResult:
-    """Phase (b) work of one flight (a pure function of the flight: runs anywhere)."""
-    cfg = spec.config
-    f = _as_flights([flight], columns=cfg.columns)[0]
-    lag = max_lag(spec.signals)
-    arr = _flight_series(f, cfg, lag)
-    s = {n: spec.scaling.apply(n, arr[n]) for n in [cfg.target, *cfg.inputs]}
-    z = {n: spec.sched_scaling.apply(n, arr[n][lag:]) for n in cfg.scheduling}
-    p = monomial_matrix(lagged_matrix(s, spec.signals, lag), spec.monos)
-    ell = basis_matrix(z, cfg.scheduling, len(p))
-    y = s[cfg.target]
-    return BlockResult(f.meta, pooled_block(p, ell, y[lag:]), len(p),
-                       float(np.abs(y).max()), _digest(f.flight_id, arr, cfg.signal_names))
-
-
-def _flight_series(f: Flight, cfg: FitConfig, lag: int) -> dict[str, np.ndarray]:
-    arr = signal_arrays(f.data, cfg.signal_names, f.source, DataError, cfg.derived)
-    if len(f.data) <= lag + 1:
-        raise DataError(f"{f.source}: {len(f.data)} samples, the model lags need "
-                        f"more than {lag + 1}")
-    return arr
-
-
-def _as_item(f: FlightLike | str | Path, i: int) -> Flight | str | Path:
-    """Estimation items: paths stay paths (read where they are reduced), frames get a meta."""
-    if isinstance(f, str | Path):
-        return f
-    return _as_flights([f], index0=i)[0]
-
-
 def _fixed_terms(cfg: FitConfig, signals: Sequence[Lagged]) -> list[Monomial]:
     """The configured fixed structure, checked against the configured lags."""
     out = []
@@ -578,46 +523,6 @@ def _fixed_terms(cfg: FitConfig, signals: Sequence[Lagged]) -> list[Monomial]:
         except ModelError as exc:
             raise ConfigError(f"key 'terms': {exc} (check inputs, nu, delay and ny)") from None
     return out
-
-
-def _as_flights(flights: Sequence[FlightLike | str | Path], rate: float | None = None,
-                columns: Sequence[str] | None = None, index0: int = 0) -> list[Flight]:
-    """Flights from Flight objects, DataFrames or flight-file paths (reading ``columns``);
-    checks the sample rate against ``rate``."""
-    out = []
-    for i, f in enumerate(flights, start=index0):
-        if isinstance(f, str | Path):
-            f = read_flight(f, columns)
-        if isinstance(f, pd.DataFrame):
-            hz = _rate_of(f)
-            meta = FlightMeta(flight_id=f"frame{i}", regime="unknown", split="unknown",
-                              sample_rate_hz=hz if hz is not None else (rate or 0.0),
-                              aircraft="unknown")
-            f = Flight(data=f, meta=meta)
-        elif not isinstance(f, Flight):
-            raise DataError(f"expected a Flight or a DataFrame, got {type(f).__name__}")
-        if rate is not None and f.meta.sample_rate_hz and \
-                abs(float(f.meta.sample_rate_hz) - rate) > 1e-9 * rate:
-            raise ModelError(f"{f.source}: sampled at {f.meta.sample_rate_hz:g} Hz, the model "
-                             f"was fitted at {rate:g} Hz (lags are in samples); resample first")
-        out.append(f)
-    return out
-
-
-def _rate_of(df: pd.DataFrame) -> float | None:
-    if "time_s" not in df.columns or len(df) < 2:
-        return None
-    dt = float(np.median(np.diff(df["time_s"].to_numpy(dtype=float))))
-    return 1.0 / dt if dt > 0 else None
-
-
-def _digest(fid: str, arr: dict[str, np.ndarray], cols: Sequence[str]) -> str:
-    """sha256 of one flight's id and signals (combined over flights into the fingerprint)."""
-    h = hashlib.sha256(fid.encode())
-    for c in cols:
-        h.update(c.encode())
-        h.update(np.ascontiguousarray(arr[c], dtype="<f8").tobytes())
-    return h.hexdigest()
 
 
 def describe(model: FPNARX) -> str:
