@@ -35,7 +35,9 @@ clean:
 
 ## bench: every bench/bench_*.py, each writing bench/results/<name>.json
 bench: venv
-	$(BIN)/pip install --quiet -e ".[bench]"
+	@# SysIdentPy 0.9.0 pins numpy<=2.3.5 but runs on ours: install it without its pins.
+	$(BIN)/pip install --quiet --no-deps "sysidentpy==0.9.0"
+	$(BIN)/pip install --quiet "fastcan>=0.4"
 	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b; done
 
 ## paper: the paper's experiment (3 regimes, paper flight counts, light/moderate/severe
