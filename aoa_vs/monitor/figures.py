@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -20,6 +21,20 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+def _kind_panels(scores: pd.DataFrame) -> tuple[Any, np.ndarray, list[str]]:
+    """A figure with one panel per fault kind present in ``scores`` (:data:`FAULT_KINDS` order)."""
+    kinds = [k for k in FAULT_KINDS if (scores["fault_kind"] == k).any()]
+    fig, axes = _plt().subplots(1, max(len(kinds), 1), figsize=(3.2 * max(len(kinds), 1), 3.4))
+    return fig, np.atleast_1d(axes), kinds
 
 
 def flight_figure(
@@ -84,18 +99,12 @@ def flight_figure(
     else:
         title += " — fault-free"
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def delay_figure(path: Path, scores: pd.DataFrame) -> Path:
     """Detection delay distribution per fault kind, monitor against the fixed threshold."""
-    plt = _plt()
-    kinds = [k for k in FAULT_KINDS if (scores["fault_kind"] == k).any()]
-    fig, axes = plt.subplots(1, max(len(kinds), 1), figsize=(3.2 * max(len(kinds), 1), 3.4))
-    axes = np.atleast_1d(axes)
+    fig, axes, kinds = _kind_panels(scores)
     for a, k in zip(axes, kinds, strict=False):
         g = scores[scores["fault_kind"] == k]
         d = pd.to_numeric(g["delay_s"], errors="coerce").dropna()
@@ -110,18 +119,12 @@ def delay_figure(path: Path, scores: pd.DataFrame) -> Path:
         a.set_xlabel("delay [s]")
         a.legend(fontsize=7)
     axes[0].set_ylabel("flights")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def rate_figure(path: Path, scores: pd.DataFrame, within_s: float = 2.0) -> Path:
     """Share detected (and within ``within_s``) against fault size, per kind."""
-    plt = _plt()
-    kinds = [k for k in FAULT_KINDS if (scores["fault_kind"] == k).any()]
-    fig, axes = plt.subplots(1, max(len(kinds), 1), figsize=(3.2 * max(len(kinds), 1), 3.4))
-    axes = np.atleast_1d(axes)
+    fig, axes, kinds = _kind_panels(scores)
     for a, k in zip(axes, kinds, strict=False):
         g = scores[scores["fault_kind"] == k]
         col = "stuck_offset_true_deg" if k == "stuck" else "fault_size"
@@ -146,7 +149,4 @@ def rate_figure(path: Path, scores: pd.DataFrame, within_s: float = 2.0) -> Path
         a.set_title(k, fontsize=9)
         a.legend(fontsize=7)
     axes[0].set_ylabel("detected share")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
