@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -300,10 +301,8 @@ def read_flight(
         if missing:
             raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
         required = cols
-    try:
+    with _reading(path, "cannot read Parquet"):
         df = pq.read_table(path, columns=cols).to_pandas()
-    except (OSError, pa.ArrowException) as exc:
-        raise DataError(f"{path}: cannot read Parquet ({_one_line(exc)})") from None
     validate_frame(df, str(path), sample_rate_hz=meta.sample_rate_hz, required=required)
     return Flight(data=df, meta=meta, path=path)
 
@@ -311,10 +310,17 @@ def read_flight(
 def _read_schema(path: Path) -> pa.Schema:
     if not path.is_file():
         raise DataError(f"{path}: no such file")
-    try:
+    with _reading(path, "not a readable Parquet file"):
         return pq.read_schema(path)
+
+
+@contextmanager
+def _reading(path: Path, problem: str) -> Iterator[None]:
+    """An OS or Arrow failure in the block -> one-line :class:`DataError` naming ``path``."""
+    try:
+        yield
     except (OSError, pa.ArrowException) as exc:
-        raise DataError(f"{path}: not a readable Parquet file ({_one_line(exc)})") from None
+        raise DataError(f"{path}: {problem} ({_one_line(exc)})") from None
 
 
 def _one_line(exc: BaseException) -> str:
@@ -371,7 +377,5 @@ def read_manifest(root: str | Path) -> pd.DataFrame:
     path = Path(root) / MANIFEST_NAME
     if not path.is_file():
         raise DataError(f"{path}: no manifest (not a dataset written by aoa-vs?)")
-    try:
+    with _reading(path, "cannot read manifest"):
         return pd.read_parquet(path)
-    except (OSError, pa.ArrowException) as exc:
-        raise DataError(f"{path}: cannot read manifest ({_one_line(exc)})") from None
