@@ -33,6 +33,17 @@ def _mid(r) -> float:
     return 0.5 * (r.lo + r.hi)
 
 
+def _mid_condition(reg: Regime, altitude_ft: float) -> Condition:
+    """Mid weight, CG and speed of the regime, at the given altitude."""
+    return Condition(_mid(reg.gross_weight_lbs), _mid(reg.cg_pct_mac), altitude_ft,
+                     _mid(reg.kcas))
+
+
+def _head(*columns: str) -> list[str]:
+    """Header and separator lines of a Markdown table."""
+    return ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+
+
 def _span(values: list[float], fmt: str = "{:.1f}") -> str:
     """'lo .. hi' of the values a fit produced (NaN = mode not separated; none -> n/a)."""
     values = [v for v in values if not math.isnan(v)]
@@ -52,12 +63,10 @@ def _corners(reg: Regime, speeds: bool) -> list[Condition]:
 
 
 def static_rows(af: Airframe) -> list[str]:
-    out = ["| regime | flap/slat deg | stall AoA deg | CLmax | Vs1g KCAS (light/heavy) | "
-           "speed range KCAS | min speed / Vs1g | CL monotonic -6 deg..stall |",
-           "|---|---|---|---|---|---|---|---|"]
+    out = _head("regime", "flap/slat deg", "stall AoA deg", "CLmax", "Vs1g KCAS (light/heavy)",
+                "speed range KCAS", "min speed / Vs1g", "CL monotonic -6 deg..stall")
     for reg in af.regimes:
-        c = Condition(_mid(reg.gross_weight_lbs), _mid(reg.cg_pct_mac), _mid(reg.altitude_ft),
-                      _mid(reg.kcas))
+        c = _mid_condition(reg, _mid(reg.altitude_ft))
         lc = ch.lift_curve(af, reg.name, c)
         area = trim_flight(af, reg.name, c, 100.0).fdm["metrics/Sw-sqft"]
         vs = [ch.stall_speed_kcas(area, w, lc.cl_max)
@@ -71,8 +80,8 @@ def static_rows(af: Airframe) -> list[str]:
 
 
 def trim_rows(af: Airframe) -> list[str]:
-    out = ["| regime | trims | AoA deg | stabilizer deg | elevator deg | throttle | "
-           "gamma deg |", "|---|---|---|---|---|---|---|"]
+    out = _head("regime", "trims", "AoA deg", "stabilizer deg", "elevator deg", "throttle",
+                "gamma deg")
     for reg in af.regimes:
         res, fails = [], []
         for c in _corners(reg, speeds=True):
@@ -93,9 +102,8 @@ def trim_rows(af: Airframe) -> list[str]:
 
 
 def mode_rows(af: Airframe) -> list[str]:
-    out = ["| regime | SP omega rad/s | SP zeta | CAP | phugoid period s | phugoid zeta | "
-           "Dutch roll omega rad/s | DR zeta | roll tau s | spiral T2 s | Level 1 |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = _head("regime", "SP omega rad/s", "SP zeta", "CAP", "phugoid period s", "phugoid zeta",
+                "Dutch roll omega rad/s", "DR zeta", "roll tau s", "spiral T2 s", "Level 1")
     for reg in af.regimes:
         lv = ch.LEVEL1[reg.name]
         sp_w, sp_z, cap, ph_t, ph_z, dr_w, dr_z, roll, spiral = ([] for _ in range(9))
@@ -143,11 +151,10 @@ def mode_rows(af: Airframe) -> list[str]:
 
 
 def doublet_rows(af: Airframe) -> list[str]:
-    out = ["| regime | turbulence | AoA range deg | max bank deg | KCAS range | "
-           "stabilizer travel deg | controlled |", "|---|---|---|---|---|---|---|"]
+    out = _head("regime", "turbulence", "AoA range deg", "max bank deg", "KCAS range",
+                "stabilizer travel deg", "controlled")
     for reg in af.regimes:
-        c = Condition(_mid(reg.gross_weight_lbs), _mid(reg.cg_pct_mac), reg.altitude_ft.hi,
-                      _mid(reg.kcas))
+        c = _mid_condition(reg, reg.altitude_ft.hi)
         for turb in ("light", "moderate"):
             d = ch.fly_doublets(af, reg.name, c, turb, seed=7)
             out.append(
