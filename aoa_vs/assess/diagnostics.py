@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .baselines import FMS_WEIGHT_COLUMN, WEIGHT_COLUMN
 from .metrics import band_rms
 from .validate import GOAL_PSE_DEG, VS, VS_NOISE_FREE, Assessment, noise_free_view
 
@@ -19,7 +20,8 @@ def diagnostics(a: Assessment) -> dict[str, Any]:
     """What limits the error, per regime, on the main data set's validation flights.
 
     - the noise-free-input rerun (sensor noise share of the error);
-    - the per-flight bias spread and its trend with gross weight (weight unknown to the sensor);
+    - the per-flight bias spread and its trend with gross weight (weight unknown to the sensor)
+      and with the FMS weight's error (the weight the sensor was given);
     - the error RMS in frequency bands (slow bias vs. turbulence-band and high-frequency error);
     - where the peak error sits (AoA, airspeed, time) on the worst flight.
     """
@@ -50,6 +52,15 @@ def diagnostics(a: Assessment) -> dict[str, Any]:
                 "correlation": float(np.corrcoef(w, bias)[0, 1]),
                 "bias_std_after_weight_trend_deg": float(resid.std()),
             }
+        fms = fms_weight_error_pct(sel)
+        if fms is not None and np.ptp(fms) > 0 and bias.std() > 0:
+            slope, icpt = np.polyfit(fms, bias, 1)
+            d["bias_vs_fms_weight_error"] = {
+                "slope_deg_per_pct": float(slope),
+                "correlation": float(np.corrcoef(fms, bias)[0, 1]),
+                "bias_std_after_trend_deg": float((bias - slope * fms - icpt).std()),
+                "fms_weight_error_pct": {"min": float(fms.min()), "max": float(fms.max())},
+            }
         rate = sel[0].flight.meta.sample_rate_hz
         per = np.array([band_rms(r.error(), rate, bands) for r in sel])
         names = [f"{lo:g}-{hi:g} Hz" if hi < 1e8 else f">{lo:g} Hz" for lo, hi in bands]
@@ -72,6 +83,15 @@ def diagnostics(a: Assessment) -> dict[str, Any]:
         d["flights_over_goal_pse"] = int((peaks > GOAL_PSE_DEG).sum())
         out[regime] = d
     return out
+
+
+def fms_weight_error_pct(sel) -> np.ndarray | None:
+    """Per-flight FMS gross-weight error in % of the true weight; None without both columns."""
+    cols = (FMS_WEIGHT_COLUMN, WEIGHT_COLUMN)
+    if not all(c in r.flight.data.columns for r in sel for c in cols):
+        return None
+    return np.array([100.0 * float(np.mean(r.column(FMS_WEIGHT_COLUMN) / r.column(WEIGHT_COLUMN))
+                                   - 1.0) for r in sel])
 
 
 def one_input_noise_free(a: Assessment, regime: str, sel) -> dict[str, dict[str, float]]:
@@ -110,19 +130,23 @@ def limit_tables(diag: dict[str, Any]) -> list[tuple[str, list[str], list[list[s
         for regime, d in diag.items():
             nf, bw, fb, w = (d.get("noise_free_inputs"), d.get("bias_vs_weight"),
                              d["flight_bias_deg"], d["worst_flight"])
+            be = d.get("bias_vs_fms_weight_error")
             rows.append([
                 regime,
                 f"{_f(nf['max_mean_abs_error_deg'])} / {_f(nf['max_peak_abs_error_deg'])}"
                 if nf else "-",
                 f"{fb['min']:+.3f} .. {fb['max']:+.3f}",
                 f"{bw['slope_deg_per_klbs']:+.4f}, {bw['correlation']:+.2f}" if bw else "-",
+                f"{be['slope_deg_per_pct']:+.3f}, {be['correlation']:+.2f}" if be else "-",
                 ", ".join(f"{k} {v:.3f}" for k, v in d["error_rms_by_band_deg"].items()),
                 f"{w['flight_id']}: {w['peak_abs_error_deg']:.3f} at t={w['at_time_s']:.1f} s, "
                 f"AoA {w['alpha_true_deg']:.1f} deg",
             ])
         tables.append(("What limits the error (validation flights)",
                        ["regime", "noise-free inputs MSE / PSE", "flight bias range",
-                        "bias vs weight (deg/klbs, r)", "error RMS by band", "worst flight"],
+                        "bias vs weight (deg/klbs, r)",
+                        "bias vs FMS weight error (deg per %, r)", "error RMS by band",
+                        "worst flight"],
                        rows))
     sens = {r: d["one_input_noise_free"] for r, d in diag.items() if d.get("one_input_noise_free")}
     if sens:

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from aoa_vs.assess.diagnostics import diagnostics
+from aoa_vs.assess.metrics import flight_metrics
 from aoa_vs.assess.paper import markdown_table, scenario_files
 from aoa_vs.assess.validate import assess, build_summary
 from aoa_vs.errors import ConfigError
@@ -41,6 +42,26 @@ def test_diagnostics(assessed):
     full = max(r.metrics["fp-narx"].peak_abs_error_deg for r in vs)
     assert one["qbar_psf"]["max_peak_abs_error_deg"] == pytest.approx(full)
     assert one["ax_g"]["max_peak_abs_error_deg"] < full
+
+
+def test_bias_against_fms_weight_error_known_answer(tmp_path):
+    """A sensor whose error is 0.2 deg per % of FMS weight error: slope 0.2, r = 1."""
+    from aoa_vs.assess.diagnostics import fms_weight_error_pct
+
+    root = write_dataset(tmp_path, regimes=("landing",))
+    ids = [f"lstr{i:03d}" for i in range(2)] + [f"lest{i:03d}" for i in range(3)]
+    a = assess([StandInModel("landing", 0.0, ids)], root, baselines=False)
+    sel = a.select(split="validation")
+    assert fms_weight_error_pct(sel) is None  # no FMS column: no such diagnostic
+    eps_pct = np.array([-1.5, 0.4, 2.0])[: len(sel)]
+    for r, e in zip(sel, eps_pct, strict=True):
+        r.flight.data["gross_weight_fms_lbs"] = r.flight.data["gross_weight_lbs"] * (1 + e / 100)
+        r.estimates["fp-narx"] = r.target - (0.05 + 0.2 * e)
+        r.metrics["fp-narx"] = flight_metrics(r.target, r.estimates["fp-narx"])
+    np.testing.assert_allclose(fms_weight_error_pct(sel), eps_pct, atol=1e-9)
+    be = diagnostics(a)["landing"]["bias_vs_fms_weight_error"]
+    assert be["slope_deg_per_pct"] == pytest.approx(0.2, abs=1e-9)
+    assert be["correlation"] == pytest.approx(1.0, abs=1e-9)
 
 
 def test_markdown_table(assessed):
