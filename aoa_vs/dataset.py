@@ -29,7 +29,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .errors import DataError
+from .errors import DataError, one_line
 from .fileio import atomic_path
 
 SCHEMA_VERSION = 1
@@ -320,11 +320,9 @@ def _reading(path: Path, problem: str) -> Iterator[None]:
     try:
         yield
     except (OSError, pa.ArrowException) as exc:
-        raise DataError(f"{path}: {problem} ({_one_line(exc)})") from None
+        raise DataError(f"{path}: {problem} ({one_line(exc)})") from None
 
 
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def list_flight_files(

@@ -29,3 +29,8 @@ class ModelError(AoaVsError):
 
 class SimulationDivergedError(ModelError):
     """Free-run simulation of a model left any physical bound (unstable model)."""
+
+
+def one_line(exc: BaseException) -> str:
+    """A library exception's message folded onto one line (for an ``AoaVsError`` message)."""
+    return " ".join(str(exc).split()) or type(exc).__name__

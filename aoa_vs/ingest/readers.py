@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DataError
+from ..errors import DataError, one_line
 from .mapping import SourceOptions
 
 _SUFFIX_FORMAT = {".csv": "csv", ".mat": "mat", ".asc": "ascii", ".txt": "ascii",
@@ -212,7 +212,7 @@ def read_mat(path: Path, options: SourceOptions) -> RawLog:
         raise DataError(f"{path}: MATLAB v7.3 (HDF5) files are not supported; re-save "
                         "with save(..., '-v7')") from None
     except Exception as exc:  # scipy raises ValueError, TypeError, OSError... on corrupt files
-        raise DataError(f"{path}: not a readable MATLAB v5 file ({_one_line(exc)})") from None
+        raise DataError(f"{path}: not a readable MATLAB v5 file ({one_line(exc)})") from None
     variables = {k: v for k, v in mat.items() if not k.startswith("__")}
     if options.variable is not None:
         if options.variable not in variables:
@@ -265,5 +265,3 @@ def _expand_structs(variables: dict[str, object]) -> dict[str, object]:
     return out
 
 
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
