@@ -18,7 +18,7 @@ venv: $(BIN)/.installed
 ## demo: set up, then generate -> fit -> validate on scenarios/demo.toml
 demo: venv
 	$(BIN)/aoa-vs generate scenarios/demo.toml --out $(OUT)/demo/data --jobs $(JOBS)
-	$(BIN)/aoa-vs fit $(OUT)/demo/data --out $(OUT)/demo/models
+	$(BIN)/aoa-vs fit $(OUT)/demo/data --out $(OUT)/demo/models --config scenarios/fit-paper.toml
 	$(BIN)/aoa-vs validate $(OUT)/demo/models/*.json $(OUT)/demo/data --out $(OUT)/demo/report
 	@echo "demo report: $(OUT)/demo/report/report.html"
 
@@ -44,4 +44,4 @@ bench: venv
 ## turbulence) -> $(OUT)/paper/report/report.html and bench/results/paper.md
 paper: venv
 	$(BIN)/python -m aoa_vs.assess.paper --out $(OUT)/paper --jobs $(JOBS) \
-		--fit-config aoa_vs/assess/paper_fit.toml
+		--fit-config scenarios/fit-paper.toml

@@ -123,7 +123,7 @@ def test_run_paper_end_to_end(tmp_path):
     logs: list[str] = []
     from pathlib import Path
 
-    fit_config = Path(__file__).parents[2] / "aoa_vs" / "assess" / "paper_fit.toml"
+    fit_config = Path(__file__).parents[2] / "scenarios" / "fit-paper.toml"
     payload = run_paper(tmp_path / "out", scenarios=sc, results=tmp_path / "results", jobs=1,
                         regimes=("landing",), turbulence=("moderate",), log=logs.append,
                         fit_config=fit_config)
