@@ -32,9 +32,15 @@ _D = MonitorConfig()
 @click.option("--inflation", default="auto", show_default=True,
               help="Factor (>= 1) on the calibrated innovation standard deviation, or 'auto': "
                    "the smallest that keeps the calibration flights free of alarms.")
+@click.option("--calibration-residuals", "residuals", type=click.Choice(["cv", "in-sample"]),
+              default="cv", show_default=True,
+              help="Calibrate on out-of-fold residuals of the model's training flights (refit "
+                   "with its terms on the other folds) or on the fitted model's own.")
+@click.option("--folds", type=click.IntRange(min=2), default=5, show_default=True,
+              help="Folds of the training flights for --calibration-residuals cv.")
 @click.option("--figures/--no-figures", default=True, show_default=True)
 def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
-            variance_ratio, inflation, figures) -> None:
+            variance_ratio, inflation, residuals, folds, figures) -> None:
     """Detect vane faults in DATA with MODEL's virtual sensor; write alarms and statistics."""
     from ..errors import ConfigError
     from ..monitor.report import monitor_dataset
@@ -51,7 +57,8 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
     t0 = time.perf_counter()
     s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,
                         calibration_splits=cal_splits, splits=splits, inflation=inflation,
-                        figures=figures, progress=lambda m: click.echo(m, err=True))
+                        residuals=residuals, folds=folds, figures=figures,
+                        progress=lambda m: click.echo(m, err=True))
     fl = s["flights"]
     click.echo(f"{s['regime']}: {fl['total']} flights ({fl['faulty']} faulty), "
                f"{fl['hours']:.2f} flight hours")

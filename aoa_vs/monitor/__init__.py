@@ -4,7 +4,8 @@
 ``NoiseModel`` / ``calibrate`` (nominal residual statistics from fault-free flights),
 ``monitor_dataset`` (calibrate, run and score a dataset, write the report) and
 ``load_monitor`` (rebuild the on-board monitor from a report's ``monitor.json``). The pieces:
-:mod:`.theory` (CUSUM run lengths), :mod:`.calibration`, :mod:`.detector`, :mod:`.evaluate`
+:mod:`.theory` (CUSUM run lengths), :mod:`.calibration`, :mod:`.crossval` (out-of-fold
+calibration residuals), :mod:`.detector`, :mod:`.evaluate`
 (flights and scoring), :mod:`.summary`, :mod:`.figures`, :mod:`.report`.
 """
 

@@ -32,6 +32,8 @@ class NoiseModel:
     deviation the tests use (the largest per-flight value, times the calibration inflation);
     ``sigma_r_deg`` the residual standard deviation (largest per flight); ``sigma_dvane_deg``
     the standard deviation of the vane's sample-to-sample change (smallest per flight).
+    ``residuals`` says whose residuals they were: ``"cv"`` (out-of-fold, ``folds`` folds,
+    :mod:`.crossval`) or ``"in-sample"`` (the fitted model on its own flights).
     """
 
     rate_hz: float
@@ -46,6 +48,8 @@ class NoiseModel:
     per_flight: dict[str, dict[str, float]] = field(default_factory=dict)
     source: str = "calibration"
     inflation: float = 1.0
+    residuals: str = "in-sample"
+    folds: int = 0
 
     @property
     def long_run_sigma_deg(self) -> float:

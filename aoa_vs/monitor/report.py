@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -25,10 +25,11 @@ import numpy as np
 import pandas as pd
 
 from ..dataset import SPLITS, Flight, list_flight_files, read_flight
-from ..errors import DataError
+from ..errors import ConfigError, DataError
 from ..fileio import staged_directory
 from ..flightgen.faults import FAULT_KINDS
 from .calibration import NoiseModel
+from .crossval import CALIBRATION_RESIDUALS, DEFAULT_FOLDS, cross_validated_sensor
 from .detector import MonitorConfig, design_thresholds
 from .evaluate import (
     NOFAULT_COLUMN,
@@ -71,12 +72,21 @@ def monitor_dataset(
     calibration_splits: Sequence[str] = ("structure", "estimation"),
     splits: Sequence[str] = ("validation",),
     inflation: float | str = "auto",
+    residuals: str = "cv",
+    folds: int = DEFAULT_FOLDS,
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Calibrate the monitor on fault-free flights, run it on ``data`` and write ``out``."""
+    """Calibrate the monitor on fault-free flights, run it on ``data`` and write ``out``.
+
+    ``residuals="cv"``: the calibration residuals of the model's training flights are
+    out-of-fold (``folds`` folds, :mod:`.crossval`); ``"in-sample"``: the model's own.
+    """
     from ..ident import load_model
 
+    if residuals not in CALIBRATION_RESIDUALS:
+        raise ConfigError(f"calibration residuals must be one of "
+                          f"{', '.join(CALIBRATION_RESIDUALS)}, got {residuals!r}")
     say = progress or (lambda _m: None)
     config = config or MonitorConfig()
     model = load_model(model_path)
@@ -90,9 +100,14 @@ def monitor_dataset(
             f"{cal_root}: no {regime} flights in split(s) {', '.join(calibration_splits)} to "
             "calibrate the monitor on (use --calibration DIR, e.g. the model's training data)"
         )
-    say(f"calibrating on {len(cal)} fault-free {regime} flight(s) of {cal_root}")
-    noise = calibrate_on_flights(cal, vs, inflation=inflation, config=config,
+    say(f"calibrating on {len(cal)} fault-free {regime} flight(s) of {cal_root} "
+        f"({residuals} residuals)")
+    cal_vs = vs
+    if residuals == "cv":
+        cal_vs = cross_validated_sensor(model, cal, folds, source=str(cal_root), progress=say)
+    noise = calibrate_on_flights(cal, cal_vs, inflation=inflation, config=config,
                                  source=str(cal_root))
+    noise = replace(noise, residuals=residuals, folds=folds if residuals == "cv" else 0)
     say(f"innovation deviation {noise.sigma_e_deg:.3f} deg (inflation {noise.inflation:g})")
     thresholds = design_thresholds(noise, config)
     flights = _files(data, regime, splits)
@@ -120,6 +135,8 @@ def monitor_dataset(
         "calibration": {
             "data": str(cal_root),
             "splits": list(calibration_splits),
+            "residuals": noise.residuals,
+            "folds": noise.folds,
             "flights": noise.n_flights,
             "hours": noise.n_samples / noise.rate_hz / 3600.0,
         },

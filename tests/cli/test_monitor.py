@@ -113,16 +113,35 @@ def test_monitor_detects_injected_faults(pipeline, capsys):
     assert sum(d["n"] for d in det.values()) == 6
     assert all(d["rate"] == 1.0 for d in det.values())
     assert summary["thresholds"]["h_mean"] > 0 and summary["noise_model"]["n_flights"] == 8
-    # the calibration residuals are the pooled model's (eq. 14): with n_y = 0 free-run is the
+    # the default calibration is on out-of-fold residuals, and says so
+    assert summary["calibration"]["residuals"] == "cv" and summary["calibration"]["folds"] == 5
+    # the on-board monitor is rebuilt from monitor.json with the same thresholds
+    noise, _ = load_monitor(out / "monitor.json")
+    assert (noise.residuals, noise.folds) == ("cv", 5)
+    mon = VaneMonitor(*load_monitor(out / "monitor.json"))
+    assert mon.thresholds_.h_mean == pytest.approx(summary["thresholds"]["h_mean"])
+
+
+def test_in_sample_calibration_is_the_models_own_error_and_cv_is_larger(pipeline):
+    root, data, model = pipeline
+    ins = json.loads((_run(pipeline, "ins", "--no-figures", "--calibration-residuals",
+                           "in-sample") / "summary.json").read_text())
+    cv = json.loads((_run(pipeline, "cv3", "--no-figures", "--folds", "3")
+                     / "summary.json").read_text())
+    assert (ins["calibration"]["residuals"], ins["calibration"]["folds"]) == ("in-sample", 0)
+    assert (cv["calibration"]["residuals"], cv["calibration"]["folds"]) == ("cv", 3)
+    # in sample the residuals are the pooled model's (eq. 14): with n_y = 0 free-run is the
     # one-step prediction, so its per-flight RMS equals sqrt(sigma_ek^2) on the same flights
     if json.loads(model.read_text())["config"]["ny"] == 0:
-        ratio = summary["model_sigma_deg"]["calibration_over_model"]
+        ratio = ins["model_sigma_deg"]["calibration_over_model"]
         assert ratio["flights"] == 8
         assert ratio["min"] == pytest.approx(1.0, rel=1e-6)
         assert ratio["max"] == pytest.approx(1.0, rel=1e-6)
-    # the on-board monitor is rebuilt from monitor.json with the same thresholds
-    mon = VaneMonitor(*load_monitor(out / "monitor.json"))
-    assert mon.thresholds_.h_mean == pytest.approx(summary["thresholds"]["h_mean"])
+    # out of fold the model has not seen the flight: a larger error overall
+    pi, pc = (json.loads((root / d / "monitor.json").read_text())["noise_model"]["per_flight"]
+              for d in ("ins", "cv3"))
+    ms = [sum(p[f]["mean_deg"] ** 2 + p[f]["sigma_r_deg"] ** 2 for f in p) for p in (pi, pc)]
+    assert ms[1] > ms[0]
 
 
 def test_monitor_is_reproducible(pipeline):
@@ -155,6 +174,11 @@ def test_bad_inputs_are_one_line_errors(pipeline, capsys, tmp_path):
     _fails(pipeline, capsys, [str(model), str(data), "--calibration-split", "structure"],
            "calibrate")
     _fails(pipeline, capsys, [str(model), str(data), "--far-per-hour", "0"], "far_per_hour")
+    # cross-validated calibration needs the model's training flights
+    _fails(pipeline, capsys, [str(model), str(data), "--calibration-split", "validation"],
+           "training flight")
+    _fails(pipeline, capsys, [str(model), str(data), "--calibration-split", "estimation",
+                              "--folds", "9"], "folds")
     # a corrupt flight file
     bad = tmp_path / "data"
     import shutil
