@@ -155,18 +155,41 @@ def summary_bars(
     regimes = list(table)
     splits = [s for s in ("structure", "estimation", "validation")
               if any(s in table[r] for r in regimes)]
+    groups = [(s, SPLIT_COLOURS.get(s), {r: table[r].get(s, {}) for r in regimes})
+              for s in splits]
+    return _mse_pse_bars(
+        regimes, groups, title=title,
+        panel_titles=("(a) max mean |e| (paper's MSE, eq. 21)",
+                      "(b) max peak |e| (paper's PSE, eq. 22)"),
+        paper_pse_deg=paper_pse_deg, goal_pse_deg=goal_pse_deg, goal_mse_deg=goal_mse_deg,
+    )
+
+
+def _mse_pse_bars(
+    regimes: Sequence[str],
+    groups: Sequence[tuple[str, str | None, Mapping[str, Mapping[str, float]]]],
+    *,
+    title: str,
+    panel_titles: tuple[str, str],
+    paper_pse_deg: float | None = None,
+    goal_pse_deg: float | None = None,
+    goal_mse_deg: float | None = None,
+) -> Figure:
+    """Two panels of grouped bars, max MSE and max PSE per regime, one bar per group.
+
+    ``groups`` is ``(label, colour, metrics[regime])``; reference lines for the paper's PSE and
+    our goals are drawn where given.
+    """
     fig = _figure(10, 4.2)
     axes = fig.subplots(1, 2)
-    width = 0.8 / max(1, len(splits))
+    width = 0.8 / max(1, len(groups))
     x = np.arange(len(regimes))
-    for ax, key, name in (
-        (axes[0], "max_mean_abs_error_deg", "(a) max mean |e| (paper's MSE, eq. 21)"),
-        (axes[1], "max_peak_abs_error_deg", "(b) max peak |e| (paper's PSE, eq. 22)"),
-    ):
-        for i, s in enumerate(splits):
-            vals = [table[r].get(s, {}).get(key, np.nan) for r in regimes]
-            bars = ax.bar(x + (i - (len(splits) - 1) / 2) * width, vals, width,
-                          color=SPLIT_COLOURS.get(s), label=s)
+    keys = ("max_mean_abs_error_deg", "max_peak_abs_error_deg")
+    for ax, key, name in zip(axes, keys, panel_titles, strict=True):
+        for i, (label, colour, metrics) in enumerate(groups):
+            vals = [metrics.get(r, {}).get(key, np.nan) for r in regimes]
+            bars = ax.bar(x + (i - (len(groups) - 1) / 2) * width, vals, width,
+                          color=colour, label=label)
             ax.bar_label(bars, fmt="%.2f", fontsize=8, padding=2)
         ax.set_xticks(x, regimes)
         ax.set_ylabel("error [deg]")
@@ -317,34 +340,14 @@ def dataset_bars(
     goal_mse_deg: float | None = None,
 ) -> Figure:
     """Validation max MSE and PSE per regime for each data set (``values[label][regime]``)."""
-    labels = list(values)
     regimes = list(dict.fromkeys(r for d in values for r in values[d]))
-    fig = _figure(10, 4.2)
-    axes = fig.subplots(1, 2)
-    width = 0.8 / max(1, len(labels))
-    x = np.arange(len(regimes))
     shades = ["#4c72b0", "#dd8452", "#c44e52", "#8172b2", "#937860"]
-    for ax, key, name in (
-        (axes[0], "max_mean_abs_error_deg", "(a) max mean |e| (MSE) [deg]"),
-        (axes[1], "max_peak_abs_error_deg", "(b) max peak |e| (PSE) [deg]"),
-    ):
-        for i, d in enumerate(labels):
-            vals = [values[d].get(r, {}).get(key, np.nan) for r in regimes]
-            bars = ax.bar(x + (i - (len(labels) - 1) / 2) * width, vals, width,
-                          color=shades[i % len(shades)], label=d)
-            ax.bar_label(bars, fmt="%.2f", fontsize=8, padding=2)
-        ax.set_xticks(x, regimes)
-        ax.set_ylabel("error [deg]")
-        ax.set_title(name, fontsize=10)
-        ax.grid(axis="y", alpha=0.3)
-        ax.margins(y=0.2)
-    if goal_pse_deg is not None:
-        axes[1].axhline(goal_pse_deg, color="g", ls="--", lw=1, label=f"goal {goal_pse_deg} deg")
-    if goal_mse_deg is not None:
-        axes[0].axhline(goal_mse_deg, color="g", ls="--", lw=1, label=f"goal {goal_mse_deg} deg")
-    _legend_below(fig, axes)
-    fig.suptitle(title)
-    return fig
+    groups = [(d, shades[i % len(shades)], values[d]) for i, d in enumerate(values)]
+    return _mse_pse_bars(
+        regimes, groups, title=title,
+        panel_titles=("(a) max mean |e| (MSE) [deg]", "(b) max peak |e| (PSE) [deg]"),
+        goal_pse_deg=goal_pse_deg, goal_mse_deg=goal_mse_deg,
+    )
 
 
 def save_png(fig: Figure, path) -> None:
