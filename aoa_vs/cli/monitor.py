@@ -30,8 +30,10 @@ _D = MonitorConfig()
 @click.option("--variance-ratio", type=float, default=_D.variance_ratio, show_default=True,
               help="Residual standard-deviation increase the variance test is tuned for.")
 @click.option("--inflation", default="auto", show_default=True,
-              help="Factor (>= 1) on the calibrated innovation standard deviation, or 'auto': "
-                   "the smallest that keeps the calibration flights free of alarms.")
+              help="Factor (>= 1) on the calibrated innovation standard deviation, 'auto' "
+                   "(extreme value: the Gumbel quantile of the calibration flights' silencing "
+                   "factors at the design per-flight false-alarm probability, >= 1) or "
+                   "'silent' (the smallest that keeps every calibration flight free of alarms).")
 @click.option("--calibration-residuals", "residuals", type=click.Choice(["cv", "in-sample"]),
               default="cv", show_default=True,
               help="Calibrate on out-of-fold residuals of the model's training flights (refit "
@@ -45,13 +47,13 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
     from ..errors import ConfigError
     from ..monitor.report import monitor_dataset
 
-    if inflation != "auto":
+    if inflation not in ("auto", "silent"):
         try:
             inflation = float(inflation)
         except ValueError:
             inflation = -1.0
         if not inflation >= 1.0:
-            raise ConfigError("--inflation must be 'auto' or a number >= 1")
+            raise ConfigError("--inflation must be 'auto', 'silent' or a number >= 1")
     cfg = MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg,
                         variance_ratio=variance_ratio)
     t0 = time.perf_counter()

@@ -34,6 +34,8 @@ class NoiseModel:
     the standard deviation of the vane's sample-to-sample change (smallest per flight).
     ``residuals`` says whose residuals they were: ``"cv"`` (out-of-fold, ``folds`` folds,
     :mod:`.crossval`) or ``"in-sample"`` (the fitted model on its own flights).
+    ``inflation_rule`` says how ``inflation`` was chosen (``"fixed"``, ``"silent"``,
+    ``"extreme-value"``), ``inflation_fit`` records the extreme-value fit (:mod:`.extreme`).
     """
 
     rate_hz: float
@@ -50,6 +52,8 @@ class NoiseModel:
     inflation: float = 1.0
     residuals: str = "in-sample"
     folds: int = 0
+    inflation_rule: str = "fixed"
+    inflation_fit: dict[str, Any] = field(default_factory=dict)
 
     @property
     def long_run_sigma_deg(self) -> float:

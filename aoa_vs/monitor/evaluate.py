@@ -13,17 +13,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from ..dataset import Flight
-from ..errors import DataError, ModelError
+from ..errors import ConfigError, DataError, ModelError
 from ..flightgen.faults import FaultSpec
 from .calibration import NoiseModel, calibrate, inflate
 from .detector import EXPECTED_CLASS, MonitorConfig, VaneMonitor
+from .extreme import F_HI, F_LO, extreme_value_inflation, silencing_factor
 
 FIXED_THRESHOLD_DEG = 5.5
 NOFAULT_COLUMN = "alpha_vane_nofault_deg"
@@ -90,8 +91,13 @@ def residual_trace(flight: Flight, vs: VirtualSensor) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-#: Inflation factors tried by ``inflation="auto"``, smallest first.
+#: Inflation factors tried by ``inflation="silent"``, smallest first.
 AUTO_INFLATION = (1.0, 1.1, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0)
+#: Rules choosing the inflation from the calibration flights.
+INFLATION_RULES = ("auto", "silent")
+#: The tests whose statistics scale with the innovation deviation (the stuck test watches the
+#: vane alone, so no inflation can silence it).
+SIGMA_TESTS = ("mean", "variance")
 
 
 def calibrate_on_flights(
@@ -104,11 +110,19 @@ def calibrate_on_flights(
 ) -> NoiseModel:
     """:func:`.calibration.calibrate` on the fault-free ones among ``flights``.
 
-    ``inflation="auto"``: the residual of a real virtual sensor is neither Gaussian nor AR(1)
-    (its model error follows the manoeuvres), so the thresholds the theory gives for the fitted
-    noise model alarm more often than designed. The smallest factor of :data:`AUTO_INFLATION`
-    under which the monitor (with ``config``) stays silent on every calibration flight is
-    taken: the training flights, which are fault-free by construction, must not alarm.
+    The residual of a real virtual sensor is neither Gaussian nor AR(1) (its model error
+    follows the manoeuvres), so the thresholds the theory gives for the fitted noise model
+    alarm more often than designed; the innovation deviation is inflated:
+
+    * ``"auto"`` (extreme value, :mod:`.extreme`): each calibration flight's silencing factor
+      (the smallest inflation under which its mean and variance tests stay silent, with
+      ``config``) is found by bisection, a Gumbel law is fitted to them and the inflation is
+      its quantile at the per-flight false-alarm probability the design allows,
+      ``far_per_hour`` x the median calibration flight duration (never below 1);
+    * ``"silent"``: the smallest factor of :data:`AUTO_INFLATION` under which the monitor stays
+      silent on every calibration flight (a per-flight false-alarm probability of only
+      ~1/n_flights);
+    * a number: that factor.
     """
     clean = [f for f in flights if fault_of(f) is None]
     if not clean:
@@ -116,25 +130,79 @@ def calibrate_on_flights(
     rates = {f.meta.sample_rate_hz for f in clean}
     if len(rates) != 1:
         raise DataError(f"{source}: calibration flights have several sample rates {sorted(rates)}")
+    rate = rates.pop()
     traces = {f.flight_id: residual_trace(f, vs) for f in clean}
+    rule = inflation if isinstance(inflation, str) else "fixed"
+    if isinstance(inflation, str) and inflation not in INFLATION_RULES:
+        raise ConfigError(f"inflation must be a number >= 1 or one of "
+                          f"{', '.join(INFLATION_RULES)}, got {inflation!r}")
     noise = calibrate(
         {k: t["residual_deg"].to_numpy() for k, t in traces.items()},
         {k: t["alpha_vane_deg"].to_numpy() for k, t in traces.items()},
-        rates.pop(),
-        inflation=1.0 if inflation == "auto" else float(inflation),
+        rate,
+        inflation=1.0 if isinstance(inflation, str) else float(inflation),
         source=source,
     )
-    if inflation != "auto":
-        return noise
     config = config or MonitorConfig()
-    for factor in AUTO_INFLATION:
-        cand = inflate(noise, factor)
-        if not any(_alarms(t, cand, config) for t in traces.values()):
-            return cand
-    raise DataError(
-        f"{source}: the monitor alarms on fault-free calibration flights even with the "
-        f"innovation deviation inflated {AUTO_INFLATION[-1]:g}x (virtual sensor too poor?)"
-    )
+    if rule == "fixed":
+        return noise
+    if rule == "silent":
+        for factor in AUTO_INFLATION:
+            cand = inflate(noise, factor)
+            if not any(_alarms(t, cand, config) for t in traces.values()):
+                return replace(cand, inflation_rule="silent")
+        raise DataError(
+            f"{source}: the monitor alarms on fault-free calibration flights even with the "
+            f"innovation deviation inflated {AUTO_INFLATION[-1]:g}x (virtual sensor too poor?)"
+        )
+    return _extreme_value(noise, traces, config, rate, source)
+
+
+def _extreme_value(noise: NoiseModel, traces: dict[str, pd.DataFrame], config: MonitorConfig,
+                   rate: float, source: str) -> NoiseModel:
+    if not set(SIGMA_TESTS) & set(config.tests):
+        return replace(noise, inflation_rule="extreme-value",
+                       inflation_fit={"note": "no test scales with the innovation deviation"})
+    factors = {
+        k: silencing_factor(lambda f, t=t: not _sigma_alarm(t, inflate(noise, f), config))
+        for k, t in traces.items()
+    }
+    bad = [k for k, f in factors.items() if not math.isfinite(f)]
+    if bad:
+        raise DataError(
+            f"{source}: fault-free calibration flight {bad[0]} alarms even with the innovation "
+            f"deviation inflated {F_HI:g}x (virtual sensor too poor?)"
+        )
+    duration_h = float(np.median([len(t) for t in traces.values()])) / rate / 3600.0
+    p = min(config.far_per_hour * duration_h, 0.5)
+    infl, fit = extreme_value_inflation(list(factors.values()), p)
+    record = {
+        **fit.to_dict(),
+        "distribution": "gumbel",
+        "p_per_flight": p,
+        "flight_duration_h": duration_h,
+        "quantile": fit.quantile(p),
+        "tests": [t for t in SIGMA_TESTS if t in config.tests],
+        "censored_at_lower_bound": sum(f <= F_LO for f in factors.values()),
+        "max_factor": max(factors.values()),
+        "factors": dict(sorted(factors.items())),
+    }
+    return replace(inflate(noise, infl), inflation_rule="extreme-value", inflation_fit=record)
+
+
+def _sigma_alarm(trace: pd.DataFrame, noise: NoiseModel, config: MonitorConfig) -> bool:
+    """Does a mean or variance test (the ones inflation acts on) cross its threshold?"""
+    mon = VaneMonitor(noise, config)
+    th = mon.thresholds_
+    use_mean, use_var = "mean" in config.tests, "variance" in config.tests
+    for v, y in zip(trace["alpha_vane_deg"].to_numpy(), trace["alpha_vs_deg"].to_numpy(),
+                    strict=True):
+        s = mon.update(v, y)
+        if use_mean and (s.mean_up > th.h_mean or s.mean_down > th.h_mean):
+            return True
+        if use_var and s.variance > th.h_variance:
+            return True
+    return False
 
 
 def _alarms(trace: pd.DataFrame, noise: NoiseModel, config: MonitorConfig) -> bool:

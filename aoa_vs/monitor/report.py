@@ -108,7 +108,8 @@ def monitor_dataset(
     noise = calibrate_on_flights(cal, cal_vs, inflation=inflation, config=config,
                                  source=str(cal_root))
     noise = replace(noise, residuals=residuals, folds=folds if residuals == "cv" else 0)
-    say(f"innovation deviation {noise.sigma_e_deg:.3f} deg (inflation {noise.inflation:g})")
+    say(f"innovation deviation {noise.sigma_e_deg:.3f} deg (inflation {noise.inflation:.4g}, "
+        f"{noise.inflation_rule})")
     thresholds = design_thresholds(noise, config)
     flights = _files(data, regime, splits)
     if not flights:

@@ -118,6 +118,11 @@ def test_monitor_detects_injected_faults(pipeline, capsys):
     # the on-board monitor is rebuilt from monitor.json with the same thresholds
     noise, _ = load_monitor(out / "monitor.json")
     assert (noise.residuals, noise.folds) == ("cv", 5)
+    # the default inflation is the extreme-value quantile, with its fit recorded
+    fit = summary["noise_model"]["inflation_fit"]
+    assert summary["noise_model"]["inflation_rule"] == noise.inflation_rule == "extreme-value"
+    assert len(fit["factors"]) == 8 and fit["n"] == 8 and fit["scale"] > 0
+    assert noise.inflation == pytest.approx(max(1.0, fit["quantile"]))
     mon = VaneMonitor(*load_monitor(out / "monitor.json"))
     assert mon.thresholds_.h_mean == pytest.approx(summary["thresholds"]["h_mean"])
 
@@ -174,6 +179,7 @@ def test_bad_inputs_are_one_line_errors(pipeline, capsys, tmp_path):
     _fails(pipeline, capsys, [str(model), str(data), "--calibration-split", "structure"],
            "calibrate")
     _fails(pipeline, capsys, [str(model), str(data), "--far-per-hour", "0"], "far_per_hour")
+    _fails(pipeline, capsys, [str(model), str(data), "--inflation", "loud"], "--inflation")
     # cross-validated calibration needs the model's training flights
     _fails(pipeline, capsys, [str(model), str(data), "--calibration-split", "validation"],
            "training flight")

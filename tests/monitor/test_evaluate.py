@@ -85,18 +85,41 @@ def test_fixed_threshold_counts_excursions():
     assert [e.false_alarm for e in ev] == [True, True, False]
 
 
-def test_auto_inflation_silences_calibration_flights():
+def test_silent_inflation_silences_calibration_flights():
     gauss = [_flight(s, split="estimation") for s in range(10)]
-    assert calibrate_on_flights(gauss, _vs, inflation="auto", config=CFG,
+    assert calibrate_on_flights(gauss, _vs, inflation="silent", config=CFG,
                                 source="s").inflation == 1.0
     heavy = [_flight(s, split="estimation", spikes=True) for s in range(10)]
     plain = calibrate_on_flights(heavy, _vs, source="s")
-    auto = calibrate_on_flights(heavy, _vs, inflation="auto", config=CFG, source="s")
+    auto = calibrate_on_flights(heavy, _vs, inflation="silent", config=CFG, source="s")
+    assert auto.inflation_rule == "silent"
     assert auto.inflation > 1.0 and auto.inflation in AUTO_INFLATION
     assert auto.sigma_e_deg == pytest.approx(plain.sigma_e_deg * auto.inflation)
     for f in heavy:
         assert not [e for e in monitor_flight(f, _vs, auto, CFG)[1].events
                     if e.detector == "cusum"]
+
+
+def test_extreme_value_inflation_on_theory_residuals():
+    # Gaussian AR(1) model error, the theory's residual: the thresholds already meet the design
+    # rate, so the Gumbel quantile at the design per-flight probability is ~1
+    gauss = [_flight(s, split="estimation") for s in range(20)]
+    ev = calibrate_on_flights(gauss, _vs, inflation="auto", config=CFG, source="s")
+    fit = ev.inflation_fit
+    assert ev.inflation_rule == "extreme-value" and fit["method"] == "mle" and fit["n"] == 20
+    assert fit["p_per_flight"] == pytest.approx(1e-3 * 100.0 / 3600.0)
+    assert 0.9 < fit["quantile"] < 1.1 and 1.0 <= ev.inflation < 1.1
+    assert max(fit["factors"].values()) < 1.0  # every flight silent at the design thresholds
+    # heavy-tailed model error needs margin, more than "all 10 silent" gives
+    heavy = [_flight(s, split="estimation", spikes=True) for s in range(10)]
+    ev = calibrate_on_flights(heavy, _vs, inflation="auto", config=CFG, source="s")
+    silent = calibrate_on_flights(heavy, _vs, inflation="silent", config=CFG, source="s")
+    assert ev.inflation > max(ev.inflation_fit["factors"].values()) > 1.0
+    assert ev.inflation > silent.inflation / 1.1  # the grid's step is 10 %
+    plain = calibrate_on_flights(heavy, _vs, source="s")
+    assert ev.sigma_e_deg == pytest.approx(plain.sigma_e_deg * ev.inflation)
+    with pytest.raises(Exception, match="inflation"):
+        calibrate_on_flights(heavy, _vs, inflation="loud", config=CFG, source="s")
 
 
 def test_calibration_needs_fault_free_flights():

@@ -1,0 +1,58 @@
+"""Extreme-value calibration of the inflation: Gumbel fits with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import gumbel_r
+
+from aoa_vs.monitor.extreme import (
+    extreme_value_inflation,
+    fit_gumbel,
+    gumbel_moments,
+    silencing_factor,
+)
+
+
+@pytest.mark.parametrize("method", [fit_gumbel, gumbel_moments])
+def test_gumbel_fit_recovers_known_quantile(method):
+    loc, scale, p = 0.9, 0.05, 2.8e-5
+    true_q = gumbel_r.isf(p, loc, scale)
+    x = gumbel_r.rvs(loc, scale, size=4000, random_state=np.random.default_rng(3))
+    fit = method(x)
+    assert fit.loc == pytest.approx(loc, abs=0.005)
+    assert fit.scale == pytest.approx(scale, rel=0.05)
+    assert fit.quantile(p) == pytest.approx(true_q, rel=0.02)
+    if method is fit_gumbel:
+        assert fit.method == "mle"
+
+
+def test_forty_flights_quantile_spread_and_floor():
+    loc, scale, p = 1.0, 0.1, 2.8e-5
+    true_q = gumbel_r.isf(p, loc, scale)
+    rng = np.random.default_rng(7)
+    qs = [fit_gumbel(gumbel_r.rvs(loc, scale, size=40, random_state=rng)).quantile(p)
+          for _ in range(200)]
+    # 40 flights: unbiased to a few per cent, spread ~10 % at this far a quantile
+    assert np.median(qs) == pytest.approx(true_q, rel=0.05)
+    assert 0.03 < np.std(qs) / true_q < 0.2
+    # quiet flights: the quantile is below 1 and the inflation never removes margin
+    infl, fit = extreme_value_inflation(gumbel_r.rvs(0.5, 0.02, size=40, random_state=rng), p)
+    assert fit.quantile(p) < 1.0 and infl == 1.0
+
+
+def test_quantile_domain():
+    fit = fit_gumbel([1.0, 1.1, 0.9, 1.05])
+    with pytest.raises(ValueError):
+        fit.quantile(0.0)
+    with pytest.raises(ValueError):
+        fit_gumbel([1.0, math.nan, 2.0])
+
+
+def test_silencing_factor_bisection():
+    assert silencing_factor(lambda f: f >= 1.37) == pytest.approx(1.37, rel=0.006)
+    assert silencing_factor(lambda f: f >= 1.37) >= 1.37
+    assert silencing_factor(lambda f: True) == 0.25
+    assert silencing_factor(lambda f: False) == math.inf
