@@ -64,11 +64,10 @@ class MonitorConfig:
     running mean over ``variance_center_s`` (an EWMA), so a flight's own small bias, or a step
     that the mean test is there to catch, does not read as a variance increase.
 
-    With the defaults and the on-board (FMS-weight) virtual sensor, the rj90 fault campaigns
-    (peak error ~0.5-0.7 deg) meet the stuck and drift targets in every regime and the
-    no-false-alarm target in landing and clean, not in takeoff (1 variance-test alarm in 6.7 h;
-    README, "Vane fault monitor"). A design shift below about
-    twice the largest nominal error excursion turns model error into false alarms.
+    With the defaults, the on-board (FMS-weight) virtual sensor and the extreme-value
+    inflation, the rj90 fault campaigns (peak error ~0.5-0.7 deg) meet the stuck, drift and
+    no-false-alarm targets in every regime (README, "Vane fault monitor"). A design shift
+    below about twice the largest nominal error excursion turns model error into false alarms.
     """
 
     far_per_hour: float = 1e-3
