@@ -150,18 +150,13 @@ def apply_vane_fault(
 
 
 def _extra_lag(t: np.ndarray, x: np.ndarray, tau_s: float) -> np.ndarray:
-    """First-order lag, exact for piecewise-constant input, starting from the onset value."""
+    """First-order lag starting from the onset value (no jump at onset)."""
     if tau_s <= 0 or x.size < 2:
         return x.copy()
-    from scipy.signal import lfilter, lfiltic
+    from .sensors import first_order_lag
 
-    dt = float(np.median(np.diff(t)))
-    a = math.exp(-dt / tau_s)
-    b_coef, a_coef = [0.0, 1.0 - a], [1.0, -a]
-    # y[k] = a y[k-1] + (1-a) x[k-1], at rest at the onset value: no jump at onset.
-    zi = lfiltic(b_coef, a_coef, y=[x[0]], x=[x[0]])
-    y, _ = lfilter(b_coef, a_coef, x, zi=zi)
-    return y
+    rate_hz = 1.0 / float(np.median(np.diff(t)))
+    return first_order_lag(x, tau_s, rate_hz, sample_delay=True)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -120,11 +120,22 @@ def settings_record(channels: Mapping[str, ChannelSpec]) -> dict[str, dict[str, 
     return {k: asdict(v) for k, v in channels.items()}
 
 
-def first_order_lag(x: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
-    """Discrete first-order lag (exact for piecewise-constant input), at rest at ``x[0]``."""
+def first_order_lag(
+    x: np.ndarray, tau_s: float, rate_hz: float, *, sample_delay: bool = False
+) -> np.ndarray:
+    """Discrete first-order lag (exact for piecewise-constant input), at rest at ``x[0]``.
+
+    ``y[k] = a y[k-1] + (1-a) x[k]``; with ``sample_delay`` the zero-order-hold form
+    ``y[k] = a y[k-1] + (1-a) x[k-1]`` (one more sample of transport delay).
+    """
     if tau_s <= 0.0:
         return np.array(x, dtype=float, copy=True)
     a = math.exp(-1.0 / (rate_hz * tau_s))
+    if sample_delay:
+        b_coef, a_coef = [0.0, 1.0 - a], [1.0, -a]
+        zi = signal.lfiltic(b_coef, a_coef, y=[x[0]], x=[x[0]])
+        y, _ = signal.lfilter(b_coef, a_coef, x, zi=zi)
+        return y
     y, _ = signal.lfilter([1.0 - a], [1.0, -a], x, zi=[a * x[0]])
     return y
 

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -121,8 +123,6 @@ def test_run_paper_end_to_end(tmp_path):
     (sc / "landing-moderate.toml").write_text(TINY.format(name="landing-moderate",
                                                           splits=VALIDATION, level="moderate"))
     logs: list[str] = []
-    from pathlib import Path
-
     fit_config = Path(__file__).parents[2] / "scenarios" / "fit-paper.toml"
     payload = run_paper(tmp_path / "out", scenarios=sc, results=tmp_path / "results", jobs=1,
                         regimes=("landing",), turbulence=("moderate",), log=logs.append,
