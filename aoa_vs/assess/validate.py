@@ -204,13 +204,25 @@ def noise_free_view(flight: Flight, columns: Sequence[str]) -> Flight | None:
 # ----------------------------------------------------------------------------- baselines
 
 
-def _training_flights(model, root: Path) -> tuple[list[Flight], list[Flight]] | None:
-    """The model's (structure, estimation) flights read from ``root``; None if absent."""
+def _training_flights(
+    model, root: Path, loaded: Mapping[tuple[str, str], list[Flight]] | None = None
+) -> tuple[list[Flight], list[Flight]] | None:
+    """The model's (structure, estimation) flights from ``root``; None if absent.
+
+    ``loaded`` holds the (regime, split) flight lists already read for the assessment, so the
+    estimation flights are not read twice.
+    """
+    loaded = loaded or {}
+
+    def read(split: str) -> list[Flight]:
+        hit = loaded.get((model.regime_, split))
+        return hit if hit is not None else load_flights(root, model.regime_, split)
+
     s_ids = getattr(model, "structure_flights_", None)
     e_ids = getattr(model, "estimation_flights_", None)
     if s_ids is not None and e_ids is not None:
         pool = {f.flight_id: f for s in ("structure", "estimation")
-                for f in load_flights(root, model.regime_, s)}
+                for f in read(s)}
         if not set(s_ids) | set(e_ids) <= set(pool):
             return None
         return [pool[i] for i in s_ids], [pool[i] for i in e_ids]
@@ -218,7 +230,7 @@ def _training_flights(model, root: Path) -> tuple[list[Flight], list[Flight]] | 
     if not ids:
         return None
     found = {
-        split: [f for f in load_flights(root, model.regime_, split) if f.flight_id in ids]
+        split: [f for f in read(split) if f.flight_id in ids]
         for split in ("structure", "estimation")
     }
     n = sum(len(v) for v in found.values())
@@ -320,13 +332,17 @@ def assess(
     flights = _load_checked(data, by_regime, splits, target, notes)
     if not any(label == main_label for label, _, _ in flights):
         raise ModelError(f"{root}: none of the splits {', '.join(splits)} has flights")
+    loaded: dict[tuple[str, str], list[Flight]] = {}
+    for label, _, f in flights:
+        if label == main_label:
+            loaded.setdefault((f.regime, f.split), []).append(f)
 
     fitted: dict[str, dict[str, Any]] = {}
     for regime, m in by_regime.items():
         fitted[regime] = {}
         if not baselines:
             continue
-        train = _training_flights(m, root)
+        train = _training_flights(m, root, loaded)
         if train is None:
             notes.append(f"{regime}: baselines skipped (model's training flights not in {root})")
             continue
