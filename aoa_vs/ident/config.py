@@ -22,6 +22,7 @@ SELECTIONS = ("sdc", "err", "all")
 STOPS = ("max_terms", "threshold", "aic", "bic")
 ESTIMATORS = ("ols", "wls")
 ORDER_CHOICES = ("fixed", "cv", "bic")
+OFFSETS = ("shared", "median")
 
 
 def _default_scheduling() -> dict[str, int]:
@@ -54,6 +55,11 @@ class FitConfig:
     scheduling_orders : ``"fixed"`` uses ``scheduling`` as given; ``"cv"`` (leave-flights-out
         cross-validation) or ``"bic"`` choose each order in ``0..r_s`` from the data.
     estimator : ``"ols"`` (eq. 20) or ``"wls"`` (weighted by the per-flight variances, eq. 14).
+    flight_offsets : ``"shared"`` (the paper: one constant serves every flight) or ``"median"``
+        (multi-run estimation: each estimation flight gets its own offset, a nuisance parameter,
+        so that a per-flight bias of unrecorded origin (mass, vane calibration) does not leak
+        into the other parameters; the model's constant is the median of those offsets). Needs
+        the constant regressor.
     rank_tol : relative singular-value tolerance below which pooled columns count as dependent.
     cv_folds : number of flight folds for ``scheduling_orders = "cv"``.
     derived : extra signals computed from data columns, name -> expression (the
@@ -82,6 +88,7 @@ class FitConfig:
     scheduling: dict[str, int] = field(default_factory=_default_scheduling)
     scheduling_orders: str = "fixed"
     estimator: str = "ols"
+    flight_offsets: str = "shared"
     rank_tol: float = 1e-9
     cv_folds: int = 5
     terms: tuple[str, ...] = ()
@@ -171,7 +178,8 @@ class FitConfig:
 
 _INT_KEYS = ("ny", "degree", "max_terms", "cv_folds")
 _FLOAT_KEYS = ("alpha", "beta", "threshold", "rank_tol")
-_STR_KEYS = ("target", "selection", "stop", "scheduling_orders", "estimator", "sdc_parameters")
+_STR_KEYS = ("target", "selection", "stop", "scheduling_orders", "estimator", "sdc_parameters",
+            "flight_offsets")
 
 
 def _coerce(key: str, value: Any, source: str) -> Any:
@@ -278,6 +286,9 @@ def _validate(c: FitConfig) -> None:
     need(c.sdc_parameters in ("flight", "pooled"), "sdc_parameters",
          "must be 'flight' or 'pooled'")
     need(c.estimator in ESTIMATORS, "estimator", f"must be one of {', '.join(ESTIMATORS)}")
+    need(c.flight_offsets in OFFSETS, "flight_offsets", f"must be one of {', '.join(OFFSETS)}")
+    need(c.flight_offsets == "shared" or c.constant, "flight_offsets",
+         "= 'median' needs the constant regressor (constant = true)")
     need(c.scheduling_orders in ORDER_CHOICES, "scheduling_orders",
          f"must be one of {', '.join(ORDER_CHOICES)}")
     need(c.alpha >= 0 and c.beta >= 0 and c.alpha + c.beta > 0, "alpha",

@@ -10,6 +10,7 @@ polynomial basis does not care); both scalings are part of the model.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -48,8 +49,10 @@ from .pooling import (
     basis_matrix,
     basis_names,
     choose_orders,
+    flight_offsets,
     order_columns,
     pooled_fit,
+    within_flight,
 )
 from .simulate import CandidateSimulator, coefficient_series, recurse, split_terms
 
@@ -74,7 +77,10 @@ class FPNARX:
     terms_ : regressor monomials, e.g. ``"az_g[t-1]*tas_kt[t]"`` (``"1"`` the constant).
     coef_ : (n_terms, n_basis) pooled coefficients ``a_i`` (eq. 12), scaled units.
     basis_ : names of the scheduling basis ``ell`` (eq. 10).
-    sigma2_ : flight id -> residual variance of that estimation flight (eq. 14), target unit^2.
+    sigma2_ : flight id -> residual variance of that estimation flight (eq. 14), target unit^2
+        (within the flight, its own offset removed, when ``flight_offsets = "median"``).
+    flight_offsets_ : flight id -> that estimation flight's own offset minus the model's
+        constant, target units (``flight_offsets = "median"``; empty otherwise).
     history_ : selection history rows (term, ERR, delta NMSE, criterion, cumulative, NMSE).
     required_columns_, regime_, target_, max_lag_, sample_rate_hz_, training_flights_.
     """
@@ -202,19 +208,38 @@ class FPNARX:
         n_terms = len(self.monos_)
         orders = dict(cfg.scheduling)
         self.order_table_ = []
+        means = None
+        if cfg.flight_offsets == "median":
+            if self.monos_[0] != ():
+                raise ConfigError("flight_offsets = 'median' needs the constant regressor '1' "
+                                  f"among the terms (terms: {', '.join(self.terms_)})")
+            blocks, means = map(list, zip(*(within_flight(b) for b in blocks), strict=True))
         if cfg.scheduling_orders != "fixed" and cfg.scheduling:
             if cfg.scheduling_orders == "cv" and len(blocks) < 2:
                 raise DataError("scheduling_orders = 'cv' needs at least 2 estimation flights")
             orders, self.order_table_ = choose_orders(
                 blocks, n_rows, n_terms, cfg.scheduling, method=cfg.scheduling_orders,
-                folds=cfg.cv_folds, rank_tol=cfg.rank_tol)
+                folds=cfg.cv_folds, rank_tol=cfg.rank_tol, without_constant=means is not None)
             say(f"  scheduling orders chosen by {cfg.scheduling_orders}: {orders}")
         cols = order_columns(n_terms, cfg.scheduling, orders)
-        fit, sigma2 = pooled_fit(blocks, n_rows, estimator=cfg.estimator,
-                                 rank_tol=cfg.rank_tol, cols=cols)
+        if means is None:
+            fit, sigma2 = pooled_fit(blocks, n_rows, estimator=cfg.estimator,
+                                     rank_tol=cfg.rank_tol, cols=cols)
+            coef = fit.coef
+            self.flight_offsets_ = {}
+        else:
+            fit, sigma2 = pooled_fit(blocks, n_rows, estimator=cfg.estimator,
+                                     rank_tol=cfg.rank_tol, cols=cols[1:] - 1)
+            offsets = flight_offsets([m[np.append(cols, -1)] for m in means], fit.coef)
+            coef = np.concatenate([[np.median(offsets)], fit.coef])
+            y_scale = self.scaling_.scale[cfg.target]
+            self.flight_offsets_ = {fid: float((b - coef[0]) * y_scale)
+                                    for fid, b in zip(est_ids, offsets, strict=True)}
+            fit = dataclasses.replace(fit, rank=fit.rank + 1,
+                                      dependent=[c + 1 for c in fit.dependent])
         self.scheduling_ = {k: v for k, v in orders.items() if v > 0}
         self.basis_ = basis_names(self.scheduling_)
-        self.coef_ = fit.coef.reshape(n_terms, len(self.basis_))
+        self.coef_ = coef.reshape(n_terms, len(self.basis_))
         unit_scale = self.scaling_.scale[cfg.target] ** 2
         self.sigma2_ = {fid: float(v * unit_scale) for fid, v in zip(est_ids, sigma2,
                                                                        strict=True)}
@@ -394,6 +419,11 @@ class FPNARX:
             },
             "divergence_bound_scaled": self.bound_,
             "sigma2": {"unit": f"{unit_of(self.target_)}^2", "per_flight": dict(self.sigma2_)},
+            **({"flight_offsets": {"unit": unit_of(self.target_),
+                                   "note": "each estimation flight's own offset minus the "
+                                           "constant (the median offset)",
+                                   "per_flight": dict(self.flight_offsets_)}}
+               if self.flight_offsets_ else {}),
             "selection_history": list(self.history_),
             "pooling": {
                 "estimator": cfg.estimator,
@@ -444,6 +474,8 @@ class FPNARX:
                 len(m.terms_), len(m.basis_))
             m.bound_ = float(d["divergence_bound_scaled"])
             m.sigma2_ = {k: float(v) for k, v in d["sigma2"]["per_flight"].items()}
+            m.flight_offsets_ = {k: float(v) for k, v in
+                                 d.get("flight_offsets", {}).get("per_flight", {}).items()}
             m.history_ = list(d["selection_history"])
             m.rank_ = int(d["pooling"]["rank"])
             m.dependent_columns_ = list(d["pooling"]["dependent_columns"])

@@ -61,6 +61,24 @@ class PooledFit:
     singular_values: np.ndarray
 
 
+def within_flight(block: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Split one flight's factor of ``[1 | Omega_k | y_k]`` (constant column first).
+
+    Returns the factor of the flight-demeaned ``[Omega_k | y_k]`` (the within transformation of
+    multi-run estimation: a per-flight offset column eliminated, Frisch-Waugh-Lovell) and the
+    column means ``[1, mean(Omega_k), mean(y_k)]``. Both come from the QR factor at no cost: its
+    first row is ``sqrt(n_k)`` times the means, and the rest of it is the factor of the columns
+    orthogonalised against the constant.
+    """
+    head = block[0]
+    return block[1:, 1:], head / head[0]
+
+
+def flight_offsets(means: Sequence[np.ndarray], coef: np.ndarray) -> np.ndarray:
+    """Each flight's own offset given the other coefficients: ``mean(y_k) - mean(Omega_k) a``."""
+    return np.array([m[-1] - m[1:-1] @ coef for m in means])
+
+
 def combine(blocks: Sequence[np.ndarray], weights: Sequence[float] | None = None) -> np.ndarray:
     """Triangular factor of the stacked (optionally weighted) blocks: the pooled eq. (18)."""
     if weights is None:
@@ -156,12 +174,14 @@ def choose_orders(
     method: str = "cv",
     folds: int = 5,
     rank_tol: float = 1e-9,
+    without_constant: bool = False,
 ) -> tuple[dict[str, int], list[dict[str, object]]]:
     """Scheduling orders from data: every order combination up to ``max_orders``.
 
     ``cv``: leave-flights-out cross-validation (flight ``k`` in fold ``k mod folds``), scored by
     the held-out residual sum of squares; ``bic``: pooled BIC. Returns the best orders and a table
-    of every combination's score.
+    of every combination's score. ``without_constant``: the blocks are :func:`within_flight`
+    factors (the constant column, column 0 of ``omega``, eliminated per flight).
     """
     names = list(max_orders)
     n_rows = np.asarray(n_rows, dtype=float)
@@ -171,6 +191,8 @@ def choose_orders(
     for combo in itertools.product(*[range(max_orders[n] + 1) for n in names]):
         orders = dict(zip(names, combo, strict=True))
         cols = order_columns(n_terms, max_orders, orders)
+        if without_constant:
+            cols = cols[1:] - 1
         idx = np.append(cols, blocks[0].shape[1] - 1)
         sub = [b[:, idx] for b in blocks]
         if method == "bic":

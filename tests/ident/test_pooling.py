@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from aoa_vs.errors import ConfigError
 from aoa_vs.ident import FPNARX, FitConfig
 from aoa_vs.ident.pooling import basis_names, kron_rows, solve_triangular_ls
 from aoa_vs.ident.synthetic import make_flights
@@ -94,3 +95,78 @@ def test_scheduling_orders_chosen_from_data():
     assert scores[(0, 0)] > 10 * min(scores.values())
     assert FPNARX(cfg.replace(scheduling_orders="bic")).fit(flights, flights) \
         .scheduling_["tas_kt"] == 2
+
+
+def _offset_flights(offsets, scheduled=False, seed=11):
+    """y = b_k + 3 az + 1.5 ax (+ 0.5 az tas if ``scheduled``): per-flight offsets b_k that
+    correlate with each flight's operating point (as an unrecorded mass would)."""
+    it = iter(offsets)
+
+    def system(s, rng):
+        b = next(it)
+        az, ax = s["az_g"], s["ax_g"]
+        return b + 3 * az + 1.5 * ax + (0.5 * az * s["tas_kt"] if scheduled else 0.0)
+
+    levels = {**LEVELS, "az_g": (0.0, 1.0, 0.3)}
+    flights = make_flights(system, len(offsets), 600, seed=seed, inputs=("az_g", "ax_g", "tas_kt"),
+                           pole=0.8, levels=levels)
+    # make the offsets correlate with the flights' mean az: what biases a shared constant
+    order = np.argsort([f.data["az_g"].mean() for f in flights])
+    return flights, order
+
+
+def test_per_flight_offsets_recover_the_other_parameters_and_the_offsets():
+    offsets = np.array([0.0, 0.1, 0.2, 0.9, 1.4])
+    probe, order = _offset_flights(offsets)
+    # b_k increasing with the flight's mean az: redraw with the offsets in that order
+    ranked = np.empty_like(offsets)
+    ranked[order] = offsets
+    flights, _ = _offset_flights(ranked)
+    cfg = FitConfig(inputs=("az_g", "ax_g"), nu=0, degree=1, selection="all", scheduling={})
+    shared = FPNARX(cfg).fit(flights, flights)
+    fe = FPNARX(cfg.replace(flight_offsets="median")).fit(flights, flights)
+    want = {"az_g[t]": 3.0, "ax_g[t]": 1.5}
+    got_fe = dict(zip(fe.terms_, fe.parameters()[0], strict=True))
+    got_shared = dict(zip(shared.terms_, shared.parameters()[0], strict=True))
+    for t, v in want.items():
+        assert got_fe[t] == pytest.approx(v, rel=1e-9)
+    assert abs(got_shared["az_g[t]"] - 3.0) > 0.05  # the offsets leak into the shared fit
+    assert got_fe["1"] == pytest.approx(np.median(ranked), abs=1e-9)
+    dev = [fe.flight_offsets_[f.flight_id] for f in flights]
+    np.testing.assert_allclose(dev, ranked - np.median(ranked), atol=1e-9)
+    assert all(v == pytest.approx(0, abs=1e-18) for v in fe.sigma2_.values())
+    # the offsets travel with the model file
+    again = FPNARX.from_dict(fe.to_dict())
+    assert again.flight_offsets_ == fe.flight_offsets_
+    assert "flight_offsets" not in shared.to_dict()
+
+
+def test_per_flight_offsets_with_scheduling_and_order_choice():
+    offsets = np.array([0.3, -0.4, 0.8, 0.0, 1.1, -0.2])
+    flights, _ = _offset_flights(offsets, scheduled=True, seed=12)
+    cfg = FitConfig(inputs=("az_g", "ax_g"), nu=0, degree=1, selection="all",
+                    scheduling={"tas_kt": 2}, scheduling_orders="cv",
+                    flight_offsets="median")
+    m = FPNARX(cfg).fit(flights, flights)
+    scores = {tuple(r["orders"].values()): r["score"] for r in m.order_table_}
+    # CV scores the within-flight residuals: exact from the true order 1 on, offsets or not
+    assert scores[(0,)] > 1e-3 and scores[(1,)] < 1e-20 and m.scheduling_["tas_kt"] >= 1
+    tas = np.array([-1.0, 0.0, 2.0])
+    p = m.parameters(tas_kt=tas)
+    az = m.terms_.index("az_g[t]")
+    np.testing.assert_allclose(p[:, az], 3 + 0.5 * tas, rtol=1e-8)
+    y = flights[0].data["alpha_vane_deg"].to_numpy()
+    err = m.simulate(flights[0]) - y
+    np.testing.assert_allclose(err, np.median(offsets) - offsets[0], atol=1e-8)
+
+
+def test_per_flight_offsets_need_the_constant():
+    with pytest.raises(ConfigError, match="flight_offsets"):
+        FitConfig(constant=False, flight_offsets="median")
+    with pytest.raises(ConfigError, match="flight_offsets"):
+        FitConfig(flight_offsets="mean")
+    flights, _ = _offset_flights([0.0, 1.0])
+    cfg = FitConfig(inputs=("az_g",), nu=0, degree=1, scheduling={}, terms=("az_g[t]",),
+                    flight_offsets="median")
+    with pytest.raises(ConfigError, match="constant regressor"):
+        FPNARX(cfg).fit(flights, flights)
