@@ -18,6 +18,7 @@ from pathlib import Path
 
 import click
 import numpy as np
+import scipy.signal
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -38,6 +39,8 @@ from aoa_vs.ingest.loo import (  # noqa: E402
 MANOEUVRES = ("fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat", "fAttas_qst01.asc")
 LIFT_INPUTS = ("cl_norm", "elevator_deg", "qhat_norm")
 ONBOARD_INPUTS = ("cl_lp_norm", "elevator_lp_deg", "qhat_lp_norm", "adothat_lp_norm")
+#: the same, with the kinematic AoA rate in deg/s (its coefficient is then a lead time)
+ONBOARD_DIM_INPUTS = ("cl_lp_norm", "elevator_lp_deg", "qhat_lp_norm", "adot_lp_dps")
 POSTFLIGHT_INPUTS = ("cl_zp_norm", "elevator_zp_deg", "qhat_zp_norm", "adothat_zp_norm")
 
 #: label -> configuration. The first is the issue's reference; figures are drawn for CHOSEN.
@@ -60,6 +63,14 @@ CONFIGS: dict[str, FitConfig] = {
         inputs=ONBOARD_INPUTS, selection="all", scheduling={}),
     "lift + kinematic rate, low-passed 2 Hz (causal, on-board)": FitConfig(
         inputs=ONBOARD_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
+    "lift + kinematic rate in deg/s, low-passed 2 Hz (causal)": FitConfig(
+        inputs=ONBOARD_DIM_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
+    "the same, per-flight offsets (constant = their median)": FitConfig(
+        inputs=ONBOARD_DIM_INPUTS, nu=0, degree=1, selection="all", scheduling={},
+        flight_offsets="median"),
+    "lift at mass 17,550 kg - fuel used + kinematic rate, 2 Hz (causal)": FitConfig(
+        inputs=("cl_fuel_lp_norm", *ONBOARD_INPUTS[1:]), nu=0, degree=1, selection="all",
+        scheduling={}),
     "lift + kinematic rate, low-passed 1.5 Hz zero-phase (post-flight)": FitConfig(
         inputs=POSTFLIGHT_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
     "lift inputs, degree 1, lags 0..1": FitConfig(
@@ -78,6 +89,73 @@ def load_manoeuvres(attas: Path, work: Path) -> list[dataset.Flight]:
     return [dataset.read_flight(r.path) for r in res]
 
 
+OFFSETS = "the same, per-flight offsets (constant = their median)"
+AOA_BINS_DEG = (4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0)
+
+
+def flight_path_aoa_deg(d, cutoff_hz: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
+    """AoA from the flight path, ``sin(gamma) = sin(theta)cos(alpha) - cos(phi)cos(theta)
+    sin(alpha)`` (no sideslip, no vertical wind), gamma from the pressure-altitude rate, and the
+    measured AoA; every signal low-passed with zero phase (post-flight) at ``cutoff_hz``."""
+    fs = 1.0 / float(np.median(np.diff(d["time_s"])))
+    b, a = scipy.signal.butter(2, cutoff_hz / (fs / 2))
+
+    def lp(x):
+        return scipy.signal.filtfilt(b, a, np.asarray(x, dtype=float))
+
+    hdot = lp(np.gradient(d["altitude_ft"].to_numpy() * 0.3048, d["time_s"].to_numpy()))
+    sin_gamma = np.clip(hdot / lp(d["tas_kt"] * 0.514444), -1, 1)
+    th, ph = np.radians(lp(d["theta_deg"])), np.radians(lp(d["phi_deg"]))
+    amp, phase = np.hypot(np.sin(th), np.cos(ph) * np.cos(th)), np.arctan2(
+        np.cos(ph) * np.cos(th), np.sin(th))
+    return (np.degrees(np.arccos(np.clip(sin_gamma / amp, -1, 1)) - phase),
+            lp(d["alpha_vane_deg"]))
+
+
+def what_limits(flights: list[dataset.Flight]) -> str:
+    """Markdown: the measurements behind the held-out errors (README, "Flight-test data")."""
+    lines = ["", "## What limits the held-out error", ""]
+    model = FPNARX(CONFIGS[OFFSETS]).fit(flights, flights)
+    lines += ["Each manoeuvre's own offset (all four fitted together, per-flight offsets; "
+              "deg, minus their median):", "",
+              "| " + " | ".join(f.flight_id for f in flights) + " |",
+              "|" + "---|" * len(flights),
+              "| " + " | ".join(f"{model.flight_offsets_[f.flight_id]:+.3f}" for f in flights)
+              + " |", ""]
+    lines += ["Training envelope of each fold (the three other manoeuvres) against the held-out "
+              "one:", "", "| held out | its AoA, deg | its TAS, kt | training AoA, deg | "
+              "training TAS, kt |", "|---|---|---|---|---|"]
+    for i, held in enumerate(flights):
+        train = [f for j, f in enumerate(flights) if j != i]
+
+        def rng(fs, col):
+            x = np.concatenate([f.data[col].to_numpy() for f in fs])
+            return f"{x.min():.1f} .. {x.max():.1f}"
+        lines.append(f"| {held.flight_id} | {rng([held], 'alpha_vane_deg')} | "
+                     f"{rng([held], 'tas_kt')} | {rng(train, 'alpha_vane_deg')} | "
+                     f"{rng(train, 'tas_kt')} |")
+    stall = flights[-1]
+    chosen = FPNARX(CONFIGS[CHOSEN]).fit(flights[:-1], flights[:-1])
+    y = stall.data["alpha_vane_deg"].to_numpy()[chosen.max_lag_:]
+    e = chosen.simulate(stall) - y
+    lines += ["", f"Error of the chosen sensor on {stall.flight_id} held out (virtual sensor - "
+              "measured), by measured AoA:", "", "| AoA, deg | samples | mean error, deg | "
+              "max abs error, deg |", "|---|---|---|---|"]
+    for lo, hi in zip(AOA_BINS_DEG[:-1], AOA_BINS_DEG[1:], strict=True):
+        m = (y >= lo) & (y < hi)
+        if m.any():
+            lines.append(f"| {lo:.0f} .. {hi:.0f} | {int(m.sum())} | {e[m].mean():+.2f} | "
+                         f"{np.abs(e[m]).max():.2f} |")
+    lines += ["", "Flight-path AoA theta - gamma (gamma from the pressure-altitude rate) against "
+              "the measured AoA, both low-passed 0.2 Hz zero-phase:", "",
+              "| manoeuvre | mean difference, deg | max abs difference, deg |", "|---|---|---|"]
+    for f in flights:
+        fp, measured = flight_path_aoa_deg(f.data)
+        diff = fp - measured
+        lines.append(f"| {f.flight_id} | {diff.mean():+.2f} | {np.abs(diff).max():.2f} |")
+    return "\n".join(lines)
+
+
 @click.command()
 @click.argument("attas", type=click.Path(path_type=Path),
                 default=REPO.parent / "shared" / "flight-test" / "attas")
@@ -87,7 +165,7 @@ def main(attas: Path, out: Path) -> None:
         flights = load_manoeuvres(attas, Path(tmp))
     rows = {label: leave_one_out(flights, cfg) for label, cfg in CONFIGS.items()}
     rows[IN_SAMPLE] = in_sample(flights, CONFIGS[CHOSEN])
-    table = markdown_table(rows)
+    table = markdown_table(rows) + "\n" + what_limits(flights)
     print(table)
     report = {
         "manoeuvres": [f.flight_id for f in flights],
