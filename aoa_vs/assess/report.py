@@ -291,11 +291,15 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
         cond = [c for c in ("gross_weight_lbs", "kcas_kt", "kcas", "altitude_ft", "cg_pct_mac")
                 if c in worst.columns]
         cols = ["regime", "split", "flight_id", *cond, "mean_abs_error_deg",
-                "peak_abs_error_deg", "bias_deg", "rms_error_deg"]
-        rows = [[_f(row[c], 3) if isinstance(row[c], float) else html.escape(str(row[c]))
-                 for c in cols] for _, row in worst.head(10).iterrows()]
+                "peak_abs_error_deg", "bias_deg", "rms_error_deg", "envelope_outside_frac",
+                "envelope_signal"]
+        rows = [[_cell(row[c]) for c in cols] for _, row in worst.head(10).iterrows()]
         parts.append("<h2>The ten flights with the largest peak error</h2>")
         parts.append(_table(cols, rows, left=3))
+        parts.append("<p><code>envelope_outside_frac</code>: share of the flight's samples with "
+                     "a model input outside the training envelope (see below); "
+                     "<code>envelope_signal</code>: the input most often outside.</p>")
+    parts.extend(_envelope_section(summary.get("envelope", {})))
 
     for title, headers, rows in limit_tables(summary.get("diagnostics", {})):
         parts.append(f"<h2>{html.escape(title)}</h2>")
@@ -313,6 +317,46 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
         parts.append("</ul>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
+
+
+def _cell(v: Any) -> str:
+    if v is None or (isinstance(v, float) and np.isnan(v)):
+        return "n/a"
+    if isinstance(v, float) and np.isinf(v):
+        return "inf"
+    return _f(v, 3) if isinstance(v, float) else html.escape(str(v))
+
+
+def _envelope_section(env: Mapping[str, Any]) -> list[str]:
+    """Per regime: the training envelope's bounds and the flights mostly outside it."""
+    if not env:
+        return []
+    parts = ["<h2>Training envelope</h2>",
+             "<p>Per model input, the 0.1 and 99.9 percentiles of the estimation flights' "
+             "samples; a sample is outside when beyond a bound by more than the margin. "
+             "Outside the envelope the virtual sensor extrapolates.</p>"]
+    for regime, e in env.items():
+        if not e.get("available"):
+            parts.append(f"<p>{html.escape(regime)}: not computed (the model's training "
+                         "flights are not in the data set).</p>")
+            continue
+        rows = [[html.escape(s), _f(b["low"], 4), _f(b["high"], 4)]
+                for s, b in e["signals"].items()]
+        parts.append(f"<p>{html.escape(regime)}: {len(e['training_flights'])} estimation "
+                     f"flight(s), margin {100 * e['margin_of_span']:g} % of the span.</p>")
+        parts.append(_table(["input", "low", "high"], rows))
+        far = e["flights_outside"]
+        pct = f"{100 * e['report_fraction']:g} %"
+        if not far:
+            parts.append(f"<p>No {html.escape(regime)} flight is more than {pct} outside.</p>")
+            continue
+        frows = [[html.escape(f["dataset"]), html.escape(f["split"]),
+                  html.escape(f["flight_id"]), _f(100 * f["outside_frac"], 1),
+                  html.escape(str(f["signal"])), _cell(f["excess_span"])] for f in far]
+        parts.append(f"<p>{html.escape(regime)} flights more than {pct} outside:</p>")
+        parts.append(_table(["data set", "split", "flight", "outside %", "signal",
+                             "worst excess (spans)"], frows, left=3))
+    return parts
 
 
 def _ok(flag: bool) -> str:

@@ -33,6 +33,7 @@ from ..errors import AoaVsError, ConfigError, ModelError
 from ..fileio import staged_directory
 from ..flightgen.sensors import true_name
 from . import baselines as bl
+from .envelope import REPORT_FRACTION, Envelope, FlightEnvelope, envelope_of, flight_envelope
 from .metrics import FlightMetrics, aggregate_metrics, flight_metrics
 
 SUMMARY_SCHEMA_VERSION = 1
@@ -78,6 +79,7 @@ class FlightResult:
     target: np.ndarray
     estimates: dict[str, np.ndarray] = field(default_factory=dict)
     metrics: dict[str, FlightMetrics] = field(default_factory=dict)
+    envelope: FlightEnvelope | None = None  # None: the model's training flights are unknown
 
     @property
     def regime(self) -> str:
@@ -114,6 +116,7 @@ class Assessment:
     main_label: str
     notes: list[str]
     predictors: dict[str, Any] = field(default_factory=dict)
+    envelopes: dict[str, Envelope | None] = field(default_factory=dict)
 
     def select(self, *, dataset=None, regime=None, split=None) -> list[FlightResult]:
         return [
@@ -338,11 +341,13 @@ def assess(
             loaded.setdefault((f.regime, f.split), []).append(f)
 
     fitted: dict[str, dict[str, Any]] = {}
+    envelopes: dict[str, Envelope | None] = {}
     for regime, m in by_regime.items():
         fitted[regime] = {}
+        train = _training_flights(m, root, loaded)
+        envelopes[regime] = _training_envelope(m, train, root, notes)
         if not baselines:
             continue
-        train = _training_flights(m, root, loaded)
         if train is None:
             notes.append(f"{regime}: baselines skipped (model's training flights not in {root})")
             continue
@@ -352,6 +357,10 @@ def assess(
         _assess_flight(label, m, f, fitted[m.regime_], target, noise_study, notes)
         for label, m, f in flights
     ]
+    for r in results:
+        env = envelopes[r.regime]
+        if env is not None:
+            r.envelope = flight_envelope(env, r.flight)
 
     model_info = {r: _model_info(m) for r, m in by_regime.items()}
     for regime, preds in fitted.items():
@@ -372,7 +381,26 @@ def assess(
         main_label=main_label,
         notes=notes,
         predictors=by_regime,
+        envelopes=envelopes,
     )
+
+
+def _training_envelope(model, train: tuple[list[Flight], list[Flight]] | None, root: Path,
+                       notes: list[str]) -> Envelope | None:
+    """The envelope of the model's estimation flights (None, with a note, if unavailable).
+
+    The estimation flights, not the structure flights: phase (b) fits the coefficients there
+    (eq. 20), so they are the range over which the model's numbers were identified.
+    """
+    if train is None or not train[1]:
+        notes.append(f"{model.regime_}: training envelope not computed (model's training "
+                     f"flights not in {root}); envelope columns left empty")
+        return None
+    try:
+        return envelope_of(model, train[1])
+    except AoaVsError as exc:
+        notes.append(f"{model.regime_}: training envelope not computed ({exc})")
+        return None
 
 
 def _load_checked(data: Mapping[str, Path], by_regime: Mapping[str, Any],
@@ -507,6 +535,7 @@ def build_summary(a: Assessment) -> dict[str, Any]:
         "data": a.data,
         "main_dataset": a.main_label,
         "models": a.models,
+        "envelope": envelope_summary(a),
         "regimes": nested.get(a.main_label, {}),
         "extra": {k: v for k, v in nested.items() if k != a.main_label},
         "estimators": {k: ESTIMATOR_LABELS[k] for k in a.estimators()},
@@ -540,6 +569,30 @@ def _goal_check(main: Mapping[str, Mapping], against: str) -> dict[str, Any]:
     }
 
 
+def envelope_summary(a: Assessment) -> dict[str, Any]:
+    """Per regime: the training envelope and the flights more than 5 % outside it."""
+    out: dict[str, Any] = {}
+    for regime in a.regimes:
+        env = a.envelopes.get(regime)
+        if env is None:
+            out[regime] = {"available": False}
+            continue
+        far = [r for r in a.results if r.regime == regime and r.envelope is not None
+               and r.envelope.outside_frac > REPORT_FRACTION]
+        out[regime] = {
+            "available": True,
+            **env.to_dict(),
+            "report_fraction": REPORT_FRACTION,
+            "flights_outside": [
+                {"dataset": r.dataset, "split": r.split, "flight_id": r.flight_id,
+                 "outside_frac": r.envelope.outside_frac, "signal": r.envelope.signal,
+                 "excess_span": r.envelope.excess_span}
+                for r in far
+            ],
+        }
+    return out
+
+
 def flights_table(a: Assessment) -> pd.DataFrame:
     """One row per assessed flight: identity, drawn conditions, flight statistics, metrics."""
     rows = []
@@ -564,6 +617,10 @@ def flights_table(a: Assessment) -> pd.DataFrame:
                 if k in ("n_samples", "alpha_min_deg", "alpha_max_deg") and est != VS:
                     continue
                 row[prefix + k] = v
+        e = r.envelope
+        row["envelope_outside_frac"] = e.outside_frac if e is not None else None
+        row["envelope_signal"] = e.signal if e is not None else None
+        row["envelope_excess_span"] = e.excess_span if e is not None else None
         rows.append(row)
     return pd.DataFrame(rows)
 

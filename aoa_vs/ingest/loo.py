@@ -3,7 +3,9 @@
 With a handful of real manoeuvres there is no separate validation campaign: each manoeuvre in
 turn is held out, the virtual sensor is fitted on the others (both phases) and simulated free
 on the held-out one. The errors are those of eqs. (21)-(22) per held-out flight, against the
-measured AoA.
+measured AoA; ``outside_envelope_frac`` says how much of the held-out manoeuvre lies outside the
+training envelope of the others (:mod:`aoa_vs.assess.envelope`), i.e. where the error is
+extrapolation rather than noise.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..assess.envelope import envelope_of, flight_envelope
 from ..assess.metrics import flight_metrics
 from ..dataset import Flight
 from ..errors import DataError, SimulationDivergedError
@@ -31,6 +34,9 @@ class HeldOut:
     bias_deg: float
     n_terms: int
     diverged: bool = False
+    #: share of the flight's samples with a model input outside the envelope of the flights
+    #: the model was fitted on (NaN when not evaluated)
+    outside_envelope_frac: float = math.nan
 
     def cell(self) -> str:
         """``MSE / PSE`` for a table (``diverged`` where the simulation left its bound)."""
@@ -49,15 +55,16 @@ def leave_one_out(flights: Sequence[Flight], config: FitConfig) -> list[HeldOut]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # rank warnings: the table is the result here
             model = FPNARX(config).fit(train, train)
+        frac = flight_envelope(envelope_of(model, train), held).outside_frac
         y = held.data[config.target].to_numpy()[model.max_lag_:]
         try:
             m = flight_metrics(y, model.simulate(held))
         except SimulationDivergedError:
             out.append(HeldOut(held.flight_id, math.inf, math.inf, math.nan,
-                               len(model.terms_), diverged=True))
+                               len(model.terms_), diverged=True, outside_envelope_frac=frac))
             continue
         out.append(HeldOut(held.flight_id, m.mean_abs_error_deg, m.peak_abs_error_deg,
-                           m.bias_deg, len(model.terms_)))
+                           m.bias_deg, len(model.terms_), outside_envelope_frac=frac))
     return out
 
 
@@ -67,11 +74,13 @@ def in_sample(flights: Sequence[Flight], config: FitConfig) -> list[HeldOut]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         model = FPNARX(config).fit(list(flights), list(flights))
+    env = envelope_of(model, list(flights))
     out = []
     for f in flights:
         m = flight_metrics(f.data[config.target].to_numpy()[model.max_lag_:], model.simulate(f))
         out.append(HeldOut(f.flight_id, m.mean_abs_error_deg, m.peak_abs_error_deg, m.bias_deg,
-                           len(model.terms_)))
+                           len(model.terms_),
+                           outside_envelope_frac=flight_envelope(env, f).outside_frac))
     return out
 
 

@@ -14,9 +14,12 @@ from aoa_vs.assess.envelope import (
     model_signals,
     outside,
 )
-from aoa_vs.dataset import Flight, FlightMeta
+from aoa_vs.assess.validate import validate
+from aoa_vs.dataset import Flight, FlightMeta, flight_path, load_flights, write_flight
 from aoa_vs.errors import DataError
 from aoa_vs.ident import FPNARX, FitConfig
+
+from . import synth
 
 
 def _flight(fid: str, **cols: np.ndarray) -> Flight:
@@ -140,3 +143,53 @@ def test_envelope_of_a_fitted_model_uses_its_signals_and_derived_ones():
     # the derived column is computed from the flight, so a flight lacking qbar_psf is refused
     with pytest.raises(DataError, match="qbar_psf"):
         outside(env, _flight("noq", az_g=np.ones(5), ax_g=np.zeros(5), tas_kt=np.ones(5)))
+
+
+# ------------------------------------------------------------------ in the validate report
+
+
+def _heavy(root):
+    """One validation flight at twice the training weight: qbar twice the training range."""
+    meta = FlightMeta(flight_id="lheavy", regime="landing", split="validation",
+                      sample_rate_hz=synth.RATE_HZ, aircraft="synthetic", seed=99,
+                      conditions={"gross_weight_lbs": 150000.0})
+    write_flight(flight_path(root, "landing", "validation", "lheavy"),
+                 synth.flight_frame(400, 99, 150000.0), meta)
+    return root
+
+
+def test_validate_reports_the_envelope_per_flight_and_regime(tmp_path):
+    data = synth.write_dataset(tmp_path / "d")
+    heavy = _heavy(tmp_path / "heavy")
+    ids = [f"lstr{i:03d}" for i in range(2)] + [f"lest{i:03d}" for i in range(3)]
+    model = synth.StandInModel("landing", 0.1, ids)
+    s = validate([model], data, tmp_path / "r", extra_data={"heavy": heavy}, figures=False,
+                 baselines=False)
+    env = s["envelope"]["landing"]
+    assert env["available"] and set(env["signals"]) == {"ax_g", "az_g", "qbar_psf"}
+    # the envelope is that of the estimation flights (where phase (b) fits the coefficients)
+    est = load_flights(data, "landing", "estimation")
+    ref = envelope_of_signals(["ax_g", "az_g", "qbar_psf"], est)
+    assert env["training_flights"] == ["lest000", "lest001", "lest002"]
+    assert env["signals"]["qbar_psf"]["high"] == ref.high[2]
+    ft = pd.read_parquet(tmp_path / "r" / "flights.parquet").set_index("flight_id")
+    for f in load_flights(data, "landing", "validation"):
+        assert ft.loc[f.flight_id, "envelope_outside_frac"] == pytest.approx(
+            flight_envelope(ref, f).outside_frac, abs=0)
+    # qbar = B W Nz / (alpha - A): twice the weight, twice the qbar, above the training range
+    h = ft.loc["lheavy"]
+    assert h["envelope_outside_frac"] > 0.9 and h["envelope_signal"] == "qbar_psf"
+    listed = {f["flight_id"]: f for f in env["flights_outside"]}
+    assert set(listed) == set(ft.index[ft["envelope_outside_frac"] > 0.05])
+    assert listed["lheavy"]["dataset"] == "heavy" and "lest000" not in listed
+    assert "Training envelope" in (tmp_path / "r" / "report.html").read_text()
+
+
+def test_validate_without_the_training_flights_leaves_the_columns_empty(tmp_path):
+    data = synth.write_dataset(tmp_path / "d")
+    model = synth.StandInModel("landing", 0.1, ["not-in-this-data-set"])
+    s = validate([model], data, tmp_path / "r", figures=False, baselines=False)
+    assert s["envelope"] == {"landing": {"available": False}}
+    assert any("training envelope not computed" in n for n in s["notes"])
+    ft = pd.read_parquet(tmp_path / "r" / "flights.parquet")
+    assert ft["envelope_outside_frac"].isna().all() and ft["envelope_signal"].isna().all()
