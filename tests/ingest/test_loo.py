@@ -1,6 +1,7 @@
 """Leave-one-out on synthetic manoeuvres: the envelope fraction of each held-out flight."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -58,3 +59,25 @@ def test_held_out_without_a_model_input_is_refused(flights):
 def test_default_keeps_existing_callers_working():
     r = HeldOut("x", 0.1, 0.5, 0.0, 3)
     assert math.isnan(r.outside_envelope_frac) and r.cell() == "0.100 / 0.50"
+
+
+ATTAS = Path(__file__).resolve().parents[2].parent / "shared" / "flight-test" / "attas"
+
+
+@pytest.mark.skipif(not ATTAS.is_dir(), reason=f"ATTAS flight-test data not found at {ATTAS}")
+def test_attas_stall_approach_lies_outside_the_cruise_envelope(tmp_path):
+    from aoa_vs import dataset
+    from aoa_vs.ingest.importer import import_logs
+
+    files = ("fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat", "fAttas_qst01.asc")
+    mapping = Path(__file__).resolve().parents[2] / "mappings" / "attas.toml"
+    res = import_logs([ATTAS / f for f in files], mapping, tmp_path, "clean", "estimation")
+    flights = [dataset.read_flight(r.path) for r in res]
+    lift = FitConfig(inputs=("cl_norm", "elevator_deg", "qhat_norm"), nu=0, degree=1,
+                     selection="all", scheduling={})
+    frac = {r.flight_id: r.outside_envelope_frac for r in leave_one_out(flights, lift)}
+    # measured: Elv1 0.187 (its elevator inputs exceed the other manoeuvres'), Ail1 0, Rud1 0,
+    # qst01 0.848 (cl_norm: the low-speed, high-AoA lift coefficients were never flown)
+    assert frac["fAttasAil1"] == 0.0 and frac["fAttasRud1"] == 0.0
+    assert 0.15 < frac["fAttasElv1"] < 0.25
+    assert frac["fAttas_qst01"] > 0.8
