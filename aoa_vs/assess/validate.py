@@ -11,6 +11,11 @@ The report directory (built in a staging directory, so it appears complete or no
 
 Errors are measured against the true aerodynamic AoA (``against="true"``) or against the vane
 (``against="vane"``); ``summary.json`` and the page say which.
+
+Each flight is also checked against the training envelope of its regime's model (the range of
+the model's inputs over its estimation flights, :mod:`.envelope`): ``flights.parquet`` has
+``envelope_outside_frac``/``envelope_signal``/``envelope_excess_span`` and ``summary.json`` an
+``envelope`` entry per regime listing the flights more than 5 % outside.
 """
 
 from __future__ import annotations
