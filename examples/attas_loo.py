@@ -112,7 +112,7 @@ def flight_path_aoa_deg(d, cutoff_hz: float = 0.2) -> tuple[np.ndarray, np.ndarr
             lp(d["alpha_vane_deg"]))
 
 
-def what_limits(flights: list[dataset.Flight]) -> str:
+def what_limits(flights: list[dataset.Flight], chosen_rows: list) -> str:
     """Markdown: the measurements behind the held-out errors (README, "Flight-test data")."""
     lines = ["", "## What limits the held-out error", ""]
     model = FPNARX(CONFIGS[OFFSETS]).fit(flights, flights)
@@ -123,9 +123,11 @@ def what_limits(flights: list[dataset.Flight]) -> str:
               "| " + " | ".join(f"{model.flight_offsets_[f.flight_id]:+.3f}" for f in flights)
               + " |", ""]
     lines += ["Training envelope of each fold (the three other manoeuvres) against the held-out "
-              "one:", "", "| held out | its AoA, deg | its TAS, kt | training AoA, deg | "
-              "training TAS, kt |", "|---|---|---|---|---|"]
-    for i, held in enumerate(flights):
+              "one; the last column is the share of the held-out samples outside the envelope "
+              "of the chosen sensor's inputs (`aoa_vs.assess.envelope`):", "",
+              "| held out | its AoA, deg | its TAS, kt | training AoA, deg | training TAS, kt | "
+              "outside |", "|---|---|---|---|---|---|"]
+    for i, (held, res) in enumerate(zip(flights, chosen_rows, strict=True)):
         train = [f for j, f in enumerate(flights) if j != i]
 
         def rng(fs, col):
@@ -133,7 +135,7 @@ def what_limits(flights: list[dataset.Flight]) -> str:
             return f"{x.min():.1f} .. {x.max():.1f}"
         lines.append(f"| {held.flight_id} | {rng([held], 'alpha_vane_deg')} | "
                      f"{rng([held], 'tas_kt')} | {rng(train, 'alpha_vane_deg')} | "
-                     f"{rng(train, 'tas_kt')} |")
+                     f"{rng(train, 'tas_kt')} | {res.outside_envelope_frac:.0%} |")
     stall = flights[-1]
     chosen = FPNARX(CONFIGS[CHOSEN]).fit(flights[:-1], flights[:-1])
     y = stall.data["alpha_vane_deg"].to_numpy()[chosen.max_lag_:]
@@ -165,7 +167,7 @@ def main(attas: Path, out: Path) -> None:
         flights = load_manoeuvres(attas, Path(tmp))
     rows = {label: leave_one_out(flights, cfg) for label, cfg in CONFIGS.items()}
     rows[IN_SAMPLE] = in_sample(flights, CONFIGS[CHOSEN])
-    table = markdown_table(rows) + "\n" + what_limits(flights)
+    table = markdown_table(rows) + "\n" + what_limits(flights, rows[CHOSEN])
     print(table)
     report = {
         "manoeuvres": [f.flight_id for f in flights],
@@ -179,7 +181,9 @@ def main(attas: Path, out: Path) -> None:
                                   "mse_deg": finite_or_none(r.mean_abs_error_deg),
                                   "pse_deg": finite_or_none(r.peak_abs_error_deg),
                                   "bias_deg": finite_or_none(r.bias_deg),
-                                  "terms": r.n_terms, "diverged": r.diverged} for r in res]}
+                                  "terms": r.n_terms, "diverged": r.diverged,
+                                  "outside_envelope_frac": finite_or_none(
+                                      r.outside_envelope_frac)} for r in res]}
             for label, res in rows.items()},
     }
     out.mkdir(parents=True, exist_ok=True)
