@@ -112,6 +112,19 @@ def flight_path_aoa_deg(d, cutoff_hz: float = 0.2) -> tuple[np.ndarray, np.ndarr
             lp(d["alpha_vane_deg"]))
 
 
+def kinematic_aoa_rate_dps(d) -> np.ndarray:
+    """AoA rate from the rates, specific forces and attitude (no sideslip; the measured AoA in
+    the trigonometric terms), deg/s."""
+    g0 = 9.80665
+    alpha, th, ph = (np.radians(d[c].to_numpy()) for c in ("alpha_vane_deg", "theta_deg",
+                                                              "phi_deg"))
+    fz, fx = -d["az_g"].to_numpy() * g0, d["ax_g"].to_numpy() * g0  # body-axis specific forces
+    v = d["tas_kt"].to_numpy() * 0.514444
+    rate = ((fz + g0 * np.cos(th) * np.cos(ph)) * np.cos(alpha)
+            + (g0 * np.sin(th) - fx) * np.sin(alpha)) / v
+    return d["q_dps"].to_numpy() + np.degrees(rate)
+
+
 def what_limits(flights: list[dataset.Flight], chosen_rows: list) -> str:
     """Markdown: the measurements behind the held-out errors (README, "Flight-test data")."""
     lines = ["", "## What limits the held-out error", ""]
@@ -148,6 +161,23 @@ def what_limits(flights: list[dataset.Flight], chosen_rows: list) -> str:
         if m.any():
             lines.append(f"| {lo:.0f} .. {hi:.0f} | {int(m.sum())} | {e[m].mean():+.2f} | "
                          f"{np.abs(e[m]).max():.2f} |")
+    t = stall.data["time_s"].to_numpy()[chosen.max_lag_:]
+    k = int(np.argmax(np.abs(e)))
+    k_max = int(np.argmax(y))
+    lines += ["", f"Its peak error ({e[k]:+.2f} deg) is at t = {t[k] - t[0]:.1f} s of "
+              f"{t[-1] - t[0]:.0f} s, measured AoA {y[k]:.1f} deg; the AoA peaks ({y[k_max]:.1f} "
+              f"deg) at t = {t[k_max] - t[0]:.1f} s."]
+    lines += ["", "Kinematic AoA rate q + ((n_z-force + g cos(theta) cos(phi)) cos(alpha) + "
+              "(g sin(theta) - x-force) sin(alpha)) / V (no sideslip, measured AoA) against "
+              "the measured AoA's rate, mean over each manoeuvre:", "",
+              "| manoeuvre | kinematic, deg/s | measured, deg/s | mean pitch rate, deg/s | "
+              "pitch attitude start -> end, deg |", "|---|---|---|---|---|"]
+    for f in flights:
+        d = f.data
+        lines.append(f"| {f.flight_id} | {kinematic_aoa_rate_dps(d).mean():+.3f} | "
+                     f"{np.gradient(d['alpha_vane_deg'], d['time_s']).mean():+.3f} | "
+                     f"{d['q_dps'].mean():+.3f} | {d['theta_deg'].iloc[0]:.1f} -> "
+                     f"{d['theta_deg'].iloc[-1]:.1f} |")
     lines += ["", "Flight-path AoA theta - gamma (gamma from the pressure-altitude rate) against "
               "the measured AoA, both low-passed 0.2 Hz zero-phase:", "",
               "| manoeuvre | mean difference, deg | max abs difference, deg |", "|---|---|---|"]
