@@ -56,6 +56,12 @@ def validate(models, data, out, against, extra, label, baselines, splits, figure
             f"{row['n_flights']:3d} flights, max MSE {row['max_mean_abs_error_deg']:.3f} deg, "
             f"max PSE {row['max_peak_abs_error_deg']:.3f} deg"
         )
+    for regime, env in summary.get("envelope", {}).items():
+        outside = env.get("flights_outside") or []
+        if outside:
+            click.echo(f"note: {regime}: {len(outside)} flight(s) more than "
+                       f"{env['report_fraction']:.0%} outside the training envelope "
+                       "(flights.parquet, envelope_outside_frac)", err=True)
     for note in summary["notes"]:
         click.echo(f"note: {note}", err=True)
     click.echo(f"report: {out}/report.html ({time.perf_counter() - t0:.1f} s)", err=True)

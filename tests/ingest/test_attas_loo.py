@@ -78,7 +78,22 @@ def run(argv):
         assert exc.code == 0, exc
 
 
-def test_import_fit_validate_cli_on_one_fold(tmp_path):
+def test_per_flight_offsets_meet_the_goal_on_the_cruise_manoeuvres_not_the_stall(manoeuvres):
+    """With per-flight offsets the three cruise manoeuvres meet the goal held out; the stall
+    approach carries its own offset, which no cruise manoeuvre predicts."""
+    flights = list(manoeuvres.values())
+    cfg = ONBOARD.replace(inputs=(*ONBOARD.inputs[:3], "adot_lp_dps"), flight_offsets="median")
+    res = {r.flight_id: r for r in leave_one_out(flights, cfg)}
+    cruise_mse, cruise_pse = worst([res[Path(f).stem] for f in CRUISE])
+    assert cruise_mse < 0.12 and cruise_pse < 1.1  # measured 0.100 / 0.85
+    stall = res[Path(STALL).stem]
+    assert stall.outside_envelope_frac > 0.5 and stall.mean_abs_error_deg > 0.5  # 0.85, 0.73
+    offsets = FPNARX(cfg).fit(flights, flights).flight_offsets_
+    assert offsets["fAttas_qst01"] < -0.4  # measured -0.484 deg
+    assert max(abs(offsets[Path(f).stem]) for f in CRUISE) < 0.1  # measured 0.060
+
+
+def test_import_fit_validate_cli_on_one_fold(tmp_path, capsys):
     """Held-out elevator manoeuvre: import into the validation split, fit with a config file on
     the others, validate against the measured AoA; the report holds the numbers of the API."""
     data = tmp_path / "data"
@@ -102,6 +117,9 @@ def test_import_fit_validate_cli_on_one_fold(tmp_path):
     assert val["n_flights"] == 1
     assert val["max_mean_abs_error_deg"] == pytest.approx(api.mean_abs_error_deg, rel=1e-9)
     assert val["max_peak_abs_error_deg"] == pytest.approx(api.peak_abs_error_deg, rel=1e-9)
+    # the elevator manoeuvre's larger deflections lie partly outside the other three's range
+    assert "1 flight(s) more than 5% outside the training envelope" in capsys.readouterr().err
+    assert summary["envelope"]["clean"]["flights_outside"][0]["flight_id"] == "fAttasElv1"
 
 
 def test_a_model_refuses_another_rate_until_the_log_is_resampled(manoeuvres, tmp_path):
