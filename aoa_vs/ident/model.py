@@ -564,6 +564,10 @@ def describe(model: FPNARX) -> str:
              f"({', '.join(model.basis_)}) = {model.coef_.size} coefficients, "
              f"max lag {model.max_lag_} at {model.sample_rate_hz_:g} Hz"]
     lines += [f"  {t}" for t in model.terms_]
+    if model.flight_offsets_:
+        spread = ", ".join(f"{fid} {v:+.3f}" for fid, v in model.flight_offsets_.items())
+        lines.append(f"  per-flight offsets minus their median ({unit_of(model.target_)}): "
+                     f"{spread}")
     return "\n".join(lines)
 
 

@@ -3,6 +3,7 @@ import pytest
 
 from aoa_vs.errors import ConfigError
 from aoa_vs.ident import FPNARX, FitConfig
+from aoa_vs.ident.model import describe
 from aoa_vs.ident.pooling import basis_names, kron_rows, solve_triangular_ls
 from aoa_vs.ident.synthetic import make_flights
 
@@ -139,6 +140,7 @@ def test_per_flight_offsets_recover_the_other_parameters_and_the_offsets():
     again = FPNARX.from_dict(fe.to_dict())
     assert again.flight_offsets_ == fe.flight_offsets_
     assert "flight_offsets" not in shared.to_dict()
+    assert f"{flights[-1].flight_id} {ranked[-1] - np.median(ranked):+.3f}" in describe(fe)
 
 
 def test_per_flight_offsets_with_scheduling_and_order_choice():
