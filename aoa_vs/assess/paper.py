@@ -13,6 +13,12 @@ Steps (each a stage of the pipeline, run as the user would run it):
    validation flights, against the true AoA), with diagnostics of what limits the error.
 
 Usage: ``python -m aoa_vs.assess.paper --out out/paper [--jobs 2] [--fit-config FIT.toml]``.
+
+``--aircraft NAME`` (default ``rj90``, the project aircraft) runs the same experiment on another
+aircraft description: the light-turbulence campaigns come from ``scenarios/NAME-<regime>.toml``,
+the moderate/severe ones from ``scenarios/NAME-<regime>-<level>.toml`` when they exist (a level
+without any such file is skipped), and the tables go to ``RESULTS/paper-NAME.md/.json``
+(``make paper-aircraft AIRCRAFT=NAME``).
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ from .validate import (
 
 REGIMES = ("landing", "takeoff", "clean")
 TURBULENCE = ("moderate", "severe")
+#: The project aircraft: its scenario files carry no aircraft prefix, its tables are paper.md/json.
+DEFAULT_AIRCRAFT = "rj90"
 
 
 def machine() -> str:
@@ -77,13 +85,42 @@ def _run(args: Sequence[str], log) -> float:
     return dt
 
 
-def scenario_files(scenarios: Path, regimes: Sequence[str], level: str | None) -> list[Path]:
-    names = [f"{r}.toml" if level is None else f"{r}-{level}.toml" for r in regimes]
-    paths = [scenarios / n for n in names]
+def scenario_paths(scenarios: Path, regimes: Sequence[str], level: str | None,
+                   aircraft: str = DEFAULT_AIRCRAFT) -> list[Path]:
+    """Scenario file of each regime: ``<regime>[-<level>].toml``, prefixed ``<aircraft>-``
+    for any aircraft but the project's."""
+    prefix = "" if aircraft == DEFAULT_AIRCRAFT else f"{aircraft}-"
+    return [scenarios / (f"{prefix}{r}.toml" if level is None else f"{prefix}{r}-{level}.toml")
+            for r in regimes]
+
+
+def scenario_files(scenarios: Path, regimes: Sequence[str], level: str | None,
+                   aircraft: str = DEFAULT_AIRCRAFT) -> list[Path]:
+    """:func:`scenario_paths`, each of which must exist (else :class:`ConfigError`)."""
+    paths = scenario_paths(scenarios, regimes, level, aircraft)
     missing = [str(p) for p in paths if not p.is_file()]
     if missing:
         raise ConfigError(f"scenario file(s) missing: {', '.join(missing)}")
     return paths
+
+
+def turbulence_levels(scenarios: Path, regimes: Sequence[str], turbulence: Sequence[str],
+                      aircraft: str = DEFAULT_AIRCRAFT) -> tuple[str, ...]:
+    """The validation-only turbulence levels to run.
+
+    The project aircraft must have every level. Another aircraft runs the levels for which it
+    has scenario files; a level with no file at all is skipped, one with only some regimes'
+    files is an error naming the missing ones.
+    """
+    if aircraft == DEFAULT_AIRCRAFT:
+        return tuple(turbulence)
+    return tuple(t for t in turbulence
+                 if any(p.is_file() for p in scenario_paths(scenarios, regimes, t, aircraft)))
+
+
+def results_stem(aircraft: str) -> str:
+    """File stem of the tables: ``paper`` for the project aircraft, ``paper-<name>`` else."""
+    return "paper" if aircraft == DEFAULT_AIRCRAFT else f"paper-{aircraft}"
 
 
 # ----------------------------------------------------------------------------- the table
@@ -94,11 +131,13 @@ def _fmt(v: float | None, nd: int = 3) -> str:
 
 
 def markdown_table(summary: dict[str, Any], diag: dict[str, Any], timing: dict[str, float],
-                   host: str) -> str:
+                   host: str, aircraft: str = DEFAULT_AIRCRAFT) -> str:
     """The Figure-6-style table with the paper's result and our goal, plus extra rows."""
     main = summary["main_dataset"]
+    where = "(`make paper`)" if aircraft == DEFAULT_AIRCRAFT else \
+        f"on the {aircraft} (`make paper-aircraft AIRCRAFT={aircraft}`)"
     lines = [
-        f"# The paper's experiment (`make paper`): errors against the "
+        f"# The paper's experiment {where}: errors against the "
         f"{summary['target_description']}",
         "",
         "MSE = max over flights of mean |e| (eq. 21); PSE = max over flights and time of |e| "
@@ -166,16 +205,24 @@ def run_paper(
     regimes: Sequence[str] = REGIMES,
     turbulence: Sequence[str] = TURBULENCE,
     reuse_data: bool = False,
+    aircraft: str = DEFAULT_AIRCRAFT,
     log=print,
 ) -> dict[str, Any]:
     """Run the whole experiment into ``out``; return the JSON written to ``results``."""
     out = Path(out)
+    kept = turbulence_levels(scenarios, regimes, turbulence, aircraft)
+    for t in turbulence:
+        if t not in kept:
+            log(f"no {aircraft} scenario files for {t} turbulence: skipped")
+    turbulence = kept
+    for level in (None, *turbulence):  # refuse a missing file before any campaign runs
+        scenario_files(scenarios, regimes, level, aircraft)
     timing: dict[str, float] = {}
     data = {"light": out / "data" / "light", **{t: out / "data" / t for t in turbulence}}
     levels: dict[str, str | None] = {"light": None, **{t: t for t in turbulence}}
     t_gen = 0.0
     for label, root in data.items():
-        files = scenario_files(scenarios, regimes, levels[label])
+        files = scenario_files(scenarios, regimes, levels[label], aircraft)
         if reuse_data and (root / "manifest.parquet").is_file():
             log(f"reusing {root}")
             continue
@@ -194,8 +241,9 @@ def run_paper(
     diag = summary["diagnostics"]
     timing["validate"] = time.perf_counter() - t0
     host = machine()
-    table = markdown_table(summary, diag, timing, host)
-    payload = {
+    table = markdown_table(summary, diag, timing, host, aircraft)
+    payload: dict[str, Any] = {} if aircraft == DEFAULT_AIRCRAFT else {"aircraft": aircraft}
+    payload |= {
         "rows": summary["rows"],
         "regimes": summary["regimes"],
         "extra": summary["extra"],
@@ -208,10 +256,11 @@ def run_paper(
         "fit_config": str(fit_config) if fit_config else "default",
         "report": str(out / "report" / "report.html"),
     }
-    for name, text in (("paper.md", table), ("paper.json", to_json(payload))):
+    stem = results_stem(aircraft)
+    for name, text in ((f"{stem}.md", table), (f"{stem}.json", to_json(payload))):
         write_text_atomic(results / name, text)
     payload["table_md"] = table
-    log(f"report: {out / 'report' / 'report.html'}; table: {results / 'paper.md'}")
+    log(f"report: {out / 'report' / 'report.html'}; table: {results / f'{stem}.md'}")
     return payload
 
 
@@ -227,7 +276,10 @@ def run_paper(
 @click.option("--regimes", default=",".join(REGIMES), show_default=True)
 @click.option("--reuse-data/--regenerate", default=False, show_default=True,
               help="Keep existing generated data sets under OUT/data.")
-def main(out, scenarios, results, jobs, fit_config, regimes, reuse_data) -> None:
+@click.option("--aircraft", default=DEFAULT_AIRCRAFT, show_default=True,
+              help="Aircraft: scenario files SCENARIOS/NAME-<regime>[-<level>].toml, tables "
+                   "RESULTS/paper-NAME.md/.json (the project aircraft: <regime>.toml, paper.md).")
+def main(out, scenarios, results, jobs, fit_config, regimes, reuse_data, aircraft) -> None:
     """Reproduce the paper's experiment and write the Figure-6-style table."""
     regs = tuple(r.strip() for r in regimes.split(",") if r.strip())
     bad = [r for r in regs if r not in REGIMES]
@@ -236,7 +288,7 @@ def main(out, scenarios, results, jobs, fit_config, regimes, reuse_data) -> None
     try:
         payload = run_paper(out, scenarios=scenarios, results=results, jobs=jobs,
                             fit_config=fit_config, regimes=regs, reuse_data=reuse_data,
-                            log=lambda m: click.echo(m, err=True))
+                            aircraft=aircraft, log=lambda m: click.echo(m, err=True))
     except AoaVsError as exc:
         click.echo(f"aoa-vs paper: error: {exc}", err=True)
         sys.exit(exc.exit_code)
