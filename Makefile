@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 OUT    ?= out
 JOBS   ?= 2
 
-.PHONY: venv demo test lint bench paper clean
+.PHONY: venv demo test lint bench paper paper-aircraft clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -45,3 +45,12 @@ bench: venv
 paper: venv
 	$(BIN)/python -m aoa_vs.assess.paper --out $(OUT)/paper --jobs $(JOBS) \
 		--fit-config scenarios/fit-paper.toml
+
+## paper-aircraft: the same experiment on another aircraft (AIRCRAFT=fokker100|737), scenarios
+## scenarios/$(AIRCRAFT)-<regime>.toml, fit config scenarios/fit-paper-$(AIRCRAFT).toml if it
+## exists (else scenarios/fit-paper.toml) -> bench/results/paper-$(AIRCRAFT).md/.json
+AIRCRAFT ?= 737
+AIRCRAFT_FIT ?= $(firstword $(wildcard scenarios/fit-paper-$(AIRCRAFT).toml) scenarios/fit-paper.toml)
+paper-aircraft: venv
+	$(BIN)/python -m aoa_vs.assess.paper --aircraft $(AIRCRAFT) --out $(OUT)/paper-$(AIRCRAFT) \
+		--jobs $(JOBS) --fit-config $(AIRCRAFT_FIT)

@@ -210,12 +210,13 @@ def run_paper(
 ) -> dict[str, Any]:
     """Run the whole experiment into ``out``; return the JSON written to ``results``."""
     out = Path(out)
+    scenario_files(scenarios, regimes, None, aircraft)  # refuse before any campaign runs
     kept = turbulence_levels(scenarios, regimes, turbulence, aircraft)
     for t in turbulence:
         if t not in kept:
             log(f"no {aircraft} scenario files for {t} turbulence: skipped")
     turbulence = kept
-    for level in (None, *turbulence):  # refuse a missing file before any campaign runs
+    for level in turbulence:
         scenario_files(scenarios, regimes, level, aircraft)
     timing: dict[str, float] = {}
     data = {"light": out / "data" / "light", **{t: out / "data" / t for t in turbulence}}

@@ -86,6 +86,79 @@ def test_scenario_files(tmp_path):
         scenario_files(tmp_path, ["landing", "clean"], None)
 
 
+def test_scenario_files_aircraft(tmp_path):
+    """--aircraft NAME: NAME-<regime>[-<level>].toml; rj90 keeps the unprefixed names."""
+    from aoa_vs.assess.paper import results_stem, turbulence_levels
+
+    for name in ("landing.toml", "737-landing.toml", "737-clean.toml",
+                 "737-landing-moderate.toml", "737-clean-moderate.toml",
+                 "737-landing-severe.toml"):
+        (tmp_path / name).write_text("")
+    regs = ["landing", "clean"]
+    assert scenario_files(tmp_path, regs, None, "737") == [tmp_path / "737-landing.toml",
+                                                           tmp_path / "737-clean.toml"]
+    assert scenario_files(tmp_path, ["landing"], None) == [tmp_path / "landing.toml"]
+    assert scenario_files(tmp_path, regs, "moderate", "737")[1] == \
+        tmp_path / "737-clean-moderate.toml"
+    # A level without any file is skipped (another aircraft only); one with some is kept, so
+    # that the missing file is named rather than the level silently dropped.
+    assert turbulence_levels(tmp_path, regs, ("moderate", "severe"), "737") == \
+        ("moderate", "severe")
+    assert turbulence_levels(tmp_path, ["clean"], ("moderate", "severe"), "737") == \
+        ("moderate",)
+    assert turbulence_levels(tmp_path, regs, ("moderate", "severe")) == ("moderate", "severe")
+    with pytest.raises(ConfigError, match="737-clean-severe.toml"):
+        scenario_files(tmp_path, regs, "severe", "737")
+    assert results_stem("rj90") == "paper" and results_stem("737") == "paper-737"
+
+
+def test_run_paper_refuses_aircraft_without_scenarios(tmp_path):
+    """An aircraft without scenario files: a one-line ConfigError naming the file, nothing run."""
+    from aoa_vs.assess.paper import run_paper
+
+    (tmp_path / "737-landing.toml").write_text("")
+    logs: list[str] = []
+    with pytest.raises(ConfigError) as exc:
+        run_paper(tmp_path / "out", scenarios=tmp_path, results=tmp_path / "results",
+                  regimes=("landing", "clean"), aircraft="737", log=logs.append)
+    msg = str(exc.value)
+    assert "\n" not in msg and str(tmp_path / "737-clean.toml") in msg
+    assert "737-landing.toml" not in msg
+    assert not (tmp_path / "out").exists() and not (tmp_path / "results").exists()
+    assert not any(line.startswith("$ aoa-vs") for line in logs)
+
+
+def test_cli_aircraft_error_is_one_line(tmp_path):
+    from click.testing import CliRunner
+
+    from aoa_vs.assess.paper import main
+
+    res = CliRunner().invoke(main, ["--aircraft", "fokker100", "--scenarios", str(tmp_path),
+                                    "--out", str(tmp_path / "out"),
+                                    "--results", str(tmp_path / "res")])
+    assert res.exit_code != 0
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "fokker100-landing.toml" in lines[0], res.output
+    assert not (tmp_path / "res").exists()
+
+
+def test_stock_aircraft_scenarios_load():
+    """The shipped fokker100/737 scenario files: right aircraft and regime, paper sizes."""
+    from aoa_vs.assess.paper import REGIMES
+    from aoa_vs.flightgen.scenario import load_scenario
+
+    root = Path(__file__).parents[2] / "scenarios"
+    for aircraft in ("fokker100", "737"):
+        for path in scenario_files(root, REGIMES, None, aircraft):
+            sc = load_scenario(path)
+            assert sc.aircraft == aircraft and sc.regime == path.stem.split("-")[1]
+            assert sc.turbulence.level == "light"
+            sizes = {k: (v.flights, v.duration_s) for k, v in sc.splits.items()}
+            assert sizes == {"structure": (10, 90.0), "estimation": (30, 90.0),
+                             "validation": (28, 100.0)}
+            assert sc.seed not in (101, 202, 303)
+
+
 TINY = """
 name = "{name}"
 aircraft = "fokker100"
