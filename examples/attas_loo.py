@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from aoa_vs import dataset  # noqa: E402
-from aoa_vs.assess.figures import save_png, vs_performance  # noqa: E402
+from aoa_vs.assess.figures import error_vs, save_png, vs_performance  # noqa: E402
 from aoa_vs.fileio import write_text_atomic  # noqa: E402
 from aoa_vs.ident import FPNARX, FitConfig  # noqa: E402
 from aoa_vs.ingest.importer import import_logs  # noqa: E402
@@ -229,6 +229,16 @@ def main(attas: Path, out: Path) -> None:
                              title=f"ATTAS {held.flight_id} held out, virtual sensor fitted on "
                                    "the other manoeuvres", target_column=cfg.target)
         save_png(fig, out / f"attas_loo_{held.flight_id}.png")
+        if held is flights[-1]:  # the stall approach: where its error lies against the AoA
+            train_aoa = np.concatenate([f.data[cfg.target].to_numpy() for f in train])
+            label = f"{held.flight_id} held out"
+            fig = error_vs({label: (d[cfg.target].to_numpy(), np.asarray(y_vs)
+                                    - d[cfg.target].to_numpy())},
+                           xlabel="measured AoA [deg]", n_bins=12,
+                           title="ATTAS, sensor fitted on the cruise manoeuvres",
+                           training_range={label: (float(train_aoa.min()),
+                                                   float(train_aoa.max()))})
+            save_png(fig, out / f"attas_loo_{held.flight_id}_error_vs_aoa.png")
     print(f"wrote {out}/attas_loo.md, attas_loo.json and attas_loo_*.png")
 
 

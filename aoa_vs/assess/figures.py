@@ -258,10 +258,12 @@ def error_vs(
     xlabel: str,
     title: str,
     n_bins: int = 12,
+    training_range: Mapping[str, tuple[float, float]] | None = None,
 ) -> Figure:
     """Binned |e| against a flight variable, one panel per regime (``series[regime] = (x, e)``).
 
-    Shows the mean, 95th percentile and maximum of |e| in each bin, and the sample count.
+    Shows the mean, 95th percentile and maximum of |e| in each bin, and the sample count;
+    ``training_range[regime]`` (low, high) shades the range of ``x`` the model was fitted on.
     """
     regimes = list(series)
     fig = _figure(4.2 * max(1, len(regimes)), 4.2)
@@ -277,6 +279,9 @@ def error_vs(
         ax.set_title(r)
         ax.grid(alpha=0.3)
         ax.set_ylim(bottom=0)
+        if training_range and r in training_range:
+            ax.axvspan(*training_range[r], color="#2ca02c", alpha=0.12, lw=0,
+                       label="training range")
         twin = ax.twinx()
         twin.bar(b["centre"], b["count"], width=np.diff(b["centre"]).mean() * 0.9
                  if len(b["centre"]) > 1 else 1.0, color="0.85", zorder=0)
