@@ -138,12 +138,18 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
             "|e| binned by true AoA (mean, 95th percentile, maximum; grey: samples per bin).",
         )
         if all("tas_kt" in v[0].flight.data for v in by_regime.values()):
+            trained = {k: (env.low[env.signals.index("tas_kt")],
+                           env.high[env.signals.index("tas_kt")])
+                       for k in by_regime if (env := a.envelopes.get(k)) is not None
+                       and "tas_kt" in env.signals}
             save(
                 fg.error_vs({k: (cat(v, "tas_kt"), err(v)) for k, v in by_regime.items()},
                             xlabel="true airspeed (measured) [kt]",
-                            title="Simulation error against airspeed"),
+                            title="Simulation error against airspeed", training_range=trained),
                 "error_vs_airspeed.png",
-                "|e| binned by true airspeed.",
+                "|e| binned by true airspeed"
+                + ("; green: the training envelope's airspeed range (0.1-99.9 percentiles of "
+                   "the estimation flights)." if trained else "."),
             )
         save(
             fg.error_distribution({k: err(v) for k, v in by_regime.items()},
