@@ -43,11 +43,19 @@ from aoa_vs.assess.paper import (  # noqa: E402
     machine,
     scenario_files,
 )
-from aoa_vs.assess.validate import PAPER_PSE_DEG, VS, Assessment, assess, to_json  # noqa: E402
+from aoa_vs.assess.validate import (  # noqa: E402
+    PAPER_PSE_DEG,
+    VS,
+    VS_NOISE_FREE,
+    Assessment,
+    assess,
+    to_json,
+)
 from aoa_vs.dataset import Flight, load_flights  # noqa: E402
-from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
+from aoa_vs.errors import AoaVsError, ConfigError, DataError  # noqa: E402
 from aoa_vs.fileio import write_text_atomic  # noqa: E402
 from aoa_vs.ident import FPNARX, FitConfig, fit_dataset  # noqa: E402
+from aoa_vs.ident.candidates import signal_arrays  # noqa: E402
 
 #: data set label -> scenario-file level (``<regime>[-<level>].toml``).
 VALIDATION_SETS: dict[str, str | None] = {"light": None, **{t: t for t in TURBULENCE}}
@@ -64,35 +72,51 @@ CV_MARGIN_DEG = 0.02
 RECIPE = "recipe"
 
 
-def candidates(base: FitConfig) -> dict[str, FitConfig]:
+#: hinge candidates: knee at these percentiles of the training flights' cls_norm
+KNEE_PERCENTILES = (95.0, 99.0)
+
+
+def candidates(base: FitConfig, cls_values: np.ndarray | None = None) -> dict[str, FitConfig]:
     """The structures (c) chooses from: the recipe and ways for it to bend at high AoA.
 
     The lift regressor ``cls_norm`` (W Nz / qbar) is linear in AoA only below the stall; its
-    square (and cube) at lag 0 let the model follow the lift curve's bend, and parameters
-    scheduled on ``cls_norm`` let every coefficient (the lift-curve slope among them) vary
-    with the lift coefficient. The full degree-2 expansion of every candidate was already
-    worse in light turbulence (``scenarios/fit-paper.toml``, study) and is not retried.
+    square (and cube) at lag 0 let the model follow the lift curve's bend; a squared hinge
+    ``max(0, cls_norm - k)^2`` bends only above a knee ``k`` (a percentile of ``cls_values``,
+    the training flights' ``cls_norm``), leaving the linear range alone; parameters scheduled
+    on ``cls_norm`` let every coefficient (the lift-curve slope among them) vary with the lift
+    coefficient. The full degree-2 expansion of every candidate was already worse in light
+    turbulence (``scenarios/fit-paper.toml``, study) and is not retried.
     """
     expr = base.derived.get("cls_norm")
     if expr is None:
         raise ConfigError("fit configuration: no derived 'cls_norm' (the lift regressor) to bend")
-    nu = dict(base.nu) if isinstance(base.nu, Mapping) else {}
+    nu = {i: base.nu_of(i) for i in base.inputs}
 
-    def powers(*ps: int) -> FitConfig:
-        names = {p: f"cls{p}_norm" for p in ps}
-        return base.replace(
-            inputs=(*base.inputs, *names.values()),
-            derived={**base.derived, **{n: f"({expr}) ** {p}" for p, n in names.items()}},
-            nu={**{i: base.nu_of(i) for i in base.inputs}, **nu, **{n: 0 for n in names.values()}},
-        )
+    def extra(terms: Mapping[str, str]) -> FitConfig:
+        return base.replace(inputs=(*base.inputs, *terms),
+                            derived={**base.derived, **terms},
+                            nu={**nu, **{n: 0 for n in terms}})
 
-    return {
+    out = {
         RECIPE: base,
-        "+ cls_norm^2 (lag 0)": powers(2),
-        "+ cls_norm^2, cls_norm^3 (lag 0)": powers(2, 3),
-        "+ parameters scheduled on cls_norm (order 1)":
-            base.replace(scheduling={**base.scheduling, "cls_norm": 1}),
+        "+ cls_norm^2 (lag 0)": extra({"cls2_norm": f"({expr}) ** 2"}),
+        "+ cls_norm^2, cls_norm^3 (lag 0)": extra({"cls2_norm": f"({expr}) ** 2",
+                                                   "cls3_norm": f"({expr}) ** 3"}),
     }
+    if cls_values is not None:
+        for pct in KNEE_PERCENTILES:
+            k = float(np.percentile(cls_values, pct))
+            out[f"+ max(0, cls_norm - k)^2, k = its {pct:g}th percentile (lag 0)"] = extra(
+                {"clsknee_norm": f"max(0, {expr} - {k:.6g}) ** 2"})
+    out["+ parameters scheduled on cls_norm (order 1)"] = \
+        base.replace(scheduling={**base.scheduling, "cls_norm": 1})
+    return out
+
+
+def signal_values(cfg: FitConfig, flights: Sequence[Flight], name: str) -> np.ndarray:
+    """Every sample of signal ``name`` (a column or one of ``cfg.derived``) over ``flights``."""
+    return np.concatenate([signal_arrays(f.data, (name,), f.source, DataError,
+                                         cfg.derived)[name] for f in flights])
 
 
 # ----------------------------------------------------------------------------- data
@@ -155,8 +179,7 @@ def cross_validate(cfg: FitConfig, structure: Sequence[Flight], estimation: Sequ
     out: dict[str, FlightMetrics] = {}
     for k in range(folds):
         train = [f for f, kk in zip(estimation, k_of, strict=True) if kk != k]
-        model = fit_noted(cfg, structure, train, [] if notes is None else notes,
-                          f"{what}, fold {k + 1}")
+        model = fit_noted(cfg, structure, train, [] if notes is None else notes, what)
         for f, kk in zip(estimation, k_of, strict=True):
             if kk == k:
                 y = f.data[cfg.target].to_numpy(dtype=float)[model.max_lag_:]
@@ -255,6 +278,58 @@ def where_limited(a: Assessment, model: str, trained: Mapping[str, tuple[float, 
                 "flights_outside_trained_alpha": flights_out,
                 "peak_abs_error_inside_deg": pk_in,
                 "peak_abs_error_outside_deg": pk_out if n_out else None,
+                # the same model on the noise-free (and lag-free) sensor signals: what is left
+                # is the structure's own error (e.g. the lift curve's bend), not the sensors'
+                "noise_free_inputs_max_peak_abs_error_deg": max(
+                    (r.metrics[VS_NOISE_FREE].peak_abs_error_deg for r in sel
+                     if VS_NOISE_FREE in r.metrics), default=None),
+                "noise_free_inputs_max_mean_abs_error_deg": max(
+                    (r.metrics[VS_NOISE_FREE].mean_abs_error_deg for r in sel
+                     if VS_NOISE_FREE in r.metrics), default=None),
+            })
+    return rows
+
+
+#: AoA band edges (deg) of :func:`error_by_alpha`: the lift curves of the rj90 bend from 11-13
+#: deg on (aircraft/rj90/rj90.xml, aero/table/CL), so the bands are finer there
+ALPHA_EDGES_DEG = (8.0, 10.0, 12.0, 14.0, 16.0, 18.0)
+
+
+def alpha_band_names(edges: Sequence[float] = ALPHA_EDGES_DEG) -> list[str]:
+    return [f"< {edges[0]:g}", *(f"{lo:g}-{hi:g}" for lo, hi in zip(edges, edges[1:],
+                                                                   strict=False)),
+            f">= {edges[-1]:g}"]
+
+
+def error_by_alpha(a: Assessment, model: str, edges: Sequence[float] = ALPHA_EDGES_DEG,
+                   limit: float = PAPER_PSE_DEG) -> list[dict[str, Any]]:
+    """Per (regime, level): max |e| and sample count in bands of the true AoA, and the flights
+    whose peak |e| exceeds ``limit`` with the AoA at their peak."""
+    names = alpha_band_names(edges)
+    rows = []
+    for label in a.datasets:
+        for regime in a.regimes:
+            sel = a.select(dataset=label, regime=regime, split="validation")
+            if not sel:
+                continue
+            al = np.concatenate([r.column("alpha_true_deg") for r in sel])
+            er = np.abs(np.concatenate([r.error() for r in sel]))
+            band = np.digitize(al, edges)
+            over = []
+            for r in sorted(sel, key=lambda r: r.flight_id):
+                e = np.abs(r.error())
+                k = int(np.argmax(e))
+                if e[k] > limit:
+                    over.append({"flight_id": r.flight_id, "peak_abs_error_deg": float(e[k]),
+                                 "alpha_true_at_peak_deg": float(r.column("alpha_true_deg")[k]),
+                                 "alpha_true_max_deg": float(r.column("alpha_true_deg").max())})
+            rows.append({
+                "model": model, "regime": regime, "turbulence": label,
+                "bands": {n: {"n_samples": int((band == i).sum()),
+                              "max_abs_error_deg": float(er[band == i].max())
+                              if (band == i).any() else None}
+                          for i, n in enumerate(names)},
+                "flights_over_limit": over,
             })
     return rows
 
@@ -323,12 +398,16 @@ def markdown(payload: Mapping[str, Any]) -> str:
         "",
         "Where the peak error sits (validation flights): the worst flight, the true AoA at its "
         "peak against the AoA range of the model's estimation flights, the share of validation "
-        "samples outside that range (and flights touching it), and the largest |e| inside and "
-        "outside it:",
+        "samples outside that range (and flights touching it), the largest |e| inside and "
+        "outside it, and the max MSE / PSE of the same model fed the noise-free sensor signals "
+        "(what is left is the structure's error, not the sensors'; the model was fitted on "
+        "lagged sensor signals and its lags partly undo those lags, so fed lag-free signals "
+        "its PSE can also rise):",
         "",
         "| model | regime | turbulence | trained AoA | worst flight | PSE | at t (s) | AoA at "
-        "peak | e at peak | outside (samples, flights) | PSE inside | PSE outside |",
-        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "peak | e at peak | outside (samples, flights) | PSE inside | PSE outside | noise-free "
+        "MSE / PSE |",
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in payload["limits"]:
         lo, hi = r["trained_alpha_deg"]
@@ -337,7 +416,28 @@ def markdown(payload: Mapping[str, Any]) -> str:
             f"{r['worst_flight_id']} | {_f(r['peak_abs_error_deg'])} | {r['at_time_s']:.1f} | "
             f"{r['alpha_true_at_peak_deg']:+.1f} | {r['error_at_peak_deg']:+.2f} | "
             f"{100 * r['outside_trained_alpha_frac']:.2f} %, {r['flights_outside_trained_alpha']}"
-            f" | {_f(r['peak_abs_error_inside_deg'])} | {_f(r['peak_abs_error_outside_deg'])} |")
+            f" | {_f(r['peak_abs_error_inside_deg'])} | {_f(r['peak_abs_error_outside_deg'])} | "
+            f"{_f(r['noise_free_inputs_max_mean_abs_error_deg'])} / "
+            f"{_f(r['noise_free_inputs_max_peak_abs_error_deg'])} |")
+    names = alpha_band_names()
+    lines += [
+        "",
+        "Severe turbulence, validation flights: max |e| (deg) by band of the true AoA (deg; "
+        "sample count in brackets), and the flights whose PSE exceeds "
+        f"{PAPER_PSE_DEG} deg (AoA at their peak / their max AoA):",
+        "",
+        "| model | regime | " + " | ".join(names) + f" | flights over {PAPER_PSE_DEG} |",
+        "|---|---|" + "---:|" * len(names) + "---|",
+    ]
+    for r in payload["error_by_alpha"]:
+        if r["turbulence"] != "severe":
+            continue
+        cells = " | ".join(f"{_f(b['max_abs_error_deg'], 2)} ({b['n_samples']})"
+                           for b in r["bands"].values())
+        over = ", ".join(f"{o['flight_id'].rsplit('-', 1)[-1]}: {o['peak_abs_error_deg']:.2f} at "
+                         f"{o['alpha_true_at_peak_deg']:+.1f} / {o['alpha_true_max_deg']:+.1f}"
+                         for o in r["flights_over_limit"]) or "none"
+        lines.append(f"| ({r['model']}) | {r['regime']} | {cells} | {over} |")
     if payload["notes"]:
         lines += ["", "Notes: " + "; ".join(payload["notes"])]
     lines.append("")
@@ -347,13 +447,22 @@ def markdown(payload: Mapping[str, Any]) -> str:
 # ----------------------------------------------------------------------------- driver
 
 
+def shown(path: Path) -> str:
+    """``path`` relative to the repository when inside it (the results do not name the
+    machine's directories)."""
+    try:
+        return Path(path).resolve().relative_to(REPO).as_posix()
+    except ValueError:
+        return str(path)
+
+
 def run(out: Path, *, scenarios: Path, results: Path, fit_config: Path, jobs: int = 2,
         regimes: Sequence[str] = REGIMES, reuse_data: bool = False,
         log: Callable[[str], None] = print) -> dict[str, Any]:
     """The whole study into ``out``; writes and returns the results (``payload``)."""
     t0 = time.perf_counter()
     base = FitConfig.from_toml(fit_config)
-    cands = candidates(base)
+    candidates(base)  # refuse a configuration without the lift regressor before any work
     roots = generate(out, scenarios, regimes, jobs, reuse_data, log)
     t_gen = time.perf_counter()
     mixed_roots = [roots["light"], *(roots[k] for k in TRAINING_SETS)]
@@ -364,17 +473,20 @@ def run(out: Path, *, scenarios: Path, results: Path, fit_config: Path, jobs: in
     chosen: dict[str, str] = {}
     sizes: dict[str, dict[str, tuple[int, int]]] = {}
     notes: list[str] = []
+    configs: dict[str, dict[str, Any]] = {}
     for reg in regimes:
         light_s, light_e = training_flights([roots["light"]], reg)
         struct, est = training_flights(mixed_roots, reg)
         sizes[reg] = {"a": (len(light_s), len(light_e)), "b": (len(struct), len(est))}
         models["a"][reg] = fit_dataset(roots["light"], reg, base)
         trained["a"][reg] = alpha_range(light_e)
+        cands = candidates(base, signal_values(base, [*struct, *est], "cls_norm"))
+        configs[reg] = {k: v.to_dict() for k, v in cands.items()}
         cv[reg], n_coef[reg], fitted = {}, {}, {}
         for name, cfg in cands.items():
             log(f"{reg}: {FOLDS}-fold CV of '{name}' over {len(est)} estimation flights")
             cv[reg][name] = cv_summary(cross_validate(cfg, struct, est, notes=notes,
-                                                      what=f"{reg} '{name}' CV"))
+                                                      what=f"{reg} '{name}'"))
             fitted[name] = fit_noted(cfg, struct, est, notes, f"{reg} '{name}'")
             n_coef[reg][name] = int(fitted[name].coef_.size)
         chosen[reg] = choose(cv[reg])
@@ -387,21 +499,23 @@ def run(out: Path, *, scenarios: Path, results: Path, fit_config: Path, jobs: in
             model.save(out / "models" / m / f"{reg}.json")
     validation: list[dict[str, Any]] = []
     limits: list[dict[str, Any]] = []
+    by_alpha: list[dict[str, Any]] = []
     for m in MODELS:
         log(f"validating model ({m}) on {', '.join(VALIDATION_SETS)} turbulence")
         a = assess(list(models[m].values()), roots["light"],
                    extra_data={t: roots[t] for t in TURBULENCE}, baselines=False,
-                   splits=("validation",), main_label="light", noise_study=False)
+                   splits=("validation",), main_label="light", noise_study=True)
         validation += validation_rows(a, m)
         limits += where_limited(a, m, trained[m])
+        by_alpha += error_by_alpha(a, m)
         notes += [f"({m}) {n}" for n in a.notes if "training envelope" not in n]
         del a
     t_val = time.perf_counter()
     payload: dict[str, Any] = {
         "what": __doc__.strip().splitlines()[0],
         "models": MODELS,
-        "fit_config": str(fit_config),
-        "candidates": {k: v.to_dict() for k, v in cands.items()},
+        "fit_config": shown(fit_config),
+        "candidates": configs,
         "regimes": list(regimes),
         "training_flights": sizes,
         "cv_folds": FOLDS,
@@ -411,8 +525,10 @@ def run(out: Path, *, scenarios: Path, results: Path, fit_config: Path, jobs: in
         "chosen": chosen,
         "validation": validation,
         "limits": limits,
+        "alpha_band_edges_deg": list(ALPHA_EDGES_DEG),
+        "error_by_alpha": by_alpha,
         "paper_pse_deg": PAPER_PSE_DEG,
-        "notes": notes,
+        "notes": list(dict.fromkeys(notes)),  # a CV fold's warning repeats the full fit's
     }
     table = markdown(payload)
     write_text_atomic(results / "mixed_turbulence.md", table)

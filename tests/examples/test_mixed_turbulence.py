@@ -59,7 +59,12 @@ def test_tables_have_a_row_per_level_and_candidate(study):
     assert payload["training_flights"]["landing"] == {"a": (2, 2), "b": (6, 6)}
     cv = payload["cv"]["landing"][mt.RECIPE]
     assert [cv[g]["n_flights"] for g in ("light", "moderate", "severe", "all")] == [2, 2, 2, 6]
-    assert len(payload["limits"]) == 9
+    assert len(payload["limits"]) == 9 and len(payload["error_by_alpha"]) == 9
+    assert payload["fit_config"] == "scenarios/fit-paper.toml"
+    assert len(re.findall(r"^\| \([abc]\) \| landing \| [\d.-]+ \(\d+\) \|", md, re.M)) == 3
+    for r in payload["error_by_alpha"]:  # the AoA bands hold every validation sample
+        n = sum(b["n_samples"] for b in r["bands"].values())
+        assert n == 2 * (10 * 50 + 1 - 15)  # 2 flights of 10 s at 50 Hz, minus 15 lags
     # (a) is the make-paper fit on light-turbulence flights only; (b) adds the training
     # campaigns; neither saw a validation flight
     a, b = (load_model(tmp / "out" / "models" / m / "landing.json") for m in "ab")
