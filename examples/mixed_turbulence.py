@@ -39,8 +39,8 @@ from aoa_vs.assess.metrics import FlightMetrics, aggregate_metrics, flight_metri
 from aoa_vs.assess.paper import (  # noqa: E402
     REGIMES,
     TURBULENCE,
-    _run,
     machine,
+    run_command,
     scenario_files,
 )
 from aoa_vs.assess.validate import (  # noqa: E402
@@ -137,7 +137,7 @@ def generate(out: Path, scenarios: Path, regimes: Sequence[str], jobs: int, reus
         if reuse and (root / "manifest.parquet").is_file():
             log(f"reusing {root}")
             continue
-        _run(["generate", *files[label], "--out", root, "--jobs", jobs], log)
+        run_command(["generate", *files[label], "--out", root, "--jobs", jobs], log)
     return roots
 
 

@@ -68,7 +68,7 @@ def machine() -> str:
            f"Python {platform.python_version()}"
 
 
-def _run(args: Sequence[str], log) -> float:
+def run_command(args: Sequence[str], log) -> float:
     """Run one ``aoa-vs`` command; return its wall time. A failure stops the experiment."""
     cmd = [sys.executable, "-m", "aoa_vs", *map(str, args)]
     log(f"$ aoa-vs {' '.join(map(str, args))}")
@@ -227,13 +227,13 @@ def run_paper(
         if reuse_data and (root / "manifest.parquet").is_file():
             log(f"reusing {root}")
             continue
-        t_gen += _run(["generate", *files, "--out", root, "--jobs", jobs], log)
+        t_gen += run_command(["generate", *files, "--out", root, "--jobs", jobs], log)
     timing["generate"] = t_gen
     models_dir = out / "models"
     fit_args = ["fit", data["light"], "--out", models_dir]
     if fit_config is not None:
         fit_args += ["--config", fit_config]
-    timing["fit"] = _run(fit_args, log)
+    timing["fit"] = run_command(fit_args, log)
     model_paths = [models_dir / f"{r}.json" for r in regimes]
     t0 = time.perf_counter()
     a = assess(model_paths, data["light"], extra_data={t: data[t] for t in turbulence},
