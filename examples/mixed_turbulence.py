@@ -40,6 +40,7 @@ from aoa_vs.assess.paper import (  # noqa: E402
     REGIMES,
     TURBULENCE,
     machine,
+    parse_regimes,
     run_command,
     scenario_files,
 )
@@ -554,11 +555,8 @@ def run(out: Path, *, scenarios: Path, results: Path, fit_config: Path, jobs: in
               help="Keep existing generated data sets under OUT/data.")
 def main(out, scenarios, results, fit_config, jobs, regimes, reuse_data) -> None:
     """Train the recipe across turbulence levels and validate it in light/moderate/severe."""
-    regs = tuple(r.strip() for r in regimes.split(",") if r.strip())
     try:
-        bad = [r for r in regs if r not in REGIMES]
-        if bad:
-            raise ConfigError(f"--regimes: unknown regime(s) {', '.join(bad)}")
+        regs = parse_regimes(regimes)
         payload = run(out, scenarios=scenarios, results=results, fit_config=fit_config,
                       jobs=jobs, regimes=regs, reuse_data=reuse_data,
                       log=lambda m: click.echo(m, err=True))

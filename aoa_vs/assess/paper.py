@@ -68,6 +68,15 @@ def machine() -> str:
            f"Python {platform.python_version()}"
 
 
+def parse_regimes(text: str) -> tuple[str, ...]:
+    """``"landing,clean"`` -> ``("landing", "clean")``; ConfigError naming an unknown one."""
+    regs = tuple(r.strip() for r in text.split(",") if r.strip())
+    bad = [r for r in regs if r not in REGIMES]
+    if bad:
+        raise ConfigError(f"--regimes: unknown regime(s) {', '.join(bad)}")
+    return regs
+
+
 def run_command(args: Sequence[str], log) -> float:
     """Run one ``aoa-vs`` command; return its wall time. A failure stops the experiment."""
     cmd = [sys.executable, "-m", "aoa_vs", *map(str, args)]
@@ -282,11 +291,8 @@ def run_paper(
                    "RESULTS/paper-NAME.md/.json (the project aircraft: <regime>.toml, paper.md).")
 def main(out, scenarios, results, jobs, fit_config, regimes, reuse_data, aircraft) -> None:
     """Reproduce the paper's experiment and write the Figure-6-style table."""
-    regs = tuple(r.strip() for r in regimes.split(",") if r.strip())
-    bad = [r for r in regs if r not in REGIMES]
-    if bad:
-        raise ConfigError(f"--regimes: unknown regime(s) {', '.join(bad)}")
     try:
+        regs = parse_regimes(regimes)
         payload = run_paper(out, scenarios=scenarios, results=results, jobs=jobs,
                             fit_config=fit_config, regimes=regs, reuse_data=reuse_data,
                             aircraft=aircraft, log=lambda m: click.echo(m, err=True))
