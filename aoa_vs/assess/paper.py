@@ -219,20 +219,19 @@ def run_paper(
 ) -> dict[str, Any]:
     """Run the whole experiment into ``out``; return the JSON written to ``results``."""
     out = Path(out)
-    scenario_files(scenarios, regimes, None, aircraft)  # refuse before any campaign runs
+    light = scenario_files(scenarios, regimes, None, aircraft)  # refuse before any campaign runs
     kept = turbulence_levels(scenarios, regimes, turbulence, aircraft)
     for t in turbulence:
         if t not in kept:
             log(f"no {aircraft} scenario files for {t} turbulence: skipped")
     turbulence = kept
-    for level in turbulence:
-        scenario_files(scenarios, regimes, level, aircraft)
+    campaigns = {"light": light,
+                 **{t: scenario_files(scenarios, regimes, t, aircraft) for t in turbulence}}
     timing: dict[str, float] = {}
-    data = {"light": out / "data" / "light", **{t: out / "data" / t for t in turbulence}}
-    levels: dict[str, str | None] = {"light": None, **{t: t for t in turbulence}}
+    data = {label: out / "data" / label for label in campaigns}
     t_gen = 0.0
     for label, root in data.items():
-        files = scenario_files(scenarios, regimes, levels[label], aircraft)
+        files = campaigns[label]
         if reuse_data and (root / "manifest.parquet").is_file():
             log(f"reusing {root}")
             continue
