@@ -125,7 +125,12 @@ def kinematic_aoa_rate_dps(d) -> np.ndarray:
     return d["q_dps"].to_numpy() + np.degrees(rate)
 
 
-def what_limits(flights: list[dataset.Flight], chosen_rows: list) -> str:
+def folds(flights: list[dataset.Flight]) -> list[list[dataset.Flight]]:
+    """The training manoeuvres of each fold (all but the held-out one)."""
+    return [[f for j, f in enumerate(flights) if j != i] for i in range(len(flights))]
+
+
+def what_limits(flights: list[dataset.Flight], chosen_rows: list, stall_model: FPNARX) -> str:
     """Markdown: the measurements behind the held-out errors (README, "Flight-test data")."""
     lines = ["", "## What limits the held-out error", ""]
     model = FPNARX(CONFIGS[OFFSETS]).fit(flights, flights)
@@ -150,7 +155,7 @@ def what_limits(flights: list[dataset.Flight], chosen_rows: list) -> str:
                      f"{rng([held], 'tas_kt')} | {rng(train, 'alpha_vane_deg')} | "
                      f"{rng(train, 'tas_kt')} | {res.outside_envelope_frac:.0%} |")
     stall = flights[-1]
-    chosen = FPNARX(CONFIGS[CHOSEN]).fit(flights[:-1], flights[:-1])
+    chosen = stall_model  # the chosen sensor fitted without the stall approach
     y = stall.data["alpha_vane_deg"].to_numpy()[chosen.max_lag_:]
     e = chosen.simulate(stall) - y
     lines += ["", f"Error of the chosen sensor on {stall.flight_id} held out (virtual sensor - "
@@ -197,7 +202,9 @@ def main(attas: Path, out: Path) -> None:
         flights = load_manoeuvres(attas, Path(tmp))
     rows = {label: leave_one_out(flights, cfg) for label, cfg in CONFIGS.items()}
     rows[IN_SAMPLE] = in_sample(flights, CONFIGS[CHOSEN])
-    table = markdown_table(rows) + "\n" + what_limits(flights, rows[CHOSEN])
+    cfg = CONFIGS[CHOSEN]
+    models = [FPNARX(cfg).fit(train, train) for train in folds(flights)]
+    table = markdown_table(rows) + "\n" + what_limits(flights, rows[CHOSEN], models[-1])
     print(table)
     report = {
         "manoeuvres": [f.flight_id for f in flights],
@@ -219,10 +226,7 @@ def main(attas: Path, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "attas_loo.md", table + "\n")
     write_text_atomic(out / "attas_loo.json", json.dumps(report, indent=1) + "\n")
-    cfg = CONFIGS[CHOSEN]
-    for i, held in enumerate(flights):
-        train = [f for j, f in enumerate(flights) if j != i]
-        model = FPNARX(cfg).fit(train, train)
+    for held, train, model in zip(flights, folds(flights), models, strict=True):
         y_vs = model.simulate(held)
         d = held.data.iloc[model.max_lag_:]
         fig = vs_performance(d["time_s"].to_numpy(), d[cfg.target].to_numpy(), np.asarray(y_vs),
