@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import os
-import sys
 
 import click
 
+from ..resources import AIRCRAFT_PATH_ENV
+
 
 @click.command()
-@click.argument("scenarios", nargs=-1, required=True,
-                type=click.Path(dir_okay=False, path_type=str))
+@click.argument("scenarios", nargs=-1, required=True, metavar="SCENARIO...")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=str),
               help="Dataset directory (OUT/regime=*/split=*/*.parquet + manifest.parquet).")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
@@ -20,18 +20,28 @@ import click
                    "the workers write into --out, which they must all see.")
 @click.option("--force", is_flag=True,
               help="Replace flights of another scenario found in OUT for the same regime.")
+@click.option("--aircraft-dir", "aircraft_dir", multiple=True,
+              type=click.Path(file_okay=False, exists=True),
+              help=f"A folder of your own aircraft (<name>.toml + JSBSim model folders), "
+                   f"searched before the shipped ones; repeatable. Also: ${AIRCRAFT_PATH_ENV}.")
+@click.option("--quiet", is_flag=True,
+              help="No progress on stderr (the summary still goes to stdout).")
 def generate(scenarios: tuple[str, ...], out: str, jobs: int | None, dask_address: str | None,
-             force: bool) -> None:
-    """Generate the flights of SCENARIO... (TOML files) into --out.
+             force: bool, aircraft_dir: tuple[str, ...], quiet: bool) -> None:
+    """Generate the flights of SCENARIO... into --out.
 
+    A SCENARIO is a TOML file or the name of a shipped one (landing, takeoff, clean, demo, ...).
     Re-running the same command resumes: only missing or invalid flights are flown.
     """
+    from .. import progress
     from ..flightgen.campaign import check_scenarios, plan, run_campaign
     from ..flightgen.scenario import load_scenario
+    from ..resources import aircraft_dirs, scenario_path
 
-    loaded = [load_scenario(p) for p in scenarios]
-    check_scenarios(loaded)
-    n_tasks = len(plan(loaded, out))
+    loaded = [load_scenario(scenario_path(p)) for p in scenarios]
+    dirs = aircraft_dirs(aircraft_dir)
+    check_scenarios(loaded, dirs)
+    n_tasks = len(plan(loaded, out, dirs))
     executor = None
     client = None
     if dask_address:
@@ -39,13 +49,13 @@ def generate(scenarios: tuple[str, ...], out: str, jobs: int | None, dask_addres
         executor = client.get_executor()
     n_jobs = jobs or os.cpu_count() or 1
     where = f"Dask {dask_address}" if dask_address else f"{n_jobs} job(s)"
-    click.echo(f"generating {n_tasks} flight(s) of {', '.join(s.name for s in loaded)} "
-               f"into {out} on {where}", err=True)
+    if not quiet:
+        click.echo(f"generating {n_tasks} flight(s) of {', '.join(s.name for s in loaded)} "
+                   f"into {out} on {where}", err=True)
     try:
-        with click.progressbar(length=n_tasks, label="flights", file=sys.stderr,
-                               show_pos=True) as bar:
+        with progress.bar(n_tasks, "generate", quiet=quiet) as tick:
             summary = run_campaign(loaded, out, jobs=n_jobs, executor=executor, force=force,
-                                   progress=lambda _r: bar.update(1))
+                                   progress=lambda _r: tick(), aircraft_dirs=dirs)
     finally:
         if client is not None:
             client.close()

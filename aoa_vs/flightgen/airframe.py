@@ -1,6 +1,7 @@
 """Per-aircraft descriptions: which JSBSim properties are which controls, and what a regime means.
 
-An aircraft description is a TOML file ``aircraft/<name>.toml`` (see ``aircraft/README.md``).
+An aircraft description is a TOML file ``<name>.toml`` in an aircraft folder: the shipped
+``aircraft/`` (see ``aircraft/README.md``) or a user's own (:func:`aoa_vs.resources.aircraft_dirs`).
 It maps the project's vocabulary (elevator, stabilizer, flap, slat, ...) onto one JSBSim model's
 properties and defines the ``landing``, ``takeoff`` and ``clean`` regimes for that aircraft, so a
 scenario that only changes the aircraft name flies the same regime on another aircraft.
@@ -13,16 +14,14 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..dataset import REGIMES
 from ..errors import ConfigError
-
-#: The repository's ``aircraft/`` directory: project JSBSim models and every description.
-AIRCRAFT_DIR = Path(__file__).resolve().parents[2] / "aircraft"
+from ..resources import aircraft_dirs
 
 SOURCES = ("project", "jsbsim")
 
@@ -175,20 +174,31 @@ class Airframe:
         return self.properties.pitch_trim_cmd, self.scaling.pitch_trim_deg_per_norm
 
 
-def known_airframes(directory: Path = AIRCRAFT_DIR) -> list[str]:
-    """Names of the aircraft descriptions in ``directory``."""
-    return sorted(p.stem for p in directory.glob("*.toml"))
+def known_airframes(directories: Sequence[Path] | None = None) -> list[str]:
+    """Names of the aircraft descriptions in ``directories`` (default: the search path)."""
+    dirs = aircraft_dirs() if directories is None else directories
+    return sorted({p.stem for d in dirs for p in Path(d).glob("*.toml")})
 
 
-def load_airframe(name: str | Path, directory: Path = AIRCRAFT_DIR) -> Airframe:
-    """Load and validate an aircraft description by name (``aircraft/<name>.toml``) or path."""
+def find_airframe(name: str, directories: Sequence[Path] | None = None) -> Path:
+    """The description file of aircraft ``name``: the first folder of the search path has it."""
+    dirs = aircraft_dirs() if directories is None else directories
+    for d in dirs:
+        path = Path(d) / f"{name}.toml"
+        if path.is_file():
+            return path
+    raise ConfigError(f"unknown aircraft {name!r} (known: {', '.join(known_airframes(dirs))})")
+
+
+def load_airframe(name: str | Path, directories: Sequence[Path] | None = None) -> Airframe:
+    """Load and validate an aircraft description by name (searched in ``directories``, default
+    :func:`aoa_vs.resources.aircraft_dirs`) or by path to its ``.toml`` file.
+
+    A ``project`` aircraft's JSBSim model is the folder ``<model>/`` next to its description.
+    """
     path = Path(name)
     if path.suffix != ".toml":
-        path = directory / f"{name}.toml"
-        if not path.is_file():
-            raise ConfigError(
-                f"unknown aircraft {str(name)!r} (known: {', '.join(known_airframes(directory))})"
-            )
+        path = find_airframe(str(name), directories)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError as exc:

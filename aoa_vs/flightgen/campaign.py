@@ -40,7 +40,7 @@ from ..dataset import (
     write_manifest,
 )
 from ..errors import ConfigError, DataError, TrimError
-from .airframe import Airframe, load_airframe
+from .airframe import Airframe, find_airframe, load_airframe
 from .conditions import draw_flight
 from .faults import manifest_columns
 from .flight import effective_regime, fly
@@ -56,6 +56,9 @@ class FlightTask:
     index: int
     duration_s: float
     root: str
+    #: The aircraft description file, resolved where the campaign was planned (a worker has
+    #: neither the user's ``--aircraft-dir`` nor necessarily the same environment).
+    airframe_file: str = ""
 
     @property
     def flight_id(self) -> str:
@@ -98,8 +101,13 @@ def flight_id(scenario: Scenario, split: str, index: int) -> str:
     return f"{scenario.name}-{split}-{index:04d}"
 
 
-def plan(scenarios: Sequence[Scenario], root: str | Path) -> list[FlightTask]:
-    """All flights of all splits of ``scenarios``, in a fixed order."""
+def plan(scenarios: Sequence[Scenario], root: str | Path,
+         aircraft_dirs: Sequence[Path] | None = None) -> list[FlightTask]:
+    """All flights of all splits of ``scenarios``, in a fixed order.
+
+    ``aircraft_dirs``: where the aircraft are looked up (default
+    :func:`aoa_vs.resources.aircraft_dirs`).
+    """
     names = [s.name for s in scenarios]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -109,7 +117,8 @@ def plan(scenarios: Sequence[Scenario], root: str | Path) -> list[FlightTask]:
         if regimes.count(s.regime) > 1:
             raise ConfigError(f"{s.source}: two scenarios for regime {s.regime!r} cannot share "
                               "one output directory (the regime partition would mix them)")
-    return [FlightTask(s, split, i, spec.duration_s, str(root))
+    files = {s.aircraft: str(find_airframe(s.aircraft, aircraft_dirs)) for s in scenarios}
+    return [FlightTask(s, split, i, spec.duration_s, str(root), files[s.aircraft])
             for s in scenarios for split, spec in s.splits.items() for i in range(spec.flights)]
 
 
@@ -118,10 +127,11 @@ def plan(scenarios: Sequence[Scenario], root: str | Path) -> list[FlightTask]:
 _AIRFRAMES: dict[str, Airframe] = {}
 
 
-def _airframe(name: str) -> Airframe:
-    if name not in _AIRFRAMES:
-        _AIRFRAMES[name] = load_airframe(name)
-    return _AIRFRAMES[name]
+def _airframe(name_or_file: str, aircraft_dirs: Sequence[Path] | None = None) -> Airframe:
+    key = f"{name_or_file}|{aircraft_dirs}"
+    if key not in _AIRFRAMES:
+        _AIRFRAMES[key] = load_airframe(name_or_file, aircraft_dirs)
+    return _AIRFRAMES[key]
 
 
 def existing_is_valid(task: FlightTask) -> bool:
@@ -146,7 +156,7 @@ def run_task(task: FlightTask) -> TaskResult:
     if existing_is_valid(task):
         return TaskResult(task.flight_id, 0, 0.0, 0.0, skipped=True)
     sc = task.scenario
-    af = _airframe(sc.aircraft)
+    af = _airframe(task.airframe_file or sc.aircraft)
     reg = effective_regime(af, sc)
     rejected: list[dict[str, Any]] = []
     simulated = wall = 0.0
@@ -215,11 +225,12 @@ def quiet_native_stdout() -> Iterator[None]:
 # --- the campaign -------------------------------------------------------------------------
 
 
-def check_scenarios(scenarios: Sequence[Scenario]) -> None:
+def check_scenarios(scenarios: Sequence[Scenario],
+                    aircraft_dirs: Sequence[Path] | None = None) -> None:
     """Fail early on an unknown aircraft or regime, or a bad configuration override."""
     for sc in scenarios:
         try:
-            effective_regime(_airframe(sc.aircraft), sc)
+            effective_regime(_airframe(sc.aircraft, aircraft_dirs), sc)
         except ConfigError as exc:
             raise ConfigError(f"{sc.source}: {exc}") from None
 
@@ -311,16 +322,18 @@ def _rows(meta: FlightMeta, rel: Path) -> list[dict[str, Any]]:
 
 def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int = 1,
                  executor: cf.Executor | None = None, force: bool = False,
-                 progress: Callable[[TaskResult], None] | None = None) -> CampaignSummary:
+                 progress: Callable[[TaskResult], None] | None = None,
+                 aircraft_dirs: Sequence[Path] | None = None) -> CampaignSummary:
     """Generate every missing flight of ``scenarios`` under ``root`` and write the manifest.
 
     ``executor`` (e.g. a Dask ``distributed.Client.get_executor()``) takes precedence over
-    ``jobs``; ``jobs=1`` without an executor runs in this process.
+    ``jobs``; ``jobs=1`` without an executor runs in this process. ``aircraft_dirs``: where
+    the aircraft are looked up (default :func:`aoa_vs.resources.aircraft_dirs`).
     """
     t0 = time.perf_counter()
     root = Path(root)
-    check_scenarios(scenarios)
-    tasks = plan(scenarios, root)
+    check_scenarios(scenarios, aircraft_dirs)
+    tasks = plan(scenarios, root, aircraft_dirs)
     check_output(scenarios, tasks, root, force)
     root.mkdir(parents=True, exist_ok=True)
     results: list[TaskResult] = []

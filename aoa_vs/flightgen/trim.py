@@ -22,7 +22,7 @@ from pathlib import Path
 import jsbsim
 
 from ..errors import ConfigError, TrimError
-from .airframe import AIRCRAFT_DIR, Airframe, Regime
+from .airframe import Airframe, Regime
 
 #: Accelerations left after a successful trim must be below these (ft/s^2, rad/s^2).
 _MAX_RESIDUAL_LIN = 0.1
@@ -83,7 +83,7 @@ class Trimmed:
 def aircraft_path(airframe: Airframe) -> Path:
     """The directory JSBSim loads ``airframe.model`` from (a derived copy if one is needed)."""
     if airframe.source == "project":
-        return AIRCRAFT_DIR
+        return airframe.path.parent
     stock = Path(jsbsim.get_default_root_dir()) / "aircraft"
     if not (airframe.derive.strip_io or airframe.derive.payload_pointmass_at):
         return stock

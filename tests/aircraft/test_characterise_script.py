@@ -7,13 +7,14 @@ import sys
 
 import pytest
 
-from aoa_vs.flightgen.airframe import AIRCRAFT_DIR, load_airframe
+from aoa_vs.flightgen.airframe import load_airframe
+from aoa_vs.resources import shipped_dir
 
 
 @pytest.fixture(scope="module")
 def script():
     spec = importlib.util.spec_from_file_location("aircraft_characterise",
-                                                  AIRCRAFT_DIR / "characterise.py")
+                                                  shipped_dir("aircraft") / "characterise.py")
     mod = importlib.util.module_from_spec(spec)
     sys.modules.setdefault("aircraft_characterise", mod)
     spec.loader.exec_module(mod)
@@ -21,7 +22,7 @@ def script():
 
 
 def test_readme_static_and_trim_tables_are_current(script) -> None:
-    readme = (AIRCRAFT_DIR / "README.md").read_text(encoding="utf-8")
+    readme = (shipped_dir("aircraft") / "README.md").read_text(encoding="utf-8")
     af = load_airframe("rj90")
     for row in script.static_rows(af) + script.trim_rows(af):
         assert row in readme, f"stale README row (run aircraft/characterise.py): {row}"

@@ -7,15 +7,15 @@ import sys
 
 import pytest
 
-from aoa_vs.flightgen.airframe import AIRCRAFT_DIR
 from aoa_vs.flightgen.trim import Condition, new_fdm, trim_flight
+from aoa_vs.resources import shipped_dir
 
 from .conftest import mid_condition
 
 
 def _builder():
-    spec = importlib.util.spec_from_file_location("build_rj90",
-                                                  AIRCRAFT_DIR / "rj90" / "build_rj90.py")
+    script = shipped_dir("aircraft") / "rj90" / "build_rj90.py"
+    spec = importlib.util.spec_from_file_location("build_rj90", script)
     mod = importlib.util.module_from_spec(spec)
     sys.modules.setdefault("build_rj90", mod)  # dataclasses look their module up
     spec.loader.exec_module(mod)

@@ -8,7 +8,8 @@ import pytest
 
 from aoa_vs.dataset import REGIMES
 from aoa_vs.errors import ConfigError
-from aoa_vs.flightgen.airframe import AIRCRAFT_DIR, known_airframes, load_airframe
+from aoa_vs.flightgen.airframe import known_airframes, load_airframe
+from aoa_vs.resources import shipped_dir
 
 SHIPPED = known_airframes()
 
@@ -48,7 +49,7 @@ def test_unknown_regime_is_a_config_error() -> None:
 
 
 def _variant(tmp_path: Path, old: str, new: str) -> Path:
-    text = (AIRCRAFT_DIR / "fokker100.toml").read_text()
+    text = (shipped_dir("aircraft") / "fokker100.toml").read_text()
     assert old in text
     path = tmp_path / "variant.toml"
     path.write_text(text.replace(old, new, 1))
