@@ -7,10 +7,13 @@ readers ignore, never a half-written output under the real name.
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 
 @contextlib.contextmanager
@@ -45,6 +48,32 @@ def write_bytes_atomic(target: str | os.PathLike, data: bytes) -> None:
 def write_text_atomic(target: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8) to ``target`` atomically."""
     write_bytes_atomic(target, text.encode("utf-8"))
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` as plain JSON values: non-finite floats -> None (strict JSON has no NaN/inf),
+    numpy scalars -> Python numbers, tuples -> lists."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    item = getattr(obj, "item", None)  # numpy scalar (numpy is not imported here)
+    if item is not None and getattr(obj, "shape", None) == ():
+        return json_safe(item())
+    return obj
+
+
+def json_text(obj: Any, *, indent: int = 2, sort_keys: bool = False) -> str:
+    """The project's one JSON form: strict (no NaN/Infinity), stable, newline-terminated."""
+    return json.dumps(json_safe(obj), indent=indent, sort_keys=sort_keys, allow_nan=False) + "\n"
+
+
+def write_json_atomic(target: str | os.PathLike, obj: Any, *, indent: int = 2,
+                      sort_keys: bool = False) -> None:
+    """Write ``obj`` as :func:`json_text` to ``target`` atomically."""
+    write_text_atomic(target, json_text(obj, indent=indent, sort_keys=sort_keys))
 
 
 @contextlib.contextmanager

@@ -35,6 +35,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from aoa_vs.assess.assessment import (  # noqa: E402
+    PAPER_PSE_DEG,
+    VS,
+    VS_NOISE_FREE,
+    Assessment,
+    assess,
+)
 from aoa_vs.assess.metrics import FlightMetrics, aggregate_metrics, flight_metrics  # noqa: E402
 from aoa_vs.assess.paper import (  # noqa: E402
     REGIMES,
@@ -44,17 +51,9 @@ from aoa_vs.assess.paper import (  # noqa: E402
     run_command,
     scenario_files,
 )
-from aoa_vs.assess.validate import (  # noqa: E402
-    PAPER_PSE_DEG,
-    VS,
-    VS_NOISE_FREE,
-    Assessment,
-    assess,
-    to_json,
-)
 from aoa_vs.dataset import Flight, load_flights  # noqa: E402
 from aoa_vs.errors import AoaVsError, ConfigError, DataError  # noqa: E402
-from aoa_vs.fileio import write_text_atomic  # noqa: E402
+from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
 from aoa_vs.ident import FPNARX, FitConfig, fit_dataset  # noqa: E402
 from aoa_vs.ident.candidates import signal_arrays  # noqa: E402
 
@@ -533,7 +532,7 @@ def run(out: Path, *, scenarios: Path, results: Path, fit_config: Path, jobs: in
     }
     table = markdown(payload)
     write_text_atomic(results / "mixed_turbulence.md", table)
-    write_text_atomic(results / "mixed_turbulence.json", to_json(payload))
+    write_text_atomic(results / "mixed_turbulence.json", json_text(payload))
     log(f"run time {(t_val - t0) / 60:.1f} min (generate {t_gen - t0:.0f} s, fit + CV "
         f"{t_fit - t_gen:.0f} s, validate {t_val - t_fit:.0f} s) on {machine()}")
     payload["table_md"] = table

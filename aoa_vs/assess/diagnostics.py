@@ -1,6 +1,6 @@
 """What limits a virtual sensor's error: diagnostics on the validation flights.
 
-Pure functions of an :class:`~aoa_vs.assess.validate.Assessment` (no I/O): the noise-free-input
+Pure functions of an :class:`~aoa_vs.assess.assessment.Assessment` (no I/O): the noise-free-input
 rerun, the error with one input at a time made noise-free, the per-flight bias and its trend
 with gross weight, the error RMS by frequency band and where the peak error sits.
 """
@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from .assessment import GOAL_PSE_DEG, VS, VS_NOISE_FREE, Assessment, noise_free_view
 from .baselines import FMS_WEIGHT_COLUMN, WEIGHT_COLUMN
 from .metrics import band_rms
-from .validate import GOAL_PSE_DEG, VS, VS_NOISE_FREE, Assessment, noise_free_view
 
 
 def diagnostics(a: Assessment) -> dict[str, Any]:

@@ -36,17 +36,10 @@ import click
 import numpy as np
 
 from ..errors import AoaVsError, ConfigError
-from ..fileio import write_text_atomic
+from ..fileio import json_text, write_text_atomic
+from .assessment import GOAL_MSE_DEG, GOAL_PSE_DEG, PAPER_PSE_DEG, VS, assess
 from .diagnostics import limit_tables
-from .validate import (
-    GOAL_MSE_DEG,
-    GOAL_PSE_DEG,
-    PAPER_PSE_DEG,
-    VS,
-    assess,
-    to_json,
-    write_report,
-)
+from .validate import write_report
 
 REGIMES = ("landing", "takeoff", "clean")
 TURBULENCE = ("moderate", "severe")
@@ -266,7 +259,7 @@ def run_paper(
         "report": str(out / "report" / "report.html"),
     }
     stem = results_stem(aircraft)
-    for name, text in ((f"{stem}.md", table), (f"{stem}.json", to_json(payload))):
+    for name, text in ((f"{stem}.md", table), (f"{stem}.json", json_text(payload))):
         write_text_atomic(results / name, text)
     payload["table_md"] = table
     log(f"report: {out / 'report' / 'report.html'}; table: {results / f'{stem}.md'}")

@@ -12,17 +12,17 @@ import numpy as np
 
 from ..flightgen.sensors import true_name
 from . import figures as fg
-from .diagnostics import limit_tables
-from .validate import (
+from .assessment import (
     ESTIMATOR_LABELS,
     GOAL_MSE_DEG,
     GOAL_PSE_DEG,
     PAPER_PSE_DEG,
     VS,
     Assessment,
-    flights_table,
     typical_and_worst,
 )
+from .diagnostics import limit_tables
+from .summary import flights_table
 
 
 def _figure_split(a: Assessment, regime: str) -> str | None:

@@ -40,7 +40,8 @@ def _parse_extra(values: tuple[str, ...]) -> dict[str, str]:
 @click.option("--figures/--no-figures", default=True, show_default=True)
 def validate(models, data, out, against, extra, label, baselines, splits, figures) -> None:
     """Run each MODEL.json (one per regime) on its regime's flights in DATA; write a report."""
-    from ..assess.validate import DEFAULT_SPLITS, VS
+    from ..assess.assessment import VS
+    from ..assess.inputs import DEFAULT_SPLITS
     from ..assess.validate import validate as run
 
     t0 = time.perf_counter()

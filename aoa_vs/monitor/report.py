@@ -26,7 +26,7 @@ import pandas as pd
 
 from ..dataset import SPLITS, Flight, list_flight_files, read_flight
 from ..errors import ConfigError, DataError
-from ..fileio import staged_directory
+from ..fileio import json_text, staged_directory
 from ..flightgen.faults import FAULT_KINDS
 from .calibration import NoiseModel
 from .crossval import CALIBRATION_RESIDUALS, DEFAULT_FOLDS, cross_validated_sensor
@@ -159,8 +159,8 @@ def monitor_dataset(
         "thresholds": asdict(thresholds),
     }
     with staged_directory(out) as tmp:
-        (tmp / "summary.json").write_text(_dumps(summary), encoding="utf-8")
-        (tmp / "monitor.json").write_text(_dumps(monitor_doc), encoding="utf-8")
+        (tmp / "summary.json").write_text(json_text(summary, sort_keys=True), encoding="utf-8")
+        (tmp / "monitor.json").write_text(json_text(monitor_doc, sort_keys=True), encoding="utf-8")
         sdf.to_parquet(tmp / "flights.parquet", index=False)
         edf.to_parquet(tmp / "alarms.parquet", index=False)
         if figures:
@@ -241,26 +241,3 @@ def _figures(tmp: Path, sdf: pd.DataFrame, flights: dict[str, Path], vs: Any,
     if sdf["faulty"].any():
         delay_figure(figdir / "delays.png", sdf)
         rate_figure(figdir / "detection_vs_size.png", sdf)
-
-
-def _dumps(d: dict[str, Any]) -> str:
-    return json.dumps(_finite(d), indent=2, sort_keys=True, default=_default) + "\n"
-
-
-def _finite(o: Any) -> Any:
-    """JSON has no inf/NaN: a disabled test's infinite threshold is written as null."""
-    if isinstance(o, dict):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, list | tuple):
-        return [_finite(v) for v in o]
-    if isinstance(o, float | np.floating) and not np.isfinite(o):
-        return None
-    return o
-
-
-def _default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, tuple):
-        return list(o)
-    raise TypeError(type(o).__name__)

@@ -3,10 +3,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from aoa_vs.assess.assessment import assess
 from aoa_vs.assess.diagnostics import diagnostics
 from aoa_vs.assess.metrics import flight_metrics
 from aoa_vs.assess.paper import markdown_table, scenario_files
-from aoa_vs.assess.validate import assess, build_summary
+from aoa_vs.assess.summary import build_summary
 from aoa_vs.errors import ConfigError
 
 from .synth import StandInModel, write_dataset

@@ -6,8 +6,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+from aoa_vs.assess.assessment import assess
 from aoa_vs.assess.metrics import flight_metrics
-from aoa_vs.assess.validate import PREDICTION_COLUMNS, assess, validate
+from aoa_vs.assess.validate import PREDICTION_COLUMNS, validate
 from aoa_vs.dataset import METADATA_KEY, flight_path, load_flights, read_flight, unit_of
 from aoa_vs.errors import AoaVsError, DataError, ModelError
 
@@ -281,7 +282,7 @@ def test_assess_writes_nothing(noisy, tmp_path):
 def test_identified_baselines_share_structure_and_flights(noisy):
     import warnings
 
-    from aoa_vs.assess.validate import fit_baselines
+    from aoa_vs.assess.assessment import fit_baselines
     from aoa_vs.ident import FPNARX, FitConfig
 
     s = load_flights(noisy, "landing", "structure")
@@ -327,7 +328,7 @@ def test_unstable_model_output(noisy, existing):
 
 
 def test_summary_is_strict_json():
-    from aoa_vs.assess.validate import to_json
+    from aoa_vs.fileio import json_text as to_json
 
     text = to_json({"a": float("nan"), "b": [1.0, float("inf")], "c": np.float64(2.5)})
     assert json.loads(text) == {"a": None, "b": [1.0, None], "c": 2.5}
@@ -336,7 +337,7 @@ def test_summary_is_strict_json():
 def test_study_rows_exact_weight_and_table1_on_same_flights(noisy):
     import warnings
 
-    from aoa_vs.assess.validate import fit_baselines
+    from aoa_vs.assess.assessment import fit_baselines
     from aoa_vs.ident import FPNARX, FitConfig
 
     s = load_flights(noisy, "landing", "structure")
