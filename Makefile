@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 OUT    ?= out
 JOBS   ?= 2
 
-.PHONY: venv demo test lint bench paper paper-aircraft clean
+.PHONY: venv demo test lint docs wheel-check bench paper paper-aircraft clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,21 @@ test: venv
 
 lint: venv
 	$(BIN)/ruff check .
+
+## docs: the documentation site (docs/ + API reference from the docstrings), offline and strict
+## (a warning fails the build) -> out/site/index.html
+$(BIN)/.docs: pyproject.toml | venv
+	$(BIN)/pip install --quiet -e ".[test,docs]"
+	touch $@
+
+docs: $(BIN)/.docs
+	$(BIN)/python docs/stage.py out/docs-src
+	$(BIN)/mkdocs build --strict --quiet
+	@echo "documentation: out/site/index.html"
+
+## wheel-check: build the wheel, install it in a fresh venv, run the demo from a temporary folder
+wheel-check:
+	bash .ci/wheel-check
 
 clean:
 	rm -rf $(OUT) .pytest_cache

@@ -18,13 +18,14 @@ from ..fileio import staged_directory
               help="Fit only this regime (default: every regime present).")
 @click.option("--out", "out", required=True, type=click.Path(path_type=Path),
               help="MODEL.json for one regime, or a folder receiving <regime>.json.")
-@click.option("--config", "config", type=click.Path(path_type=Path), default=None,
-              help="Fit configuration TOML (default: paper Table 1, see "
-                   "aoa_vs/ident/default_fit.toml).")
+@click.option("--config", "config", default=None, metavar="NAME|FILE",
+              help="Fit configuration: a TOML file or a shipped name (paper, lift, monitor, "
+                   "...: scenarios/fit-<name>.toml) [default: paper Table 1, see "
+                   "aoa_vs/ident/default_fit.toml].")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Processes reducing the estimation flights to pooling blocks.")
 @click.option("--quiet", is_flag=True, help="No progress on stderr.")
-def fit(data: Path, regime: str | None, out: Path, config: Path | None, jobs: int,
+def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int,
         quiet: bool) -> None:
     """Fit FP-NARX virtual sensors on DATA (a dataset written by `aoa-vs generate`).
 
@@ -32,8 +33,9 @@ def fit(data: Path, regime: str | None, out: Path, config: Path | None, jobs: in
     split; a dataset without a structure split uses its estimation flights for both.
     """
     from ..ident import FitConfig, fit_dataset
+    from ..resources import fit_config_path
 
-    cfg = FitConfig.from_toml(config) if config is not None else FitConfig()
+    cfg = FitConfig.from_toml(fit_config_path(config)) if config is not None else FitConfig()
 
     def say(msg: str) -> None:
         if not quiet:
