@@ -10,7 +10,7 @@ the true aerodynamic AoA (``against="true"``) or against the vane (``against="va
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -197,10 +197,11 @@ def fit_baselines(
 
 
 def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
-            studies: bool = False) -> Assessment:
+            studies: bool = False, progress: Callable[[], None] | None = None) -> Assessment:
     """Run every model (and its baselines) on its regime's checked flights.
 
     ``studies``: also fit the exact-weight and Table-1 study rows (``make paper`` does).
+    ``progress`` is called once per assessed flight.
     """
     notes = list(inputs.notes)
     root = inputs.data[inputs.main_label]
@@ -220,10 +221,12 @@ def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
             continue
         fitted[regime] = fit_baselines(m, *train, notes, studies=studies)
 
-    results = [
-        _assess_flight(label, m, f, fitted[m.regime_], inputs.target_column, noise_study, notes)
-        for label, m, f in inputs.flights
-    ]
+    results = []
+    for label, m, f in inputs.flights:
+        results.append(_assess_flight(label, m, f, fitted[m.regime_], inputs.target_column,
+                                      noise_study, notes))
+        if progress is not None:
+            progress()
     for r in results:
         env = envelopes[r.regime]
         if env is not None:
@@ -263,12 +266,14 @@ def assess(
     main_label: str = "main",
     noise_study: bool = True,
     studies: bool = False,
+    progress: Callable[[], None] | None = None,
 ) -> Assessment:
     """Gather and check the inputs (:func:`.inputs.gather`), then :func:`compute`; nothing is
     written."""
     inputs = gather(models, data_root, against=against, extra_data=extra_data, splits=splits,
                     main_label=main_label)
-    return compute(inputs, baselines=baselines, noise_study=noise_study, studies=studies)
+    return compute(inputs, baselines=baselines, noise_study=noise_study, studies=studies,
+                   progress=progress)
 
 
 def _training_envelope(model, train: tuple[list[Flight], list[Flight]] | None,

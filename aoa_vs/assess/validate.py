@@ -18,7 +18,7 @@ flights more than 5 % outside).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -81,13 +81,15 @@ def validate(
     splits: Sequence[str] = DEFAULT_SPLITS,
     main_label: str = "main",
     figures: bool = True,
+    progress: Callable[[], None] | None = None,
 ) -> dict[str, Any]:
     """Assess the models (paths or fitted models, one per regime) on ``data_root``.
 
     ``extra_data`` maps a label (e.g. ``"moderate"``) to another data set assessed with the
     same models (extra rows, e.g. other turbulence levels). Returns the summary written to
     ``out_dir/summary.json``. Bad input raises :class:`aoa_vs.errors.AoaVsError` before anything
-    is written; ``out_dir`` is replaced only by a complete report.
+    is written; ``out_dir`` is replaced only by a complete report. ``progress`` is called once
+    per assessed flight.
     """
     a = assess(
         models,
@@ -97,5 +99,6 @@ def validate(
         extra_data=extra_data,
         splits=splits,
         main_label=main_label,
+        progress=progress,
     )
     return write_report(a, out_dir, figures=figures)

@@ -41,9 +41,11 @@ _D = MonitorConfig()
 @click.option("--folds", type=click.IntRange(min=2), default=5, show_default=True,
               help="Folds of the training flights for --calibration-residuals cv.")
 @click.option("--figures/--no-figures", default=True, show_default=True)
+@click.option("--quiet", is_flag=True, help="No progress on stderr.")
 def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
-            variance_ratio, inflation, residuals, folds, figures) -> None:
+            variance_ratio, inflation, residuals, folds, figures, quiet) -> None:
     """Detect vane faults in DATA with MODEL's virtual sensor; write alarms and statistics."""
+    from .. import progress
     from ..errors import ConfigError
     from ..monitor.report import monitor_dataset
 
@@ -57,10 +59,12 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
     cfg = MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg,
                         variance_ratio=variance_ratio)
     t0 = time.perf_counter()
-    s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,
-                        calibration_splits=cal_splits, splits=splits, inflation=inflation,
-                        residuals=residuals, folds=folds, figures=figures,
-                        progress=lambda m: click.echo(m, err=True))
+    say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
+    with progress.bar(None, "monitor", quiet=quiet) as tick:
+        s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,
+                            calibration_splits=cal_splits, splits=splits, inflation=inflation,
+                            residuals=residuals, folds=folds, figures=figures, progress=say,
+                            tick=tick)
     fl = s["flights"]
     click.echo(f"{s['regime']}: {fl['total']} flights ({fl['faulty']} faulty), "
                f"{fl['hours']:.2f} flight hours")
@@ -81,4 +85,4 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
             continue
         value = mon["rate"] if "rate" in mon else f"{mon['false_alarms']} false alarms"
         click.echo(f"  target {name}: {'met' if mon.get('met') else 'NOT met'} ({value})")
-    click.echo(f"report: {out} ({time.perf_counter() - t0:.1f} s)", err=True)
+    say(f"report: {out} ({time.perf_counter() - t0:.1f} s)")

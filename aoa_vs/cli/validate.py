@@ -38,17 +38,23 @@ def _parse_extra(values: tuple[str, ...]) -> dict[str, str]:
               type=click.Choice(["structure", "estimation", "validation"]),
               help="Splits to assess, repeatable [default: estimation and validation].")
 @click.option("--figures/--no-figures", default=True, show_default=True)
-def validate(models, data, out, against, extra, label, baselines, splits, figures) -> None:
+@click.option("--quiet", is_flag=True, help="No progress or notes on stderr.")
+def validate(models, data, out, against, extra, label, baselines, splits, figures,
+             quiet) -> None:
     """Run each MODEL.json (one per regime) on its regime's flights in DATA; write a report."""
-    from ..assess.assessment import VS
-    from ..assess.inputs import DEFAULT_SPLITS
-    from ..assess.validate import validate as run
+    from .. import progress
+    from ..assess.assessment import VS, compute
+    from ..assess.inputs import DEFAULT_SPLITS, gather
+    from ..assess.validate import write_report
 
     t0 = time.perf_counter()
-    summary = run(list(models), data, out, against=against, baselines=baselines,
-                  extra_data=_parse_extra(extra), main_label=label, figures=figures,
-                  splits=splits or DEFAULT_SPLITS)
-    click.echo(f"errors against {summary['target_description']}", err=True)
+    inputs = gather(list(models), data, against=against, extra_data=_parse_extra(extra),
+                    splits=splits or DEFAULT_SPLITS, main_label=label)
+    with progress.bar(len(inputs.flights), "validate", quiet=quiet) as tick:
+        assessment = compute(inputs, baselines=baselines, progress=tick)
+    summary = write_report(assessment, out, figures=figures)
+    say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
+    say(f"errors against {summary['target_description']}")
     for row in summary["rows"]:
         if row["estimator"] != VS:
             continue
@@ -60,9 +66,9 @@ def validate(models, data, out, against, extra, label, baselines, splits, figure
     for regime, env in summary.get("envelope", {}).items():
         outside = env.get("flights_outside") or []
         if outside:
-            click.echo(f"note: {regime}: {len(outside)} flight(s) more than "
-                       f"{env['report_fraction']:.0%} outside the training envelope "
-                       "(flights.parquet, envelope_outside_frac)", err=True)
+            say(f"note: {regime}: {len(outside)} flight(s) more than "
+                f"{env['report_fraction']:.0%} outside the training envelope "
+                "(flights.parquet, envelope_outside_frac)")
     for note in summary["notes"]:
-        click.echo(f"note: {note}", err=True)
-    click.echo(f"report: {out}/report.html ({time.perf_counter() - t0:.1f} s)", err=True)
+        say(f"note: {note}")
+    say(f"report: {out}/report.html ({time.perf_counter() - t0:.1f} s)")

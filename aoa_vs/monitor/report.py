@@ -62,6 +62,23 @@ def _read(path: Path, cols: Sequence[str]) -> Flight:
     return f
 
 
+def _check_all(paths: Sequence[Path], cols: Sequence[str], model: Any) -> None:
+    """Read and check every flight before any computing: contract, columns, the model's rate.
+
+    The flights are read again one at a time when monitored (memory stays flat); reading them
+    twice costs little against finding a bad 900th flight after the calibration.
+    """
+    rate = float(model.sample_rate_hz_)
+    for path in paths:
+        f = _read(path, cols)
+        if not math.isclose(f.meta.sample_rate_hz, rate):
+            raise DataError(f"{path}: sampled at {f.meta.sample_rate_hz:g} Hz, the "
+                            f"{model.regime_} model was fitted at {rate:g} Hz")
+        if len(f) <= model.max_lag_:
+            raise DataError(f"{path}: {len(f)} sample(s), shorter than the model's "
+                            f"{model.max_lag_} lag(s)")
+
+
 def monitor_dataset(
     model_path: str | Path,
     data: str | Path,
@@ -76,11 +93,14 @@ def monitor_dataset(
     folds: int = DEFAULT_FOLDS,
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
+    tick: Callable[[], None] | None = None,
 ) -> dict[str, Any]:
     """Calibrate the monitor on fault-free flights, run it on ``data`` and write ``out``.
 
     ``residuals="cv"``: the calibration residuals of the model's training flights are
     out-of-fold (``folds`` folds, :mod:`.crossval`); ``"in-sample"``: the model's own.
+    Every calibration and monitored flight is checked before any computing. ``progress``
+    receives stage messages, ``tick`` is called once per monitored flight.
     """
     from ..ident import load_model
 
@@ -94,12 +114,17 @@ def monitor_dataset(
     vs = model_virtual_sensor(model)
     need = list(model.required_columns_)
     cal_root = Path(calibration) if calibration is not None else Path(data)
-    cal = [_read(p, need) for p in _files(cal_root, regime, calibration_splits)]
-    if not cal:
+    cal_files = _files(cal_root, regime, calibration_splits)
+    if not cal_files:
         raise DataError(
             f"{cal_root}: no {regime} flights in split(s) {', '.join(calibration_splits)} to "
             "calibrate the monitor on (use --calibration DIR, e.g. the model's training data)"
         )
+    flights = _files(data, regime, splits)
+    if not flights:
+        raise DataError(f"{data}: no {regime} flights in split(s) {', '.join(splits)} to monitor")
+    _check_all([*cal_files, *flights], need, model)
+    cal = [_read(p, need) for p in cal_files]
     say(f"calibrating on {len(cal)} fault-free {regime} flight(s) of {cal_root} "
         f"({residuals} residuals)")
     cal_vs = vs
@@ -111,20 +136,17 @@ def monitor_dataset(
     say(f"innovation deviation {noise.sigma_e_deg:.3f} deg (inflation {noise.inflation:.4g}, "
         f"{noise.inflation_rule})")
     thresholds = design_thresholds(noise, config)
-    flights = _files(data, regime, splits)
-    if not flights:
-        raise DataError(f"{data}: no {regime} flights in split(s) {', '.join(splits)} to monitor")
     say(f"monitoring {len(flights)} flight(s) of {data}")
     # one flight in memory at a time; only scores and alarms are kept
     scores, events, by_id = [], [], {}
-    for i, path in enumerate(flights):
+    for path in flights:
         f = _read(path, need)
         _, run, score = monitor_flight(f, vs, noise, config)
         scores.append(score)
         events += run.events
         by_id[f.flight_id] = path
-        if (i + 1) % 100 == 0:
-            say(f"  {i + 1}/{len(flights)}")
+        if tick is not None:
+            tick()
     sdf = scores_frame(scores)
     edf = events_frame(events)
     summary = {
