@@ -1,8 +1,9 @@
 """Results pinned to the identification code as it was before the engine rework (issue 15).
 
-``data/regression.json`` was written by ``python -m tests.ident.test_regression`` with the
+``data/regression.json`` was written by ``python -m tests.ident.test_regression`` run on the
 code of main at d5432ad (Householder/CholeskyQR2 ``frols.compress`` on explicit Kronecker
-blocks), before any change of this branch. Each case fits a short synthetic campaign with an
+blocks; ``git archive d5432ad aoa_vs | tar -x -C OLD`` and ``PYTHONPATH=OLD``), never by the
+code it checks. Each case fits a short synthetic campaign with an
 explicit configuration covering one path of the method (Table-1 SDC with a rank-deficient pooled
 matrix, SDC with an AR term, the recommended design's derived regressor and lags, per-flight
 offsets with WLS and cross-validated orders) and records the terms, the pooled coefficients,
@@ -57,41 +58,47 @@ def lift_like(s, rng):
         + 0.02 * rng.standard_normal(len(cls))
 
 
-def campaign(system, inputs, seed, n=1200, splits=(3, 4, 2)):
+def campaign(system, inputs, seed, levels, n=1200, splits=(3, 4, 2)):
     """Structure, estimation and validation flights of one synthetic campaign."""
     out = []
     for k, (split, count) in enumerate(zip(("structure", "estimation", "validation"), splits,
                                            strict=True)):
         out.append(make_flights(system, count, n, seed=seed + k, split=split, inputs=inputs,
-                                pole=0.98, levels=LEVELS, prefix=f"{split[0]}"))
+                                pole=0.98, levels={**LEVELS, **levels}, prefix=f"{split[0]}"))
     return out
+
+
+#: a moving stabilizer where selection runs: with a fixed one, ``ax_g[t]*stabilizer_deg[t]`` is
+#: ``ax_g[t]`` times a constant in every flight, an exact tie of ERR that rounding breaks
+MOVING_STAB = {"stabilizer_deg": (-2.0, 1.0, 0.3)}
 
 
 CASES = {
     "table1_sdc": (dict(target="alpha_vane_deg", inputs=PAPER_INPUTS, ny=0, nu=1, delay=0,
                         degree=2, selection="sdc", alpha=0.2, beta=0.8, max_terms=22,
-                        scheduling={"ax_g": 1, "tas_kt": 2}), aoa_like, PAPER_INPUTS, 11),
+                        scheduling={"ax_g": 1, "tas_kt": 2}), aoa_like, PAPER_INPUTS, 11,
+                   MOVING_STAB),
     "sdc_ar": (dict(target="alpha_vane_deg", inputs=("az_g", "ax_g", "qbar_psf", "elevator_deg"),
                     ny=1, nu=1, degree=2, selection="sdc", max_terms=8, stop="max_terms",
-                    scheduling={"tas_kt": 1}), aoa_like, PAPER_INPUTS, 21),
+                    scheduling={"tas_kt": 1}), aoa_like, PAPER_INPUTS, 21, {}),
     "lift_all": (dict(target="alpha_true_deg",
                       inputs=("cls_norm", "elevator_deg", "stabilizer_deg", "q_dps", "ax_g"),
                       ny=0, nu={"cls_norm": 15, "ax_g": 5}, degree=1, selection="all",
                       derived={"cls_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"},
                       scheduling={"tas_kt": 1}),
-                 lift_like, (*PAPER_INPUTS, "gross_weight_fms_lbs", "q_dps"), 31),
+                 lift_like, (*PAPER_INPUTS, "gross_weight_fms_lbs", "q_dps"), 31, {}),
     "offsets_wls_cv": (dict(target="alpha_vane_deg", inputs=("az_g", "ax_g", "elevator_deg"),
                             ny=0, nu=1, degree=2, selection="err", max_terms=8, stop="bic",
                             scheduling={"tas_kt": 2, "ax_g": 1}, scheduling_orders="cv",
                             cv_folds=2, estimator="wls", flight_offsets="median"),
-                       aoa_like, PAPER_INPUTS, 41),
+                       aoa_like, PAPER_INPUTS, 41, {}),
 }
 
 
 def record(name: str) -> dict:
     """Fit one case and return what the fixture pins."""
-    kwargs, system, inputs, seed = CASES[name]
-    struct, est, val = campaign(system, inputs, seed)
+    kwargs, system, inputs, seed, levels = CASES[name]
+    struct, est, val = campaign(system, inputs, seed, levels)
     import warnings
 
     with warnings.catch_warnings():
