@@ -22,15 +22,17 @@ from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .errors import DataError, one_line
 from .fileio import atomic_path
+
+if TYPE_CHECKING:  # pandas is imported where a frame is built: numeric readers do without it
+    import pandas as pd
 
 SCHEMA_VERSION = 1
 METADATA_KEY = b"aoa_vs"
@@ -206,24 +208,41 @@ def validate_frame(
     Checks: ``time_s`` first, required columns present, unit suffixes, numeric dtypes, no
     NaN/inf, strictly increasing time and (if ``sample_rate_hz`` is given) a uniform step.
     """
-    if len(df.columns) == 0 or df.columns[0] != "time_s":
+    import pandas as pd
+
+    names = list(df.columns)
+    _check_names(names, source, required,
+                 lambda c: None if pd.api.types.is_numeric_dtype(df[c]) else str(df[c].dtype))
+    _check_values(names, df.to_numpy(dtype=float), source, sample_rate_hz)
+
+
+def _check_names(names: Sequence[str], source: str, required: Sequence[str],
+                 non_numeric: Any) -> None:
+    """``time_s`` first, required present, unit suffixes; ``non_numeric(col)`` names a bad
+    dtype (or returns None)."""
+    if len(names) == 0 or names[0] != "time_s":
         raise DataError(f"{source}: first column must be 'time_s'")
-    missing = [c for c in required if c not in df.columns]
+    missing = [c for c in required if c not in names]
     if missing:
         raise DataError(f"{source}: missing column(s) {', '.join(missing)}")
-    for col in df.columns:
+    for col in names:
         unit_of_or_raise(col, source)
-        if not pd.api.types.is_numeric_dtype(df[col]):
-            raise DataError(f"{source}: column {col!r} is not numeric ({df[col].dtype})")
-    values = df.to_numpy(dtype=float)
+        dtype = non_numeric(col)
+        if dtype is not None:
+            raise DataError(f"{source}: column {col!r} is not numeric ({dtype})")
+
+
+def _check_values(names: Sequence[str], values: np.ndarray, source: str,
+                  sample_rate_hz: float | None) -> None:
+    """No NaN/inf, strictly increasing ``time_s`` (column 0), uniform step at the rate."""
     bad = ~np.isfinite(values)
     if bad.any():
         row, col = np.argwhere(bad)[0]
         raise DataError(
-            f"{source}: column {df.columns[col]!r} has {int(bad[:, col].sum())} NaN/inf value(s),"
-            f" first at time_s={df['time_s'].iloc[row]!r}"
+            f"{source}: column {names[col]!r} has {int(bad[:, col].sum())} NaN/inf value(s),"
+            f" first at time_s={values[row, 0]!r}"
         )
-    t = df["time_s"].to_numpy()
+    t = values[:, 0]
     if len(t) < 2:
         raise DataError(f"{source}: flight has {len(t)} sample(s)")
     dt = np.diff(t)
@@ -307,6 +326,65 @@ def read_flight(
     return Flight(data=df, meta=meta, path=path)
 
 
+def read_columns(path: str | Path, columns: Iterable[str]
+                 ) -> tuple[FlightMeta, dict[str, np.ndarray]]:
+    """Read some columns of one flight file as float64 arrays, without building a frame.
+
+    For stages that only need numbers (the fit): one open of the file, only ``columns``
+    (and ``time_s``) decoded, and the checks :func:`read_flight` makes on requested columns
+    (presence, unit suffixes, numeric, finite, increasing time at the metadata's rate).
+    Returns the metadata and ``{column: array}`` with ``time_s`` first.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: no such file")
+    cols = ["time_s", *dict.fromkeys(c for c in columns if c != "time_s")]
+    with _reading(path, "not a readable Parquet file"):
+        pf = pq.ParquetFile(path)
+        schema = pf.schema_arrow
+    raw = (schema.metadata or {}).get(METADATA_KEY)
+    if raw is None:
+        raise DataError(f"{path}: not an aoa-vs flight file (no 'aoa_vs' schema metadata)")
+    meta = FlightMeta.from_json(raw, str(path))
+    missing = [c for c in cols if c not in schema.names]
+    if missing:
+        raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
+    types = {f.name: f.type for f in schema}
+    _check_names(cols, str(path), cols,
+                 lambda c: None if pa.types.is_integer(types[c]) or pa.types.is_floating(
+                     types[c]) or pa.types.is_boolean(types[c]) else str(types[c]))
+    with _reading(path, "cannot read Parquet"):
+        table = pf.read(columns=cols)
+    arrays = {c: _float64(table.column(c)) for c in cols}
+    _check_values(cols, np.column_stack(list(arrays.values())), str(path), meta.sample_rate_hz)
+    return meta, arrays
+
+
+def _float64(column: pa.ChunkedArray) -> np.ndarray:
+    """A numeric Arrow column as float64, nulls as NaN, read from its buffers.
+
+    (pyarrow's own ``to_numpy`` imports pandas, half a second a numeric reader need not pay.)
+    """
+    parts = []
+    for chunk in column.chunks:
+        n, off, typ = len(chunk), chunk.offset, chunk.type
+        validity, data = chunk.buffers()[:2]
+        if pa.types.is_boolean(typ):
+            bits = np.unpackbits(np.frombuffer(data, np.uint8), bitorder="little")
+            x = bits[off: off + n].astype(np.float64)
+        else:
+            kind = "f" if pa.types.is_floating(typ) else "i" if pa.types.is_signed_integer(typ) \
+                else "u"
+            width = typ.bit_width // 8
+            x = np.frombuffer(data, np.dtype(f"<{kind}{width}"), count=n,
+                              offset=off * width).astype(np.float64)
+        if chunk.null_count:
+            ok = np.unpackbits(np.frombuffer(validity, np.uint8), bitorder="little")
+            x[ok[off: off + n] == 0] = np.nan
+        parts.append(x)
+    return parts[0] if len(parts) == 1 else np.concatenate([np.zeros(0), *parts])
+
+
 def _read_schema(path: Path) -> pa.Schema:
     if not path.is_file():
         raise DataError(f"{path}: no such file")
@@ -363,6 +441,8 @@ def load_flights(
 
 def write_manifest(root: str | Path, rows: Sequence[dict[str, Any]]) -> Path:
     """Write ``ROOT/manifest.parquet`` atomically from one dict per flight."""
+    import pandas as pd
+
     path = Path(root) / MANIFEST_NAME
     df = pd.DataFrame(list(rows))
     with atomic_path(path) as tmp:
@@ -372,6 +452,8 @@ def write_manifest(root: str | Path, rows: Sequence[dict[str, Any]]) -> Path:
 
 def read_manifest(root: str | Path) -> pd.DataFrame:
     """Read ``ROOT/manifest.parquet``."""
+    import pandas as pd
+
     path = Path(root) / MANIFEST_NAME
     if not path.is_file():
         raise DataError(f"{path}: no manifest (not a dataset written by aoa-vs?)")

@@ -75,3 +75,36 @@ def test_other_schema_version_is_refused(tmp_path, frame):
     path = dataset.write_flight(tmp_path / "f.parquet", frame, meta)
     with pytest.raises(DataError, match="schema version 99"):
         dataset.read_flight(path)
+
+
+def test_read_columns_gives_the_arrays_read_flight_gives(tmp_path, frame, meta):
+    df = frame.assign(gear_norm=(frame.index % 3 == 0), n_norm=frame.index.to_numpy(np.int32))
+    path = dataset.write_flight(tmp_path / "f.parquet", df, meta, required=["time_s"])
+    cols = ["az_g", "gear_norm", "n_norm"]
+    got_meta, arrays = dataset.read_columns(path, cols)
+    assert got_meta == meta and list(arrays) == ["time_s", *cols]
+    want = dataset.read_flight(path, cols, required=["time_s"]).data
+    for c in arrays:
+        assert arrays[c].dtype == np.float64
+        np.testing.assert_array_equal(arrays[c], want[c].to_numpy(dtype=float))
+    with pytest.raises(DataError, match="f.parquet: missing column.*beta_deg"):
+        dataset.read_columns(path, ["az_g", "beta_deg"])
+
+
+def test_read_columns_applies_the_contract_checks_and_needs_no_pandas(tmp_path, frame, meta):
+    import subprocess
+    import sys
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(frame.assign(az_g=frame.az_g.where(frame.index != 7)))
+    table = table.replace_schema_metadata({dataset.METADATA_KEY: meta.to_json({})})
+    pq.write_table(table, tmp_path / "null.parquet")  # a null (not NaN) in az_g
+    with pytest.raises(DataError, match="null.parquet: column 'az_g' has 1 NaN/inf value"):
+        dataset.read_columns(tmp_path / "null.parquet", ["az_g"])
+    path = dataset.write_flight(tmp_path / "ok.parquet", frame, meta)
+    code = ("import sys; from aoa_vs.dataset import read_columns; "
+            f"read_columns({str(path)!r}, ['az_g']); print('pandas' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -15,12 +15,15 @@ import itertools
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from ..errors import AoaVsError, ModelError
 from .config import FitConfig
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: (signal name, lag in samples)
 Lagged = tuple[str, int]
@@ -135,13 +138,14 @@ def fit_scaling(series: Sequence[Mapping[str, np.ndarray]], names: Sequence[str]
 
 
 def signal_arrays(
-    data: pd.DataFrame,
+    data: pd.DataFrame | Mapping[str, np.ndarray],
     names: Sequence[str],
     source: str,
     error: type[AoaVsError] = ModelError,
     derived: Mapping[str, str] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Float64 signals of a flight table, derived signals computed from their expressions.
+    """Float64 signals of a flight table (a DataFrame or column -> array), derived signals
+    computed from their expressions.
 
     Raises ``error`` naming ``source`` for a missing column or a NaN/inf value.
     """
@@ -149,19 +153,23 @@ def signal_arrays(
 
     derived = derived or {}
     raw = expand_derived(names, derived)
-    missing = [n for n in raw if n not in data.columns]
+    present: Any = data.columns if hasattr(data, "columns") else data
+    missing = [n for n in raw if n not in present]
     if missing:
         raise error(f"{source}: missing column(s) {', '.join(missing)}")
     out = {}
     for n in raw:
-        x = np.ascontiguousarray(data[n].to_numpy(dtype=np.float64))
+        col = data[n]
+        x = np.ascontiguousarray(col.to_numpy(dtype=np.float64) if hasattr(col, "to_numpy")
+                                 else np.asarray(col, dtype=np.float64))
         if not np.isfinite(x).all():
             raise error(f"{source}: column {n!r} has NaN/inf values")
         out[n] = x
+    n_rows = len(data) if hasattr(data, "columns") else len(next(iter(out.values()), ()))
     exprs = parsed_derived({n: derived[n] for n in names if n in derived})
     for n, expr in exprs.items():
         x = np.ascontiguousarray(expr.evaluate(out.__getitem__, out.__contains__), np.float64)
-        x = np.broadcast_to(x, (len(data),)).copy()
+        x = np.broadcast_to(x, (n_rows,)).copy()
         if not np.isfinite(x).all():
             raise error(f"{source}: derived signal {n!r} = {derived[n]!r} has NaN/inf values")
         out[n] = x

@@ -231,6 +231,8 @@ def _coerce(key: str, value: Any, source: str) -> Any:
 
 def parsed_derived(derived: Mapping[str, str]) -> dict[str, Any]:
     """Parsed expressions of the derived signals (:class:`ConfigError` naming the key)."""
+    if not derived:
+        return {}
     from ..ingest.expr import parse_expression
 
     out = {}

@@ -1,24 +1,51 @@
 """Flights as the identification code takes them: Flight objects, DataFrames or file paths.
 
-Also the per-flight signal extraction and data digest shared by the fit (structure flights, in
-memory) and the per-flight pooling reduction (:mod:`.blocks`, possibly on another process).
+Inside a fit a flight is a :class:`FlightSignals`: its metadata and the float64 signals the
+fit configuration needs. Flight files are read column-selectively into arrays
+(:func:`aoa_vs.dataset.read_columns`), so fitting from a dataset never builds a DataFrame (nor
+imports pandas). Also the data digest shared by the fit (structure flights) and the per-flight
+pooling reduction (:mod:`.blocks`, possibly on another process).
 """
 
 from __future__ import annotations
 
 import hashlib
+import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
-import pandas as pd
 
-from ..dataset import Flight, FlightMeta, read_flight
+from ..dataset import Flight, FlightMeta, read_columns, read_flight
 from ..errors import DataError, ModelError
 from .candidates import signal_arrays
 from .config import FitConfig
 
-FlightLike = Flight | pd.DataFrame
+if TYPE_CHECKING:
+    import pandas as pd
+
+FlightLike: TypeAlias = "Flight | pd.DataFrame"
+
+
+@dataclass(frozen=True)
+class FlightSignals:
+    """One flight inside a fit: metadata, what errors name, and the configuration's signals."""
+
+    meta: FlightMeta
+    source: str
+    arrays: dict[str, np.ndarray]
+
+    @property
+    def flight_id(self) -> str:
+        return self.meta.flight_id
+
+
+def is_frame(obj: Any) -> bool:
+    """A pandas DataFrame? (Without importing pandas: nobody made one if it is not loaded.)"""
+    pd = sys.modules.get("pandas")
+    return pd is not None and isinstance(obj, pd.DataFrame)
 
 
 def as_item(f: FlightLike | str | Path, i: int) -> Flight | str | Path:
@@ -28,15 +55,31 @@ def as_item(f: FlightLike | str | Path, i: int) -> Flight | str | Path:
     return as_flights([f], index0=i)[0]
 
 
+def load_signals(item: Flight | pd.DataFrame | str | Path, cfg: FitConfig, lag: int,
+                 index: int = 0) -> FlightSignals:
+    """The configuration's signals of one flight (a file is read for its columns only)."""
+    if isinstance(item, str | Path):
+        meta, table = read_columns(item, cfg.columns)
+        source = str(item)
+    else:
+        f = as_flights([item], index0=index)[0]
+        meta, table, source = f.meta, f.data, f.source
+    arrays = signal_arrays(table, cfg.signal_names, source, DataError, cfg.derived)
+    n = len(arrays[cfg.target])
+    if n <= lag + 1:
+        raise DataError(f"{source}: {n} samples, the model lags need more than {lag + 1}")
+    return FlightSignals(meta, source, arrays)
+
+
 def as_flights(flights: Sequence[FlightLike | str | Path], rate: float | None = None,
-                columns: Sequence[str] | None = None, index0: int = 0) -> list[Flight]:
+               columns: Sequence[str] | None = None, index0: int = 0) -> list[Flight]:
     """Flights from Flight objects, DataFrames or flight-file paths (reading ``columns``);
     checks the sample rate against ``rate``."""
     out = []
     for i, f in enumerate(flights, start=index0):
         if isinstance(f, str | Path):
             f = read_flight(f, columns)
-        if isinstance(f, pd.DataFrame):
+        if is_frame(f):
             hz = rate_of(f)
             meta = FlightMeta(flight_id=f"frame{i}", regime="unknown", split="unknown",
                               sample_rate_hz=hz if hz is not None else (rate or 0.0),
@@ -66,11 +109,3 @@ def digest(fid: str, arr: dict[str, np.ndarray], cols: Sequence[str]) -> str:
         h.update(c.encode())
         h.update(np.ascontiguousarray(arr[c], dtype="<f8").tobytes())
     return h.hexdigest()
-
-
-def flight_series(f: Flight, cfg: FitConfig, lag: int) -> dict[str, np.ndarray]:
-    arr = signal_arrays(f.data, cfg.signal_names, f.source, DataError, cfg.derived)
-    if len(f.data) <= lag + 1:
-        raise DataError(f"{f.source}: {len(f.data)} samples, the model lags need "
-                        f"more than {lag + 1}")
-    return arr

@@ -1,12 +1,13 @@
 """Phase (a): forward orthogonal least squares with ERR (eq. 2) and SDC (eq. 3), over flights.
 
-Each flight ``k`` is first compressed to the triangular factor ``R_k`` of a Householder QR of its
-candidate matrix with the output appended, ``[P_k | y_k] = Q_k R_k``. Every inner product of
-columns within the flight is an inner product of columns of ``R_k``, so the orthogonalisation of
-the candidates against the selected terms (modified Gram-Schmidt, re-orthogonalised once) runs on
-the small ``R_k``'s, all flights and all candidates at once, without squaring the condition
-number as normal equations would. Memory is ``M (C+1)^2`` numbers, independent of the flight
-length, and the compression of a flight can run wherever the flight is.
+Each flight ``k`` is first reduced to a triangular factor ``R_k`` of its candidate matrix with
+the output appended, ``[P_k | y_k]^T [P_k | y_k] = R_k^T R_k`` (:func:`.kernel.flight_block`).
+Every inner product of columns within the flight is an inner product of columns of ``R_k``, so
+the orthogonalisation of the candidates against the selected terms (modified Gram-Schmidt,
+re-orthogonalised once) runs on the small ``R_k``'s, all flights and all candidates at once,
+without squaring the condition number as normal equations would. Memory is ``M (C+1)^2``
+numbers, independent of the flight length, and the reduction of a flight can run wherever the
+flight is.
 
 ERR (eq. 2) is computed per flight on the orthogonalised regressors and averaged over flights;
 the parameters behind the simulation error of eqs. (4)-(5) are each flight's own least-squares
@@ -21,9 +22,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.linalg.lapack
-from scipy.linalg import blas
+
+from .kernel import r_factor
 
 #: Relative residual energy under which an orthogonalised candidate counts as dependent.
 DEPENDENT_TOL = 1e-16
@@ -35,47 +35,13 @@ NmseFunction = Callable[[list[int], np.ndarray, np.ndarray, np.ndarray], np.ndar
 def compress(p: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Square triangular factor ``R`` of ``[p | y]`` (rows padded with zeros if few samples).
 
-    CholeskyQR2 (two Cholesky-QR passes: as accurate as Householder QR for condition numbers up
-    to ~1e7, and 2-3x faster as it is matrix-matrix work); Householder QR whenever the first
-    Cholesky factor reveals a worse-conditioned or rank-deficient matrix.
+    A dense matrix without known structure (:func:`.kernel.r_factor`: CholeskyQR2, Householder
+    QR when ill-conditioned); flights go through :func:`.kernel.flight_block`.
     """
-    a = np.empty((p.shape[0], p.shape[1] + 1), order="F")
+    a = np.empty((p.shape[0], p.shape[1] + 1))
     a[:, :-1] = p
     a[:, -1] = y
-    k = a.shape[1]
-    r = _cholesky_qr2(a)
-    if r is None:
-        qr, _, _, info = scipy.linalg.lapack.dgeqrf(a, overwrite_a=True)
-        if info != 0:  # pragma: no cover - LAPACK argument error
-            raise RuntimeError(f"dgeqrf failed (info={info})")
-        r = np.triu(qr[: min(a.shape)])
-        if r.shape[0] < k:
-            r = np.vstack([r, np.zeros((k - r.shape[0], k))])
-    return r
-
-
-def _cholesky_qr2(a: np.ndarray) -> np.ndarray | None:
-    """``R`` of a Fortran-ordered tall ``a`` by CholeskyQR2, or None if ill-conditioned."""
-    if a.shape[0] < 4 * a.shape[1]:
-        return None
-    r1 = _gram_cholesky(a)
-    if r1 is None:
-        return None
-    d = np.abs(np.diag(r1))
-    if not np.all(np.isfinite(d)) or d.min() <= 1e-7 * d.max():
-        return None  # condition ~> 1e7: CholeskyQR would lose digits
-    q1 = blas.dtrsm(1.0, r1, a, side=1, lower=0)  # a r1^-1 by triangular solve (BLAS-3)
-    r2 = _gram_cholesky(q1)
-    if r2 is None:  # pragma: no cover - q1 is orthonormal to ~1e-2 here
-        return None
-    return blas.dtrmm(1.0, r2, r1, side=0, lower=0)
-
-
-def _gram_cholesky(a: np.ndarray) -> np.ndarray | None:
-    """Upper Cholesky factor of ``a^T a`` (BLAS syrk + LAPACK potrf), None if not positive."""
-    gram = blas.dsyrk(1.0, a, trans=1, lower=0)
-    r, info = scipy.linalg.lapack.dpotrf(gram, lower=0, clean=1, overwrite_a=1)
-    return r if info == 0 else None
+    return r_factor(a)
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ from .. import __version__
 from ..dataset import Flight, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
-from .blocks import BlockSpec, estimation_block
+from .blocks import BlockSpec, candidate_block, estimation_block, scaled_signals
 from .candidates import (
     Lagged,
     Monomial,
@@ -43,8 +43,8 @@ from .candidates import (
     term_name,
 )
 from .config import FitConfig, expand_derived
-from .flights import FlightLike, as_flights, as_item, digest, flight_series
-from .frols import compress, select_terms
+from .flights import FlightLike, FlightSignals, as_flights, as_item, digest, load_signals
+from .frols import select_terms
 from .pooling import (
     basis_matrix,
     basis_names,
@@ -55,6 +55,8 @@ from .pooling import (
     within_flight,
 )
 from .simulate import CandidateSimulator, coefficient_series, recurse, split_terms
+from .threads import blas_threads as limit_blas
+from .threads import requested_threads
 
 MODEL_SCHEMA = "aoa-vs/fp-narx"
 MODEL_SCHEMA_VERSION = 1
@@ -91,38 +93,48 @@ class FPNARX:
     # ------------------------------------------------------------------ fitting
     def fit(
         self,
-        structure_flights: Sequence[FlightLike],
+        structure_flights: Sequence[FlightLike | str | Path],
         estimation_flights: Sequence[FlightLike | str | Path] | None = None,
         progress: Progress = None,
         executor: Any = None,
+        blas_threads: int | str | None = None,
     ) -> FPNARX:
         """Phase (a) on ``structure_flights``, phase (b) on ``estimation_flights``.
 
         Either list may be empty/None, in which case the other serves for both phases.
-        Estimation flights may also be flight-file paths: each is then read, reduced to its
-        pooling block (:func:`estimation_block`) and dropped, optionally on ``executor`` (any
-        object with a ``concurrent.futures``-style ``map``, e.g. a process pool or
-        ``distributed.Client.get_executor()``), so they are reduced where they are.
+        Flights may be Flight objects, DataFrames or flight-file paths (read for the columns
+        the configuration needs, into arrays). Estimation flights given as paths are read,
+        reduced to their pooling block (:func:`estimation_block`) and dropped, optionally on
+        ``executor`` (any object with a ``concurrent.futures``-style ``map``, e.g. a process
+        pool or ``distributed.Client.get_executor()``), so they are reduced where they are.
+        ``blas_threads``: BLAS threads of the numeric kernels (default 1, or
+        ``$AOA_VS_BLAS_THREADS``; ``"default"`` leaves the library's own; see
+        :mod:`aoa_vs.ident.threads`).
         """
+        threads = requested_threads(blas_threads)
+        with limit_blas(threads):
+            return self._fit(structure_flights, estimation_flights, progress, executor, threads)
+
+    def _fit(self, structure_flights, estimation_flights, progress, executor, threads):
         cfg = self.config
-        struct = as_flights(structure_flights or estimation_flights or [],
-                             columns=cfg.columns)
+        signals = lagged_signals(cfg)
+        lag = max_lag(signals)
+        struct = [load_signals(f, cfg, lag, i)
+                  for i, f in enumerate(structure_flights or estimation_flights or [])]
         est_items = [as_item(f, i) for i, f in
                      enumerate(estimation_flights or structure_flights or [])]
         if not struct:
             raise DataError("fit: no flights given")
         say = progress or (lambda _msg: None)
 
-        signals = lagged_signals(cfg)
-        lag = max_lag(signals)
-        series = {f.flight_id: flight_series(f, cfg, lag) for f in struct}
+        series = {f.flight_id: f.arrays for f in struct}
         # scaling (conditioning only) from the structure flights, so that the estimation
         # flights are touched by one per-flight function only: they can be read and reduced
         # where they are (``executor``), and memory does not grow with their number
         reg_cols = [cfg.target, *cfg.inputs]
         scaling = fit_scaling(list(series.values()), reg_cols)
         sched_scaling = fit_scaling(list(series.values()), list(cfg.scheduling), center=True)
-        scaled = _OnDemand(lambda fid: {n: scaling.apply(n, series[fid][n]) for n in reg_cols})
+        scaled = _OnDemand(lambda fid: scaled_signals(series[fid], reg_cols, scaling))
 
         self.config_ = cfg
         self.signals_ = signals
@@ -142,7 +154,7 @@ class FPNARX:
         self.history_ = history
         say(f"phase (b): pooling {len(self.terms_)} term(s) over {len(est_items)} flight(s), "
             f"scheduling {cfg.scheduling or 'none'}")
-        spec = BlockSpec(cfg, tuple(signals), tuple(terms), scaling, sched_scaling)
+        spec = BlockSpec(cfg, tuple(signals), tuple(terms), scaling, sched_scaling, threads)
         mapper = executor.map if executor is not None else map
         results = list(mapper(functools.partial(estimation_block, spec=spec), est_items))
 
@@ -167,7 +179,8 @@ class FPNARX:
         self._finish()
         return self
 
-    def _select_structure(self, struct: list[Flight], scaled: dict, say: Callable[[str], None]
+    def _select_structure(self, struct: list[FlightSignals], scaled: dict,
+                          say: Callable[[str], None]
                           ) -> tuple[list[Monomial], list[dict[str, Any]]]:
         cfg, signals, lag = self.config_, self.signals_, self.max_lag_
         if cfg.terms:
@@ -183,9 +196,9 @@ class FPNARX:
         blocks, n_rows, kept = [], [], []
         for f in struct:
             s = scaled[f.flight_id]
-            p = monomial_matrix(lagged_matrix(s, signals, lag), monos)
+            p, block = candidate_block(s, cfg.target, signals, monos, lag)
             y = s[cfg.target][lag:]
-            blocks.append(compress(p, y))
+            blocks.append(block)
             n_rows.append(len(y))
             if need_sim:
                 kept.append((p, y, s[cfg.target][lag - split.ny: lag]))
@@ -250,7 +263,7 @@ class FPNARX:
         if self.dependent_columns_:
             msg = (f"pooled regressor matrix has rank {fit.rank} of {cols.size}; dependent "
                    f"column(s): {', '.join(self.dependent_columns_)} (minimum-norm solution)")
-            warnings.warn(msg, stacklevel=3)
+            warnings.warn(msg, stacklevel=4)
 
     def _finish(self) -> None:
         """Derived state shared by fit and load."""

@@ -17,7 +17,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .frols import compress
 
@@ -41,13 +40,12 @@ def basis_matrix(scaled: Mapping[str, np.ndarray], scheduling: Mapping[str, int]
 
 
 def kron_rows(p: np.ndarray, ell: np.ndarray) -> np.ndarray:
-    """Row-wise Kronecker product ``omega[t] = p[t] kron ell[t]`` (eq. 8), term-major."""
+    """Row-wise Kronecker product ``omega[t] = p[t] kron ell[t]`` (eq. 8), term-major.
+
+    (The fit never forms it on its own: :func:`.kernel.flight_block` writes it into the work
+    array it factors.)
+    """
     return (p[:, :, None] * ell[:, None, :]).reshape(p.shape[0], -1)
-
-
-def pooled_block(p: np.ndarray, ell: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """One flight's contribution: triangular factor of ``[Omega_k | y_k]``."""
-    return compress(kron_rows(p, ell), y)
 
 
 @dataclass(frozen=True)
@@ -102,10 +100,12 @@ def solve_triangular_ls(r: np.ndarray, rank_tol: float) -> tuple[np.ndarray, int
     smax = s[0] if s.size and s[0] > 0 else 1.0
     rank = int(np.sum(s > rank_tol * smax))
     if rank == n:
-        return scipy.linalg.solve_triangular(r11, z), n, [], s
+        return np.linalg.solve(r11, z), n, [], s  # triangular: LU without row exchanges
     u, s_full, vt = np.linalg.svd(r11)
     inv = np.where(s_full > rank_tol * smax, 1.0 / np.where(s_full > 0, s_full, 1.0), 0.0)
     coef = vt.T @ (inv * (u.T @ z))
+    import scipy.linalg  # only to name the dependent columns (pivoted QR): rank-deficient fits
+
     _, _, piv = scipy.linalg.qr(r11, pivoting=True, mode="economic")
     return coef, rank, sorted(int(c) for c in piv[rank:]), s
 

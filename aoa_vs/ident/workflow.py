@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..dataset import list_flight_files, load_flights, regimes_present
+from ..dataset import list_flight_files, regimes_present
 from ..errors import DataError
 from .config import FitConfig
 from .model import FPNARX
@@ -18,21 +18,20 @@ def fit_dataset(
     config: FitConfig | None = None,
     progress: Callable[[str], None] | None = None,
     executor: Any = None,
+    blas_threads: int | str | None = None,
 ) -> FPNARX:
     """Fit ``regime``'s model: structure split for phase (a), estimation split for phase (b).
 
     A dataset without a structure split uses its estimation flights for both phases (and the
-    other way round). Only the columns the configuration needs are read; estimation flights
-    are read and reduced to their pooling blocks one at a time (on ``executor`` if given, see
-    :meth:`FPNARX.fit`), so memory does not grow with their number.
+    other way round). Only the columns the configuration needs are read, into arrays;
+    estimation flights are read and reduced to their pooling blocks one at a time (on
+    ``executor`` if given, see :meth:`FPNARX.fit`), so memory does not grow with their number.
     """
     cfg = config if config is not None else FitConfig()
     if regime not in regimes_present(root):
         raise DataError(f"{root}: no flights of regime {regime!r} "
                         f"(present: {', '.join(regimes_present(root)) or 'none'})")
-    cols = list(cfg.columns)
-    struct = load_flights(root, regime, "structure", cols) if list_flight_files(
-        root, regime, "structure") else []
+    struct = list_flight_files(root, regime, "structure")
     est_paths = list_flight_files(root, regime, "estimation")
     if not struct and not est_paths:
         raise DataError(f"{root}: regime {regime!r} has no structure or estimation flights "
@@ -40,6 +39,5 @@ def fit_dataset(
     if progress is not None:
         progress(f"{regime}: {len(struct)} structure and {len(est_paths)} estimation flight(s)"
                  + ("" if struct else "; estimation flights serve for structure"))
-    if not struct:
-        struct = load_flights(root, regime, "estimation", cols)
-    return FPNARX(cfg).fit(struct, est_paths or struct, progress=progress, executor=executor)
+    return FPNARX(cfg).fit(struct or est_paths, est_paths or struct, progress=progress,
+                           executor=executor, blas_threads=blas_threads)

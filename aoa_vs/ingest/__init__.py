@@ -8,7 +8,24 @@
 imported manoeuvre out at a time.
 """
 
-from .importer import ImportedFlight, build_flights, import_logs
-from .mapping import Mapping, load_mapping
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .importer import ImportedFlight, build_flights, import_logs
+    from .mapping import Mapping, load_mapping
 
 __all__ = ["ImportedFlight", "Mapping", "build_flights", "import_logs", "load_mapping"]
+
+# imported on first use (PEP 562): a fit that only parses a derived-signal expression
+# (:mod:`.expr`) does not pay for the importer's pandas
+_LAZY = {"ImportedFlight": "importer", "build_flights": "importer", "import_logs": "importer",
+         "Mapping": "mapping", "load_mapping": "mapping"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

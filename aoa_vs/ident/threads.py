@@ -1,0 +1,60 @@
+"""How many threads the BLAS/LAPACK kernels of a fit may use.
+
+The identification kernels are small matrix products (a few thousand rows, ~100 columns) run
+once per flight. Multi-threaded OpenBLAS buys nothing there and, on a loaded machine, costs a
+lot: threads spin and oversubscribe the cores (a paper-size fit measured 8-10x slower with two
+BLAS threads on a shared 2-core machine, ``bench/results/fit.json``). Parallelism belongs to the
+flights (processes, Dask workers), each running single-threaded kernels.
+
+So every numeric stage of a fit runs inside :func:`blas_threads`, which limits the BLAS thread
+pool to :data:`DEFAULT_THREADS` (1) unless the user asks otherwise: the environment variable
+``AOA_VS_BLAS_THREADS`` (a positive integer, or ``"default"`` for whatever the BLAS library
+would use by itself), or ``aoa-vs fit --blas-threads N``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+
+from ..errors import ConfigError
+
+ENV_VAR = "AOA_VS_BLAS_THREADS"
+DEFAULT_THREADS = 1
+
+
+def requested_threads(value: str | int | None = None) -> int | None:
+    """The BLAS thread count asked for: ``value``, else ``$AOA_VS_BLAS_THREADS``, else 1.
+
+    ``None`` means "leave the library's own setting" (``"default"``).
+    """
+    raw = value if value is not None else os.environ.get(ENV_VAR)
+    if raw is None:
+        return DEFAULT_THREADS
+    if isinstance(raw, str):
+        text = raw.strip().lower()
+        if text == "default":
+            return None
+        if not text.isdigit() or int(text) < 1:
+            raise ConfigError(f"{ENV_VAR}={raw!r}: give a positive integer or 'default'")
+        return int(text)
+    if isinstance(raw, bool) or raw < 1:
+        raise ConfigError(f"BLAS threads must be a positive integer, got {raw!r}")
+    return int(raw)
+
+
+@contextlib.contextmanager
+def blas_threads(n: int | None) -> Iterator[None]:
+    """Limit the BLAS thread pool to ``n`` threads inside the block (``None``: no limit).
+
+    ``n`` is what :func:`requested_threads` resolved (in the process that started the fit, so
+    that workers elsewhere apply the same setting).
+    """
+    if n is None:
+        yield
+        return
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=n, user_api="blas"):
+        yield
