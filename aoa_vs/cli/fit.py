@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -24,18 +27,27 @@ from ..fileio import staged_directory
                    "aoa_vs/ident/default_fit.toml].")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Processes reducing the estimation flights to pooling blocks.")
+@click.option("--dask", "dask_address", default=None, metavar="ADDRESS",
+              help="Reduce the estimation flights on a Dask distributed scheduler (e.g. "
+                   "tcp://host:8786; the workers must see DATA); same model as --jobs.")
+@click.option("--blas-threads", "blas_threads", default=None, metavar="N",
+              help="BLAS threads of the numeric kernels: a number or 'default' (the "
+                   "library's own) [default: $AOA_VS_BLAS_THREADS or 1; parallelism belongs "
+                   "to --jobs/--dask].")
 @click.option("--quiet", is_flag=True, help="No progress on stderr.")
 def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int,
-        quiet: bool) -> None:
+        dask_address: str | None, blas_threads: str | None, quiet: bool) -> None:
     """Fit FP-NARX virtual sensors on DATA (a dataset written by `aoa-vs generate`).
 
     Structure (phase a) from the 'structure' split, pooling (phase b) from the 'estimation'
     split; a dataset without a structure split uses its estimation flights for both.
     """
     from ..ident import FitConfig, fit_dataset
+    from ..ident.threads import requested_threads
     from ..resources import fit_config_path
 
     cfg = FitConfig.from_toml(fit_config_path(config)) if config is not None else FitConfig()
+    threads = requested_threads(blas_threads)
 
     def say(msg: str) -> None:
         if not quiet:
@@ -48,30 +60,23 @@ def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int
     if single_file and len(regimes) > 1:
         raise ConfigError(f"--out {out}: {len(regimes)} regimes present "
                           f"({', '.join(regimes)}); give a folder or --regime")
+    if out.exists() and not out.is_dir() and not single_file:
+        raise ConfigError(f"--out {out}: exists and is not a folder")
     models = {}
-    pool = None
-    if jobs > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        pool = ProcessPoolExecutor(max_workers=jobs)
-    try:
+    with _executor(jobs, dask_address) as pool:
         for r in regimes:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                models[r] = fit_dataset(data, r, cfg, progress=say, executor=pool)
+                models[r] = fit_dataset(data, r, cfg, progress=say, executor=pool,
+                                        blas_threads=threads)
             for w in caught:  # e.g. rank-deficient pooled columns: one line, always shown
                 click.echo(f"aoa-vs: warning: {r}: {w.message}", err=True)
-    finally:
-        if pool is not None:
-            pool.shutdown()
     for r in regimes:
         say(f"{r}: {len(models[r].terms_)} regressors, {models[r].coef_.size} coefficients")
     if single_file:
         models[regimes[0]].save(out)
         say(f"wrote {out}")
         return
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a folder")
     if out.is_dir():
         # an existing folder may hold other regimes' models: add ours one file at a time
         for r, m in models.items():
@@ -81,3 +86,23 @@ def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int
             for r, m in models.items():
                 m.save(tmp / f"{r}.json")
     say(f"wrote {', '.join(str(out / f'{r}.json') for r in models)}")
+
+
+@contextlib.contextmanager
+def _executor(jobs: int, dask_address: str | None) -> Iterator[Any]:
+    """Where the estimation flights are reduced: here, a process pool or a Dask cluster."""
+    if dask_address:
+        from .generate import _dask_client
+
+        client = _dask_client(dask_address)
+        try:
+            yield client.get_executor()
+        finally:
+            client.close()
+    elif jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            yield pool
+    else:
+        yield None

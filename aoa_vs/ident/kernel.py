@@ -192,19 +192,19 @@ def _structure(monos: tuple[Monomial, ...], n_signals: int, schedule: Schedule,
 
 def _independent_columns(coef: np.ndarray) -> list[int]:
     """Columns (in order) not in the span of the earlier kept ones (Gram-Schmidt, twice)."""
-    basis: list[np.ndarray] = []
-    keep = []
+    basis = np.zeros((coef.shape[0], coef.shape[1]))
+    keep: list[int] = []
     for c in range(coef.shape[1]):
         v = coef[:, c].copy()
         norm = float(np.linalg.norm(v))
         if norm == 0.0:
             continue
+        q = basis[:, : len(keep)]
         for _ in range(2):
-            for b in basis:
-                v -= (b @ v) * b
+            v -= q @ (q.T @ v)
         rest = float(np.linalg.norm(v))
         if rest > STRUCTURE_TOL * norm:
-            basis.append(v / rest)
+            basis[:, len(keep)] = v / rest
             keep.append(c)
     return keep
 

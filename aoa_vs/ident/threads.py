@@ -15,7 +15,9 @@ would use by itself), or ``aoa-vs fit --blas-threads N``.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
+import threading
 from collections.abc import Iterator
 
 from ..errors import ConfigError
@@ -44,17 +46,36 @@ def requested_threads(value: str | int | None = None) -> int | None:
     return int(raw)
 
 
+_state = threading.local()  # limits in force in this thread (nested blocks)
+
+
 @contextlib.contextmanager
 def blas_threads(n: int | None) -> Iterator[None]:
     """Limit the BLAS thread pool to ``n`` threads inside the block (``None``: no limit).
 
     ``n`` is what :func:`requested_threads` resolved (in the process that started the fit, so
-    that workers elsewhere apply the same setting).
+    that workers elsewhere apply the same setting). Inside a block with the same limit this
+    costs nothing (each flight's reduction asks again, and is usually already inside the fit's).
     """
-    if n is None:
-        yield
+    _active = _state.__dict__.setdefault("active", [])
+    if n is None or (_active and _active[-1] == n):
+        _active.append(n)
+        try:
+            yield
+        finally:
+            _active.pop()
         return
-    from threadpoolctl import threadpool_limits
+    with _controller().limit(limits=n, user_api="blas"):
+        _active.append(n)
+        try:
+            yield
+        finally:
+            _active.pop()
 
-    with threadpool_limits(limits=n, user_api="blas"):
-        yield
+
+@functools.cache
+def _controller():  # noqa: ANN202 - threadpoolctl.ThreadpoolController
+    # inspecting the loaded libraries is the expensive part of threadpoolctl: once a process
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()

@@ -124,3 +124,43 @@ def test_rank_warning_is_one_line_even_when_quiet(dataset, tmp_path, capsys):
     assert len(lines) == 1 and "ax_g[t" in lines[0]
     assert all(line.startswith("aoa-vs: warning: landing: pooled regressor matrix has rank")
                for line in lines)
+
+
+def test_dask_cluster_gives_the_same_model_bytes_as_jobs(dataset, config, tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    local = tmp_path / "local.json"
+    code, err = run(["fit", dataset, "--regime", "landing", "--out", local, "--config", config,
+                     "--quiet"], capsys)
+    assert code == 0, err
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        out = tmp_path / "dask.json"
+        code, err = run(["fit", dataset, "--regime", "landing", "--out", out, "--config",
+                         config, "--dask", cluster.scheduler_address, "--quiet"], capsys)
+    assert code == 0, err
+    assert out.read_bytes() == local.read_bytes()
+
+
+def test_bad_blas_threads_is_one_line_and_writes_nothing(dataset, config, tmp_path, capsys):
+    out = tmp_path / "m.json"
+    code, err = run(["fit", dataset, "--regime", "landing", "--out", out, "--config", config,
+                     "--blas-threads", "two"], capsys)
+    assert code != 0 and "give a positive integer or 'default'" in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_blas_threads_option_and_environment(dataset, config, tmp_path, capsys, monkeypatch):
+    from aoa_vs.ident.threads import ENV_VAR, requested_threads
+
+    assert requested_threads() == 1  # one thread unless asked
+    monkeypatch.setenv(ENV_VAR, "default")
+    assert requested_threads() is None
+    assert requested_threads("3") == 3
+    one, two = tmp_path / "one.json", tmp_path / "two.json"
+    for out, threads in ((one, "1"), (two, "2")):
+        code, err = run(["fit", dataset, "--regime", "landing", "--out", out, "--config",
+                         config, "--blas-threads", threads, "--quiet"], capsys)
+        assert code == 0, err
+    a, b = (json.loads(p.read_text())["coefficients"]["values"] for p in (one, two))
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
