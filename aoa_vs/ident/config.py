@@ -18,7 +18,7 @@ from typing import Any
 from ..dataset import PAPER_INPUTS, unit_of
 from ..errors import ConfigError, DataError
 
-SELECTIONS = ("sdc", "err", "all")
+SELECTIONS = ("sdc", "err", "all", "fp-sdc", "fp-err")
 STOPS = ("max_terms", "threshold", "aic", "bic")
 ESTIMATORS = ("ols", "wls")
 ORDER_CHOICES = ("fixed", "cv", "bic")
@@ -43,7 +43,10 @@ class FitConfig:
     delay : input delay ``d_i`` in samples, int or mapping.
     degree : polynomial degree ``l`` of the monomials (eq. 1).
     constant : include the constant regressor ``p_0 = 1`` (always selected first).
-    selection : ``"sdc"`` (eq. 3), ``"err"`` (eq. 2 only) or ``"all"`` (every candidate, no FROLS).
+    selection : ``"sdc"`` (eq. 3), ``"err"`` (eq. 2 only), ``"all"`` (every candidate, no FROLS),
+        or the FP-aware ``"fp-sdc"`` / ``"fp-err"``: each candidate scored with its pooled block
+        ``p_i kron ell`` (eq. 8) over all structure flights (:mod:`aoa_vs.ident.grouped`; use
+        ``stop = "bic"``; ``fp-sdc`` needs ``ny = 0``).
     alpha, beta : SDC weights (eq. 3).
     max_terms : most regressors kept, the constant included.
     stop : ``"max_terms"``; ``"threshold"`` (also stop when the best criterion, in %, falls below
@@ -285,6 +288,9 @@ def _validate(c: FitConfig) -> None:
     need(1 <= c.degree <= 4, "degree", "must be in 1..4")
     need(c.selection in SELECTIONS, "selection", f"must be one of {', '.join(SELECTIONS)}")
     need(c.stop in STOPS, "stop", f"must be one of {', '.join(STOPS)}")
+    need(c.selection != "fp-sdc" or c.ny == 0, "selection",
+         "= 'fp-sdc' needs ny = 0 (its simulation error is the one-step error; with output "
+         "lags use 'fp-err')")
     need(c.sdc_parameters in ("flight", "pooled"), "sdc_parameters",
          "must be 'flight' or 'pooled'")
     need(c.estimator in ESTIMATORS, "estimator", f"must be one of {', '.join(ESTIMATORS)}")

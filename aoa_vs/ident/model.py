@@ -26,7 +26,7 @@ from .. import __version__
 from ..dataset import Flight, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
-from .blocks import BlockSpec, candidate_block, estimation_block, scaled_signals
+from .blocks import BlockSpec, candidate_block, estimation_block, pooled_block, scaled_signals
 from .candidates import (
     Lagged,
     Monomial,
@@ -45,6 +45,7 @@ from .candidates import (
 from .config import FitConfig, expand_derived
 from .flights import FlightLike, FlightSignals, as_flights, as_item, digest, load_signals
 from .frols import select_terms
+from .grouped import select_blocks
 from .pooling import (
     basis_matrix,
     basis_names,
@@ -191,6 +192,8 @@ class FPNARX:
         if cfg.selection == "all":
             return [m for m, ok in zip(monos, allowed, strict=True) if ok], []
         names = [term_name(m, signals) for m in monos]
+        if cfg.selection in ("fp-sdc", "fp-err"):
+            return self._select_pooled(struct, monos, names, allowed, say)
         split = split_terms(monos, signals, cfg.target)
         need_sim = split.ymonos and (cfg.selection == "sdc" or cfg.stop in ("aic", "bic"))
         blocks, n_rows, kept = [], [], []
@@ -212,6 +215,22 @@ class FPNARX:
             pooled_parameters=cfg.sdc_parameters == "pooled",
             progress=say,
         )
+        return [monos[i] for i in sel.terms], [s.to_dict() for s in sel.history]
+
+    def _select_pooled(self, struct: list[FlightSignals], monos: list[Monomial],
+                       names: list[str], allowed: np.ndarray, say: Callable[[str], None]
+                       ) -> tuple[list[Monomial], list[dict[str, Any]]]:
+        """FP-aware selection (:mod:`.grouped`): candidates scored with their pooled blocks."""
+        cfg = self.config_
+        spec = BlockSpec(cfg, tuple(self.signals_), tuple(monos), self.scaling_,
+                         self.sched_scaling_)
+        blocks = [pooled_block(f, spec, self.max_lag_) for f in struct]
+        sel = select_blocks(
+            blocks, names, len(basis_names(cfg.scheduling)),
+            n_rows=[len(f.arrays[cfg.target]) - self.max_lag_ for f in struct],
+            criterion=cfg.selection, alpha=cfg.alpha, beta=cfg.beta, max_terms=cfg.max_terms,
+            stop=cfg.stop, threshold=cfg.threshold, forced=[0] if cfg.constant else [],
+            allowed=allowed, progress=say)
         return [monos[i] for i in sel.terms], [s.to_dict() for s in sel.history]
 
     def _pool(self, blocks: list[np.ndarray], n_rows: list[int], say: Callable[[str], None]

@@ -80,3 +80,56 @@ def make_flights(
                           conditions={})
         flights.append(Flight(data=pd.DataFrame(data), meta=meta))
     return flights
+
+
+# --------------------------------------------------------------------------- known FP system
+#: The known functionally pooled system of issue 15: six terms among the Table-1 candidates
+#: (paper inputs, lags 0..1, degree 2) whose parameters are linear in ``ax_g`` and quadratic
+#: in ``tas_kt`` (eq. 7): ``theta_i = a_i0 + a_i1 u + a_i2 v + a_i3 v^2`` with
+#: ``u = (ax_g - 0.05) / 0.03`` and ``v = (tas_kt - 130) / 10``, raw units (deg per unit of
+#: the monomial). The vane reads it with 0.02 deg of white noise.
+FP_SYSTEM: dict[str, tuple[float, float, float, float]] = {
+    "1": (4.0, 0.5, 1.0, 0.3),
+    "az_g[t-1]": (-3.0, -0.5, 0.6, -0.2),
+    "qbar_psf[t]": (-0.05, 0.01, 0.01, 0.004),
+    "elevator_deg[t]": (0.3, 0.05, -0.05, 0.02),
+    "theta_deg[t-1]": (0.2, -0.03, 0.04, -0.01),
+    "az_g[t]*qbar_psf[t]": (-0.05, 0.01, -0.008, 0.003),
+}
+FP_NOISE_DEG = 0.02
+
+
+def fp_system(s: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Noise-free output of :data:`FP_SYSTEM` (the first sample, lacking a lag, repeats the
+    second)."""
+    from .candidates import parse_term
+
+    n = len(s["tas_kt"])
+    u = (s["ax_g"][1:] - 0.05) / 0.03
+    v = (s["tas_kt"][1:] - 130.0) / 10.0
+    y = np.zeros(n - 1)
+    for term, (a0, a1, a2, a3) in FP_SYSTEM.items():
+        p = np.ones(n - 1)
+        for name, lag in parse_term(term):
+            p = p * s[name][1 - lag: n - lag]
+        y += (a0 + a1 * u + a2 * v + a3 * v**2) * p
+    return np.concatenate([y[:1], y])
+
+
+def fp_flights(n_flights: int, n_samples: int, *, seed: int, split: str = "estimation",
+               prefix: str = "fp", rate_hz: float = 50.0) -> list[Flight]:
+    """Flights of :data:`FP_SYSTEM`: ``alpha_true_deg`` the noise-free output, ``alpha_vane_deg``
+    the same plus :data:`FP_NOISE_DEG` of white noise; inputs as :func:`make_signals`."""
+    rng = np.random.default_rng(seed)
+    flights = []
+    for k in range(n_flights):
+        sig = make_signals(n_samples, rng, PAPER_INPUTS)
+        truth = fp_system(sig)
+        data = {"time_s": np.arange(n_samples) / rate_hz, "alpha_true_deg": truth,
+                "alpha_vane_deg": truth + FP_NOISE_DEG * rng.standard_normal(n_samples)}
+        data.update(sig)
+        meta = FlightMeta(flight_id=f"{prefix}{k:04d}", regime="landing", split=split,
+                          sample_rate_hz=rate_hz, aircraft="synthetic", seed=seed,
+                          conditions={})
+        flights.append(Flight(data=pd.DataFrame(data), meta=meta))
+    return flights
