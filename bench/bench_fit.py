@@ -1,216 +1,231 @@
-"""Benchmark of `aoa-vs fit` numerics against SysIdentPy 0.9.0 FROLS and fastcan.
+"""Benchmark of `aoa-vs fit` as a user runs it, against SysIdentPy 0.9.0's FROLS.
 
-Writes bench/results/fit.json. Sizes: the paper's (30 flights x 4,500 samples, 7 inputs, lags
-0..1, degree 2: 120 candidates) and 10x that (300 flights). Measured: wall time and peak traced
-memory (tracemalloc; numpy registers its buffers) of phase (a) ERR selection of 22 terms, of
-SDC selection with an AR term (n_y = 1, free-run simulation inside the loop), of phase (b)
-pooling (22 terms x 4 basis functions), and simulation throughput. SysIdentPy's FROLS
-(``error_reduction_ratio``, its Householder ERR core) and fastcan's ``FastCan`` get the very
-same candidate matrix (built per flight, so no lag crosses flights); fastcan's ``make_narx``
-gets the raw signals with per-flight session sizes (its own candidate set includes y lags).
+Writes bench/results/fit.json. The flights: the paper's size (section 4.1), one landing
+campaign of this repository flown with JSBSim (`scenarios/landing.toml` at its own seed 101, a
+development seed; 10 structure + 30 estimation flights of 90 s at 50 Hz; no validation
+flights), generated once into out/bench-fit/data.
 
-Usage: python bench/bench_fit.py [--quick]  (--quick: paper size only, for a smoke run)
+Measured, each as a whole process (start to model file written) with `os.wait4` (wall time,
+user+system CPU, peak resident memory), every setting once to warm the caches and then
+`--repeats` times interleaved, so that all settings see the same load; the result is the
+median, with the spread (min, max) and the load average around each run:
+
+- `aoa-vs fit` with the Table-1 configuration (7 inputs, lags 0..1, degree 2: 120 candidates,
+  SDC selection of 22 terms on the 10 structure flights, pooled on ax (1) and TAS (1, 2) over
+  the 30 estimation flights: 88 coefficients), BLAS limited to 1 thread (the default) and with
+  2 BLAS threads (`--blas-threads 2`), and with `--jobs 2`;
+- `aoa-vs fit --config scenarios/fit-paper.toml` (the recommended design), 1 BLAS thread;
+- the reference (`--sysidentpy`, this file run as a script): read the same 40 flights
+  (pyarrow), build the same 120 candidates per flight (so no lag crosses flights), let
+  SysIdentPy's FROLS (`error_reduction_ratio`, its ERR core) select 22 of them on all 40
+  flights stacked, estimate their parameters by least squares and write them as JSON; with 1
+  BLAS thread and with the library's default.
+
+The ratio is the reference's median wall time (its faster setting) over ours. Also the peak
+memory against the size of the candidate matrix (40 flights x 4,499 rows x 120 columns), and,
+in-process, the numeric work alone (tracemalloc peak of the fit, phases timed apart).
+
+Usage: python bench/bench_fit.py [--repeats N]   (`make bench` installs SysIdentPy --no-deps)
 """
 
 from __future__ import annotations
 
+import json
 import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
 
-# one BLAS thread for every library measured: comparable numbers, and no thread thrashing on a
-# shared 2-core machine (multithreaded QR ran 50x slower there under load)
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
-
-import gc  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-import tracemalloc  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-from aoa_vs.dataset import PAPER_INPUTS  # noqa: E402
-from aoa_vs.ident import FPNARX, FitConfig  # noqa: E402
-from aoa_vs.ident.candidates import (  # noqa: E402
-    fit_scaling,
-    lagged_matrix,
-    lagged_signals,
-    monomial_matrix,
-    monomials,
-    term_name,
-)
-from aoa_vs.ident.frols import compress, select_terms  # noqa: E402
-from aoa_vs.ident.synthetic import make_flights  # noqa: E402
-
-OUT = Path(__file__).parent / "results" / "fit.json"
-N_SAMPLES = 4500
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "bench" / "results" / "fit.json"
+WORK = ROOT / "out" / "bench-fit"
+DATA = WORK / "data"
 N_TERMS = 22
+INPUTS = ("az_g", "ax_g", "qbar_psf", "tas_kt", "elevator_deg", "stabilizer_deg", "theta_deg")
+TABLE1 = f"""# paper Table 1 (landing), every key explicit
+target = "alpha_vane_deg"
+inputs = {list(INPUTS)}
+ny = 0
+nu = 1
+delay = 0
+degree = 2
+selection = "sdc"
+alpha = 0.2
+beta = 0.8
+max_terms = {N_TERMS}
+[scheduling]
+ax_g = 1
+tas_kt = 2
+""".replace("'", '"')
 
 
-def aoa_like(s, rng):
-    """A smooth, nonlinear AoA-like target of the paper's inputs, with vane noise."""
-    az, ax, q, v = s["az_g"], s["ax_g"], s["qbar_psf"], s["tas_kt"]
-    alpha = 57.3 * np.arctan2(ax, -az) + 4.0 * (-az) * 60.0 / q + 0.02 * s["elevator_deg"] * v / 130
-    alpha += 0.3 * s["theta_deg"] / 10 + 0.1 * s["stabilizer_deg"]
-    return alpha + 0.1 * rng.standard_normal(len(az))
+# ----------------------------------------------------------------------------- reference
+def sysidentpy_fit(data: Path, out: Path) -> None:
+    """The reference process: SysIdentPy FROLS selecting 22 of the 120 candidates."""
+    import glob
+
+    import numpy as np
+    import pyarrow.parquet as pq
+    from sysidentpy.model_structure_selection import FROLS
+
+    files = sorted(glob.glob(str(data / "regime=landing" / "split=structure" / "*.parquet")))
+    files += sorted(glob.glob(str(data / "regime=landing" / "split=estimation" / "*.parquet")))
+    psi, ys = [], []
+    pairs = [(i, j) for i in range(2 * len(INPUTS)) for j in range(i, 2 * len(INPUTS))]
+    for f in files:
+        t = pq.read_table(f, columns=["alpha_vane_deg", *INPUTS])
+        u = np.column_stack([t.column(c).to_numpy() for c in INPUTS])
+        phi = np.column_stack([u[1:], u[:-1]])  # lags 0 and 1, rows t >= 1 of this flight
+        cols = [np.ones(len(phi)), *phi.T, *(phi[:, i] * phi[:, j] for i, j in pairs)]
+        psi.append(np.column_stack(cols))
+        ys.append(t.column("alpha_vane_deg").to_numpy()[1:])
+    p, y = np.vstack(psi), np.concatenate(ys)
+    frols = FROLS(n_terms=N_TERMS, order_selection=False)
+    frols.max_lag = 0  # the rows are already the regression rows
+    _, piv, _ = frols.error_reduction_ratio(p, y.reshape(-1, 1), N_TERMS)
+    piv = [int(i) for i in piv]
+    coef, *_ = np.linalg.lstsq(p[:, piv], y, rcond=None)
+    out.write_text(json.dumps({"columns": piv, "coefficients": coef.tolist()}) + "\n")
 
 
-def measure(fn, memory=True):
-    """Run ``fn`` untraced for the wall time, then traced for the peak memory above baseline.
+# ----------------------------------------------------------------------------- harness
+def ensure_data() -> None:
+    if (DATA / "manifest.parquet").is_file() and len(list(DATA.glob("regime=*/split=*/*"))) == 40:
+        return
+    text = (ROOT / "scenarios" / "landing.toml").read_text()
+    lines = []
+    in_val = False
+    for line in text.splitlines():  # the validation split is not needed: no flights
+        if line.startswith("[splits.validation]"):
+            in_val = True
+        elif line.startswith("["):
+            in_val = False
+        if in_val and line.startswith("flights"):
+            line = "flights = 0"
+        lines.append(line)
+    WORK.mkdir(parents=True, exist_ok=True)
+    scen = WORK / "landing-bench.toml"
+    scen.write_text("\n".join(lines) + "\n")
+    subprocess.run([sys.executable, "-m", "aoa_vs", "generate", str(scen), "--out", str(DATA),
+                    "--jobs", "2"], check=True)
 
-    Returns ``(result, {"seconds", "peak_mb"})``; tracemalloc slows Python code, so it never
-    runs during the timed call.
-    """
-    gc.collect()
+
+def run(cmd: list[str], env: dict[str, str]) -> dict[str, float]:
+    load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    out = fn()
-    row = {"seconds": round(time.perf_counter() - t0, 4)}
-    if memory:
-        del out
-        gc.collect()
-        tracemalloc.start()
-        base = tracemalloc.get_traced_memory()[0]
-        out = fn()
-        row["peak_mb"] = round((tracemalloc.get_traced_memory()[1] - base) / 2**20, 1)
-        tracemalloc.stop()
-    return out, row
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    err = proc.stderr.read().decode() if proc.stderr else ""
+    if status != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {err}")
+    return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime,
+            "peak_rss_mb": usage.ru_maxrss / 1024, "load_1min": (load0 + os.getloadavg()[0]) / 2}
 
 
-def best_of(fn, repeat=3):
-    """Best wall time of ``repeat`` runs (a shared machine only ever adds time)."""
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return {"seconds": round(min(times), 4), "best_of": repeat}
+def summary(rows: list[dict[str, float]]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for key in ("wall_s", "cpu_s", "peak_rss_mb"):
+        vals = [r[key] for r in rows]
+        out[key] = {"median": round(statistics.median(vals), 3), "min": round(min(vals), 3),
+                    "max": round(max(vals), 3)}
+    out["load_1min"] = [round(r["load_1min"], 2) for r in rows]
+    return out
 
 
-def phase_meter(model_cfg, struct, est, memory=True):
-    """Phase (a) and (b) of one fit, each timed untraced and then measured traced."""
-    # phase (a): pooling reduced to a one-flight, unscheduled solve (negligible)
-    model_a, a = measure(lambda: FPNARX(model_cfg.replace(scheduling={})).fit(struct, struct[:1]),
-                         memory)
-    # phase (b): the selected structure given as fixed terms, pooled over `est`
-    fixed = model_cfg.replace(terms=tuple(model_a.terms_))
-    model, b = measure(lambda: FPNARX(fixed).fit(est[:1], est), memory)
-    return model, a, b, model_a
+def in_process(config_path: Path) -> dict[str, object]:
+    """The fit's numeric work alone: phases timed, tracemalloc peak of the whole fit."""
+    import tracemalloc
 
+    from aoa_vs.dataset import list_flight_files
+    from aoa_vs.ident import FPNARX, FitConfig
 
-def candidate_matrix(flights, cfg):
-    signals = lagged_signals(cfg)
-    monos = monomials(len(signals), cfg.degree)
-    names = [term_name(m, signals) for m in monos]
-    cols = [cfg.target, *cfg.inputs]
-    series = [{c: f.data[c].to_numpy() for c in cols} for f in flights]
-    sc = fit_scaling(series, cols)
-    ps, ys = [], []
-    for s in series:
-        z = {c: sc.apply(c, s[c]) for c in cols}
-        ps.append(monomial_matrix(lagged_matrix(z, signals, 1), monos))
-        ys.append(z[cfg.target][1:])
-    return np.vstack(ps), np.concatenate(ys), names
-
-
-def bench_size(n_flights, quick):
-    flights = make_flights(aoa_like, n_flights, N_SAMPLES, seed=2026, prefix="b")
-    cfg = FitConfig(selection="err", max_terms=N_TERMS)
-    res = {"flights": n_flights, "samples_per_flight": N_SAMPLES, "inputs": len(PAPER_INPUTS),
-           "candidates": 120}
-    rows = n_flights * (N_SAMPLES - 1)
-    res["candidate_matrix_mb"] = round(rows * 120 * 8 / 2**20, 1)
-
-    model, a, b, model_a = phase_meter(cfg, flights, flights)
-    res["aoa_vs_err_selection"] = {**a, "terms": model_a.terms_}
-    res["aoa_vs_pooling"] = {**b, "columns": int(model.coef_.size), "rank": model.rank_}
-    print(f"[{n_flights}] aoa-vs ERR {a}  pooling {b}", flush=True)
-
-    sim_rows = sum(len(f) for f in flights)
-    m = best_of(lambda: model.simulate_many(flights))
-    res["aoa_vs_simulation_ny0"] = {**m, "msamples_per_s": round(sim_rows / m["seconds"] / 1e6,
-                                                                 2)}
-
-    psi, y, names = candidate_matrix(flights, cfg)
-    try:
-        from sysidentpy.model_structure_selection import FROLS
-
-        frols = FROLS(n_terms=N_TERMS, order_selection=False)
-        frols.max_lag = 0  # psi rows are already the regression rows
-        (_, piv, _), m = measure(
-            lambda p=psi, v=y: frols.error_reduction_ratio(p, v.reshape(-1, 1), N_TERMS))
-        terms = [names[int(i)] for i in piv]
-        # cross-check: our ERR on the flights pooled as one block is SysIdentPy's criterion
-        pooled = select_terms([compress(psi, y)], names, n_rows=[len(y)], criterion="err",
-                              max_terms=N_TERMS)
-        same = [names[i] for i in pooled.terms]
-        res["sysidentpy_frols"] = {**m, "terms": terms,
-                                   "common_terms": len(set(terms) & set(model_a.terms_)),
-                                   "common_terms_with_aoa_vs_pooled_err": len(set(terms)
-                                                                              & set(same))}
-        print(f"[{n_flights}] sysidentpy {res['sysidentpy_frols']['seconds']} s", flush=True)
-    except ImportError as exc:
-        res["sysidentpy_frols"] = {"skipped": str(exc)}
-    try:
-        from fastcan import FastCan
-        from fastcan.narx import make_narx
-
-        sel, m = measure(
-            lambda p=psi, v=y: FastCan(n_features_to_select=N_TERMS - 1, verbose=0).fit(p[:, 1:],
-                                                                                      v))
-        terms = ["1"] + [names[int(i) + 1] for i in sel.indices_]
-        res["fastcan_fastcan"] = {**m, "terms": terms,
-                                  "common_terms": len(set(terms) & set(model_a.terms_))}
-        x = np.vstack([f.data[list(PAPER_INPUTS)].to_numpy() for f in flights])
-        yy = np.concatenate([f.data["alpha_vane_deg"].to_numpy() for f in flights])
-        _, m = measure(lambda: make_narx(x, yy, N_TERMS - 1, max_delay=1, poly_degree=2,
-                                         session_sizes=[N_SAMPLES] * n_flights, verbose=0,
-                                         refine_verbose=0))
-        res["fastcan_make_narx"] = {**m, "note": "own candidates incl. y lags, raw signals"}
-        print(f"[{n_flights}] fastcan {res['fastcan_fastcan']['seconds']} s, make_narx "
-              f"{res['fastcan_make_narx']['seconds']} s", flush=True)
-    except ImportError as exc:
-        res["fastcan_fastcan"] = {"skipped": str(exc)}
-    del psi, y
-
-    if n_flights <= 30:
-        for n_struct in (10, 30):
-            sdc_cfg = FitConfig(selection="sdc", ny=1, max_terms=N_TERMS)
-            sub = flights[:n_struct]
-            model, a = measure(lambda sub=sub, c=sdc_cfg: FPNARX(c).fit(sub, sub[:1]),
-                               memory=False)
-            res[f"aoa_vs_sdc_ny1_{n_struct}_flights"] = {
-                **a, "candidates": 136, "terms": model.terms_,
-                "ar_terms": [t for t in model.terms_ if "alpha_vane_deg" in t]}
-            print(f"[{n_flights}] SDC ny=1 on {n_struct} flights: {a}", flush=True)
-            if n_struct == 30 or quick:
-                ar = FPNARX(sdc_cfg.replace(selection="all", degree=1, scheduling={}))
-                ar.fit(flights, flights)  # a linear model with y[t-1]: exercises the recursion
-                m = best_of(lambda ar=ar: ar.simulate_many(flights))
-                res["aoa_vs_simulation_ny1"] = {
-                    **m, "msamples_per_s": round(sim_rows / m["seconds"] / 1e6, 2),
-                    "terms": len(ar.terms_)}
-                break
-    return res
+    cfg = FitConfig.from_toml(config_path)
+    struct = list_flight_files(DATA, "landing", "structure")
+    est = list_flight_files(DATA, "landing", "estimation")
+    t0 = time.perf_counter()
+    a = FPNARX(cfg.replace(scheduling={})).fit(struct, struct[:1])
+    t1 = time.perf_counter()
+    FPNARX(cfg.replace(terms=tuple(a.terms_))).fit(est[:1], est)
+    t2 = time.perf_counter()
+    tracemalloc.start()
+    FPNARX(cfg).fit(struct, est)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return {"phase_a_s": round(t1 - t0, 3), "phase_b_s": round(t2 - t1, 3),
+            "traced_peak_mb": round(peak / 2**20, 1)}
 
 
 def main() -> None:
-    quick = "--quick" in sys.argv
-    sizes = [30] if quick else [30, 300]
-    out = {
-        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
-                    "platform": platform.platform(), "numpy": np.__version__},
-        "sizes": [bench_size(n, quick) for n in sizes],
+    if "--sysidentpy" in sys.argv:
+        i = sys.argv.index("--sysidentpy")
+        sysidentpy_fit(Path(sys.argv[i + 1]), Path(sys.argv[i + 2]))
+        return
+    repeats = int(sys.argv[sys.argv.index("--repeats") + 1]) if "--repeats" in sys.argv else 5
+    ensure_data()
+    WORK.mkdir(parents=True, exist_ok=True)
+    table1 = WORK / "table1.toml"
+    table1.write_text(TABLE1)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE",
+                                                              "OPENBLAS_NUM_THREADS",
+                                                              "OMP_NUM_THREADS",
+                                                              "AOA_VS_BLAS_THREADS")}
+    one = {**env, "OPENBLAS_NUM_THREADS": "1"}
+    aoa = [sys.executable, "-m", "aoa_vs", "fit", str(DATA), "--regime", "landing", "--quiet",
+           "--out", str(WORK / "model.json")]
+    settings = {
+        "aoa_vs_table1_blas1": (aoa + ["--config", str(table1)], env),
+        "aoa_vs_table1_blas2": (aoa + ["--config", str(table1), "--blas-threads", "2"], env),
+        "aoa_vs_table1_jobs2": (aoa + ["--config", str(table1), "--jobs", "2"], env),
+        "aoa_vs_recommended_blas1": (aoa + ["--config", str(ROOT / "scenarios" /
+                                                          "fit-paper.toml")], env),
+        "sysidentpy_blas1": ([sys.executable, __file__, "--sysidentpy", str(DATA),
+                              str(WORK / "sysidentpy.json")], one),
+        "sysidentpy_blas_default": ([sys.executable, __file__, "--sysidentpy", str(DATA),
+                                     str(WORK / "sysidentpy.json")], env),
     }
-    for s in out["sizes"]:
-        ours, theirs = s["aoa_vs_err_selection"]["seconds"], s.get("sysidentpy_frols", {})
-        if "seconds" in theirs:
-            s["speedup_vs_sysidentpy"] = round(theirs["seconds"] / ours, 1)
-        s["err_peak_over_candidate_matrix"] = round(
-            s["aoa_vs_err_selection"]["peak_mb"] / s["candidate_matrix_mb"], 3)
+    rows: dict[str, list[dict[str, float]]] = {k: [] for k in settings}
+    for cmd, e in settings.values():  # warm-up: bytecode and page caches
+        run(cmd, e)
+    for k in range(repeats):
+        for name, (cmd, e) in settings.items():
+            rows[name].append(run(cmd, e))
+            print(f"[{k + 1}/{repeats}] {name}: {rows[name][-1]}", flush=True)
+    res = {name: summary(r) for name, r in rows.items()}
+    ref_name = min(("sysidentpy_blas1", "sysidentpy_blas_default"),
+                   key=lambda n: res[n]["wall_s"]["median"])
+    ref = res[ref_name]["wall_s"]["median"]
+    ref_cpu = res[ref_name]["cpu_s"]["median"]
+    candidate_mb = 40 * 4499 * 120 * 8 / 2**20
+    ratios = {name: {"wall": round(ref / res[name]["wall_s"]["median"], 1),
+                     "cpu": round(ref_cpu / res[name]["cpu_s"]["median"], 1)}
+              for name in settings if name.startswith("aoa_vs")}
+    doc = {
+        "what": "aoa-vs fit, whole process (start to model file), paper size, vs SysIdentPy "
+                "0.9.0 FROLS selecting 22 of the same 120 candidates on the same 40 flights",
+        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
+                    "platform": platform.platform(),
+                    "note": "shared 2-core machine (other sessions run on it): load average "
+                            "recorded per run; medians of interleaved repeats"},
+        "data": {"scenario": "scenarios/landing.toml, seed 101 (development seed), "
+                             "validation split dropped", "structure_flights": 10,
+                 "estimation_flights": 30, "duration_s": 90, "rate_hz": 50},
+        "repeats": repeats,
+        "candidate_matrix_mb": round(candidate_mb, 1),
+        "settings": res,
+        "reference": ref_name,
+        "speedup_vs_sysidentpy": ratios,
+        "peak_rss_over_candidate_matrix": {
+            name: round(res[name]["peak_rss_mb"]["median"] / candidate_mb, 2)
+            for name in settings},
+        "in_process_table1_blas1": in_process(table1),
+    }
     OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(out, indent=1) + "\n")
+    OUT.write_text(json.dumps(doc, indent=1) + "\n")
+    print(json.dumps(ratios, indent=1))
     print(f"wrote {OUT}")
 
 
