@@ -354,7 +354,7 @@ def read_columns(path: str | Path, columns: Iterable[str]
                  lambda c: None if pa.types.is_integer(types[c]) or pa.types.is_floating(
                      types[c]) or pa.types.is_boolean(types[c]) else str(types[c]))
     with _reading(path, "cannot read Parquet"):
-        table = pf.read(columns=cols)
+        table = pf.read(columns=cols, use_threads=False)  # a few columns: threads cost more
     arrays = {c: _float64(table.column(c)) for c in cols}
     _check_values(cols, np.column_stack(list(arrays.values())), str(path), meta.sample_rate_hz)
     return meta, arrays

@@ -58,6 +58,11 @@ class Step:
     def to_dict(self) -> dict[str, float | str]:
         return asdict(self)
 
+    def line(self, index: int) -> str:
+        """The progress line of selection step ``index`` (1-based)."""
+        return (f"  {index:3d} {self.term:<40s} ERR {self.err_pct:8.4f} %  "
+                f"dNMSE {self.delta_nmse_pct:8.4f} %  NMSE {self.nmse_pct:8.4f} %")
+
 
 @dataclass(frozen=True)
 class Selection:
@@ -240,8 +245,7 @@ def select_terms(
                     nmse_pct)
         history.append(step)
         if progress is not None:
-            progress(f"  {len(history):3d} {step.term:<40s} ERR {step.err_pct:8.4f} %  "
-                     f"dNMSE {step.delta_nmse_pct:8.4f} %  NMSE {step.nmse_pct:8.4f} %")
+            progress(step.line(len(history)))
     return Selection(list(orth.chosen), history)
 
 

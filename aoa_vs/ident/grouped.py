@@ -126,9 +126,7 @@ def select_blocks(
                     float(nmse_now.mean()))
         history.append(step)
         if progress is not None:
-            progress(f"  {len(history):3d} {step.term:<40s} ERR {step.err_pct:8.4f} %  "
-                     f"dNMSE {step.delta_nmse_pct:8.4f} %  NMSE {step.nmse_pct:8.4f} %  "
-                     f"+{int(k_new[term])} col")
+            progress(f"{step.line(len(history))}  +{int(k_new[term])} col")
     if pen is not None and len(chosen) > 1:
         _prune(s0, chosen, history, n_basis, len(forced_in), n_tot, pen, m_fl, k_rows, yy_k,
                names, progress)

@@ -71,7 +71,8 @@ def _cholesky_qr2(a: np.ndarray, cols: np.ndarray | None) -> np.ndarray | None:
         full = np.zeros((a.shape[1], len(cols)))
         full[cols] = w
         w = full
-    q1 = a @ w  # = A_c R1^-1, orthonormal to ~1e-2 here
+    q1 = a @ w  # = A_c R1^-1 (numpy has no trsm; the inverse of a well-conditioned R1 is
+    # as good here: the second pass restores orthogonality), orthonormal to ~1e-2
     r2 = _upper_cholesky(q1.T @ q1)
     if r2 is None:  # pragma: no cover - q1 is well conditioned here
         return None
