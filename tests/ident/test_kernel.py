@@ -8,8 +8,13 @@ from aoa_vs.ident.pooling import kron_rows
 
 
 def _no_householder(monkeypatch):
-    def refuse(*_a, **_k):
-        raise AssertionError("Householder fallback used")
+    """Householder QR of a whole flight refused (the sketch of a few hundred rows is fine)."""
+    qr = np.linalg.qr
+
+    def refuse(a, *args, **kwargs):
+        if a.shape[0] > 1000:
+            raise AssertionError("Householder fallback used")
+        return qr(a, *args, **kwargs)
 
     monkeypatch.setattr(kernel.np.linalg, "qr", refuse)
 
