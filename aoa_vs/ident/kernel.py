@@ -250,11 +250,11 @@ def flight_block(phi: np.ndarray, p: np.ndarray, monos: Sequence[Monomial], ell:
     n, n_terms = p.shape
     nb = ell.shape[1]
     n_cols = n_terms * nb
-    a = np.empty((n, n_cols + 1))
-    if nb == 1:
-        np.multiply(p, ell, out=a[:, :n_cols])
-    else:
-        np.multiply(p[:, :, None], ell[:, None, :], out=a[:, :n_cols].reshape(n, n_terms, nb))
+    # column-major, so that every product below runs down whole columns (a (T, terms, basis)
+    # broadcast has a basis-long inner loop and costs 7x more)
+    a = np.empty((n, n_cols + 1), order="F")
+    for j in range(nb):  # column i * nb + j = p_i * ell_j (eq. 8, term-major)
+        np.multiply(p, ell[:, j: j + 1], out=a[:, j:n_cols:nb])
     a[:, n_cols] = y
     constants, twins = data_relations(phi, free)
     st = structure(monos, phi.shape[1], schedule, constants, twins)
