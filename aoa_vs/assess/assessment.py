@@ -19,6 +19,7 @@ import numpy as np
 
 from ..dataset import Flight
 from ..errors import AoaVsError, ModelError
+from ..estimator import AoAEstimator, VirtualSensor
 from ..flightgen.sensors import true_name
 from . import baselines as bl
 from .envelope import Envelope, FlightEnvelope, envelope_of, flight_envelope
@@ -153,21 +154,20 @@ def noise_free_view(flight: Flight, columns: Sequence[str]) -> Flight | None:
 
 
 def fit_baselines(
-    model, structure: Sequence[Flight], estimation: Sequence[Flight], notes: list[str],
-    studies: bool = False,
-) -> dict[str, Any]:
+    model: VirtualSensor, structure: Sequence[Flight], estimation: Sequence[Flight],
+    notes: list[str], studies: bool = False,
+) -> dict[str, AoAEstimator]:
     """Fit every baseline on the flights the model was trained on; notes say what was skipped.
 
     ``studies`` adds the study rows of :func:`aoa_vs.assess.baselines.study_configs` (the
     exact-weight variant of the model and the paper's Table-1 configuration).
     """
-    out: dict[str, Any] = {}
-    try:
-        cfg = bl.model_config(model)
-    except ModelError as exc:
-        cfg = None
-        notes.append(f"{model.regime_}: identified baselines skipped ({exc})")
-    if cfg is not None:
+    out: dict[str, AoAEstimator] = {}
+    cfg = model.config_
+    if cfg is None:
+        notes.append(f"{model.regime_}: identified baselines skipped (the model carries no "
+                     "fit configuration)")
+    else:
         from ..ident import FPNARX
 
         variants = [(k, cfg.replace(**o)) for k, o in bl.identified_variants(model)]
@@ -181,7 +181,7 @@ def fit_baselines(
             except AoaVsError as exc:
                 notes.append(f"{model.regime_}: baseline {key} not fitted ({exc})")
             notes.extend(f"{model.regime_}: baseline {key}: {w.message}" for w in caught)
-    target = getattr(model, "target_", "alpha_vane_deg")
+    target = model.target_
     simple = (
         ("lift", bl.LiftEquationAoA(target=target)),
         ("lift-full", bl.LiftEquationAoA(target=target, **bl.FULL_LIFT)),
@@ -237,7 +237,7 @@ def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
         model_info[regime]["baselines"] = {
             k: {
                 "label": ESTIMATOR_LABELS[k],
-                "n_parameters": _n_params(p),
+                "n_parameters": int(p.n_parameters_),
                 "training_flights": sorted(p.training_flights_),
             }
             for k, p in preds.items()
@@ -318,25 +318,16 @@ def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], targe
     return res
 
 
-def _model_info(m) -> dict[str, Any]:
-    terms = getattr(m, "terms_", None)
+def _model_info(m: VirtualSensor) -> dict[str, Any]:
     return {
-        "target": getattr(m, "target_", None),
+        "target": m.target_,
         "max_lag": int(m.max_lag_),
-        "n_terms": len(terms) if terms is not None else None,
-        "n_parameters": _n_params(m),
+        "n_terms": len(m.terms_),
+        "n_parameters": int(m.n_parameters_),
         "required_columns": list(m.required_columns_),
-        "n_training_flights": len(getattr(m, "training_flights_", None) or ()),
-        "sample_rate_hz": getattr(m, "sample_rate_hz_", None),
+        "n_training_flights": len(m.training_flights_),
+        "sample_rate_hz": m.sample_rate_hz_,
     }
-
-
-def _n_params(m) -> int | None:
-    for attr in ("n_parameters_", "coef_"):
-        v = getattr(m, attr, None)
-        if v is not None:
-            return int(v) if np.isscalar(v) else int(np.size(v))
-    return None
 
 
 def typical_and_worst(results: Sequence[FlightResult], estimator: str = VS):

@@ -182,9 +182,8 @@ def identified_variants(model) -> tuple[tuple[str, dict], ...]:
     i.e. the basic NARX of phase (a); ``linear``: every degree-1 regressor of the same inputs.
     """
     narx: dict = {"scheduling": {}}
-    terms = getattr(model, "terms_", None)
-    if terms:
-        narx["terms"] = tuple(terms)
+    if model.terms_:
+        narx["terms"] = tuple(model.terms_)
     return (
         ("narx", narx),
         ("linear", {"scheduling": {}, "degree": 1, "selection": "all", "terms": ()}),
@@ -212,12 +211,3 @@ def study_configs(cfg) -> tuple[tuple[str, object], ...]:
         out.append(("exact-weight", cfg.replace(derived=swap, inputs=inputs)))
     out.append(("table1", FitConfig(target=cfg.target)))
     return tuple(out)
-
-
-def model_config(model):
-    """The :class:`aoa_vs.ident.FitConfig` a fitted model was built with."""
-    for attr in ("config", "config_", "cfg"):
-        cfg = getattr(model, attr, None)
-        if cfg is not None and hasattr(cfg, "replace"):
-            return cfg
-    raise ModelError(f"model for regime {model.regime_!r} does not expose its FitConfig")

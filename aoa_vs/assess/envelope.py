@@ -28,6 +28,7 @@ import numpy as np
 
 from ..dataset import Flight
 from ..errors import DataError
+from ..estimator import VirtualSensor
 from ..ident.candidates import signal_arrays
 
 #: Percentiles (%) of the pooled training samples taken as the envelope's bounds.
@@ -107,22 +108,16 @@ class FlightEnvelope:
                 "fractions": dict(self.fractions)}
 
 
-def model_signals(model: Any) -> tuple[tuple[str, ...], dict[str, str]]:
-    """(signals, derived expressions) a fitted model reads from a flight, target excluded.
+def model_signals(model: VirtualSensor) -> tuple[tuple[str, ...], dict[str, str]]:
+    """(signals, derived expressions) a fitted sensor reads from a flight, target excluded.
 
-    An FP-NARX model knows them as ``required_signals_`` (inputs of its selected terms and its
-    scheduling signals, derived ones by name); other predictors give ``required_columns_``.
-    The target is left out: it is what the sensor replaces, so an operational flight has none.
+    ``required_signals_``: the inputs of its selected terms and its scheduling signals, derived
+    ones by name. The target is left out: it is what the sensor replaces, so an operational
+    flight has none.
     """
-    names = getattr(model, "required_signals_", None)
-    if names is None:
-        names = getattr(model, "required_columns_", None)
-    if names is None:
-        raise DataError("envelope: the model names no input signals (required_signals_)")
-    target = getattr(model, "target_", None)
-    cfg = getattr(model, "config_", None)
-    derived = dict(getattr(cfg, "derived", None) or {})
-    sig = tuple(s for s in names if s != target)
+    names = model.required_signals_
+    derived = dict(model.config_.derived) if model.config_ is not None else {}
+    sig = tuple(s for s in names if s != model.target_)
     if not sig:
         raise DataError("envelope: the model reads no input signal")
     return sig, {s: derived[s] for s in sig if s in derived}
@@ -133,7 +128,7 @@ def _signals(flight: Flight, signals: Sequence[str], derived: Mapping[str, str]
     return signal_arrays(flight.data, signals, flight.source, DataError, derived)
 
 
-def envelope_of(model: Any, flights: Sequence[Flight], margin: float = DEFAULT_MARGIN
+def envelope_of(model: VirtualSensor, flights: Sequence[Flight], margin: float = DEFAULT_MARGIN
                 ) -> Envelope:
     """The envelope of ``model``'s signals over ``flights`` (its training flights).
 

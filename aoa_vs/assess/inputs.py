@@ -15,6 +15,7 @@ from typing import Any
 
 from ..dataset import Flight, load_flights, regimes_present
 from ..errors import ConfigError, ModelError
+from ..estimator import VirtualSensor
 
 #: ``against`` choice -> (column, description).
 TARGETS = {
@@ -95,7 +96,7 @@ def _as_model(m):
 
 
 
-def check_flight(model, flight: Flight, target: str) -> None:
+def check_flight(model: VirtualSensor, flight: Flight, target: str) -> None:
     """Refuse a flight the model cannot be run on: one line naming the flight and the problem."""
     needed = [*model.required_columns_, target, "alpha_true_deg", "alpha_vane_deg"]
     missing = [c for c in dict.fromkeys(needed) if c not in flight.data.columns]
@@ -104,8 +105,8 @@ def check_flight(model, flight: Flight, target: str) -> None:
             f"{flight.source}: missing column(s) {', '.join(missing)} needed by the "
             f"{model.regime_} model"
         )
-    rate = getattr(model, "sample_rate_hz_", None)
-    if rate is not None and not math.isclose(float(rate), flight.meta.sample_rate_hz):
+    rate = model.sample_rate_hz_
+    if not math.isclose(float(rate), flight.meta.sample_rate_hz):
         raise ModelError(
             f"{flight.source}: sampled at {flight.meta.sample_rate_hz:g} Hz, the "
             f"{model.regime_} model was fitted at {float(rate):g} Hz"
@@ -119,7 +120,8 @@ def check_flight(model, flight: Flight, target: str) -> None:
 
 
 def _training_flights(
-    model, root: Path, loaded: Mapping[tuple[str, str], list[Flight]] | None = None
+    model: VirtualSensor, root: Path,
+    loaded: Mapping[tuple[str, str], list[Flight]] | None = None,
 ) -> tuple[list[Flight], list[Flight]] | None:
     """The model's (structure, estimation) flights from ``root``; None if absent.
 
@@ -132,28 +134,13 @@ def _training_flights(
         hit = loaded.get((model.regime_, split))
         return hit if hit is not None else load_flights(root, model.regime_, split)
 
-    s_ids = getattr(model, "structure_flights_", None)
-    e_ids = getattr(model, "estimation_flights_", None)
-    if s_ids is not None and e_ids is not None:
-        pool = {f.flight_id: f for s in ("structure", "estimation")
-                for f in read(s)}
-        if not set(s_ids) | set(e_ids) <= set(pool):
-            return None
-        return [pool[i] for i in s_ids], [pool[i] for i in e_ids]
-    ids = set(getattr(model, "training_flights_", None) or ())
-    if not ids:
+    s_ids, e_ids = model.structure_flights_, model.estimation_flights_
+    if not e_ids:
         return None
-    found = {
-        split: [f for f in read(split) if f.flight_id in ids]
-        for split in ("structure", "estimation")
-    }
-    n = sum(len(v) for v in found.values())
-    if n != len(ids):
+    pool = {f.flight_id: f for s in ("structure", "estimation") for f in read(s)}
+    if not set(s_ids) | set(e_ids) <= set(pool):
         return None
-    structure, estimation = found["structure"], found["estimation"]
-    if not estimation:  # the ident stage's fallback: estimation flights also gave the structure
-        estimation, structure = structure, []
-    return structure, estimation
+    return [pool[i] for i in s_ids], [pool[i] for i in e_ids]
 
 
 

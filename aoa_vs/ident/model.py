@@ -126,6 +126,7 @@ class FPNARX:
                      enumerate(estimation_flights or structure_flights or [])]
         if not struct:
             raise DataError("fit: no flights given")
+        _check_all(struct, est_items, cfg, lag)
         say = progress or (lambda _msg: None)
 
         series = {f.flight_id: f.arrays for f in struct}
@@ -301,6 +302,12 @@ class FPNARX:
         self.required_columns_ = list(expand_derived(cols, cfg.derived))
 
     # ------------------------------------------------------------------ running
+    @property
+    def n_parameters_(self) -> int:
+        """Number of estimated coefficients (terms x basis functions, eq. 8)."""
+        self._check_fitted()
+        return int(self.coef_.size)
+
     def simulate(self, flight: FlightLike) -> np.ndarray:
         """Free-run simulation on one flight (target units), length ``N - max_lag_``.
 
@@ -543,6 +550,27 @@ class FPNARX:
         missing = [c for c in self.required_columns_ if c not in set(columns)]
         if missing:
             raise ModelError(f"{source}: lacks the model's input column(s) {', '.join(missing)}")
+
+
+def _check_all(struct: Sequence[FlightSignals], est_items: Sequence[Any], cfg: FitConfig,
+               lag: int) -> None:
+    """Check every estimation flight (columns, finite values, length) and that all flights
+    share one sample rate, before phase (a): a bad 30th flight must not cost a structure
+    selection. Estimation files are read here for their columns and again where they are
+    reduced (memory stays flat); reading them twice costs little against that."""
+    seen = [(f.source, f.meta) for f in struct]
+    seen += [(_source(item), load_signals(item, cfg, lag, i).meta)
+             for i, item in enumerate(est_items)]
+    rate0 = float(seen[0][1].sample_rate_hz)
+    for source, meta in seen:
+        if float(meta.sample_rate_hz) != rate0:
+            raise DataError(f"{source}: sampled at {float(meta.sample_rate_hz):g} Hz, "
+                            f"{seen[0][0]} at {rate0:g} Hz: the flights have different sample "
+                            "rates; resample them to one rate first")
+
+
+def _source(item: Any) -> str:
+    return str(item) if isinstance(item, str | Path) else getattr(item, "source", "flight")
 
 
 def load_model(path: str | Path) -> FPNARX:

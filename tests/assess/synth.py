@@ -91,9 +91,15 @@ class StandInModel:
         self.max_lag_ = 1
         self.lag = lag
         self.required_columns_ = ("ax_g", "az_g", "qbar_psf")
+        self.required_signals_ = self.required_columns_
         self.training_flights_ = list(training_flights)
+        # the flights it was "trained" on, by the split in their id (write_dataset's names)
+        self.structure_flights_ = [i for i in training_flights if i[1:4] == "str"]
+        self.estimation_flights_ = [i for i in training_flights if i[1:4] != "str"]
         self.sample_rate_hz_ = RATE_HZ
         self.terms_ = ["atan(ax_g/az_g)"]
+        self.n_parameters_ = 1
+        self.config_ = None  # not refittable: no identified baselines
 
     def simulate(self, flight) -> np.ndarray:
         d = flight.data if hasattr(flight, "data") else flight

@@ -98,34 +98,43 @@ BREAK = {"corrupt": (corrupt, "Parquet"),
 
 
 @pytest.fixture
-def no_simulation(monkeypatch):
+def no_work(monkeypatch):
+    """Record (and refuse) any simulation or structure selection: the work a check precedes."""
     calls: list[str] = []
 
     def forbidden(self, *a, **k):
-        calls.append("simulate")
-        raise AssertionError("a model was simulated before the inputs were checked")
+        calls.append("work")
+        raise AssertionError("work started before the inputs were checked")
 
-    monkeypatch.setattr(FPNARX, "simulate", forbidden)
-    monkeypatch.setattr(FPNARX, "simulate_many", forbidden)
+    for name in ("simulate", "simulate_many", "_select_structure"):
+        monkeypatch.setattr(FPNARX, name, forbidden)
     return calls
 
 
+#: command -> (the split whose last flight is broken, extra arguments)
+COMMANDS = {
+    "validate": ("validation", lambda c, d, o: ["validate", str(c / "m.json"), str(d)]),
+    "monitor": ("validation", lambda c, d, o: ["monitor", str(c / "m.json"), str(d)]),
+    "fit": ("estimation", lambda c, d, o: ["fit", str(d), "--config", "paper"]),
+}
+
+
 @pytest.mark.parametrize("kind", list(BREAK))
-@pytest.mark.parametrize("command", ["validate", "monitor"])
-def test_one_bad_flight_fails_before_any_work(campaign, tmp_path, capsys, no_simulation,
-                                              command, kind):
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_one_bad_flight_fails_before_any_work(campaign, tmp_path, capsys, no_work, command,
+                                              kind):
     data = tmp_path / "data"
     shutil.copytree(campaign / "data", data)
-    victim = list_flight_files(data, "landing", "validation")[-1]
+    split, args = COMMANDS[command]
+    victim = list_flight_files(data, "landing", split)[-1]
     breaker, message = BREAK[kind]
     breaker(victim)
     out = tmp_path / "out"
-    argv = [command, str(campaign / "m.json"), str(data), "--out", str(out), "--quiet"]
-    code, lines = _run(argv, capsys)
+    code, lines = _run([*args(campaign, data, out), "--out", str(out), "--quiet"], capsys)
     assert code != 0
     assert 1 <= len(lines) <= 5, lines
     assert victim.name in lines[-1] and re.search(message, lines[-1]), lines
-    assert not out.exists() and not no_simulation
+    assert not out.exists() and not no_work
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
 
 
