@@ -2,18 +2,18 @@
 
 A bar is drawn only when stderr is a terminal and the user did not ask for ``--quiet``; in a
 pipe, a CI log or a test it stays quiet, so logs hold results, not carriage returns. The stages
-take a plain callback (``progress(n=1)``), so the numerics never import tqdm.
+take plain callbacks (``tick()`` per item, ``say(message)`` per stage), so the numerics never
+import tqdm.
 """
 
 from __future__ import annotations
 
+import io
+import os
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
-
-#: What a stage calls to report work done: ``tick()`` or ``tick(n)``.
-Tick = Callable[..., None]
 
 
 def enabled(quiet: bool = False) -> bool:
@@ -21,22 +21,46 @@ def enabled(quiet: bool = False) -> bool:
     return not quiet and sys.stderr.isatty()
 
 
+class Bar:
+    """What a command hands its stage: call it per item done; ``say`` a stage message.
+
+    Messages go to stderr (above the bar when one is drawn) unless the command is quiet.
+    """
+
+    def __init__(self, bar: Any = None, quiet: bool = False) -> None:
+        self._bar, self._quiet = bar, quiet
+
+    def __call__(self, n: int = 1, *_: Any, **__: Any) -> None:
+        if self._bar is not None:
+            self._bar.update(n)
+
+    def say(self, message: str) -> None:
+        if self._quiet:
+            return
+        if self._bar is not None:
+            self._bar.write(message, file=sys.stderr)
+        else:
+            print(message, file=sys.stderr, flush=True)
+
+
 @contextmanager
 def bar(total: int | None, desc: str, *, quiet: bool = False, unit: str = "flight"
-        ) -> Iterator[Tick]:
-    """A progress bar over ``total`` items; yields the tick callback (a no-op when hidden)."""
+        ) -> Iterator[Bar]:
+    """A progress bar over ``total`` items (drawn only when :func:`enabled`)."""
     if not enabled(quiet):
-        yield _no_op
+        yield Bar(quiet=quiet)
         return
     from tqdm import tqdm
 
-    with tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=True,
-              leave=False) as t:
-        def tick(n: int = 1, **_: Any) -> None:
-            t.update(n)
-
-        yield tick
+    with tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False,
+              **_width()) as t:
+        yield Bar(t)
 
 
-def _no_op(*_: Any, **__: Any) -> None:
-    return None
+def _width() -> dict[str, Any]:
+    """Follow the terminal's size; a terminal that reports none (a bare pty) gets 80 x 24."""
+    try:
+        cols = os.get_terminal_size(sys.stderr.fileno()).columns
+    except (OSError, ValueError, AttributeError, io.UnsupportedOperation):
+        cols = 0
+    return {"dynamic_ncols": True} if cols > 0 else {"ncols": 80, "nrows": 24}

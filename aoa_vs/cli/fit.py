@@ -10,7 +10,7 @@ from typing import Any
 
 import click
 
-from ..dataset import REGIMES, regimes_present
+from ..dataset import REGIMES, list_flight_files, regimes_present
 from ..errors import ConfigError, DataError
 from ..fileio import staged_directory
 
@@ -42,16 +42,13 @@ def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int
     Structure (phase a) from the 'structure' split, pooling (phase b) from the 'estimation'
     split; a dataset without a structure split uses its estimation flights for both.
     """
+    from .. import progress
     from ..ident import FitConfig, fit_dataset
     from ..ident.threads import requested_threads
     from ..resources import fit_config_path
 
     cfg = FitConfig.from_toml(fit_config_path(config)) if config is not None else FitConfig()
     threads = requested_threads(blas_threads)
-
-    def say(msg: str) -> None:
-        if not quiet:
-            click.echo(msg, err=True)
 
     regimes = [regime] if regime else regimes_present(data)
     if not regimes:
@@ -63,14 +60,18 @@ def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int
     if out.exists() and not out.is_dir() and not single_file:
         raise ConfigError(f"--out {out}: exists and is not a folder")
     models = {}
-    with _executor(jobs, dask_address) as pool:
+    # a tick when the structure is chosen and one per estimation flight reduced
+    total = sum(1 + len(list_flight_files(data, r, "estimation")
+                        or list_flight_files(data, r, "structure")) for r in regimes)
+    with _executor(jobs, dask_address) as pool, progress.bar(total, "fit", quiet=quiet) as bar:
         for r in regimes:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                models[r] = fit_dataset(data, r, cfg, progress=say, executor=pool,
-                                        blas_threads=threads)
+                models[r] = fit_dataset(data, r, cfg, progress=bar.say, executor=pool,
+                                        blas_threads=threads, tick=bar)
             for w in caught:  # e.g. rank-deficient pooled columns: one line, always shown
                 click.echo(f"aoa-vs: warning: {r}: {w.message}", err=True)
+    say = progress.Bar(quiet=quiet).say
     for r in regimes:
         say(f"{r}: {len(models[r].terms_)} regressors, {models[r].coef_.size} coefficients")
     if single_file:

@@ -53,9 +53,9 @@ def generate(scenarios: tuple[str, ...], out: str, jobs: int | None, dask_addres
         click.echo(f"generating {n_tasks} flight(s) of {', '.join(s.name for s in loaded)} "
                    f"into {out} on {where}", err=True)
     try:
-        with progress.bar(n_tasks, "generate", quiet=quiet) as tick:
+        with progress.bar(n_tasks, "generate", quiet=quiet) as bar:
             summary = run_campaign(loaded, out, jobs=n_jobs, executor=executor, force=force,
-                                   progress=lambda _r: tick(), aircraft_dirs=dirs)
+                                   progress=lambda _r: bar(), aircraft_dirs=dirs)
     finally:
         if client is not None:
             client.close()

@@ -60,11 +60,11 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
                         variance_ratio=variance_ratio)
     t0 = time.perf_counter()
     say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
-    with progress.bar(None, "monitor", quiet=quiet) as tick:
+    with progress.bar(None, "monitor", quiet=quiet) as bar:
         s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,
                             calibration_splits=cal_splits, splits=splits, inflation=inflation,
-                            residuals=residuals, folds=folds, figures=figures, progress=say,
-                            tick=tick)
+                            residuals=residuals, folds=folds, figures=figures, progress=bar.say,
+                            tick=bar)
     fl = s["flights"]
     click.echo(f"{s['regime']}: {fl['total']} flights ({fl['faulty']} faulty), "
                f"{fl['hours']:.2f} flight hours")

@@ -50,8 +50,8 @@ def validate(models, data, out, against, extra, label, baselines, splits, figure
     t0 = time.perf_counter()
     inputs = gather(list(models), data, against=against, extra_data=_parse_extra(extra),
                     splits=splits or DEFAULT_SPLITS, main_label=label)
-    with progress.bar(len(inputs.flights), "validate", quiet=quiet) as tick:
-        assessment = compute(inputs, baselines=baselines, progress=tick)
+    with progress.bar(len(inputs.flights), "validate", quiet=quiet) as bar:
+        assessment = compute(inputs, baselines=baselines, progress=bar)
     summary = write_report(assessment, out, figures=figures)
     say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
     say(f"errors against {summary['target_description']}")

@@ -99,6 +99,7 @@ class FPNARX:
         progress: Progress = None,
         executor: Any = None,
         blas_threads: int | str | None = None,
+        tick: Callable[[], None] | None = None,
     ) -> FPNARX:
         """Phase (a) on ``structure_flights``, phase (b) on ``estimation_flights``.
 
@@ -110,13 +111,15 @@ class FPNARX:
         pool or ``distributed.Client.get_executor()``), so they are reduced where they are.
         ``blas_threads``: BLAS threads of the numeric kernels (default 1, or
         ``$AOA_VS_BLAS_THREADS``; ``"default"`` leaves the library's own; see
-        :mod:`aoa_vs.ident.threads`).
+        :mod:`aoa_vs.ident.threads`). ``progress`` receives stage messages; ``tick`` is called
+        once when the structure is chosen and once per estimation flight reduced.
         """
         threads = requested_threads(blas_threads)
         with limit_blas(threads):
-            return self._fit(structure_flights, estimation_flights, progress, executor, threads)
+            return self._fit(structure_flights, estimation_flights, progress, executor, threads,
+                             tick or (lambda: None))
 
-    def _fit(self, structure_flights, estimation_flights, progress, executor, threads):
+    def _fit(self, structure_flights, estimation_flights, progress, executor, threads, tick):
         cfg = self.config
         signals = lagged_signals(cfg)
         lag = max_lag(signals)
@@ -158,7 +161,11 @@ class FPNARX:
             f"scheduling {cfg.scheduling or 'none'}")
         spec = BlockSpec(cfg, tuple(signals), tuple(terms), scaling, sched_scaling, threads)
         mapper = executor.map if executor is not None else map
-        results = list(mapper(functools.partial(estimation_block, spec=spec), est_items))
+        tick()
+        results = []
+        for r in mapper(functools.partial(estimation_block, spec=spec), est_items):
+            results.append(r)
+            tick()
 
         metas = [f.meta for f in struct] + [r.meta for r in results]
         regimes = sorted({m.regime for m in metas})

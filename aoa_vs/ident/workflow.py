@@ -19,6 +19,7 @@ def fit_dataset(
     progress: Callable[[str], None] | None = None,
     executor: Any = None,
     blas_threads: int | str | None = None,
+    tick: Callable[[], None] | None = None,
 ) -> FPNARX:
     """Fit ``regime``'s model: structure split for phase (a), estimation split for phase (b).
 
@@ -40,4 +41,4 @@ def fit_dataset(
         progress(f"{regime}: {len(struct)} structure and {len(est_paths)} estimation flight(s)"
                  + ("" if struct else "; estimation flights serve for structure"))
     return FPNARX(cfg).fit(struct or est_paths, est_paths or struct, progress=progress,
-                           executor=executor, blas_threads=blas_threads)
+                           executor=executor, blas_threads=blas_threads, tick=tick)
