@@ -8,7 +8,20 @@
 imported manoeuvre out at a time.
 """
 
-from .importer import ImportedFlight, build_flights, import_logs
-from .mapping import Mapping, load_mapping
+import importlib
+
+# Imported on first use (PEP 562), so that .expr loads without the importer's pandas: the
+# on-board runtime (aoa_vs.runtime) compiles the fit configuration's derived signals with it.
+_WHERE = {
+    "ImportedFlight": ".importer", "build_flights": ".importer", "import_logs": ".importer",
+    "Mapping": ".mapping", "load_mapping": ".mapping",
+}
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["ImportedFlight", "Mapping", "build_flights", "import_logs", "load_mapping"]

@@ -9,9 +9,22 @@ calibration residuals), :mod:`.detector`, :mod:`.evaluate`
 (flights and scoring), :mod:`.summary`, :mod:`.figures`, :mod:`.report`.
 """
 
-from .calibration import NoiseModel, calibrate
-from .detector import MonitorConfig, MonitorState, VaneMonitor
-from .report import load_monitor, monitor_dataset
+import importlib
+
+# Imported on first use (PEP 562), so that the on-board pieces (detector, calibration) load
+# without the report's pandas: aoa_vs.runtime imports them on a flight computer.
+_WHERE = {
+    "NoiseModel": ".calibration", "calibrate": ".calibration",
+    "MonitorConfig": ".detector", "MonitorState": ".detector", "VaneMonitor": ".detector",
+    "load_monitor": ".report", "monitor_dataset": ".report",
+}
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "MonitorConfig",

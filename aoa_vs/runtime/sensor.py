@@ -1,0 +1,390 @@
+"""The FP-NARX virtual sensor, one sample at a time (the on-board form of eqs. 4, 7, 13).
+
+:class:`StreamingSensor` takes one input vector per sample (the data columns of
+:attr:`SensorSpec.columns`, in that order) and returns an :class:`Estimate`. It holds its
+state: the lags of every regressor signal in a ring buffer (the target's lags are the
+sensor's own past outputs, eq. 13), nothing else; there is no look-ahead. Fed a whole flight it
+gives what the batch :meth:`aoa_vs.ident.FPNARX.simulate` gives, from sample ``max_lag`` on.
+
+Per sample:
+
+1. the *features* (:func:`feature_function`): derived signals from the input columns, each
+   regressor signal scaled, the scheduling basis ``ell`` (eq. 10), their derivatives with
+   respect to ``ln W`` (the weight columns) and the training-envelope flag, in one generated
+   straight-line function (:mod:`.expressions`);
+2. the scaled signals go into the ring buffer; during the first ``max_lag`` samples (warm-up)
+   there is no estimate. A model with output feedback is started, as ``simulate`` starts it,
+   from the measured target over those samples (or another column, ``initial_column``);
+3. the regressors ``p_i`` are products of buffered values and the estimate is
+   ``y = sum_i p_i (a_i . ell)`` (eqs. 7, 12), unscaled; with feedback it is written back
+   into the buffer as the target's newest lag.
+
+The sensitivity ``d y / d ln W`` is carried forward-mode through the same steps (the product
+rule over the regressors, the derivative of ``ell``, and through the feedback), so it is
+exact: it is what the in-flight calibration (:mod:`.pipeline`) needs to estimate a relative
+error of the gross weight the crew entered.
+
+Non-finite inputs (or a domain error in a derived signal) and an output beyond the model's
+divergence bound restart the sensor: the sample is reported with status ``"input"`` or
+``"diverged"`` and the next ``max_lag`` samples are a new warm-up.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ModelError
+from .expressions import PYTHON, Program, assignments, compile_signal, parse
+from .spec import SensorSpec
+
+#: Sample status: estimate available; no estimate yet (lags filling); this sample's inputs
+#: were not finite (the sensor restarted); the output left the divergence bound (restarted).
+OK, WARMUP, INPUT, DIVERGED = "ok", "warmup", "input", "diverged"
+STATUSES = (OK, WARMUP, INPUT, DIVERGED)
+
+
+@dataclass(frozen=True, slots=True)
+class Estimate:
+    """One sample of the sensor's output.
+
+    ``alpha_deg``: the FP-NARX estimate (target units; NaN unless ``status == "ok"``);
+    ``dalpha_dlnw_deg``: its derivative with respect to ``ln W`` of the weight columns (NaN when
+    there is no estimate, 0.0 for a model that reads no weight); ``outside_envelope``: a model
+    signal lies outside the training envelope (``None`` without an envelope).
+    """
+
+    index: int
+    alpha_deg: float
+    dalpha_dlnw_deg: float
+    status: str
+    outside_envelope: bool | None = None
+
+    @property
+    def valid(self) -> bool:
+        return self.status == OK
+
+
+@dataclass(frozen=True)
+class Features:
+    """The generated per-sample feature code and what it returns, in order."""
+
+    function: Callable[[Sequence[float]], tuple | None]
+    source: str
+    n_regressor_signals: int
+    sensitivity: bool  # the regressor signals' derivatives are returned
+    scheduling_sensitivity: bool  # the basis depends on the weight
+    envelope: bool
+
+
+def signal_programs(spec: SensorSpec, initial_column: str | None = None
+                    ) -> dict[str, Program | int]:
+    """Per signal of ``spec`` (regressor and scheduling): its program (derived) or the index
+    of its input column (the target: ``initial_column``'s index, its warm-up source)."""
+    out: dict[str, Program | int] = {}
+    for s in spec.signals:
+        if s.expression is not None:
+            out[s.name] = compile_signal(parse(s.expression, s.name), spec.columns,
+                                         spec.weight_columns)
+        elif s.name == spec.target.name:
+            out[s.name] = spec.columns.index(initial_column or s.name)
+        else:
+            out[s.name] = spec.columns.index(s.name)
+    return out
+
+
+def envelope_terms(spec: SensorSpec) -> list[tuple[str, float, float]]:
+    """(signal, lower, upper) of the training envelope (empty without one)."""
+    env = spec.envelope
+    if env is None:
+        return []
+    return list(zip(env.signals, env.lower, env.upper, strict=True))
+
+
+def feature_function(spec: SensorSpec, sensitivity: bool = True,
+                     initial_column: str | None = None) -> Features:
+    """Generate the Python feature function of ``spec`` (see the module docstring).
+
+    It returns ``(z, dz, ell, dell, outside)`` (``dz``/``dell`` only when the sensitivity is
+    wanted and non-zero, ``outside`` only with an envelope) or ``None`` when an input or a
+    derived signal is not finite.
+    """
+    progs = signal_programs(spec, initial_column)
+    sens = sensitivity and bool(spec.weight_columns)
+    lines: list[str] = []
+    value: dict[str, str] = {}
+    deriv: dict[str, str | None] = {}
+    for k, s in enumerate(spec.signals):
+        p = progs[s.name]
+        if isinstance(p, int):
+            value[s.name] = f"x[{p}]"
+            is_w = spec.columns[p] in spec.weight_columns and s.name != spec.target.name
+            deriv[s.name] = f"x[{p}]" if is_w else None
+        else:
+            lines += [f"{n} = {e}" for n, e in assignments(p, f"t{k}_", PYTHON)]
+            value[s.name] = f"t{k}_{p.value}"
+            deriv[s.name] = None if p.deriv is None else f"t{k}_{p.deriv}"
+    env = envelope_terms(spec)
+    for name, _, _ in env:
+        if name not in value:  # an envelope signal the model reads as a plain column
+            value[name] = f"x[{spec.columns.index(name)}]"
+    sens = sens and any(d is not None for d in deriv.values())
+    finite = []
+    z, dz = [], []
+    for k, s in enumerate(spec.regressor_signals):
+        lines.append(f"z{k} = ({value[s.name]} - {s.center!r}) / {s.scale!r}")
+        z.append(f"z{k}")
+        if s.name != spec.target.name:  # the target is read during warm-up only (step)
+            finite.append(f"z{k}")
+        d = deriv[s.name]
+        dz.append("0.0" if d is None else f"{d} / {s.scale!r}")
+    ell, dell = ["1.0"], ["0.0"]
+    sched_sens = False
+    for k, (s, order) in enumerate(zip(spec.scheduling, spec.orders, strict=True)):
+        lines.append(f"e{k} = ({value[s.name]} - {s.center!r}) / {s.scale!r}")
+        finite.append(f"e{k}")
+        d = deriv[s.name]
+        if d is not None and sens:
+            sched_sens = True
+            lines.append(f"de{k} = {d} / {s.scale!r}")
+        for j in range(1, order + 1):
+            ell.append(f"e{k}" if j == 1 else f"e{k} ** {j}")
+            if d is None or not sens:
+                dell.append("0.0")
+            else:
+                dell.append(f"de{k}" if j == 1 else
+                            f"{j}.0 * e{k} ** {j - 1} * de{k}" if j > 2 else f"2.0 * e{k} * de{k}")
+    for name in dict.fromkeys(n for n, _, _ in env):
+        finite.append(value[name])
+    # one finiteness test: x - x is 0.0 for a finite x and NaN for NaN/inf
+    check = " + ".join(f"({v} - {v})" for v in dict.fromkeys(finite)) or "0.0"
+    lines.append(f"if ({check}) != 0.0:")
+    lines.append("    return None")
+    ret = [f"[{', '.join(z)}]"]
+    if sens:
+        ret.append(f"[{', '.join(dz)}]")
+    ret.append(f"[{', '.join(ell)}]")
+    if sens:
+        ret.append(f"[{', '.join(dell)}]")
+    if env:
+        ret.append(" or ".join(f"not ({lo!r} <= {value[n]} <= {hi!r})" for n, lo, hi in env))
+    lines.append(f"return ({', '.join(ret)},)")
+    body = "\n".join("        " + ln for ln in lines)
+    source = (f"def _features(x):\n    try:\n{body}\n"
+              "    except (ArithmeticError, ValueError):\n        return None\n")
+    scope: dict[str, object] = {"_m": math}
+    # generated from the checked operation lists of .expressions and the model's numbers
+    # (repr of floats, input indices): no text of the model file reaches the source
+    exec(compile(source, f"<aoa_vs features {spec.source}>", "exec"), scope)  # noqa: S102
+    return Features(scope["_features"], source, len(spec.regressor_signals),  # type: ignore
+                    sens, sched_sens, bool(env))
+
+
+class StreamingSensor:
+    """The FP-NARX virtual sensor for one input sample at a time.
+
+    Parameters
+    ----------
+    spec : SensorSpec (:func:`.spec.load_spec`), or a path to a model file.
+    sensitivity : compute ``d alpha / d ln W`` (when the model reads a weight column).
+    initial_column : column whose value starts the output feedback during warm-up (models with
+        ``n_y > 0``; default the target column, as the batch ``simulate`` does). On board give
+        the best measured reference, e.g. the vane.
+
+    ``columns`` is the order of the input vector :meth:`step` takes; :meth:`step_mapping`
+    takes a mapping from column name to value.
+    """
+
+    def __init__(self, spec: SensorSpec | str, *, sensitivity: bool = True,
+                 initial_column: str | None = None):
+        if not isinstance(spec, SensorSpec):
+            from .spec import load_spec
+
+            spec = load_spec(spec)
+        if initial_column is not None and spec.feedback:
+            spec = _with_initial_column(spec, initial_column)
+        self.spec = spec
+        self.columns: tuple[str, ...] = spec.columns
+        self.features = feature_function(spec, sensitivity, initial_column)
+        self._sens = self.features.sensitivity
+        self._sched_sens = self.features.scheduling_sensitivity
+        self._env = self.features.envelope
+        self._fx = self.features.function
+        n_sig = len(spec.regressor_signals)
+        self._n_sig = n_sig
+        self._w = spec.max_lag + 1
+        self._lag = spec.max_lag
+        self._coef_t = np.ascontiguousarray(spec.coef.T)
+        self._ell = np.zeros((2, spec.coef.shape[1]))  # rows: ell, d ell / d ln W
+        self._bound = spec.bound_scaled
+        self._scale_y, self._center_y = spec.target.scale, spec.target.center
+        self._feedback = spec.feedback
+        self._gather, self._degree = _gather_tables(spec, self._w)
+        # ring buffer rows of n_sig scaled signals plus one constant 1.0 (padding of the
+        # lower-degree regressors)
+        self._stride = n_sig + 1
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every lag: the next ``max_lag`` samples are a warm-up."""
+        size = self._w * self._stride
+        self._h = np.zeros(size)
+        self._h[self._n_sig::self._stride] = 1.0
+        self._dh = np.zeros(size)
+        self._pos = -1  # ring row of the newest sample
+        self._n = 0  # samples since the (re)start
+        self._index = -1
+
+    @property
+    def n_inputs(self) -> int:
+        return len(self.columns)
+
+    def step(self, x: Sequence[float]) -> Estimate:
+        """One sample: ``x[k]`` is the value of ``columns[k]``."""
+        self._index += 1
+        f = self._fx(x)
+        if f is None:
+            self._restart()
+            return Estimate(self._index, math.nan, math.nan, INPUT, None)
+        outside = f[-1] if self._env else None
+        pos = self._pos + 1
+        if pos == self._w:
+            pos = 0
+        self._pos = pos
+        lo = pos * self._stride
+        hi = lo + self._n_sig
+        self._h[lo:hi] = f[0]
+        if self._sens:
+            self._dh[lo:hi] = f[1]
+        self._n += 1
+        if self._n <= self._lag:
+            if self._feedback and not math.isfinite(f[0][0]):  # no initial condition
+                self._restart()
+                return Estimate(self._index, math.nan, math.nan, INPUT, None)
+            return Estimate(self._index, math.nan, math.nan, WARMUP, outside)
+        idx = self._gather[pos]
+        p = self._products(self._h.take(idx))
+        # theta = A ell (the parameters of eq. 7 at this sample) and its derivative, then
+        # y = sum_i p_i theta_i in regressor order: the operations of simulate (gemm for
+        # ``ell @ coef.T``, a sequential sum), because the pooled models' coefficients cancel
+        # (sum |p_i theta_i| ~ 1e3 |y| on Table-1 models): an exact sum differs from
+        # simulate's by its own rounding, up to 1e-12 deg
+        ell = self._ell
+        ell[0] = f[2] if self._sens else f[1]
+        if self._sched_sens:
+            ell[1] = f[3]
+        theta = np.matmul(ell, self._coef_t)
+        y = float(np.cumsum(p * theta[0])[-1])
+        if not abs(y) <= self._bound:
+            self._restart()
+            return Estimate(self._index, math.nan, math.nan, DIVERGED, outside)
+        if self._sens:
+            dp = self._dproducts(idx) * theta[0]
+            if self._sched_sens:
+                dp += p * theta[1]
+            dy = float(np.cumsum(dp)[-1])
+        else:
+            dy = 0.0
+        if self._feedback:  # the target's newest lag is the sensor's own output (eq. 13)
+            self._h[lo] = y
+            self._dh[lo] = dy
+        return Estimate(self._index, y * self._scale_y + self._center_y, dy * self._scale_y,
+                        OK, outside)
+
+    def step_mapping(self, sample: Mapping[str, float]) -> Estimate:
+        """One sample given as ``{column: value}`` (other keys ignored)."""
+        try:
+            return self.step([sample[c] for c in self.columns])
+        except KeyError as exc:
+            raise ModelError(f"sample lacks the model's input column {exc.args[0]!r}") from None
+
+    def run(self, table: Mapping[str, Sequence[float]]) -> dict[str, np.ndarray]:
+        """Feed a whole recorded flight (column -> array), from a fresh state; returns arrays
+        ``alpha_deg``, ``dalpha_dlnw_deg``, ``status`` and ``outside_envelope``, one per
+        sample (the estimate is NaN during warm-up: the batch ``simulate`` starts at
+        ``max_lag``)."""
+        try:
+            cols = [np.asarray(table[c], dtype=np.float64) for c in self.columns]
+        except KeyError as exc:
+            raise ModelError(f"flight lacks the model's input column {exc.args[0]!r}") from None
+        self.reset()
+        n = len(cols[0]) if cols else 0
+        alpha, dalpha = np.empty(n), np.empty(n)
+        status = np.empty(n, dtype=object)
+        outside = np.zeros(n, dtype=bool)
+        rows = np.column_stack(cols).tolist() if cols else [[]] * n
+        step = self.step
+        for i, row in enumerate(rows):
+            e = step(row)
+            alpha[i], dalpha[i], status[i] = e.alpha_deg, e.dalpha_dlnw_deg, e.status
+            outside[i] = bool(e.outside_envelope)
+        return {"alpha_deg": alpha, "dalpha_dlnw_deg": dalpha, "status": status,
+                "outside_envelope": outside}
+
+    # ------------------------------------------------------------------ internals
+    def _restart(self) -> None:
+        index = self._index
+        self.reset()
+        self._index = index
+
+    def _products(self, f: np.ndarray) -> np.ndarray:
+        deg = self._degree
+        if deg == 1:
+            return f
+        p = f[0::deg] * f[1::deg]  # factor by factor, in the order the batch multiplies
+        for s in range(2, deg):
+            p *= f[s::deg]
+        return p
+
+    def _dproducts(self, idx: np.ndarray) -> np.ndarray:
+        """Product rule: sum over factor slots of the slot's derivative times the others."""
+        deg = self._degree
+        d = self._dh.take(idx)
+        if deg == 1:
+            return d
+        f = self._h.take(idx)
+        out = np.zeros(len(idx) // deg)
+        for s in range(deg):
+            term = d[s::deg].copy()
+            for o in range(deg):
+                if o != s:
+                    term *= f[o::deg]
+            out += term
+        return out
+
+
+def _gather_tables(spec: SensorSpec, window: int) -> tuple[list[np.ndarray], int]:
+    """Per ring position of the newest sample: the buffer indices of every regressor's
+    factors (``degree`` slots per regressor, padded with the constant 1.0)."""
+    slot = {s.name: k for k, s in enumerate(spec.regressor_signals)}
+    n_sig = len(spec.regressor_signals)
+    stride = n_sig + 1
+    degree = max(spec.degree, 1)
+    out = []
+    for pos in range(window):
+        idx = []
+        for mono in spec.monomials:
+            fac = []
+            for i in mono:
+                name, lag = spec.lagged[i]
+                fac.append(((pos - lag) % window) * stride + slot[name])
+            fac += [pos * stride + n_sig] * (degree - len(mono))
+            idx += fac
+        out.append(np.array(idx, dtype=np.intp))
+    return out, degree
+
+
+def _with_initial_column(spec: SensorSpec, column: str) -> SensorSpec:
+    import dataclasses
+
+    cols = tuple(c for c in spec.columns if c != spec.target.name)
+    if column not in cols:
+        cols = cols + (column,)
+    return dataclasses.replace(spec, columns=cols)
+
+
+__all__ = ["DIVERGED", "Estimate", "INPUT", "OK", "STATUSES", "StreamingSensor", "WARMUP",
+           "feature_function"]
