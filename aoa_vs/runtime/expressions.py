@@ -3,9 +3,9 @@
 A derived signal such as ``gross_weight_fms_lbs * az_g / qbar_psf / 1000`` is parsed and
 checked by :func:`aoa_vs.ingest.expr.parse_expression` (the language the fit uses) and lowered
 here into a flat list of primitive operations over the model's input vector. The same program
-is printed as a Python function for the runtime (:func:`python_function`) and as C99
-statements for the export (:mod:`aoa_vs.export`), so both compute the very operations the
-batch fit computes with numpy, in the same order.
+is printed as Python statements for the runtime (:mod:`.features`) and as C99 statements
+for the export (:mod:`aoa_vs.export`), so both compute the very operations the batch fit
+computes with numpy, in the same order.
 
 Each program also carries the forward-mode derivative of the signal with respect to ``ln W``
 for the weight columns ``W`` (``dW / d ln W = W``): the sensitivity the in-flight calibration
@@ -258,14 +258,33 @@ PYTHON = Dialect(col=lambda c: f"x[{c}]", const=repr,
                  select=lambda a, b, x, y: f"({x} if {a} <= {b} else {y})")
 
 
-def assignments(prog: Program, prefix: str, lang: Dialect) -> list[tuple[str, str]]:
-    """``(temporary name, expression)`` of every operation of ``prog``, in order; the
-    temporaries are ``{prefix}{k}``."""
+def live(prog: Program, roots: Sequence[int]) -> set[int]:
+    """The temporaries ``roots`` depend on (themselves included)."""
+    out: set[int] = set()
+    todo = [r for r in roots]
+    while todo:
+        k = todo.pop()
+        if k in out:
+            continue
+        out.add(k)
+        kind, args = prog.ops[k]
+        if kind == "call":
+            todo += args[1:]
+        elif kind not in ("col", "const"):
+            todo += args
+    return out
+
+
+def assignments(prog: Program, prefix: str, lang: Dialect, roots: Sequence[int]
+                ) -> list[tuple[str, str]]:
+    """``(temporary name, expression)`` of the operations of ``prog`` that ``roots`` need, in
+    order; the temporaries are ``{prefix}{k}``."""
     def ref(k: int) -> str:
         return f"{prefix}{k}"
 
-    return [(ref(k), format_op(op, ref, lang)) for k, op in enumerate(prog.ops)]
+    need = live(prog, roots)
+    return [(ref(k), format_op(op, ref, lang)) for k, op in enumerate(prog.ops) if k in need]
 
 
 __all__ = ["Dialect", "PYTHON", "Parsed", "Program", "assignments", "compile_signal",
-           "format_op", "parse"]
+           "format_op", "live", "parse"]

@@ -8,7 +8,7 @@ gives what the batch :meth:`aoa_vs.ident.FPNARX.simulate` gives, from sample ``m
 
 Per sample:
 
-1. the *features* (:func:`feature_function`): derived signals from the input columns, each
+1. the *features* (:func:`.features.feature_function`): derived signals from the input columns, each
    regressor signal scaled, the scheduling basis ``ell`` (eq. 10), their derivatives with
    respect to ``ln W`` (the weight columns) and the training-envelope flag, in one generated
    straight-line function (:mod:`.expressions`);
@@ -32,13 +32,13 @@ divergence bound restart the sensor: the sample is reported with status ``"input
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ModelError
-from .expressions import PYTHON, Program, assignments, compile_signal, parse
+from .features import feature_function
 from .spec import SensorSpec
 
 #: Sample status: estimate available; no estimate yet (lags filling); this sample's inputs
@@ -66,121 +66,6 @@ class Estimate:
     @property
     def valid(self) -> bool:
         return self.status == OK
-
-
-@dataclass(frozen=True)
-class Features:
-    """The generated per-sample feature code and what it returns, in order."""
-
-    function: Callable[[Sequence[float]], tuple | None]
-    source: str
-    n_regressor_signals: int
-    sensitivity: bool  # the regressor signals' derivatives are returned
-    scheduling_sensitivity: bool  # the basis depends on the weight
-    envelope: bool
-
-
-def signal_programs(spec: SensorSpec, initial_column: str | None = None
-                    ) -> dict[str, Program | int]:
-    """Per signal of ``spec`` (regressor and scheduling): its program (derived) or the index
-    of its input column (the target: ``initial_column``'s index, its warm-up source)."""
-    out: dict[str, Program | int] = {}
-    for s in spec.signals:
-        if s.expression is not None:
-            out[s.name] = compile_signal(parse(s.expression, s.name), spec.columns,
-                                         spec.weight_columns)
-        elif s.name == spec.target.name:
-            out[s.name] = spec.columns.index(initial_column or s.name)
-        else:
-            out[s.name] = spec.columns.index(s.name)
-    return out
-
-
-def envelope_terms(spec: SensorSpec) -> list[tuple[str, float, float]]:
-    """(signal, lower, upper) of the training envelope (empty without one)."""
-    env = spec.envelope
-    if env is None:
-        return []
-    return list(zip(env.signals, env.lower, env.upper, strict=True))
-
-
-def feature_function(spec: SensorSpec, sensitivity: bool = True,
-                     initial_column: str | None = None) -> Features:
-    """Generate the Python feature function of ``spec`` (see the module docstring).
-
-    It returns ``(z, dz, ell, dell, outside)`` (``dz``/``dell`` only when the sensitivity is
-    wanted and non-zero, ``outside`` only with an envelope) or ``None`` when an input or a
-    derived signal is not finite.
-    """
-    progs = signal_programs(spec, initial_column)
-    sens = sensitivity and bool(spec.weight_columns)
-    lines: list[str] = []
-    value: dict[str, str] = {}
-    deriv: dict[str, str | None] = {}
-    for k, s in enumerate(spec.signals):
-        p = progs[s.name]
-        if isinstance(p, int):
-            value[s.name] = f"x[{p}]"
-            is_w = spec.columns[p] in spec.weight_columns and s.name != spec.target.name
-            deriv[s.name] = f"x[{p}]" if is_w else None
-        else:
-            lines += [f"{n} = {e}" for n, e in assignments(p, f"t{k}_", PYTHON)]
-            value[s.name] = f"t{k}_{p.value}"
-            deriv[s.name] = None if p.deriv is None else f"t{k}_{p.deriv}"
-    env = envelope_terms(spec)
-    for name, _, _ in env:
-        if name not in value:  # an envelope signal the model reads as a plain column
-            value[name] = f"x[{spec.columns.index(name)}]"
-    sens = sens and any(d is not None for d in deriv.values())
-    finite = []
-    z, dz = [], []
-    for k, s in enumerate(spec.regressor_signals):
-        lines.append(f"z{k} = ({value[s.name]} - {s.center!r}) / {s.scale!r}")
-        z.append(f"z{k}")
-        if s.name != spec.target.name:  # the target is read during warm-up only (step)
-            finite.append(f"z{k}")
-        d = deriv[s.name]
-        dz.append("0.0" if d is None else f"{d} / {s.scale!r}")
-    ell, dell = ["1.0"], ["0.0"]
-    sched_sens = False
-    for k, (s, order) in enumerate(zip(spec.scheduling, spec.orders, strict=True)):
-        lines.append(f"e{k} = ({value[s.name]} - {s.center!r}) / {s.scale!r}")
-        finite.append(f"e{k}")
-        d = deriv[s.name]
-        if d is not None and sens:
-            sched_sens = True
-            lines.append(f"de{k} = {d} / {s.scale!r}")
-        for j in range(1, order + 1):
-            ell.append(f"e{k}" if j == 1 else f"e{k} ** {j}")
-            if d is None or not sens:
-                dell.append("0.0")
-            else:
-                dell.append(f"de{k}" if j == 1 else
-                            f"{j}.0 * e{k} ** {j - 1} * de{k}" if j > 2 else f"2.0 * e{k} * de{k}")
-    for name in dict.fromkeys(n for n, _, _ in env):
-        finite.append(value[name])
-    # one finiteness test: x - x is 0.0 for a finite x and NaN for NaN/inf
-    check = " + ".join(f"({v} - {v})" for v in dict.fromkeys(finite)) or "0.0"
-    lines.append(f"if ({check}) != 0.0:")
-    lines.append("    return None")
-    ret = [f"[{', '.join(z)}]"]
-    if sens:
-        ret.append(f"[{', '.join(dz)}]")
-    ret.append(f"[{', '.join(ell)}]")
-    if sens:
-        ret.append(f"[{', '.join(dell)}]")
-    if env:
-        ret.append(" or ".join(f"not ({lo!r} <= {value[n]} <= {hi!r})" for n, lo, hi in env))
-    lines.append(f"return ({', '.join(ret)},)")
-    body = "\n".join("        " + ln for ln in lines)
-    source = (f"def _features(x):\n    try:\n{body}\n"
-              "    except (ArithmeticError, ValueError):\n        return None\n")
-    scope: dict[str, object] = {"_m": math}
-    # generated from the checked operation lists of .expressions and the model's numbers
-    # (repr of floats, input indices): no text of the model file reaches the source
-    exec(compile(source, f"<aoa_vs features {spec.source}>", "exec"), scope)  # noqa: S102
-    return Features(scope["_features"], source, len(spec.regressor_signals),  # type: ignore
-                    sens, sched_sens, bool(env))
 
 
 class StreamingSensor:
@@ -386,5 +271,4 @@ def _with_initial_column(spec: SensorSpec, column: str) -> SensorSpec:
     return dataclasses.replace(spec, columns=cols)
 
 
-__all__ = ["DIVERGED", "Estimate", "INPUT", "OK", "STATUSES", "StreamingSensor", "WARMUP",
-           "feature_function"]
+__all__ = ["DIVERGED", "Estimate", "INPUT", "OK", "STATUSES", "StreamingSensor", "WARMUP"]
