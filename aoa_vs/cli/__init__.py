@@ -23,6 +23,8 @@ COMMANDS: dict[str, str] = {
     "validate": "aoa_vs.cli.validate:validate",
     "import": "aoa_vs.cli.import_:import_logs",
     "monitor": "aoa_vs.cli.monitor:monitor",
+    "export": "aoa_vs.cli.export:export",
+    "stream": "aoa_vs.cli.stream:stream",
 }
 
 

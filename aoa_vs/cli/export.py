@@ -1,0 +1,34 @@
+"""``aoa-vs export MODEL.json [--monitor monitor.json] --out DIR``: the sensor in C99."""
+
+from __future__ import annotations
+
+import click
+
+
+@click.command("export")
+@click.argument("model", type=click.Path(dir_okay=False))
+@click.option("--monitor", "monitor", type=click.Path(dir_okay=False), default=None,
+              help="monitor.json of `aoa-vs monitor`: export the vane monitor too.")
+@click.option("--envelope", type=click.Path(dir_okay=False), default=None,
+              help="Training envelope (a validate summary.json, or an envelope JSON): the "
+                   "sensor flags samples outside it.")
+@click.option("--sensitivity/--no-sensitivity", default=True, show_default=True,
+              help="Compute d alpha / d ln W of the weight columns (for in-flight "
+                   "calibration).")
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False),
+              help="Directory for the C files (replaced only by a complete new export).")
+def export(model, monitor, envelope, sensitivity, out) -> None:
+    """Write dependency-free C99 of MODEL (and the monitor): builds with
+    `cc -std=c99 -O2 *.c -lm -o aoa_vs_check`."""
+    import json
+
+    from ..export import export as write_export
+
+    files = write_export(model, out, monitor, envelope=envelope, sensitivity=sensitivity)
+    man = json.loads(files["aoa_vs_export.json"])
+    click.echo(f"{out}: {', '.join(sorted(files))}")
+    click.echo(f"  model {man['model']['file']} ({man['model']['regime']}, "
+               f"{man['model']['sample_rate_hz']:g} Hz, {man['model']['data_fingerprint']})")
+    click.echo(f"  inputs: {', '.join(man['inputs'])}")
+    click.echo(f"  build and check: cd {out} && cc -std=c99 -O2 *.c -lm -o aoa_vs_check && "
+               "./aoa_vs_check < flight.csv")

@@ -1,0 +1,120 @@
+"""Real JSBSim campaigns and models shared by the runtime, export and stream tests.
+
+Each is a session fixture, built once (cached here: the ``conftest.py`` of tests/runtime,
+tests/export and tests/cli import the fixtures, and all get the same directories):
+
+* ``demo``: ``scenarios/demo.toml`` (3 structure, 6 estimation, 4 validation flights of 60 s)
+  and three models fitted on it: ``scenarios/fit-paper.toml`` (the recommended sensor: derived
+  lift regressor with the FMS weight, 15 lags, pooled on TAS), an output-feedback model
+  (n_y = 2, degree 2, ERR selection, pooled on TAS, a weight-derived input) and a Table-1-style
+  pooled degree-2 model (the paper's seven inputs, SDC, scheduling ax_g 1 / tas_kt 2);
+* ``faults``: a small vane-fault campaign (6 fault-free estimation flights of 40 s, 3
+  validation flights with a stuck, bias or drift fault), the fit-paper sensor fitted on it
+  and a monitor calibrated by ``aoa-vs monitor`` (in-sample residuals, fixed inflation 1.5,
+  no figures: seconds instead of a minute).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from aoa_vs.cli import main
+from aoa_vs.dataset import PAPER_INPUTS, list_flight_files, read_flight
+from aoa_vs.ident import FitConfig, fit_dataset
+
+ROOT = Path(__file__).parents[2]
+FIT_PAPER = ROOT / "scenarios" / "fit-paper.toml"
+
+FEEDBACK = FitConfig(
+    target="alpha_vane_deg", inputs=("az_g", "ax_g", "qbar_psf", "tas_kt", "q_dps", "cl_norm"),
+    ny=2, nu=1, degree=2, selection="err", max_terms=12, scheduling={"tas_kt": 1},
+    derived={"cl_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"})
+TABLE1 = FitConfig(
+    target="alpha_true_deg", inputs=PAPER_INPUTS, ny=0, nu=1, degree=2, selection="sdc",
+    max_terms=22, scheduling={"ax_g": 1, "tas_kt": 2})
+
+FAULTS = """
+name = "onboard-faults"
+aircraft = "rj90"
+regime = "landing"
+seed = 8001
+
+[simulation]
+max_attempts = 40
+
+[splits.estimation]
+flights = 6
+duration_s = 40.0
+
+[splits.validation]
+flights = 3
+duration_s = 40.0
+
+[turbulence]
+level = "light"
+
+[faults]
+probability = 1.0
+splits = ["validation"]
+onset_s = [15.0, 20.0]
+[faults.stuck]
+offset_deg = [3.0, 5.0]
+[faults.bias]
+size_deg = [3.0, 4.0]
+[faults.drift]
+rate_dps = [1.5, 2.0]
+"""
+
+
+@dataclass(frozen=True)
+class Campaign:
+    data: Path
+    models: dict[str, Path]
+    monitor: Path | None = None
+
+    def files(self, *splits: str) -> list[Path]:
+        return [p for s in splits for p in list_flight_files(self.data, "landing", s)]
+
+    def flights(self, *splits: str):
+        return [read_flight(p) for p in self.files(*splits)]
+
+
+_CACHE: dict[str, Campaign] = {}
+
+
+@pytest.fixture(scope="session")
+def demo(tmp_path_factory) -> Campaign:
+    if "demo" not in _CACHE:
+        root = tmp_path_factory.mktemp("onboard-demo")
+        data = root / "data"
+        main(["generate", str(ROOT / "scenarios" / "demo.toml"), "--out", str(data),
+              "--jobs", "2"])
+        models = {"paper": root / "paper.json"}
+        main(["fit", str(data), "--regime", "landing", "--out", str(models["paper"]),
+              "--config", str(FIT_PAPER)])
+        for name, cfg in (("feedback", FEEDBACK), ("table1", TABLE1)):
+            with warnings.catch_warnings():  # Table 1: tas_kt[t] x 1 = 1 x tas_kt (dependent)
+                warnings.simplefilter("ignore", UserWarning)
+                models[name] = fit_dataset(data, "landing", cfg).save(root / f"{name}.json")
+        _CACHE["demo"] = Campaign(data, models)
+    return _CACHE["demo"]
+
+
+@pytest.fixture(scope="session")
+def faults(tmp_path_factory) -> Campaign:
+    if "faults" not in _CACHE:
+        root = tmp_path_factory.mktemp("onboard-faults")
+        scen, data, model = root / "faults.toml", root / "data", root / "paper.json"
+        scen.write_text(FAULTS)
+        main(["generate", str(scen), "--out", str(data), "--jobs", "2"])
+        main(["fit", str(data), "--regime", "landing", "--out", str(model), "--config",
+              str(FIT_PAPER)])
+        main(["monitor", str(model), str(data), "--out", str(root / "monitor"),
+              "--calibration-split", "estimation", "--calibration-residuals", "in-sample",
+              "--inflation", "1.5", "--no-figures"])
+        _CACHE["faults"] = Campaign(data, {"paper": model}, root / "monitor" / "monitor.json")
+    return _CACHE["faults"]

@@ -1,0 +1,2 @@
+# the session campaigns of the runtime, export and stream tests
+from .campaigns import demo, faults  # noqa: F401
