@@ -59,4 +59,4 @@ def test_run_lines_writes_one_line_per_sample(demo):
     n = run_lines(onboard, iter(lines), out.append, LineParser(onboard.columns), max_samples=40)
     assert n == 40 and len(out) == 41
     assert out[0] == ",".join(onboard.output_columns()) + "\n"
-    assert out[1].split(",")[3] == "warmup" and out[-1].split(",")[3] == "ok\n"
+    assert out[1].split(",")[3] == "warmup\n" and out[-1].split(",")[3] == "ok\n"
