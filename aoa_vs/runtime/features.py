@@ -99,9 +99,12 @@ def feature_function(spec: SensorSpec, sensitivity: bool = True,
                      initial_column: str | None = None) -> Features:
     """Generate the Python feature function of ``spec``.
 
-    It returns ``(z, dz, ell, dell, outside)`` (``dz``/``dell`` only when there is a
-    sensitivity, ``outside`` only with an envelope) or ``None`` when an input or a derived
-    signal is not finite. The target's scaled value (its warm-up source) is not checked here.
+    It returns ``(row, basis, outside)`` or ``None`` when an input or a derived signal is not
+    finite: ``row`` the scaled regressor signals and a constant 1.0 (then, with a sensitivity,
+    their derivatives and 0.0), the ring-buffer row of :class:`.sensor.StreamingSensor`;
+    ``basis`` the list ``[ell]`` (``[ell, d ell / d ln W]`` with a sensitivity); ``outside``
+    (only with an envelope) the envelope flag. The target's scaled value (its warm-up source)
+    is not checked here.
     """
     plan = plan_features(spec, PYTHON, sensitivity, initial_column)
     lines = [f"{n} = {e}" for n, e in plan.assignments]
@@ -129,8 +132,9 @@ def feature_function(spec: SensorSpec, sensitivity: bool = True,
     # one finiteness test: x - x is 0.0 for a finite x and NaN for NaN/inf
     check = " + ".join(f"({v} - {v})" for v in dict.fromkeys(finite)) or "0.0"
     lines += [f"if ({check}) != 0.0:", "    return None"]
-    ret = [f"[{', '.join(z)}]"] + ([f"[{', '.join(dz)}]"] if sens else [])
-    ret += [f"[{', '.join(ell)}]"] + ([f"[{', '.join(dell)}]"] if sens else [])
+    row = z + ["1.0"] + (dz + ["0.0"] if sens else [])
+    basis = [f"[{', '.join(ell)}]"] + ([f"[{', '.join(dell)}]"] if sens else [])
+    ret = [f"[{', '.join(row)}]", f"[{', '.join(basis)}]"]
     if plan.envelope:
         ret.append(" or ".join(f"not ({lo!r} <= {value[n]} <= {hi!r})"
                                for n, lo, hi in plan.envelope))

@@ -23,9 +23,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 from ..errors import ModelError
 from ..monitor.detector import MonitorState, VaneMonitor
@@ -54,8 +53,7 @@ class Calibration(Protocol):
     def reset(self) -> None: ...
 
 
-@dataclass(frozen=True, slots=True)
-class OnboardOutput:
+class OnboardOutput(NamedTuple):
     """One sample through the chain: the sensor's :class:`Estimate` (uncalibrated), the
     estimate after calibration (``alpha_deg``; the raw one without calibration) and the
     monitor's state (its last one when this sample did not reach it; ``None`` before its

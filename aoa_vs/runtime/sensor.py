@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -47,8 +47,7 @@ OK, WARMUP, INPUT, DIVERGED = "ok", "warmup", "input", "diverged"
 STATUSES = (OK, WARMUP, INPUT, DIVERGED)
 
 
-@dataclass(frozen=True, slots=True)
-class Estimate:
+class Estimate(NamedTuple):
     """One sample of the sensor's output.
 
     ``alpha_deg``: the FP-NARX estimate (target units; NaN unless ``status == "ok"``);
@@ -99,26 +98,25 @@ class StreamingSensor:
         self._env = self.features.envelope
         self._fx = self.features.function
         n_sig = len(spec.regressor_signals)
-        self._n_sig = n_sig
         self._w = spec.max_lag + 1
         self._lag = spec.max_lag
         self._coef_t = np.ascontiguousarray(spec.coef.T)
-        self._ell = np.zeros((2, spec.coef.shape[1]))  # rows: ell, d ell / d ln W
         self._bound = spec.bound_scaled
         self._scale_y, self._center_y = spec.target.scale, spec.target.center
         self._feedback = spec.feedback
-        self._gather, self._degree = _gather_tables(spec, self._w)
-        # ring buffer rows of n_sig scaled signals plus one constant 1.0 (padding of the
-        # lower-degree regressors)
-        self._stride = n_sig + 1
+        # one ring-buffer row per sample: the scaled signals and a constant 1.0 (the padding
+        # factor of lower-degree regressors), then (sensitivity) their derivatives
+        self._half = n_sig + 1
+        self._stride = self._half * (2 if self._sens else 1)
+        self._degree = max(spec.degree, 1)
+        self._gather = _gather_tables(spec, self._w, self._half, self._stride, self._sens)
+        self._n_terms = len(spec.terms)
         self.reset()
 
     def reset(self) -> None:
         """Forget every lag: the next ``max_lag`` samples are a warm-up."""
-        size = self._w * self._stride
-        self._h = np.zeros(size)
-        self._h[self._n_sig::self._stride] = 1.0
-        self._dh = np.zeros(size)
+        self._h = np.zeros(self._w * self._stride)
+        self._ell = np.zeros((2, self._coef_t.shape[0]))  # ell and d ell / d ln W
         self._pos = -1  # ring row of the newest sample
         self._n = 0  # samples since the (re)start
         self._index = -1
@@ -134,50 +132,68 @@ class StreamingSensor:
         if f is None:
             self._restart()
             return Estimate(self._index, math.nan, math.nan, INPUT, None)
-        outside = f[-1] if self._env else None
+        outside = f[2] if self._env else None
         pos = self._pos + 1
         if pos == self._w:
             pos = 0
         self._pos = pos
         lo = pos * self._stride
-        hi = lo + self._n_sig
-        self._h[lo:hi] = f[0]
-        if self._sens:
-            self._dh[lo:hi] = f[1]
+        self._h[lo:lo + self._stride] = f[0]
         self._n += 1
         if self._n <= self._lag:
             if self._feedback and not math.isfinite(f[0][0]):  # no initial condition
                 self._restart()
                 return Estimate(self._index, math.nan, math.nan, INPUT, None)
             return Estimate(self._index, math.nan, math.nan, WARMUP, outside)
-        idx = self._gather[pos]
-        p = self._products(self._h.take(idx))
         # theta = A ell (the parameters of eq. 7 at this sample) and its derivative, then
         # y = sum_i p_i theta_i in regressor order: the operations of simulate (gemm for
         # ``ell @ coef.T``, a sequential sum), because the pooled models' coefficients cancel
         # (sum |p_i theta_i| ~ 1e3 |y| on Table-1 models): an exact sum differs from
         # simulate's by its own rounding, up to 1e-12 deg
         ell = self._ell
-        ell[0] = f[2] if self._sens else f[1]
-        if self._sched_sens:
-            ell[1] = f[3]
+        ell[: len(f[1])] = f[1]
         theta = np.matmul(ell, self._coef_t)
-        y = float(np.cumsum(p * theta[0])[-1])
+        g = self._h.take(self._gather[pos])
+        if self._degree == 1:
+            p = g[: self._n_terms]
+            dp = g[self._n_terms:] if self._sens else None
+        else:
+            p, dp = self._products(g)
+        th = theta[0]
+        y = float(_accumulate(p * th)[-1])
         if not abs(y) <= self._bound:
             self._restart()
             return Estimate(self._index, math.nan, math.nan, DIVERGED, outside)
-        if self._sens:
-            dp = self._dproducts(idx) * theta[0]
-            if self._sched_sens:
-                dp += p * theta[1]
-            dy = float(np.cumsum(dp)[-1])
-        else:
+        if dp is None:
             dy = 0.0
+        else:  # any summation order: simulate has no derivative to agree with
+            dy = float(dp @ th) + (float(p @ theta[1]) if self._sched_sens else 0.0)
         if self._feedback:  # the target's newest lag is the sensor's own output (eq. 13)
             self._h[lo] = y
-            self._dh[lo] = dy
+            if self._sens:
+                self._h[lo + self._half] = dy
         return Estimate(self._index, y * self._scale_y + self._center_y, dy * self._scale_y,
                         OK, outside)
+
+    def _products(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Regressors of several factors and (sensitivity) their derivatives: the product in
+        the batch's factor order, the product rule."""
+        deg, n = self._degree, self._n_terms * self._degree
+        f = g[:n]
+        p = f[0::deg] * f[1::deg]
+        for s in range(2, deg):
+            p *= f[s::deg]
+        if not self._sens:
+            return p, None
+        d = g[n:]
+        dp = np.zeros(self._n_terms)
+        for s in range(deg):
+            t = d[s::deg].copy()
+            for o in range(deg):
+                if o != s:
+                    t *= f[o::deg]
+            dp += t
+        return p, dp
 
     def step_mapping(self, sample: Mapping[str, float]) -> Estimate:
         """One sample given as ``{column: value}`` (other keys ignored)."""
@@ -215,51 +231,28 @@ class StreamingSensor:
         self.reset()
         self._index = index
 
-    def _products(self, f: np.ndarray) -> np.ndarray:
-        deg = self._degree
-        if deg == 1:
-            return f
-        p = f[0::deg] * f[1::deg]  # factor by factor, in the order the batch multiplies
-        for s in range(2, deg):
-            p *= f[s::deg]
-        return p
-
-    def _dproducts(self, idx: np.ndarray) -> np.ndarray:
-        """Product rule: sum over factor slots of the slot's derivative times the others."""
-        deg = self._degree
-        d = self._dh.take(idx)
-        if deg == 1:
-            return d
-        f = self._h.take(idx)
-        out = np.zeros(len(idx) // deg)
-        for s in range(deg):
-            term = d[s::deg].copy()
-            for o in range(deg):
-                if o != s:
-                    term *= f[o::deg]
-            out += term
-        return out
+#: A sequential sum (numpy's ``sum`` is pairwise, its ``dot`` blocked): simulate's order.
+_accumulate = np.add.accumulate
 
 
-def _gather_tables(spec: SensorSpec, window: int) -> tuple[list[np.ndarray], int]:
+def _gather_tables(spec: SensorSpec, window: int, half: int, stride: int, sens: bool
+                   ) -> list[np.ndarray]:
     """Per ring position of the newest sample: the buffer indices of every regressor's
-    factors (``degree`` slots per regressor, padded with the constant 1.0)."""
+    factors (``degree`` slots per regressor, padded with the constant 1.0), then the same for
+    their derivatives."""
     slot = {s.name: k for k, s in enumerate(spec.regressor_signals)}
-    n_sig = len(spec.regressor_signals)
-    stride = n_sig + 1
     degree = max(spec.degree, 1)
     out = []
     for pos in range(window):
         idx = []
         for mono in spec.monomials:
-            fac = []
-            for i in mono:
-                name, lag = spec.lagged[i]
-                fac.append(((pos - lag) % window) * stride + slot[name])
-            fac += [pos * stride + n_sig] * (degree - len(mono))
-            idx += fac
+            fac = [((pos - spec.lagged[i][1]) % window) * stride + slot[spec.lagged[i][0]]
+                   for i in mono]
+            idx += fac + [pos * stride + half - 1] * (degree - len(mono))
+        if sens:
+            idx += [i + half for i in idx]
         out.append(np.array(idx, dtype=np.intp))
-    return out, degree
+    return out
 
 
 def _with_initial_column(spec: SensorSpec, column: str) -> SensorSpec:
