@@ -61,6 +61,8 @@ def header_banner(spec: SensorSpec, file_sha256: str, what: str) -> str:
 def sensor_header(spec: SensorSpec, file_sha256: str, sensitivity: bool) -> str:
     plan = plan_features(spec, C, sensitivity)
     n_sig = len(spec.regressor_signals)
+    dz_member = ("    aoa_vs_real dz[AOA_VS_WINDOW][AOA_VS_N_SIGNALS];  /* d z / d ln W */\n"
+                 if plan.sensitivity else "")
     inputs = "\n".join(f"#define {macro_name(c)} {k}  /* in[{k}]: {comment(c)} */"
                        for k, c in enumerate(spec.columns))
     banner = header_banner(spec, file_sha256, "aoa_vs_sensor.h: FP-NARX AoA virtual sensor.")
@@ -103,8 +105,7 @@ enum {{
 
 typedef struct {{
     aoa_vs_real z[AOA_VS_WINDOW][AOA_VS_N_SIGNALS];   /* ring buffer of scaled signals */
-    aoa_vs_real dz[AOA_VS_WINDOW][AOA_VS_N_SIGNALS];  /* their derivatives w.r.t. ln W */
-    int pos;  /* ring row of the newest sample (-1: none) */
+{dz_member}    int pos;  /* ring row of the newest sample (-1: none) */
     int n;    /* samples since the start, saturating at AOA_VS_WINDOW */
 }} aoa_vs_sensor_state;
 
@@ -263,6 +264,7 @@ def sensor_source(spec: SensorSpec, file_sha256: str, sensitivity: bool) -> str:
             dy += dp * theta + p * dtheta;
         }
 """ if sens else ""
+    reset_d = "            s->dz[r][k] = R(0.0);\n" if sens else ""
     ret_d = "    out->dalpha_dlnw_deg = dy * SCALE_Y;\n" if sens else \
         "    out->dalpha_dlnw_deg = R(0.0);\n"
     o_decl = ", o" if sens else ""
@@ -306,8 +308,7 @@ void aoa_vs_sensor_reset(aoa_vs_sensor_state *s)
     for (r = 0; r < AOA_VS_WINDOW; ++r) {{
         for (k = 0; k < AOA_VS_N_SIGNALS; ++k) {{
             s->z[r][k] = R(0.0);
-            s->dz[r][k] = R(0.0);
-        }}
+{reset_d}        }}
     }}
     s->pos = -1;
     s->n = 0;
