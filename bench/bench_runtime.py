@@ -18,6 +18,10 @@ measurement):
 * c_*: the `aoa-vs export` code compiled with `cc -std=c99 -O2`, double and float, sensor and
   sensor + monitor, timed in a small harness (CLOCK_MONOTONIC over whole passes, >= 0.2 s).
 
+Wall-clock time is the figure (``median``, goals: <= 20 us in Python, <= 1 us in C); the
+process CPU time (``cpu_median``) is recorded beside it, since on a loaded machine the wall
+time also counts the time the process waited for a core.
+
 Usage: python bench/bench_runtime.py [--repeats 5] [--full]
 """
 
@@ -73,6 +77,7 @@ int main(void)
     long n, i, passes = 0, samples = 0;
     int k;
     double t0, dt, check = 0.0;
+    clock_t c0;
     aoa_vs_sensor_state s;
     aoa_vs_sensor_output o;
 #if WITH_MONITOR
@@ -90,6 +95,7 @@ int main(void)
         vane[i] = (aoa_vs_real)v;
     }
     t0 = now();
+    c0 = clock();
     do {
         aoa_vs_sensor_init(&s);
 #if WITH_MONITOR
@@ -108,7 +114,8 @@ int main(void)
         samples += n;
         dt = now() - t0;
     } while (dt < 0.2);
-    printf("%.6f %ld %.17g\n", 1e9 * dt / (double)samples, passes, check);
+    printf("%.6f %.6f %ld %.17g\n", 1e9 * dt / (double)samples,
+           1e9 * (double)(clock() - c0) / CLOCKS_PER_SEC / (double)samples, passes, check);
     return 0;
 }
 """
@@ -118,18 +125,18 @@ def load() -> float:
     return os.getloadavg()[0]
 
 
-def stats(runs: list[float], loads: list[tuple[float, float]]) -> dict:
-    return {"median": statistics.median(runs), "min": min(runs), "max": max(runs),
-            "runs": runs, "load_1min_before_after": loads}
-
-
 def measure(fn, repeats: int) -> dict:
-    runs, loads = [], []
+    """``fn() -> (wall, cpu)`` us per sample, ``repeats`` times: median, spread, loads."""
+    wall, cpu, loads = [], [], []
     for _ in range(repeats):
         before = load()
-        runs.append(fn())
+        w, c = fn()
+        wall.append(w)
+        cpu.append(c)
         loads.append((before, load()))
-    return stats(runs, loads)
+    return {"median": statistics.median(wall), "min": min(wall), "max": max(wall),
+            "runs": wall, "cpu_median": statistics.median(cpu), "cpu_runs": cpu,
+            "load_1min_before_after": loads}
 
 
 def campaign(work: Path, full: bool) -> tuple[Path, Path, Path, dict]:
@@ -197,20 +204,23 @@ def main() -> None:
         onboard = OnboardSensor.from_files(model_path, monitor)
         rows = [f.data[list(onboard.columns)].to_numpy().tolist() for f in flights]
 
-        def batch() -> float:
-            t0 = time.perf_counter()
-            for f in flights:
-                model.simulate(f)
-            return (time.perf_counter() - t0) / n_samples * 1e6
+        def timed(run) -> tuple[float, float]:
+            t0, c0 = time.perf_counter(), time.process_time()
+            run()
+            return ((time.perf_counter() - t0) / n_samples * 1e6,
+                    (time.process_time() - c0) / n_samples * 1e6)
 
-        def python(obj) -> float:
-            t0 = time.perf_counter()
-            for fl in rows:
-                obj.reset()
-                step = obj.step
-                for r in fl:
-                    step(r)
-            return (time.perf_counter() - t0) / n_samples * 1e6
+        def batch() -> tuple[float, float]:
+            return timed(lambda: [model.simulate(f) for f in flights])
+
+        def python(obj) -> tuple[float, float]:
+            def run() -> None:
+                for fl in rows:
+                    obj.reset()
+                    step = obj.step
+                    for r in fl:
+                        step(r)
+            return timed(run)
 
         results = {"batch_simulate": measure(batch, args.repeats),
                    "python_sensor": measure(lambda: python(sensor), args.repeats),
@@ -222,13 +232,15 @@ def main() -> None:
             lines = [str(len(fl))] + [" ".join(repr(v) for v in r) for r in fl]
             inputs.append("\n".join(lines) + "\n")
 
-        def c_run(exe: Path) -> float:
-            per = []
+        def c_run(exe: Path) -> tuple[float, float]:
+            wall, cpu = [], []
             for text in inputs:
                 r = subprocess.run([str(exe)], input=text, capture_output=True, text=True,
                                    check=True)
-                per.append(float(r.stdout.split()[0]) / 1000.0)  # ns -> us
-            return statistics.mean(per)
+                w, c = r.stdout.split()[:2]
+                wall.append(float(w) / 1000.0)  # ns -> us
+                cpu.append(float(c) / 1000.0)
+            return statistics.mean(wall), statistics.mean(cpu)
 
         for name, exe in exes.items():
             results[name] = measure(lambda exe=exe: c_run(exe), args.repeats)
@@ -248,6 +260,7 @@ def main() -> None:
             "repeats": args.repeats,
             "per_sample_us": results,
             "median_us": {k: v["median"] for k, v in results.items()},
+            "median_cpu_us": {k: v["cpu_median"] for k, v in results.items()},
             "ratio_to_batch": {k: v["median"] / ref for k, v in results.items()},
             "goals_us": GOALS_US,
             "goals_met": {
@@ -259,7 +272,8 @@ def main() -> None:
                 k: 1e6 / spec.sample_rate_hz / v["median"] for k, v in results.items()},
         }
         OUT.write_text(json.dumps(out, indent=2) + "\n")
-        print(json.dumps({k: out[k] for k in ("median_us", "ratio_to_batch", "goals_met")},
+        print(json.dumps({k: out[k] for k in ("median_us", "median_cpu_us", "ratio_to_batch",
+                                              "goals_met")},
                          indent=2))
     finally:
         shutil.rmtree(work, ignore_errors=True)
