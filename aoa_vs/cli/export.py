@@ -5,13 +5,22 @@ from __future__ import annotations
 import click
 
 
+def runtime_inputs(what: str):
+    """MODEL, --monitor and --envelope, as export and stream take them."""
+
+    def add(fn):
+        fn = click.option("--envelope", type=click.Path(dir_okay=False), default=None,
+                          help="Training envelope (a validate summary.json, or an envelope "
+                               "JSON): flag the samples outside it.")(fn)
+        fn = click.option("--monitor", "monitor", type=click.Path(dir_okay=False),
+                          default=None, help=f"monitor.json of `aoa-vs monitor`: {what}")(fn)
+        return click.argument("model", type=click.Path(dir_okay=False))(fn)
+
+    return add
+
+
 @click.command("export")
-@click.argument("model", type=click.Path(dir_okay=False))
-@click.option("--monitor", "monitor", type=click.Path(dir_okay=False), default=None,
-              help="monitor.json of `aoa-vs monitor`: export the vane monitor too.")
-@click.option("--envelope", type=click.Path(dir_okay=False), default=None,
-              help="Training envelope (a validate summary.json, or an envelope JSON): the "
-                   "sensor flags samples outside it.")
+@runtime_inputs("export the vane monitor too.")
 @click.option("--sensitivity/--no-sensitivity", default=True, show_default=True,
               help="Compute d alpha / d ln W of the weight columns (for in-flight "
                    "calibration).")

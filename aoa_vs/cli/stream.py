@@ -12,14 +12,11 @@ import sys
 
 import click
 
+from .export import runtime_inputs
+
 
 @click.command("stream")
-@click.argument("model", type=click.Path(dir_okay=False))
-@click.option("--monitor", "monitor", type=click.Path(dir_okay=False), default=None,
-              help="monitor.json of `aoa-vs monitor`: run the vane monitor on the estimate.")
-@click.option("--envelope", type=click.Path(dir_okay=False), default=None,
-              help="Training envelope (a validate summary.json, or an envelope JSON): flag "
-                   "samples outside it.")
+@runtime_inputs("run the vane monitor on the estimate.")
 @click.option("--udp", "udp", type=click.IntRange(0, 65535), default=None,
               help="Listen for UDP datagrams on this port instead of reading stdin (0: any "
                    "free port, printed on stderr).")

@@ -24,7 +24,7 @@ from ..errors import ModelError
 from ..fileio import staged_directory
 from ..runtime.monitor import load_monitor_spec
 from ..runtime.pipeline import check_monitor
-from ..runtime.spec import read_envelope, spec_from_dict
+from ..runtime.spec import read_envelope, read_json, spec_from_dict
 from .c_check import check_source
 from .c_monitor import monitor_header, monitor_source
 from .c_sensor import EXPORT_VERSION, sensor_header, sensor_source
@@ -49,15 +49,7 @@ def render(model: str | Path, monitor: str | Path | None = None, *,
     """File name -> text of the exported C (see the module docstring); :class:`ModelError`
     naming the file for an unknown schema or a model feature the exporter does not support."""
     model = Path(model)
-    try:
-        raw = model.read_bytes()
-        doc = json.loads(raw.decode("utf-8"))
-    except FileNotFoundError:
-        raise ModelError(f"{model}: no such model file") from None
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise ModelError(f"{model}: not a readable JSON model ({exc})") from None
-    if not isinstance(doc, dict):
-        raise ModelError(f"{model}: not an aoa-vs model file")
+    doc, raw = read_json(model, "model")
     spec = spec_from_dict(doc, str(model))  # schema and version first
     extra = sorted(set(doc) - KNOWN_KEYS)
     if extra:

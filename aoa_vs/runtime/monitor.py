@@ -3,7 +3,6 @@ writes it, but the runtime needs only the detector and its noise model)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -11,6 +10,7 @@ from typing import Any
 from ..errors import AoaVsError, ModelError
 from ..monitor.calibration import NoiseModel
 from ..monitor.detector import MonitorConfig, Thresholds, VaneMonitor
+from .spec import read_json
 
 #: ``monitor.json`` versions this runtime reads (``aoa_vs.monitor.report``).
 MONITOR_SCHEMA_VERSIONS = (1,)
@@ -37,14 +37,8 @@ class MonitorSpec:
 def load_monitor_spec(path: str | Path) -> MonitorSpec:
     """Read ``monitor.json`` (written by ``aoa-vs monitor``); :class:`ModelError` naming the
     file otherwise."""
-    path = Path(path)
-    try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ModelError(f"{path}: no such monitor file") from None
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise ModelError(f"{path}: not a readable JSON monitor file ({exc})") from None
-    if not isinstance(d, dict) or "noise_model" not in d:
+    d, _ = read_json(path, "monitor")
+    if "noise_model" not in d:
         raise ModelError(f"{path}: not an aoa-vs monitor file (no 'noise_model')")
     if d.get("schema_version") not in MONITOR_SCHEMA_VERSIONS:
         raise ModelError(f"{path}: monitor schema version {d.get('schema_version')!r}, this "

@@ -157,7 +157,7 @@ def load_spec(path: str | Path, envelope: str | Path | Mapping[str, Any] | None 
     naming the file otherwise. ``envelope``: a JSON file with ``Envelope.to_dict()`` content or
     a ``validate`` ``summary.json`` (its entry for the model's regime), or such a mapping."""
     path = Path(path)
-    spec = spec_from_dict(_read_json(path, "model"), str(path))
+    spec = spec_from_dict(read_json(path, "model")[0], str(path))
     if envelope is not None:
         spec = spec.with_envelope(read_envelope(envelope, spec.regime))
     return spec
@@ -166,7 +166,7 @@ def load_spec(path: str | Path, envelope: str | Path | Mapping[str, Any] | None 
 def read_envelope(src: str | Path | Mapping[str, Any], regime: str) -> EnvelopeLimits:
     """Training envelope from a file or mapping (see :func:`load_spec`)."""
     name = str(src) if not isinstance(src, Mapping) else "envelope"
-    d = _read_json(Path(src), "envelope") if not isinstance(src, Mapping) else dict(src)
+    d = read_json(Path(src), "envelope")[0] if not isinstance(src, Mapping) else dict(src)
     if isinstance(d.get("envelope"), Mapping):  # a validate summary.json
         per = d["envelope"].get(regime)
         if not isinstance(per, Mapping) or not per.get("available", True):
@@ -175,16 +175,19 @@ def read_envelope(src: str | Path | Mapping[str, Any], regime: str) -> EnvelopeL
     return EnvelopeLimits.from_dict(d, name)
 
 
-def _read_json(path: Path, what: str) -> dict[str, Any]:
+def read_json(path: str | Path, what: str) -> tuple[dict[str, Any], bytes]:
+    """A JSON object file and its bytes; :class:`ModelError` naming the file otherwise."""
+    path = Path(path)
     try:
-        d = json.loads(path.read_text(encoding="utf-8"))
+        raw = path.read_bytes()
+        d = json.loads(raw.decode("utf-8"))
     except FileNotFoundError:
         raise ModelError(f"{path}: no such {what} file") from None
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise ModelError(f"{path}: not a readable JSON {what} file ({exc})") from None
     if not isinstance(d, dict):
         raise ModelError(f"{path}: not an aoa-vs {what} file")
-    return d
+    return d, raw
 
 
 def spec_from_dict(d: Mapping[str, Any], source: str = "model",
@@ -312,4 +315,4 @@ def _columns(names: Sequence[str], derived: Mapping[str, str]) -> tuple[str, ...
 
 
 __all__ = ["EnvelopeLimits", "MODEL_SCHEMA", "SensorSpec", "Signal", "load_spec",
-           "read_envelope", "spec_from_dict"]
+           "read_envelope", "read_json", "spec_from_dict"]

@@ -40,4 +40,4 @@ def test_alarms_at_the_same_samples_in_double_and_float(faults, builds):
         assert bool(py["alarm_bool"].any()) == faulty, f.flight_id
         if faulty:
             classes.append(py["fault_class"].iloc[-1])
-    assert len(classes) == 3 and all(classes)
+    assert len(classes) == 6 and all(classes)

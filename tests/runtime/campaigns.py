@@ -8,10 +8,10 @@ tests/export and tests/cli import the fixtures, and all get the same directories
   lift regressor with the FMS weight, 15 lags, pooled on TAS), an output-feedback model
   (n_y = 2, degree 2, ERR selection, pooled on TAS, a weight-derived input) and a Table-1-style
   pooled degree-2 model (the paper's seven inputs, SDC, scheduling ax_g 1 / tas_kt 2);
-* ``faults``: a small vane-fault campaign (6 fault-free estimation flights of 40 s, 3
-  validation flights with a stuck, bias or drift fault), the fit-paper sensor fitted on it
-  and a monitor calibrated by ``aoa-vs monitor`` (in-sample residuals, fixed inflation 1.5,
-  no figures: seconds instead of a minute).
+* ``faults``: the small vane-fault campaign of tests/cli/test_monitor.py (8 fault-free
+  estimation flights of 40 s, 6 validation flights of 30 s with a stuck, bias or drift
+  fault), the fit-paper sensor fitted on it and a monitor calibrated by ``aoa-vs monitor``
+  (in-sample residuals, fixed inflation 1.5, no figures: seconds instead of a minute).
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import pytest
 from aoa_vs.cli import main
 from aoa_vs.dataset import PAPER_INPUTS, list_flight_files, read_flight
 from aoa_vs.ident import FitConfig, fit_dataset
+from tests.cli.test_monitor import SCENARIO as FAULTS
 
 ROOT = Path(__file__).parents[2]
 FIT_PAPER = ROOT / "scenarios" / "fit-paper.toml"
@@ -37,37 +38,6 @@ TABLE1 = FitConfig(
     target="alpha_true_deg", inputs=PAPER_INPUTS, ny=0, nu=1, degree=2, selection="sdc",
     max_terms=22, scheduling={"ax_g": 1, "tas_kt": 2})
 
-FAULTS = """
-name = "onboard-faults"
-aircraft = "rj90"
-regime = "landing"
-seed = 8001
-
-[simulation]
-max_attempts = 40
-
-[splits.estimation]
-flights = 6
-duration_s = 40.0
-
-[splits.validation]
-flights = 3
-duration_s = 40.0
-
-[turbulence]
-level = "light"
-
-[faults]
-probability = 1.0
-splits = ["validation"]
-onset_s = [15.0, 20.0]
-[faults.stuck]
-offset_deg = [3.0, 5.0]
-[faults.bias]
-size_deg = [3.0, 4.0]
-[faults.drift]
-rate_dps = [1.5, 2.0]
-"""
 
 
 @dataclass(frozen=True)

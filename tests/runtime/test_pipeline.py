@@ -26,8 +26,9 @@ def test_monitor_driven_by_the_runtime_is_the_batch_monitor(faults):
     onboard = OnboardSensor.from_files(faults.models["paper"], faults.monitor)
     assert onboard.columns[-1] == "alpha_vane_deg"
     lag = model.max_lag_
-    alarms = 0
+    alarms = faulty = 0
     for f in faults.flights("estimation", "validation"):
+        faulty += f.meta.extra.get("faults") is not None
         onboard.reset()
         outs = _feed(onboard, f)
         assert all(o.monitor is None for o in outs[:lag])
@@ -46,7 +47,7 @@ def test_monitor_driven_by_the_runtime_is_the_batch_monitor(faults):
                 if o.monitor is not None and o.monitor.alarm][:1]
         assert mine == first
         alarms += bool(first)
-    assert alarms == 3  # every faulty flight, none of the fault-free ones
+    assert alarms == faulty == 6  # every faulty flight, none of the fault-free ones
 
 
 class Recorder:
