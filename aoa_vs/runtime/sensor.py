@@ -8,10 +8,10 @@ gives what the batch :meth:`aoa_vs.ident.FPNARX.simulate` gives, from sample ``m
 
 Per sample:
 
-1. the *features* (:func:`.features.feature_function`): derived signals from the input columns, each
-   regressor signal scaled, the scheduling basis ``ell`` (eq. 10), their derivatives with
-   respect to ``ln W`` (the weight columns) and the training-envelope flag, in one generated
-   straight-line function (:mod:`.expressions`);
+1. the *features* (:func:`.features.feature_function`): derived signals from the input
+   columns, each regressor signal scaled, the scheduling basis ``ell`` (eq. 10), their
+   derivatives with respect to ``ln W`` (the weight columns) and the training-envelope flag,
+   in one generated straight-line function (:mod:`.expressions`);
 2. the scaled signals go into the ring buffer; during the first ``max_lag`` samples (warm-up)
    there is no estimate. A model with output feedback is started, as ``simulate`` starts it,
    from the measured target over those samples (or another column, ``initial_column``);
@@ -31,6 +31,7 @@ divergence bound restart the sensor: the sample is reported with status ``"input
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from typing import NamedTuple
@@ -39,7 +40,7 @@ import numpy as np
 
 from ..errors import ModelError
 from .features import feature_function
-from .spec import SensorSpec
+from .spec import SensorSpec, load_spec
 
 #: Sample status: estimate available; no estimate yet (lags filling); this sample's inputs
 #: were not finite (the sensor restarted); the output left the divergence bound (restarted).
@@ -85,8 +86,6 @@ class StreamingSensor:
     def __init__(self, spec: SensorSpec | str, *, sensitivity: bool = True,
                  initial_column: str | None = None):
         if not isinstance(spec, SensorSpec):
-            from .spec import load_spec
-
             spec = load_spec(spec)
         if initial_column is not None and spec.feedback:
             spec = _with_initial_column(spec, initial_column)
@@ -256,8 +255,7 @@ def _gather_tables(spec: SensorSpec, window: int, half: int, stride: int, sens: 
 
 
 def _with_initial_column(spec: SensorSpec, column: str) -> SensorSpec:
-    import dataclasses
-
+    """The spec with ``column`` in place of the target among the inputs (warm-up source)."""
     cols = tuple(c for c in spec.columns if c != spec.target.name)
     if column not in cols:
         cols = cols + (column,)

@@ -17,6 +17,7 @@ The model is ``y = scale_y * sum_i (ell(z_sched) . a_i) * prod z_factors + cente
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from collections.abc import Mapping, Sequence
@@ -106,6 +107,7 @@ class SensorSpec:
     columns: tuple[str, ...]  # the input vector: data columns, in order
     weight_columns: tuple[str, ...]
     envelope: EnvelopeLimits | None = None
+    #: the model file's whole document (e.g. for a calibration stage reading its design)
     document: Mapping[str, Any] = field(default_factory=dict, repr=False)
 
     @property
@@ -135,20 +137,14 @@ class SensorSpec:
             if unknown:
                 raise ModelError(f"{self.source}: training envelope signal(s) "
                                  f"{', '.join(unknown)} are not signals of the model")
-        return _replace(self, envelope=envelope)
+        return dataclasses.replace(self, envelope=envelope)
 
     def with_weight_columns(self, columns: Sequence[str]) -> SensorSpec:
         bad = [c for c in columns if c not in self.columns]
         if bad:
             raise ModelError(f"{self.source}: weight column(s) {', '.join(bad)} are not model "
                              f"inputs ({', '.join(self.columns)})")
-        return _replace(self, weight_columns=tuple(columns))
-
-
-def _replace(spec: SensorSpec, **changes: Any) -> SensorSpec:
-    import dataclasses
-
-    return dataclasses.replace(spec, **changes)
+        return dataclasses.replace(self, weight_columns=tuple(columns))
 
 
 def load_spec(path: str | Path, envelope: str | Path | Mapping[str, Any] | None = None
