@@ -192,8 +192,9 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--full", action="store_true", help="the scenario's full flight counts")
     args = ap.parse_args()
-    if shutil.which("cc") is None:
-        sys.exit("bench_runtime: no C compiler (cc) on the PATH")
+    if shutil.which("cc") is None:  # make bench goes on with the other benchmarks
+        print("bench_runtime: skipped, no C compiler (cc) on the PATH", file=sys.stderr)
+        return
     work = Path(tempfile.mkdtemp(prefix="bench-runtime-"))
     try:
         data, model_path, monitor, info = campaign(work, args.full)
