@@ -46,6 +46,7 @@ def test_c_double_and_float_match_python_on_validation_flights(demo, builds, nam
             if "dalpha_vs_dlnw_deg" in py:
                 d = np.abs(c["dalpha_vs_dlnw_deg"] - py["dalpha_vs_dlnw_deg"])[ok].max()
                 worst["d_" + kind] = max(worst["d_" + kind], float(d))
+    print(f"\nC vs Python, {name}: " + ", ".join(f"{k} {v:.3g}" for k, v in worst.items()))
     assert worst["double"] <= 1e-9 and worst["float"] <= 1e-3, worst
     assert worst["d_double"] <= 1e-9 and worst["d_float"] <= 1e-2, worst
 

@@ -34,6 +34,7 @@ def test_runtime_equals_batch_simulate_on_every_flight(demo, name):
         assert list(r["status"][:lag]) == [WARMUP] * lag and np.isnan(r["alpha_deg"][:lag]).all()
         assert (r["status"][lag:] == OK).all()
         worst = max(worst, float(np.max(np.abs(r["alpha_deg"][lag:] - model.simulate(f)))))
+    print(f"\nruntime vs simulate, {name}: max |difference| {worst:.3g} deg")  # pytest -s
     assert worst <= 1e-12, worst
 
 
