@@ -32,5 +32,6 @@ nav:
   - Validation and results: validation.md
   - Flight-test data: flight-test.md
   - Vane monitor: monitor.md
+  - On board: onboard.md
   - Python API: api.md
   - Repository layout: layout.md
