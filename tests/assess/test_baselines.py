@@ -34,12 +34,19 @@ def test_kinematic_is_exact_on_consistent_flights(data):
 def test_lift_equation_recovers_known_coefficients(data):
     structure = load_flights(data, "landing", "structure")
     estimation = load_flights(data, "landing", "estimation")
+    # synth.flight_frame makes alpha = A + B W Nz / qbar hold exactly on every sample, so least
+    # squares must give A and B to rounding (measured 1e-14) and reproduce alpha on new flights.
     est = bl.LiftEquationAoA(target="alpha_true_deg").fit(structure, estimation)
-    np.testing.assert_allclose(est.coef_, [LIFT_A_DEG, LIFT_B], rtol=1e-8)
+    assert est.n_parameters_ == 2 and est.max_lag_ == 0
+    np.testing.assert_allclose(est.coef_, [LIFT_A_DEG, LIFT_B], rtol=1e-10, atol=0)
     # Fitted on exactly the flights it was given.
     assert est.training_flights_ == [f.flight_id for f in (*structure, *estimation)]
     for f in load_flights(data, "landing", "validation"):
-        np.testing.assert_allclose(est.simulate(f), f.data["alpha_true_deg"], atol=1e-7)
+        np.testing.assert_allclose(est.simulate(f), f.data["alpha_true_deg"], rtol=0, atol=1e-9)
+    # Against the vane (alpha + 0.05 deg noise) the same fit is no longer exact: the test above
+    # would notice a baseline that silently fitted another column than its target.
+    vane = bl.LiftEquationAoA(target="alpha_vane_deg").fit(structure, estimation)
+    assert 1e-6 < np.max(np.abs(vane.coef_ - [LIFT_A_DEG, LIFT_B]) / np.abs([LIFT_A_DEG, LIFT_B]))
 
 
 def test_lift_equation_falls_back_to_condition_weight(data):

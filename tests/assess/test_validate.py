@@ -10,7 +10,7 @@ from aoa_vs.assess.assessment import assess
 from aoa_vs.assess.metrics import flight_metrics
 from aoa_vs.assess.validate import PREDICTION_COLUMNS, validate
 from aoa_vs.dataset import METADATA_KEY, flight_path, load_flights, read_flight, unit_of
-from aoa_vs.errors import AoaVsError, DataError, ModelError
+from aoa_vs.errors import DataError, ModelError
 
 from .synth import StandInModel, write_dataset
 
@@ -83,16 +83,54 @@ def test_flights_table(report):
         summary["regimes"]["clean"]["validation"]["max_peak_abs_error_deg"])
 
 
+#: Pixel size of each figure (figsize in inches x 100 dpi): two regimes, three model inputs,
+#: five estimators (the stand-in has no FitConfig, so no identified baselines).
+FIGURE_PIXELS = {
+    "summary_bars.png": (420, 1000), "aoa_landing.png": (360, 1000),
+    "inputs_clean.png": (465, 1000), "vs_typical_landing.png": (800, 1000),
+    "vs_worst_clean.png": (800, 1000), "error_vs_alpha.png": (420, 840),
+    "error_vs_airspeed.png": (420, 840), "error_distribution.png": (380, 840),
+    "bias_vs_weight.png": (420, 700), "estimators.png": (495, 1100),
+}
+
+
+def _rgb(hex_colour):
+    return np.array([int(hex_colour[i:i + 2], 16) for i in (1, 3, 5)]) / 255.0
+
+
+def _pixels_of(img, hex_colour, tol=0.02):
+    return int(np.all(np.abs(img[..., :3] - _rgb(hex_colour)) < tol, axis=-1).sum())
+
+
 def test_figures_and_page(report):
+    import base64
+    import re
+
+    from matplotlib.image import imread
+
+    from aoa_vs.assess import figures as fg
+
     out, summary = report
-    for name in ("summary_bars.png", "aoa_landing.png", "inputs_clean.png",
-                 "vs_typical_landing.png", "vs_worst_clean.png", "estimators.png",
-                 "error_vs_alpha.png", "error_vs_airspeed.png", "error_distribution.png",
-                 "bias_vs_weight.png"):
-        assert name in summary["figures"]
-        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert set(FIGURE_PIXELS) <= set(summary["figures"])
+    images = {}
+    for name in summary["figures"]:
+        img = imread(out / name)
+        images[name] = img
+        # drawn, not blank: a figure of one colour has no spread
+        assert img.ndim == 3 and img[..., :3].std() > 0.05, name
+    for name, shape in FIGURE_PIXELS.items():
+        assert images[name].shape[:2] == shape, name
+    # the virtual sensor's colour is drawn where its trace is, and not where it is not
+    for name in ("vs_typical_landing.png", "vs_worst_clean.png"):
+        assert _pixels_of(images[name], fg.C_VS) > 300, name  # measured 852 (dashed)
+    assert _pixels_of(images["aoa_landing.png"], fg.C_VS) == 0
+    # every figure is a different picture
+    flat = [img.tobytes() for img in images.values()]
+    assert len(set(flat)) == len(flat)
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == len(summary["figures"])
+    embedded = re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", html)
+    assert sorted(base64.b64decode(b) for b in embedded) == sorted(
+        (out / n).read_bytes() for n in summary["figures"])
     assert "true aerodynamic AoA" in html
     assert "What limits the error" in html and "ONE input made noise-free" in html
     d = json.loads((out / "summary.json").read_text())["diagnostics"]
@@ -102,17 +140,29 @@ def test_figures_and_page(report):
 
 def test_known_error_without_noise(tmp_path):
     data = write_dataset(tmp_path / "d", regimes=REGIMES)
-    s = validate(_models((0.25, -0.4)), data, tmp_path / "r", figures=False)
+    models = _models((0.25, -0.4))
+    for m in models:  # the baselines fit the model's target: the truth, so the lift one is exact
+        m.target_ = "alpha_true_deg"
+    s = validate(models, data, tmp_path / "r", figures=False)
     for regime, off in zip(REGIMES, (0.25, -0.4), strict=True):
         for split in ("estimation", "validation"):
             cell = s["regimes"][regime][split]
             assert cell["max_mean_abs_error_deg"] == pytest.approx(abs(off), abs=1e-9)
             assert cell["max_peak_abs_error_deg"] == pytest.approx(abs(off), abs=1e-9)
             assert cell["bias_deg"] == pytest.approx(-off, abs=1e-9)
-    # Kinematic and lift baselines are exact on these flights.
-    for row in s["rows"]:
-        if row["estimator"] in ("kinematic",) and row["split"] == "validation":
-            assert row["max_peak_abs_error_deg"] < 1e-9
+    # On these flights atan(ax/az) and alpha = A + B W Nz / qbar are exact (synth.py): both
+    # baselines' errors vanish on every regime and split. The full lift equation needs q_dps,
+    # which the flights lack, so it is left out with a note.
+    rows = {(r["regime"], r["split"], r["estimator"]): r for r in s["rows"]}
+    for regime in REGIMES:
+        for split in ("estimation", "validation"):
+            for est in ("kinematic", "lift"):
+                row = rows[(regime, split, est)]
+                assert row["n_flights"] == 3
+                assert row["max_peak_abs_error_deg"] < 1e-9, (regime, split, est)
+            assert (regime, split, "lift-full") not in rows
+        assert any(n.startswith(f"{regime}: baseline lift-full not fitted") and "q_dps" in n
+                   for n in s["notes"])
     assert s["goal"]["per_regime"]["landing"]["meets_goal"] is False
     assert s["goal"]["per_regime"]["landing"]["meets_paper"] is True
 
@@ -126,12 +176,18 @@ def test_baselines_fitted_on_model_training_flights(report):
             assert info["training_flights"] == sorted(_ids(regime))
 
 
-def test_noise_study_uses_true_inputs(report):
+def test_noise_study_uses_true_inputs(report, noisy):
     _, summary = report
     rows = {(r["regime"], r["split"], r["estimator"]): r for r in summary["rows"]}
     clean = rows[("landing", "validation", "fp-narx-noise-free-inputs")]
     assert clean["max_peak_abs_error_deg"] == pytest.approx(0.1, abs=1e-9)
-    assert rows[("landing", "validation", "fp-narx")]["max_peak_abs_error_deg"] > 0.2
+    # with the measured inputs, the stand-in's own error on the noisy flights
+    peak = max(np.max(np.abs(f.data["alpha_true_deg"].to_numpy()[1:]
+                             - StandInModel("landing", 0.1).simulate(f)))
+               for f in load_flights(noisy, "landing", "validation"))
+    assert peak > 0.3  # 0.003 g of accelerometer noise is ~0.17 deg (1 sigma) of atan(ax/az)
+    assert rows[("landing", "validation", "fp-narx")]["max_peak_abs_error_deg"] == pytest.approx(
+        peak, rel=1e-12)
 
 
 def test_against_vane(noisy, tmp_path):
@@ -160,10 +216,24 @@ def test_extra_dataset_rows(noisy, tmp_path):
                           noise_g=0.01, seed0=100)
     s = validate(_models(), noisy, tmp_path / "r", extra_data={"moderate": extra},
                  main_label="light", figures=False)
-    assert s["extra"]["moderate"]["landing"]["validation"]["n_flights"] == 2
+    cell = s["extra"]["moderate"]["landing"]["validation"]
+    assert cell["n_flights"] == 2
     assert "clean" not in s["extra"]["moderate"]
     assert any("moderate: no clean flights" in n for n in s["notes"])
-    assert (tmp_path / "r/extra/moderate/predictions/landing/lval000.parquet").is_file()
+    # the extra rows are the stand-in's errors on the extra flights, not on the main ones
+    pred = tmp_path / "r/extra/moderate/predictions/landing"
+    assert sorted(p.name for p in pred.iterdir()) == ["lval000.parquet", "lval001.parquet"]
+    errs = []
+    for f in load_flights(extra, "landing", "validation"):
+        df = pd.read_parquet(pred / f"{f.flight_id}.parquet")
+        np.testing.assert_allclose(df["alpha_vs_deg"], StandInModel("landing", 0.1).simulate(f))
+        errs.append(f.data["alpha_true_deg"].to_numpy()[1:] - df["alpha_vs_deg"].to_numpy())
+    assert cell["max_peak_abs_error_deg"] == pytest.approx(
+        max(np.max(np.abs(e)) for e in errs), rel=1e-12)
+    assert cell["max_peak_abs_error_deg"] != pytest.approx(
+        s["regimes"]["landing"]["validation"]["max_peak_abs_error_deg"], rel=1e-3)
+    assert s["main_dataset"] == "light" and {r["dataset"] for r in s["rows"]} == {"light",
+                                                                                 "moderate"}
     assert s["regimes"]["landing"]["validation"]["n_flights"] == 3
 
 
@@ -221,7 +291,7 @@ def _copy_with(tmp_path, src, regime, fid, mutate):
 
 def test_missing_model_input(noisy, tmp_path, existing):
     root = _copy_with(tmp_path, noisy, "landing", "lval001", lambda d: d.drop(columns="qbar_psf"))
-    with pytest.raises(AoaVsError, match=r"lval001.*qbar_psf"):
+    with pytest.raises(DataError, match=r"lval001.*qbar_psf"):
         validate([StandInModel("landing", 0.0)], root, existing)
     _untouched(existing)
 
@@ -273,10 +343,13 @@ def test_sample_rate_mismatch(noisy, existing):
     _untouched(existing)
 
 
-def test_assess_writes_nothing(noisy, tmp_path):
+def test_assess_writes_nothing(noisy, tmp_path, monkeypatch):
+    before = sorted((p, p.stat().st_mtime_ns) for p in noisy.rglob("*"))
+    monkeypatch.chdir(tmp_path)  # where a stray relative write would land
     a = assess(_models(), noisy)
     assert len(a.results) == 12
     assert list(tmp_path.iterdir()) == []
+    assert sorted((p, p.stat().st_mtime_ns) for p in noisy.rglob("*")) == before
 
 
 def test_identified_baselines_share_structure_and_flights(noisy):
@@ -295,6 +368,7 @@ def test_identified_baselines_share_structure_and_flights(noisy):
     narx, linear = out["narx"], out["linear"]
     assert narx.terms_ == model.terms_  # phase (a) structure, re-estimated without pooling
     assert narx.scheduling_ == {} and model.scheduling_
+    assert linear.terms_[0] == "1" and len(linear.terms_) > 1
     assert all("[t" in t and "*" not in t and "^" not in t for t in linear.terms_[1:])
     for est in out.values():
         assert sorted(est.training_flights_) == sorted(model.training_flights_)
