@@ -9,7 +9,7 @@ from aoa_vs.fileio import atomic_path, staged_directory, write_text_atomic
 def test_atomic_write_leaves_old_file_on_failure(tmp_path):
     target = tmp_path / "out.txt"
     write_text_atomic(target, "old")
-    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+    with pytest.raises(RuntimeError, match="killed"), atomic_path(target) as tmp:
         tmp.write_text("half")
         raise RuntimeError("killed")
     assert target.read_text() == "old"
@@ -32,9 +32,9 @@ def test_staged_directory_replaces_only_when_complete(tmp_path):
     target = tmp_path / "report"
     with staged_directory(target) as d:
         (d / "v1").write_text("1")
-    with pytest.raises(ValueError), staged_directory(target) as d:
+    with pytest.raises(ValueError, match="half-written"), staged_directory(target) as d:
         (d / "v2").write_text("2")
-        raise ValueError
+        raise ValueError("half-written")
     assert [p.name for p in target.iterdir()] == ["v1"]
     with staged_directory(target) as d:
         (d / "v3").write_text("3")

@@ -48,11 +48,11 @@ def test_aggregate_weights_rms_by_length():
 
 
 def test_shape_mismatch_and_empty():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"shape mismatch: actual \(3,\), simulated \(4,\)"):
         mt.simulation_error(np.zeros(3), np.zeros(4))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="no samples to assess"):
         mt.flight_metrics(np.zeros(0), np.zeros(0))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="no flights to aggregate"):
         mt.aggregate_metrics([])
 
 

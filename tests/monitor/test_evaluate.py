@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from aoa_vs.dataset import Flight, FlightMeta
-from aoa_vs.errors import DataError
+from aoa_vs.errors import ConfigError, DataError
 from aoa_vs.flightgen.faults import FaultSpec, apply_vane_fault
 from aoa_vs.monitor.detector import MonitorConfig
 from aoa_vs.monitor.evaluate import (
@@ -55,7 +55,7 @@ def test_fault_and_turbulence_from_metadata():
     bad = Flight(data=f.data, meta=FlightMeta(**{**f.meta.__dict__,
                                                  "extra": {"faults": {"kind": "icing",
                                                                       "onset_s": 1.0}}}))
-    with pytest.raises(Exception, match="icing"):
+    with pytest.raises(ConfigError, match="fault kind 'icing' unknown"):
         fault_of(bad)
 
 
@@ -118,7 +118,7 @@ def test_extreme_value_inflation_on_theory_residuals():
     assert ev.inflation > silent.inflation / 1.1  # the grid's step is 10 %
     plain = calibrate_on_flights(heavy, _vs, source="s")
     assert ev.sigma_e_deg == pytest.approx(plain.sigma_e_deg * ev.inflation)
-    with pytest.raises(Exception, match="inflation"):
+    with pytest.raises(ConfigError, match="inflation must be a number >= 1 or one of.*'loud'"):
         calibrate_on_flights(heavy, _vs, inflation="loud", config=CFG, source="s")
 
 

@@ -16,8 +16,8 @@ from aoa_vs.monitor.extreme import (
 )
 
 
-@pytest.mark.parametrize("method", [fit_gumbel, gumbel_moments])
-def test_gumbel_fit_recovers_known_quantile(method):
+@pytest.mark.parametrize(("method", "name"), [(fit_gumbel, "mle"), (gumbel_moments, "moments")])
+def test_gumbel_fit_recovers_known_quantile(method, name):
     loc, scale, p = 0.9, 0.05, 2.8e-5
     true_q = gumbel_r.isf(p, loc, scale)
     x = gumbel_r.rvs(loc, scale, size=4000, random_state=np.random.default_rng(3))
@@ -25,8 +25,7 @@ def test_gumbel_fit_recovers_known_quantile(method):
     assert fit.loc == pytest.approx(loc, abs=0.005)
     assert fit.scale == pytest.approx(scale, rel=0.05)
     assert fit.quantile(p) == pytest.approx(true_q, rel=0.02)
-    if method is fit_gumbel:
-        assert fit.method == "mle"
+    assert fit.method == name and fit.n == x.size
 
 
 def test_forty_flights_quantile_spread_and_floor():
@@ -45,10 +44,14 @@ def test_forty_flights_quantile_spread_and_floor():
 
 def test_quantile_domain():
     fit = fit_gumbel([1.0, 1.1, 0.9, 1.05])
-    with pytest.raises(ValueError):
-        fit.quantile(0.0)
-    with pytest.raises(ValueError):
-        fit_gumbel([1.0, math.nan, 2.0])
+    for p in (0.0, 1.0):
+        with pytest.raises(ValueError, match=r"exceedance probability must be in \(0, 1\)"):
+            fit.quantile(p)
+    # a NaN among enough values, and too few values, are refused
+    with pytest.raises(ValueError, match="at least 3 finite values"):
+        fit_gumbel([1.0, math.nan, 2.0, 3.0, 1.5])
+    with pytest.raises(ValueError, match="at least 3 finite values"):
+        fit_gumbel([1.0, 2.0])
 
 
 def test_silencing_factor_bisection():

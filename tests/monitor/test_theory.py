@@ -27,9 +27,9 @@ def test_threshold_inverts_arl():
             h1 = siegmund_threshold(arl0, k, two_sided=False)
             assert math.isclose(siegmund_arl(h1, k), arl0, rel_tol=1e-8)
             assert h1 < h  # one side alone alarms half as often at the same h
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="arl0 must exceed 1 sample, got 0.5"):
         siegmund_threshold(0.5, 0.5)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="reference value k must be > 0, got 0.0"):
         siegmund_threshold(100.0, 0.0)
 
 
