@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from ..dataset import SPLITS, Flight, list_flight_files, read_flight
-from ..errors import ConfigError, DataError
+from ..errors import ConfigError, DataError, ModelError, one_line
 from ..fileio import json_text, staged_directory
 from ..flightgen.faults import FAULT_KINDS
 from .calibration import NoiseModel
@@ -196,12 +196,20 @@ def load_monitor(path: str | Path) -> tuple[NoiseModel, MonitorConfig]:
         d = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise DataError(f"{path}: cannot read monitor file ({exc})") from None
-    if d.get("schema_version") != MONITOR_SCHEMA_VERSION:
-        raise DataError(f"{path}: monitor schema {d.get('schema_version')!r}, expected "
+    if not isinstance(d, dict) or d.get("schema_version") != MONITOR_SCHEMA_VERSION:
+        version = d.get("schema_version") if isinstance(d, dict) else None
+        raise DataError(f"{path}: monitor schema {version!r}, expected "
                         f"{MONITOR_SCHEMA_VERSION}")
-    cfg = dict(d["config"])
-    cfg["tests"] = tuple(cfg["tests"])
-    return NoiseModel.from_dict(d["noise_model"]), MonitorConfig(**cfg)
+    try:
+        cfg = dict(d["config"])
+        cfg["tests"] = tuple(cfg["tests"])
+        return NoiseModel.from_dict(d["noise_model"]), MonitorConfig(**cfg)
+    except KeyError as exc:
+        raise ModelError(f"{path}: monitor file lacks key {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:  # a key of the wrong kind, unknown or missing
+        raise ModelError(f"{path}: malformed monitor file ({one_line(exc)})") from None
+    except ConfigError as exc:  # a value out of range
+        raise ConfigError(f"{path}: {exc}") from None
 
 
 def _model_sigma(model: Any, noise: NoiseModel) -> dict[str, Any] | None:

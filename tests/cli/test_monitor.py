@@ -8,11 +8,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from matplotlib.image import imread
 
 from aoa_vs.cli import main
 from aoa_vs.dataset import list_flight_files, read_flight, read_manifest
+from aoa_vs.errors import ConfigError, DataError, ModelError
 from aoa_vs.monitor.detector import VaneMonitor
 from aoa_vs.monitor.report import load_monitor
+from aoa_vs.monitor.theory import chi2_llr_threshold, siegmund_threshold
 
 SCENARIO = """
 name = "mon-test"
@@ -72,10 +75,18 @@ def test_monitor_detects_injected_faults(pipeline, capsys):
     out = _run(pipeline, "report")
     printed = capsys.readouterr().out
     assert "landing: 6 flights (6 faulty)" in printed
-    for name in ("summary.json", "monitor.json", "flights.parquet", "alarms.parquet",
-                 "figures/delays.png", "figures/detection_vs_size.png"):
+    for name in ("summary.json", "monitor.json", "flights.parquet", "alarms.parquet"):
         assert (out / name).is_file(), name
-    assert list((out / "figures").glob("flight_*_detected.png"))
+    # one example flight per fault kind (all detected, no fault-free flight to show), each
+    # with its trace; the campaign figures have one panel per kind (3 x 3.2 in wide)
+    shapes = {p.name: imread(p).shape[:2] for p in (out / "figures").iterdir()}
+    assert shapes == {"flight_stuck_detected.png": (880, 1100),
+                      "flight_bias_detected.png": (880, 1100),
+                      "flight_drift_detected.png": (880, 1100),
+                      "delays.png": (374, 1056), "detection_vs_size.png": (374, 1056)}
+    for p in (out / "figures").iterdir():
+        assert imread(p)[..., :3].std() > 0.05, p.name  # drawn, not one colour
+    assert len(list((out / "traces").glob("*.parquet"))) == 3
     flights = pd.read_parquet(out / "flights.parquet")
     alarms = pd.read_parquet(out / "alarms.parquet")
     assert len(flights) == 6 and flights["faulty"].all()
@@ -137,11 +148,11 @@ def test_in_sample_calibration_is_the_models_own_error_and_cv_is_larger(pipeline
     assert (cv["calibration"]["residuals"], cv["calibration"]["folds"]) == ("cv", 3)
     # in sample the residuals are the pooled model's (eq. 14): with n_y = 0 free-run is the
     # one-step prediction, so its per-flight RMS equals sqrt(sigma_ek^2) on the same flights
-    if json.loads(model.read_text())["config"]["ny"] == 0:
-        ratio = ins["model_sigma_deg"]["calibration_over_model"]
-        assert ratio["flights"] == 8
-        assert ratio["min"] == pytest.approx(1.0, rel=1e-6)
-        assert ratio["max"] == pytest.approx(1.0, rel=1e-6)
+    assert json.loads(model.read_text())["config"]["ny"] == 0  # the premise, not a skip
+    ratio = ins["model_sigma_deg"]["calibration_over_model"]
+    assert ratio["flights"] == 8
+    assert ratio["min"] == pytest.approx(1.0, rel=1e-6)
+    assert ratio["max"] == pytest.approx(1.0, rel=1e-6)
     # out of fold the model has not seen the flight: a larger error overall
     pi, pc = (json.loads((root / d / "monitor.json").read_text())["noise_model"]["per_flight"]
               for d in ("ins", "cv3"))
@@ -205,3 +216,113 @@ def test_existing_report_survives_a_failed_run(pipeline, capsys):
               "--calibration-split", "estimation"])
     capsys.readouterr()
     assert (out / "summary.json").read_bytes() == before
+
+
+# ------------------------------------------------------------- design options and monitor.json
+
+#: (options, expected inflation): two designs on the same in-sample calibration residuals.
+DESIGNS = {
+    "loose": (["--far-per-hour", "1e-2", "--inflation", "1", "--bias-deg", "2.5",
+               "--variance-ratio", "2.5"], 1.0),
+    "strict": (["--far-per-hour", "1e-4", "--inflation", "1.5", "--bias-deg", "2.5",
+                "--variance-ratio", "2.5"], 1.5),
+}
+
+
+@pytest.fixture(scope="module")
+def designs(pipeline):
+    out = {}
+    for name, (opts, _) in DESIGNS.items():
+        d = _run(pipeline, f"design-{name}", "--no-figures", "--calibration-residuals",
+                 "in-sample", *opts)
+        out[name] = d, *(json.loads((d / f).read_text()) for f in ("summary.json",
+                                                                  "monitor.json"))
+    return out
+
+
+def test_design_options_reach_the_files_and_set_the_thresholds(designs):
+    far = {"loose": 1e-2, "strict": 1e-4}
+    for name, (_, summary, doc) in designs.items():
+        for cfg in (summary["config"], doc["config"]):
+            assert (cfg["far_per_hour"], cfg["bias_deg"], cfg["variance_ratio"]) == (
+                far[name], 2.5, 2.5)
+        nm, th = doc["noise_model"], doc["thresholds"]
+        assert th == summary["thresholds"]
+        # --inflation N: a fixed factor on the largest per-flight innovation deviation
+        infl = DESIGNS[name][1]
+        assert (nm["inflation"], nm["inflation_rule"]) == (infl, "fixed")
+        assert nm["sigma_e_deg"] == pytest.approx(
+            infl * max(p["sigma_e_deg"] for p in nm["per_flight"].values()), rel=1e-12)
+        # the thresholds from the theory: ARL0 per test = 3 tests x samples per hour / FAR;
+        # mean test k = (1 - phi) b / (2 sigma_e) (Siegmund, two-sided); variance and stuck
+        # tests: the LLR c0 + c1 x^2 of a deviation ratio r, c0 = -ln r, c1 = (1 - 1/r^2) / 2
+        arl0 = 3 * 3600.0 * nm["rate_hz"] / far[name]
+        k = (1 - nm["phi"]) * 2.5 / (2 * nm["sigma_e_deg"])
+        assert th["arl0_samples"] == pytest.approx(arl0, rel=1e-12)
+        assert th["k_mean"] == pytest.approx(k, rel=1e-12)
+        assert th["h_mean"] == pytest.approx(siegmund_threshold(arl0, k), rel=1e-9)
+        r = 2.5
+        assert th["h_variance"] == pytest.approx(chi2_llr_threshold(
+            arl0, -np.log(r), 0.5 * (1 - 1 / r**2), doc["config"]["variance_clip"]), rel=1e-9)
+        s = doc["config"]["stuck_ratio"]
+        assert th["h_stuck"] == pytest.approx(
+            chi2_llr_threshold(arl0, -np.log(s), 0.5 * (1 - 1 / s**2)), rel=1e-9)
+    lo, hi = (designs[n][2] for n in ("loose", "strict"))
+    # same residuals, same AR(1) fit; the strict design's deviation is 1.5 times larger
+    assert hi["noise_model"]["phi"] == lo["noise_model"]["phi"]
+    assert hi["noise_model"]["sigma_e_deg"] == pytest.approx(
+        1.5 * lo["noise_model"]["sigma_e_deg"], rel=1e-12)
+    assert hi["thresholds"]["k_mean"] == pytest.approx(lo["thresholds"]["k_mean"] / 1.5)
+    # a lower false-alarm rate raises every threshold
+    for key in ("h_mean", "h_variance", "h_stuck"):
+        assert hi["thresholds"][key] > lo["thresholds"][key], key
+
+
+def test_load_monitor_rebuilds_the_designed_monitor(designs):
+    for d, summary, _ in designs.values():
+        noise, cfg = load_monitor(d / "monitor.json")
+        assert cfg.far_per_hour == summary["config"]["far_per_hour"]
+        th = VaneMonitor(noise, cfg).thresholds_
+        for key, value in summary["thresholds"].items():
+            assert getattr(th, key) == pytest.approx(value, rel=1e-12), key
+
+
+def _drop(*keys):
+    def f(doc):
+        d = doc
+        for k in keys[:-1]:
+            d = d[k]
+        del d[keys[-1]]
+    return f
+
+
+def _set(value, *keys):
+    def f(doc):
+        d = doc
+        for k in keys[:-1]:
+            d = d[k]
+        d[keys[-1]] = value
+    return f
+
+
+@pytest.mark.parametrize(("mutate", "error", "words"), [
+    (_drop("config"), ModelError, "monitor file lacks key 'config'"),
+    (_drop("noise_model"), ModelError, "monitor file lacks key 'noise_model'"),
+    (_drop("config", "tests"), ModelError, "monitor file lacks key 'tests'"),
+    (_drop("noise_model", "phi"), ModelError, "malformed monitor file .*'phi'"),
+    (_set(1, "config", "colour"), ModelError, "malformed monitor file .*'colour'"),
+    (_set([], "noise_model"), ModelError, "malformed monitor file"),
+    (_set(-1.0, "config", "far_per_hour"), ConfigError, "monitor config: far_per_hour = -1.0"),
+    (_set(2, "schema_version"), DataError, "monitor schema 2, expected 1"),
+], ids=["no-config", "no-noise-model", "no-tests", "no-phi", "unknown-key", "noise-not-table",
+        "bad-far", "schema"])
+def test_malformed_monitor_file_is_one_line_naming_file_and_key(designs, tmp_path, mutate,
+                                                                 error, words):
+    doc = json.loads(json.dumps(designs["loose"][2]))
+    mutate(doc)
+    bad = tmp_path / "bad-monitor.json"
+    bad.write_text(json.dumps(doc))
+    with pytest.raises(error, match=words) as exc:
+        load_monitor(bad)
+    msg = str(exc.value)
+    assert msg.startswith(f"{bad}: ") and "\n" not in msg
