@@ -9,7 +9,14 @@ import pytest
 from aoa_vs.assess.assessment import assess
 from aoa_vs.assess.metrics import flight_metrics
 from aoa_vs.assess.validate import PREDICTION_COLUMNS, validate
-from aoa_vs.dataset import METADATA_KEY, flight_path, load_flights, read_flight, unit_of
+from aoa_vs.dataset import (
+    METADATA_KEY,
+    PAPER_INPUTS,
+    flight_path,
+    load_flights,
+    read_flight,
+    unit_of,
+)
 from aoa_vs.errors import DataError, ModelError
 
 from .synth import StandInModel, write_dataset
@@ -356,13 +363,13 @@ def test_identified_baselines_share_structure_and_flights(noisy):
     import warnings
 
     from aoa_vs.assess.assessment import fit_baselines
-    from aoa_vs.ident import FPNARX, FitConfig
+    from aoa_vs.ident import FPNARX
 
     s = load_flights(noisy, "landing", "structure")
     e = load_flights(noisy, "landing", "estimation")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        model = FPNARX(FitConfig(max_terms=6)).fit(s, e)
+        model = FPNARX(_table1(max_terms=6)).fit(s, e)
     notes: list[str] = []
     out = fit_baselines(model, s, e, notes)
     narx, linear = out["narx"], out["linear"]
@@ -372,6 +379,16 @@ def test_identified_baselines_share_structure_and_flights(noisy):
     assert all("[t" in t and "*" not in t and "^" not in t for t in linear.terms_[1:])
     for est in out.values():
         assert sorted(est.training_flights_) == sorted(model.training_flights_)
+
+
+def _table1(**kw):
+    """The paper's Table-1 configuration, spelled out (not the package default)."""
+    from aoa_vs.ident import FitConfig
+
+    base = {"target": "alpha_vane_deg", "inputs": PAPER_INPUTS, "ny": 0, "nu": 1, "degree": 2,
+            "selection": "sdc", "max_terms": 22, "scheduling": {"ax_g": 1, "tas_kt": 2},
+            "derived": {}}
+    return FitConfig(**{**base, **kw})
 
 
 def test_report_directory_is_not_private(report):
@@ -418,7 +435,7 @@ def test_study_rows_exact_weight_and_table1_on_same_flights(noisy):
     e = load_flights(noisy, "landing", "estimation")
     for f in (*s, *e):  # an FMS weight 2 % high on every flight
         f.data["gross_weight_fms_lbs"] = 1.02 * f.data["gross_weight_lbs"]
-    cfg = FitConfig(target="alpha_true_deg", inputs=("cls_norm", "az_g"), degree=1,
+    cfg = FitConfig(target="alpha_true_deg", inputs=("cls_norm", "az_g"), ny=0, nu=1, degree=1,
                     selection="all", scheduling={},
                     derived={"cls_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"})
     with warnings.catch_warnings():
@@ -431,7 +448,12 @@ def test_study_rows_exact_weight_and_table1_on_same_flights(noisy):
     exact, table1 = out["exact-weight"], out["table1"]
     assert "gross_weight_lbs" in exact.required_columns_
     assert "gross_weight_fms_lbs" not in exact.required_columns_
-    assert table1.config_.inputs == FitConfig().inputs and table1.config_.target == cfg.target
+    # the paper's Table 1 (its seven inputs, degree 2, SDC, 22 terms, pooled on ax and TAS),
+    # fitted to the model's target, whatever the package default is
+    t1 = table1.config_
+    assert t1 == _table1(target=cfg.target)
+    assert (t1.inputs, t1.degree, t1.selection, t1.max_terms, dict(t1.scheduling)) == (
+        PAPER_INPUTS, 2, "sdc", 22, {"ax_g": 1, "tas_kt": 2})
     for est in out.values():
         assert sorted(est.training_flights_) == sorted(model.training_flights_)
     # A weight error common to all flights is absorbed by the coefficient: same predictions.

@@ -3,7 +3,7 @@ from __future__ import annotations
 import pytest
 
 from aoa_vs.cli import main
-from aoa_vs.dataset import list_flight_files, read_manifest
+from aoa_vs.dataset import list_flight_files, read_manifest, read_meta
 from tests.flightgen.scenarios import write_scenario
 
 
@@ -57,3 +57,32 @@ def test_same_bytes_whatever_the_path_to_the_scenario(tmp_path, monkeypatch, cap
     a = {p.name: p.read_bytes() for p in list_flight_files(tmp_path / "abs")}
     b = {p.name: p.read_bytes() for p in list_flight_files(tmp_path / "rel")}
     assert a == b and len(a) == 1
+
+
+def test_force_replaces_another_scenarios_flights_of_the_regime(tmp_path, capsys):
+    first = write_scenario(tmp_path, name="first", seed=11, structure=1, estimation=0,
+                           duration=3.0)
+    second = write_scenario(tmp_path, name="second", seed=12, structure=1, estimation=0,
+                            duration=3.0)
+    out = tmp_path / "data"
+    main(["generate", str(first), "--out", str(out), "--jobs", "1"])
+    (old,) = list_flight_files(out)
+    before = old.read_bytes()
+    capsys.readouterr()
+    # without --force: refused in one line naming the other scenario, nothing changed
+    with pytest.raises(SystemExit) as exc:
+        main(["generate", str(second), "--out", str(out), "--jobs", "1"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) <= 5 and err[-1].startswith("aoa-vs: error:"), err
+    assert str(out) in err[-1] and "flights of scenario 'first'" in err[-1] and "--force" in err[-1]
+    assert list_flight_files(out) == [old] and old.read_bytes() == before
+    # with --force: the first scenario's flight is gone, the second's is what a clean run gives
+    main(["generate", str(second), "--out", str(out), "--jobs", "1", "--force"])
+    assert "1 planned, 1 generated" in capsys.readouterr().out
+    (new,) = list_flight_files(out)
+    assert not old.exists() and read_meta(new).scenario == "second"
+    assert set(read_manifest(out)["flight_id"]) == {new.stem}
+    main(["generate", str(second), "--out", str(tmp_path / "clean"), "--jobs", "1"])
+    (ref,) = list_flight_files(tmp_path / "clean")
+    assert new.read_bytes() == ref.read_bytes()

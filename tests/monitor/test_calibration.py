@@ -13,13 +13,22 @@ from ._synth import RATE, ar1
 
 def test_ar1_fit_recovers_phi_and_ignores_flight_boundaries():
     rng = np.random.default_rng(0)
-    recs = [ar1(5000, 0.85, 0.2, rng) + off for off in (0.0, 0.0, 0.0)]
+    recs = [ar1(5000, 0.85, 0.2, rng) for _ in range(3)]
     mu, phi = fit_ar1(recs)
     assert abs(phi - 0.85) < 0.015 and abs(mu) < 0.05
-    # records far apart in level: concatenating them would need a lag across a boundary
     recs = [ar1(5000, 0.5, 0.2, rng) for _ in range(4)]
     _, phi = fit_ar1(recs)
     assert abs(phi - 0.5) < 0.03
+    # one record ends at +3, the next starts at -3: a lag pair across the boundary would pull
+    # phi down. The estimate is the pooled mean and the within-record pairs only.
+    a, b = ar1(200, 0.5, 0.2, rng), ar1(200, 0.5, 0.2, rng)
+    a[-1], b[0] = 3.0, -3.0
+    mu, phi = fit_ar1([a, b])
+    m = np.concatenate([a, b]).mean()
+    xa, xb = a - m, b - m
+    ref = (xa[1:] @ xa[:-1] + xb[1:] @ xb[:-1]) / (xa[:-1] @ xa[:-1] + xb[:-1] @ xb[:-1])
+    assert mu == pytest.approx(m, rel=1e-12) and phi == pytest.approx(ref, rel=1e-12)
+    assert fit_ar1([np.concatenate([a, b])])[1] < phi - 0.05  # the boundary pair matters
 
 
 def test_whiten_gives_the_innovations():
