@@ -28,7 +28,10 @@ def dataset(tmp_path_factory):
 @pytest.fixture
 def config(tmp_path):
     p = tmp_path / "fit.toml"
-    p.write_text("max_terms = 4\n[scheduling]\ntas_kt = 1\n")
+    # the paper's Table-1 candidates, written out (the package default is another design)
+    p.write_text('target = "alpha_vane_deg"\ninputs = ["az_g", "ax_g", "qbar_psf", "tas_kt", '
+                 '"elevator_deg", "stabilizer_deg", "theta_deg"]\nny = 0\nnu = 1\n'
+                 'degree = 2\nselection = "sdc"\nmax_terms = 4\n[scheduling]\ntas_kt = 1\n')
     return p
 
 
@@ -64,8 +67,11 @@ def test_fit_one_regime_to_a_file(dataset, config, tmp_path, capsys):
     assert code == 0 and err == ""
     m = load_model(out)
     assert m.regime_ == "landing" and len(m.terms_) == 4
-    y = m.simulate(make_flights(_system, 1, 200, seed=99)[0])
-    assert np.isfinite(y).all()
+    assert {"1", "ax_g[t]", "az_g[t]"} <= set(m.terms_)  # the system's three true terms
+    f = make_flights(_system, 1, 200, seed=99)[0]
+    truth = 4 + 20 * f.data["ax_g"].to_numpy() - 2 * f.data["az_g"].to_numpy()
+    # a flight it never saw, against the noise-free system (the vane noise is 0.01 deg)
+    np.testing.assert_allclose(m.simulate(f), truth[m.max_lag_:], atol=0.02)
 
 
 @pytest.mark.parametrize("extra, message", [
@@ -90,13 +96,14 @@ def test_fit_missing_dataset(tmp_path, capsys):
 
 
 def test_model_check_dataset_names_the_missing_input(dataset, config, tmp_path, capsys):
-    from aoa_vs.errors import ModelError
+    from aoa_vs.errors import DataError, ModelError
     from aoa_vs.ident import FitConfig, fit_dataset
 
-    cfg = FitConfig(inputs=("az_g", "ax_g", "gross_weight_lbs"), max_terms=3, scheduling={})
-    with pytest.raises(Exception, match="gross_weight_lbs"):  # the dataset lacks it
+    table1 = FitConfig.from_toml(config)
+    cfg = table1.replace(inputs=("az_g", "ax_g", "gross_weight_lbs"), max_terms=3, scheduling={})
+    with pytest.raises(DataError, match=r"ls0000.*gross_weight_lbs"):  # the dataset lacks it
         fit_dataset(dataset, "landing", cfg)
-    m = fit_dataset(dataset, "landing", FitConfig(max_terms=4, scheduling={"tas_kt": 1}))
+    m = fit_dataset(dataset, "landing", table1)
     m.check_dataset(dataset)  # complete: no error
     m.required_columns_.append("rudder_deg")
     with pytest.raises(ModelError, match=r"le0000.parquet: lacks the model's input column\(s\) "
