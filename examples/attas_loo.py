@@ -25,16 +25,16 @@ sys.path.insert(0, str(REPO))
 
 from aoa_vs import dataset  # noqa: E402
 from aoa_vs.assess.figures import error_vs, save_png, vs_performance  # noqa: E402
-from aoa_vs.fileio import write_text_atomic  # noqa: E402
-from aoa_vs.ident import FPNARX, FitConfig  # noqa: E402
-from aoa_vs.ingest.importer import import_logs  # noqa: E402
-from aoa_vs.ingest.loo import (  # noqa: E402
+from aoa_vs.assess.loo import (  # noqa: E402
     finite_or_none,
     in_sample,
     leave_one_out,
     markdown_table,
     worst,
 )
+from aoa_vs.fileio import write_text_atomic  # noqa: E402
+from aoa_vs.ident import FPNARX, FitConfig  # noqa: E402
+from aoa_vs.ingest.importer import import_logs  # noqa: E402
 
 MANOEUVRES = ("fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat", "fAttas_qst01.asc")
 LIFT_INPUTS = ("cl_norm", "elevator_deg", "qhat_norm")

@@ -4,8 +4,8 @@
 (:mod:`.readers`), maps their channels to contract columns with a TOML mapping
 (:mod:`.mapping`, expressions in :mod:`.expr`, units in :mod:`.units`), checks them
 (:mod:`.checks`), resamples or filters where asked (:mod:`.resample`) and writes them with
-:func:`aoa_vs.dataset.write_flight`. :mod:`.loo` assesses a fit configuration by leaving one
-imported manoeuvre out at a time.
+:func:`aoa_vs.dataset.write_flight`. Assessing a fit configuration on imported flights by
+leaving one out at a time is :mod:`aoa_vs.assess.loo`.
 """
 
 from __future__ import annotations

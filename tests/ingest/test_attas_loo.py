@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 
 from aoa_vs import dataset
+from aoa_vs.assess.loo import leave_one_out, worst
 from aoa_vs.cli import main
 from aoa_vs.errors import ModelError
 from aoa_vs.ident import FPNARX, FitConfig
 from aoa_vs.ingest.importer import import_logs
-from aoa_vs.ingest.loo import leave_one_out, worst
 
 REPO = Path(__file__).resolve().parents[2]
 ATTAS = REPO.parent / "shared" / "flight-test" / "attas"

@@ -7,10 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from aoa_vs.assess.loo import HeldOut, in_sample, leave_one_out
 from aoa_vs.dataset import Flight, FlightMeta
 from aoa_vs.errors import DataError
 from aoa_vs.ident import FitConfig
-from aoa_vs.ingest.loo import HeldOut, in_sample, leave_one_out
 
 N = 500
 LINEAR = FitConfig(inputs=("az_g", "qbar_psf"), nu=0, degree=1, selection="all", scheduling={})

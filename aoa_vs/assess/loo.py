@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..assess.envelope import envelope_of, flight_envelope
-from ..assess.metrics import flight_metrics
 from ..dataset import Flight
 from ..errors import DataError, SimulationDivergedError
 from ..ident import FPNARX, FitConfig
+from .envelope import envelope_of, flight_envelope
+from .metrics import flight_metrics
 
 
 @dataclass(frozen=True)
