@@ -1,16 +1,24 @@
 """The mapping file: how the channels of a family of flight logs become contract columns.
 
-A mapping is a TOML file (see ``mappings/attas.toml`` for a complete one)::
+A mapping is a TOML file (see ``mappings/attas.toml`` and ``mappings/citation.toml``)::
 
     name = "attas"
     aircraft = "DLR ATTAS (VFW-614)"
 
     [source]                          # how to read the files (all keys optional)
-    format = "auto"                   # auto (from the suffix) | csv | ascii | mat
+    format = "auto"                   # auto (folder or suffix) | csv | ascii | mat | channels
     channel_names = ["T", "AXCG"]     # names of the columns of files without a header line
     encoding = "latin-1"              # text files
     delimiter = ","                   # csv
     variable = "data"                 # .mat: the variable holding the samples x channels array
+    sample_rate_hz = 10.0             # gives the time where the log has no time channel, and
+                                      # checks it where it has one
+    ignore = ["*.md"]                 # channel folders: files that are not channels (globs)
+
+    [constants]                       # names expressions may use besides channels
+    wing_area_m2 = 30.0               # a value ...
+    ramp_mass_kg = "ramp mass, kg"    # ... or a description only: each log needs a value (an
+                                      # override or --set NAME=VALUE), else a one-line error
 
     [columns]                         # one entry per target column (name ends in its unit)
     time_s = { channel = "T", unit = "s" }
@@ -18,9 +26,14 @@ A mapping is a TOML file (see ``mappings/attas.toml`` for a complete one)::
     az_g = { expr = "-AZCG", unit = "m/s^2", note = "..." }  # an expression over channels
     qbar_psf = { expr = "0.5 * RHO * VTASCG**2", unit = "Pa" }
 
-    [[overrides]]                     # per-file changes, applied in order when `match` fits
-    match = "*.mat"                   # glob on the file name
+    [select]                          # which samples to import (optional)
+    where = "ALT > 3000 and TAS > 90" # a condition over channels and constants
+    min_duration_s = 60.0             # contiguous parts shorter than this are dropped
+
+    [[overrides]]                     # per-log changes, applied in order when `match` fits
+    match = "*.mat"                   # glob on the file (or channel folder) name
     columns.altitude_ft = { unit = "ft" }   # merged into the entry above
+    constants.ramp_mass_kg = 6689.0
 
 Column keys: ``channel`` (name or 1-based position) or ``expr``; ``unit`` (what the source
 is in; the contract unit comes from the column name's suffix); optional ``note``, ``varies``
@@ -30,17 +43,22 @@ absent), ``range = [lo, hi]`` (plausible range in contract units, replaces the d
 ``lowpass_hz`` (Butterworth low-pass of that cut-off, ``lowpass_order`` 2 by default, applied
 after any resampling; causal, i.e. what an on-board sensor can do, unless ``zero_phase = true``
 for post-flight reconstruction).
-An override may also set ``flight_id``, ``split_at_gaps``, ``[source]`` keys and
-``[conditions]`` (known flight conditions, stored in the flight metadata). A top-level
-``[checks]`` table can switch off the cross-checks between columns (``consistency = false``,
-e.g. for logs whose altitude is not a pressure or geometric height the climb rate can use);
-the per-column checks always run.
+Channel names match exactly, else case-insensitively where that is unique (``GPS_long`` finds
+``Gps_long``; the flight metadata records it). Each contiguous run of selected samples becomes
+a flight, named as the parts of a log split at time gaps are (``<id>_part<k>``, numbered over
+the parts kept).
+An override may also set ``flight_id``, ``split_at_gaps``, ``[source]`` keys, ``constants``,
+``select`` keys and ``[conditions]`` (known flight conditions, stored in the flight metadata).
+A top-level ``[checks]`` table can switch off the cross-checks between columns
+(``consistency = false``, e.g. for logs whose altitude is not a pressure or geometric height
+the climb rate can use); the per-column checks always run.
 """
 
 from __future__ import annotations
 
 import fnmatch
 import hashlib
+import math
 import re
 import tomllib
 from collections.abc import Mapping as AbcMapping
@@ -53,18 +71,22 @@ from ..errors import ConfigError, DataError
 from .expr import Expression, parse_expression
 from .units import dimension_of, get_unit
 
-FORMATS = ("auto", "csv", "ascii", "mat")
+FORMATS = ("auto", "csv", "ascii", "mat", "channels")
 _TOP_KEYS = {"name", "aircraft", "description", "source", "columns", "overrides", "conditions",
-             "split_at_gaps", "checks"}
+             "split_at_gaps", "checks", "constants", "select"}
 #: Checks a mapping may switch off (``[checks] consistency = false``), each on by default.
 CHECK_KEYS = ("consistency",)
-_SOURCE_KEYS = {"format", "channel_names", "encoding", "delimiter", "variable"}
+_SOURCE_KEYS = {"format", "channel_names", "encoding", "delimiter", "variable", "sample_rate_hz",
+                "ignore"}
+_SELECT_KEYS = {"where", "min_duration_s"}
 _COLUMN_KEYS = {"channel", "expr", "unit", "note", "varies", "optional", "range", "lowpass_hz",
                 "lowpass_order", "zero_phase"}
-_OVERRIDE_KEYS = {"match", "columns", "source", "conditions", "flight_id", "split_at_gaps"}
+_OVERRIDE_KEYS = {"match", "columns", "source", "conditions", "flight_id", "split_at_gaps",
+                  "constants", "select"}
 #: Columns expected to move during a manoeuvre (a constant one means a dead channel).
 _VARYING_BY_DEFAULT = frozenset(REQUIRED_COLUMNS) - {"stabilizer_deg"}
 _FLIGHT_ID_RE = re.compile(r"[^A-Za-z0-9_.-]+")
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 @dataclass(frozen=True)
@@ -76,6 +98,8 @@ class SourceOptions:
     encoding: str = "latin-1"
     delimiter: str = ","
     variable: str | None = None
+    sample_rate_hz: float | None = None
+    ignore: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -115,6 +139,25 @@ class ColumnSpec:
 
 
 @dataclass(frozen=True)
+class Selection:
+    """Which samples of a log to import: ``where`` true, in runs of ``min_duration_s`` or more."""
+
+    where: Expression
+    min_duration_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Constant:
+    """A named number for expressions: ``value`` (None: declared, each log must give one),
+    where the value came from, and the mapping's description."""
+
+    name: str
+    value: float | None
+    origin: str
+    description: str | None = None
+
+
+@dataclass(frozen=True)
 class FileMapping:
     """The mapping as it applies to one file (overrides merged)."""
 
@@ -125,6 +168,17 @@ class FileMapping:
     conditions: dict[str, Any] = field(default_factory=dict)
     overrides: tuple[str, ...] = ()
     checks: dict[str, bool] = field(default_factory=lambda: dict.fromkeys(CHECK_KEYS, True))
+    constants: dict[str, Constant] = field(default_factory=dict)
+    select: Selection | None = None
+
+    def with_constants(self, values: AbcMapping[str, float], origin: str) -> FileMapping:
+        """A copy with ``values`` set (they win over the mapping's), e.g. from ``--set``."""
+        merged = dict(self.constants)
+        for name, value in values.items():
+            old = merged.get(name)
+            merged[name] = Constant(name, float(value), origin,
+                                    old.description if old is not None else None)
+        return replace(self, constants=merged)
 
 
 @dataclass(frozen=True)
@@ -180,6 +234,9 @@ class Mapping:
         conditions = dict(self.raw.get("conditions", {}))
         flight_id = _FLIGHT_ID_RE.sub("_", Path(base_name).stem) or "flight"
         split_at_gaps = self.raw.get("split_at_gaps", False)
+        constants = _constants(self.raw.get("constants", {}), "mapping", self.source,
+                               "constants", {})
+        select = _table(self.raw.get("select", {}), self.source, "select")
         matched: list[str] = []
         for i, ov in enumerate(self.raw.get("overrides", [])):
             if not fnmatch.fnmatchcase(base_name, ov["match"]):
@@ -187,6 +244,9 @@ class Mapping:
             matched.append(ov["match"])
             src.update(ov.get("source", {}))
             conditions.update(ov.get("conditions", {}))
+            constants = _constants(ov.get("constants", {}), f"override {ov['match']!r}",
+                                   self.source, f"overrides[{i}].constants", constants)
+            select.update(_table(ov.get("select", {}), self.source, f"overrides[{i}].select"))
             if "flight_id" in ov:
                 flight_id = str(ov["flight_id"])
             split_at_gaps = ov.get("split_at_gaps", split_at_gaps)
@@ -225,7 +285,79 @@ class Mapping:
             conditions=conditions,
             overrides=tuple(matched),
             checks={**dict.fromkeys(CHECK_KEYS, True), **checks},
+            constants=constants,
+            select=_selection(select, self.source),
         )
+
+    def constant_names(self, declared_only: bool = False) -> set[str]:
+        """Every name ``--set`` may give: the declared constants (``[constants]`` and the
+        overrides') and, unless ``declared_only``, the bare names the expressions read (a name
+        no log has as a channel must be a constant)."""
+        names: set[str] = set()
+        for t in [self.raw, *self.raw.get("overrides", [])]:
+            names.update(t.get("constants", {}))
+            if not declared_only:
+                names.update(_expression_names(t.get("columns", {}), t.get("select", {})))
+        return names
+
+
+def _table(d: Any, source: str, where: str) -> dict[str, Any]:
+    if not isinstance(d, dict):
+        raise ConfigError(f"{source}: {where} must be a table")
+    return dict(d)
+
+
+def _constants(d: Any, origin: str, source: str, where: str,
+               base: dict[str, Constant]) -> dict[str, Constant]:
+    """``base`` updated by the ``[constants]`` table ``d``: name = number, or = "description"
+    (declared without a value, only at the top level)."""
+    from .expr import CONSTANTS
+
+    out = dict(base)
+    for name, value in _table(d, source, where).items():
+        key = f"{where}.{name}"
+        if not _NAME_RE.fullmatch(name):
+            raise ConfigError(f"{source}: {key}: a constant's name must be an identifier")
+        if name in CONSTANTS:
+            raise ConfigError(f"{source}: {key}: {name!r} is a built-in constant")
+        old = out.get(name)
+        if isinstance(value, str) and origin == "mapping":
+            out[name] = Constant(name, None, origin, value)
+        elif isinstance(value, int | float) and not isinstance(value, bool) \
+                and math.isfinite(value):
+            out[name] = Constant(name, float(value), origin,
+                                 old.description if old is not None else None)
+        else:
+            what = "a finite number or a description string" if origin == "mapping" else \
+                "a finite number"
+            raise ConfigError(f"{source}: {key} must be {what}, got {value!r}")
+    return out
+
+
+def _selection(d: dict[str, Any], source: str) -> Selection | None:
+    if not d:
+        return None
+    _unknown(d, _SELECT_KEYS, source, "select.")
+    if not isinstance(d.get("where"), str):
+        raise ConfigError(f"{source}: select.where must be a condition string, e.g. "
+                          "\"ALT > 3000 and TAS > 100\"")
+    minimum = d.get("min_duration_s", 0.0)
+    if isinstance(minimum, bool) or not isinstance(minimum, int | float) or minimum < 0:
+        raise ConfigError(f"{source}: select.min_duration_s must be a number of seconds >= 0")
+    where = parse_expression(d["where"], f"{source}: select.where", condition=True)
+    return Selection(where=where, min_duration_s=float(minimum))
+
+
+def _expression_names(columns: Any, select: Any) -> set[str]:
+    texts = [(e["expr"], False) for e in columns.values() if isinstance(e, dict) and "expr" in e
+             ] if isinstance(columns, dict) else []
+    if isinstance(select, dict) and isinstance(select.get("where"), str):
+        texts.append((select["where"], True))
+    names: set[str] = set()
+    for text, condition in texts:
+        expr = parse_expression(text, "", condition=condition)  # checked when resolved
+        names.update(c for c in expr.channels if isinstance(c, str))
+    return names
 
 
 def load_mapping(path: str | Path) -> Mapping:
@@ -264,7 +396,15 @@ def _source_options(d: dict[str, Any], source: str) -> SourceOptions:
     for key in ("encoding", "delimiter", "variable"):
         if key in d and not isinstance(d[key], str):
             raise ConfigError(f"{source}: source.{key} must be a string")
-    return replace(SourceOptions(), **{**d, "channel_names": names})
+    rate = d.get("sample_rate_hz")
+    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, int | float)
+                             or not math.isfinite(rate) or rate <= 0):
+        raise ConfigError(f"{source}: source.sample_rate_hz must be a positive number of Hz")
+    ignore = d.get("ignore", [])
+    if not isinstance(ignore, list) or not all(isinstance(g, str) for g in ignore):
+        raise ConfigError(f"{source}: source.ignore must be a list of file-name globs")
+    return replace(SourceOptions(), **{**d, "channel_names": names, "ignore": tuple(ignore),
+                                       "sample_rate_hz": None if rate is None else float(rate)})
 
 
 def _column_spec(name: str, e: Any, source: str) -> ColumnSpec:

@@ -1,14 +1,29 @@
-"""Readers for external flight logs: CSV, whitespace-separated ASCII and MATLAB ``.mat`` v5.
+"""Readers for external flight logs: CSV, whitespace-separated ASCII, MATLAB ``.mat`` v5, and
+folders with one file per channel.
 
 Each returns a :class:`RawLog`: a samples x channels float array with channel names (from the
-file's header line, the ``.mat`` variable names, or the mapping's ``channel_names``) and, where
-the file has one, the header's unit line. Nothing is converted here.
+file's header line, the ``.mat`` variable names, the mapping's ``channel_names``, or the file
+names of a channel folder) and, where the file has one, the header's unit line. Nothing is
+converted here.
+
+A channel folder (:func:`read_channel_folder`) holds one text file per channel, one value per
+line, the channel's name as the file name with any extension (``vane_AOA.csv``, ``time.txt``,
+``elevator_dte``). Rules, so that nothing is picked silently:
+
+- every file is a channel, except hidden files (``.*``) and files matching the mapping's
+  ``source.ignore`` globs; a file that is not one number per line, or a sub-folder, is an error
+  naming it (list it in ``source.ignore`` if it is not a channel);
+- two files of the same channel name (``elevator_dte.txt`` and ``elevator_dte``) are read once
+  if their values are identical (recorded in the flight metadata), an error naming both if not;
+- every channel has the same number of samples, else an error naming the odd file(s).
 """
 
 from __future__ import annotations
 
 import csv
 import difflib
+import fnmatch
+import hashlib
 import io
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -33,15 +48,26 @@ class RawLog:
     data: np.ndarray
     header_units: tuple[str, ...] | None = None
     preamble: tuple[str, ...] = field(default_factory=tuple)
+    #: what the reader noticed and resolved by a documented rule (duplicate files, ...)
+    notes: tuple[str, ...] = field(default_factory=tuple)
 
     def index(self, ref: str | int) -> int | None:
-        """Column index of a channel given by name or 1-based position, or None."""
+        """Column index of a channel given by name or 1-based position, or None.
+
+        A name matches exactly, else case-insensitively if exactly one channel matches that
+        way (deliveries mix ``GPS_long`` and ``Gps_lat``); two such matches are an error.
+        """
         if isinstance(ref, int):
             return ref - 1 if 1 <= ref <= len(self.names) else None
         try:
             return self.names.index(ref)
         except ValueError:
-            return None
+            pass
+        folded = [j for j, n in enumerate(self.names) if n.casefold() == str(ref).casefold()]
+        if len(folded) > 1:
+            raise DataError(f"{self.source}: channel {ref!r} matches "
+                            f"{', '.join(self.names[j] for j in folded)} but none exactly")
+        return folded[0] if folded else None
 
     def has(self, ref: str | int) -> bool:
         return self.index(ref) is not None
@@ -64,9 +90,12 @@ class RawLog:
 
 
 def detect_format(path: Path, options: SourceOptions) -> str:
-    """The reader to use: ``options.format`` unless ``auto``, else from the file suffix."""
+    """The reader to use: ``options.format`` unless ``auto``, else ``channels`` for a folder
+    and from the suffix for a file."""
     if options.format != "auto":
         return options.format
+    if path.is_dir():
+        return "channels"
     fmt = _SUFFIX_FORMAT.get(path.suffix.lower())
     if fmt is None:
         raise DataError(f"{path}: cannot tell the format from suffix {path.suffix!r}; set "
@@ -78,9 +107,14 @@ def read_log(path: str | Path, options: SourceOptions | None = None) -> RawLog:
     """Read one flight log with the reader its format calls for."""
     options = options or SourceOptions()
     path = Path(path)
-    if not path.is_file():
-        raise DataError(f"{path}: no such file")
+    if not path.exists():
+        raise DataError(f"{path}: no such file or folder")
     fmt = detect_format(path, options)
+    if (fmt == "channels") != path.is_dir():
+        raise DataError(f"{path}: source.format {fmt!r} needs a "
+                        f"{'folder of channel files' if fmt == 'channels' else 'file'}")
+    if fmt == "channels":
+        return read_channel_folder(path, options)
     if fmt == "mat":
         return read_mat(path, options)
     text = _read_text(path, options.encoding)
@@ -265,3 +299,80 @@ def _expand_structs(variables: dict[str, object]) -> dict[str, object]:
     return out
 
 
+
+
+def channel_files(folder: Path, options: SourceOptions) -> tuple[list[Path], list[str]]:
+    """The channel files of a folder (sorted by name) and the names of the files skipped as
+    hidden or by ``source.ignore``."""
+    files, skipped = [], []
+    for p in sorted(folder.iterdir(), key=lambda p: p.name):
+        if p.name.startswith(".") or any(fnmatch.fnmatchcase(p.name, g) for g in options.ignore):
+            skipped.append(p.name)
+        elif p.is_dir():
+            raise DataError(f"{p}: a folder inside the channel folder {folder} (give the flight "
+                            "folders themselves, or list it in source.ignore)")
+        else:
+            files.append(p)
+    if not files:
+        raise DataError(f"{folder}: no channel files")
+    return files, skipped
+
+
+def read_channel_folder(folder: Path, options: SourceOptions) -> RawLog:
+    """Read a folder of one-channel text files (the rules are in the module docstring)."""
+    files, skipped = channel_files(folder, options)
+    values: dict[str, np.ndarray] = {}
+    origin: dict[str, Path] = {}
+    notes = [f"skipped {', '.join(skipped)}"] if skipped else []
+    for p in files:
+        x = _read_channel_file(p, options)
+        name = Path(p.name).stem
+        if name in values:
+            first = origin[name]
+            if len(x) != len(values[name]) or not np.array_equal(x, values[name],
+                                                                  equal_nan=True):
+                raise DataError(f"{folder}: {first.name} and {p.name} are both channel "
+                                f"{name!r} with different values; list the wrong one in "
+                                "source.ignore")
+            notes.append(f"{p.name} repeats {first.name} (identical values, read once)")
+            continue
+        values[name], origin[name] = x, p
+    lengths = {n: len(x) for n, x in values.items()}
+    counts = np.bincount(list(lengths.values()))
+    n = int(np.argmax(counts))  # the length most channels have
+    odd = sorted(origin[k].name for k, v in lengths.items() if v != n)
+    if odd:
+        detail = ", ".join(f"{f} ({lengths[Path(f).stem]})" for f in odd[:5])
+        raise DataError(f"{folder}: channel files differ in length: {detail} against {n} "
+                        "samples in the others (list a file that is not needed in "
+                        "source.ignore)")
+    names = tuple(values)
+    return RawLog(source=str(folder), format="channels", names=names,
+                  data=np.column_stack([values[k] for k in names]), notes=tuple(notes))
+
+
+def _read_channel_file(path: Path, options: SourceOptions) -> np.ndarray:
+    hint = "a channel file holds one value per line; list it in source.ignore if it is not a " \
+        "channel"
+    try:
+        text = _read_text(path, options.encoding)
+        lines = text.splitlines()
+        first = next((i for i, line in enumerate(lines) if line.strip()), None)
+        if first is None:
+            raise DataError(f"{path}: empty")
+        data = _parse_fast(text, first, 1, "ascii", ",")
+        if data is None:
+            data = _parse_slow(lines, first, 1, "ascii", ",", str(path))
+    except DataError as exc:
+        raise DataError(f"{exc} ({hint})") from None
+    return data[:, 0]
+
+
+def source_sha256(path: Path, options: SourceOptions) -> str:
+    """SHA-256 of a log file, or of a channel folder's channel files (names and bytes)."""
+    if not path.is_dir():
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    h = hashlib.sha256()
+    for p in channel_files(path, options)[0]:
+        h.update(p.name.encode() + b"\0" + hashlib.sha256(p.read_bytes()).digest())
+    return h.hexdigest()
