@@ -11,6 +11,7 @@ from aoa_vs.assess.loo import HeldOut, in_sample, leave_one_out
 from aoa_vs.dataset import Flight, FlightMeta
 from aoa_vs.errors import DataError
 from aoa_vs.ident import FitConfig
+from tests.ingest.flight_test_data import ATTAS, needs
 
 N = 500
 LINEAR = FitConfig(inputs=("az_g", "qbar_psf"), nu=0, degree=1, selection="all", scheduling={})
@@ -61,10 +62,7 @@ def test_default_keeps_existing_callers_working():
     assert math.isnan(r.outside_envelope_frac) and r.cell() == "0.100 / 0.50"
 
 
-ATTAS = Path(__file__).resolve().parents[2].parent / "shared" / "flight-test" / "attas"
-
-
-@pytest.mark.skipif(not ATTAS.is_dir(), reason=f"ATTAS flight-test data not found at {ATTAS}")
+@needs(ATTAS, "ATTAS")
 def test_attas_stall_approach_lies_outside_the_cruise_envelope(tmp_path):
     from aoa_vs import dataset
     from aoa_vs.ingest.importer import import_logs

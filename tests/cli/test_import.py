@@ -1,8 +1,16 @@
+import numpy as np
 import pytest
 
 from aoa_vs import dataset
 from aoa_vs.cli import main
-from tests.ingest.synth import synth_log, write_csv, write_mapping, write_mat
+from tests.ingest.synth import (
+    FOLDER_MAPPING_TOML,
+    synth_log,
+    write_channel_folder,
+    write_csv,
+    write_mapping,
+    write_mat,
+)
 
 
 def run(argv, capsys):
@@ -71,3 +79,41 @@ def test_dry_run_checks_and_writes_nothing(tmp_path, capsys):
                            "--regime", "clean", "--split", "validation", "--dry-run"], capsys)
     assert code == 0 and "a.csv, checked" in stdout and "nothing written" in stdout
     assert not out.exists()
+
+
+FOLDER_EXTRA = """
+[constants]
+mass_kg = "ramp mass, kg"
+
+[select]
+where = "H > 3000"
+min_duration_s = 2.0
+"""
+
+
+def test_channel_folder_with_set_and_selection(tmp_path, capsys):
+    log = synth_log()
+    log["H"] = np.where(log["T"] < 5.0, 4000.0, 1000.0)
+    folder = write_channel_folder(tmp_path / "flt12", log, skip=("T",))
+    m = tmp_path / "m.toml"
+    m.write_text(FOLDER_MAPPING_TOML.replace(
+        "[columns]\n", '[columns]\nweight_lbs = { expr = "mass_kg * g0", unit = "N" }\n')
+        + FOLDER_EXTRA)
+    out = tmp_path / "data"
+    args = ["import", str(folder), "--mapping", str(m), "--out", str(out), "--regime", "clean",
+            "--split", "estimation"]
+    code, stdout, err = run(args, capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "flt12: constant 'mass_kg' (ramp mass, kg) has no value for this log" in err
+    code, stdout, err = run([*args, "--set", "mass_kg=6700"], capsys)
+    assert code == 0, err
+    assert "flt12: kept 5 s of 20 s (25.0%) in 1 part(s) where H > 3000" in stdout
+    assert "flt12: 125 samples at 25 Hz (4.96 s" in stdout
+    f = dataset.load_flights(out, "clean", "estimation")[0]
+    assert f.data["weight_lbs"].iloc[0] == pytest.approx(6700 * 9.80665 / 4.4482216152605)
+    for bad, message in (("mass_kg", "expected NAME=NUMBER"), ("mass_kg=heavy", "NAME=NUMBER"),
+                         ("mass=1", "uses no constant 'mass'")):
+        code, _, err = run([*args, "--set", bad, "--overwrite"], capsys)
+        assert code == 2 and message in err and err.count("\n") == 1
+    code, _, err = run([*args, "--set", "mass_kg=1", "--set", "mass_kg=2"], capsys)
+    assert code == 2 and "'mass_kg' given twice" in err

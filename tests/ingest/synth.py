@@ -90,3 +90,20 @@ def write_mat(path: Path, log: dict[str, np.ndarray], vectors: bool = False) -> 
 def write_mapping(path: Path, extra: str = "") -> Path:
     path.write_text(MAPPING_TOML + extra)
     return path
+
+
+#: The synthetic mapping for a channel folder: channels by name (a folder has no positions to
+#: rely on), the sample rate for folders without a time file.
+FOLDER_MAPPING_TOML = MAPPING_TOML.replace(
+    '[source]\nchannel_names = ["T", "AX", "AZ", "ALPHA", "THETA", "V", "RHO", "H", "DE", "IH"]',
+    "[source]\nsample_rate_hz = 25.0").replace("channel = 4,", 'channel = "ALPHA",')
+
+
+def write_channel_folder(folder: Path, log: dict[str, np.ndarray], suffix: str = ".txt",
+                         skip: tuple[str, ...] = ()) -> Path:
+    """One file per channel, one value per line, the channel name as the file name."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, x in log.items():
+        if name not in skip:
+            (folder / f"{name}{suffix}").write_text("\n".join(repr(float(v)) for v in x) + "\n")
+    return folder

@@ -10,16 +10,14 @@ from aoa_vs import dataset
 from aoa_vs.errors import DataError
 from aoa_vs.ingest.importer import build_flights, import_logs
 from aoa_vs.ingest.mapping import Mapping, load_mapping
+from tests.ingest.flight_test_data import ATTAS, needs
 
 REPO = Path(__file__).resolve().parents[2]
-ATTAS = REPO.parent / "shared" / "flight-test" / "attas"
 MAPPING = REPO / "mappings" / "attas.toml"
 FILES = ["fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat", "fAttasAilRud1.mat",
          "fAttas_qst01.asc", "fAttas_qst01_withHeader.asc"]
 
-pytestmark = pytest.mark.skipif(
-    not ATTAS.is_dir(), reason=f"ATTAS flight-test data not found at {ATTAS} (see README, "
-                               "'Flight-test data')")
+pytestmark = needs(ATTAS, "ATTAS")
 
 # file -> (AoA range deg, TAS range m/s, altitude range ft), from the data's README.
 EXPECTED = {

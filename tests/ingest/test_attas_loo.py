@@ -15,9 +15,9 @@ from aoa_vs.cli import main
 from aoa_vs.errors import ModelError
 from aoa_vs.ident import FPNARX, FitConfig
 from aoa_vs.ingest.importer import import_logs
+from tests.ingest.flight_test_data import ATTAS, needs
 
 REPO = Path(__file__).resolve().parents[2]
-ATTAS = REPO.parent / "shared" / "flight-test" / "attas"
 MAPPING = REPO / "mappings" / "attas.toml"
 CRUISE = ("fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat")
 STALL = "fAttas_qst01.asc"
@@ -29,9 +29,7 @@ ONBOARD = FitConfig(inputs=("cl_lp_norm", "elevator_lp_deg", "qhat_lp_norm", "ad
 POSTFLIGHT = FitConfig(inputs=("cl_zp_norm", "elevator_zp_deg", "qhat_zp_norm",
                                "adothat_zp_norm"), nu=0, degree=1, selection="all", scheduling={})
 
-pytestmark = pytest.mark.skipif(
-    not ATTAS.is_dir(), reason=f"ATTAS flight-test data not found at {ATTAS} (see README, "
-                               "'Flight-test data')")
+pytestmark = needs(ATTAS, "ATTAS")
 
 
 @pytest.fixture(scope="module")

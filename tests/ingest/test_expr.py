@@ -44,3 +44,22 @@ def test_anything_beyond_arithmetic_is_refused(text):
 def test_syntax_error_is_a_config_error():
     with pytest.raises(ConfigError, match="cannot parse expression"):
         parse_expression("0.5 * (RHO", "columns.x.expr")
+
+
+def cond(text):
+    e = parse_expression(text, "select.where", condition=True)
+    return e.evaluate(CHANNELS.__getitem__, CHANNELS.__contains__)
+
+
+def test_conditions_compare_chain_and_combine():
+    np.testing.assert_array_equal(cond("V > 15"), [False, True])
+    np.testing.assert_array_equal(cond("5 < V <= 10"), [True, False])
+    np.testing.assert_array_equal(cond("V > 15 or RHO == 1"), [True, True])
+    np.testing.assert_array_equal(cond("not (V > 15) and 0.5 * RHO * V**2 >= 50"), [True, False])
+    assert cond("V != 10").dtype == bool
+
+
+@pytest.mark.parametrize("text", ["V", "V + 1", "V is V", "V in V", "V > 1 if V else V < 1"])
+def test_a_condition_must_compare(text):
+    with pytest.raises(ConfigError, match="select.where"):
+        parse_expression(text, "select.where", condition=True)

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -5,7 +7,15 @@ from aoa_vs import dataset
 from aoa_vs.errors import ConfigError, DataError
 from aoa_vs.ingest.importer import import_logs
 from aoa_vs.ingest.units import KT_MPS, convert
-from tests.ingest.synth import synth_log, write_ascii, write_csv, write_mapping, write_mat
+from tests.ingest.synth import (
+    FOLDER_MAPPING_TOML,
+    synth_log,
+    write_ascii,
+    write_channel_folder,
+    write_csv,
+    write_mapping,
+    write_mat,
+)
 
 
 @pytest.fixture
@@ -269,3 +279,153 @@ def test_bad_ascii_logs_name_file_column_and_channel(tmp_path, mapping, edit, me
     with pytest.raises(DataError, match=message):
         import_logs([src], mapping, tmp_path / "d", "clean", "estimation")
     assert flights_in(tmp_path / "d") == []
+
+
+# -- channel folders, constants, selection --------------------------------------------------------
+
+MASS = """
+[constants]
+mass_kg = "ramp mass, kg"
+
+[[overrides]]
+match = "heavy*"
+constants.mass_kg = 8000.0
+"""
+WEIGHT = 'weight_lbs = { expr = "mass_kg * g0", unit = "N" }\n'
+
+
+def folder_mapping(tmp_path, extra: str = "", columns: str = "") -> Path:
+    text = FOLDER_MAPPING_TOML.replace("[columns]\n", "[columns]\n" + columns) + extra
+    p = tmp_path / "folder.toml"
+    p.write_text(text)
+    return p
+
+
+def test_channel_folder_without_time_file_takes_the_mapping_rate(tmp_path):
+    log = synth_log()
+    folder = write_channel_folder(tmp_path / "flight7", log, skip=("T",))
+    (res,) = import_logs([folder], folder_mapping(tmp_path), tmp_path / "d", "clean",
+                         "estimation")
+    f = dataset.read_flight(res.path)
+    assert res.flight_id == "flight7" and res.sample_rate_hz == 25.0 and len(f) == 500
+    np.testing.assert_allclose(f.data["time_s"], np.arange(500) / 25.0, atol=1e-12)
+    np.testing.assert_allclose(f.data["az_g"], -log["AZ"] / 9.80665, rtol=1e-12)
+    assert "sample_rate_hz = 25 Hz" in f.meta.extra["time_from"]
+    assert f.meta.extra["source_format"] == "channels" and f.meta.extra["source_file"] == "flight7"
+    with_time = write_channel_folder(tmp_path / "flight8", log)
+    (res,) = import_logs([with_time], folder_mapping(tmp_path), tmp_path / "d", "clean",
+                         "estimation")
+    assert "time_from" not in dataset.read_meta(res.path).extra
+    slow = dict(log, T=log["T"] * 2)  # 12.5 Hz against the mapping's 25 Hz
+    write_channel_folder(tmp_path / "flight9", slow)
+    with pytest.raises(DataError, match="time channel steps 0.08 s, but the mapping's "
+                                        "source.sample_rate_hz is 25 Hz"):
+        import_logs([tmp_path / "flight9"], folder_mapping(tmp_path), tmp_path / "d", "clean",
+                    "estimation")
+
+
+def test_a_folder_needs_a_time_file_or_a_rate(tmp_path):
+    folder = write_channel_folder(tmp_path / "f", synth_log(), skip=("T",))
+    m = folder_mapping(tmp_path)
+    m.write_text(m.read_text().replace("sample_rate_hz = 25.0", ""))
+    with pytest.raises(DataError, match="no channel named 'T'.*needed for column 'time_s'; a log "
+                                        "without a time channel needs source.sample_rate_hz"):
+        import_logs([folder], m, tmp_path / "d", "clean", "estimation")
+
+
+def test_constants_from_the_mapping_an_override_or_set(tmp_path):
+    log = synth_log()
+    light = write_channel_folder(tmp_path / "light7", log)
+    heavy = write_channel_folder(tmp_path / "heavy7", log)
+    m = folder_mapping(tmp_path, MASS, WEIGHT)
+    with pytest.raises(DataError, match="light7: constant 'mass_kg' \\(ramp mass, kg\\) has no "
+                                        "value for this log; give it with --set mass_kg=VALUE"):
+        import_logs([heavy, light], m, tmp_path / "d", "clean", "estimation")
+    assert not (tmp_path / "d").exists()  # nothing half-written
+    res = import_logs([heavy, light], m, tmp_path / "d", "clean", "estimation",
+                      constants={"mass_kg": 6700.0})  # --set wins over the mapping
+    w = {r.flight_id: dataset.read_flight(r.path) for r in res}
+    lbf = 6700.0 * 9.80665 / 4.4482216152605
+    np.testing.assert_allclose(w["heavy7"].data["weight_lbs"], lbf, rtol=1e-12)
+    np.testing.assert_allclose(w["light7"].data["weight_lbs"], lbf, rtol=1e-12)
+    assert w["light7"].meta.extra["constants"] == {"mass_kg": {"value": 6700.0, "from": "--set"}}
+    (res,) = import_logs([heavy], m, tmp_path / "e", "clean", "estimation")
+    meta = dataset.read_meta(res.path)
+    assert meta.extra["constants"] == {"mass_kg": {"value": 8000.0,
+                                                   "from": "override 'heavy*'"}}
+    np.testing.assert_allclose(dataset.read_flight(res.path).data["weight_lbs"],
+                               8000.0 * 9.80665 / 4.4482216152605, rtol=1e-12)
+
+
+def test_set_names_and_values_are_checked_before_any_work(tmp_path):
+    folder = write_channel_folder(tmp_path / "f", synth_log())
+    m = folder_mapping(tmp_path, MASS, WEIGHT)
+    with pytest.raises(ConfigError, match="--set mas_kg: the mapping .* uses no constant "
+                                          "'mas_kg' \\(its constants: mass_kg\\)"):
+        import_logs([folder], m, tmp_path / "d", "clean", "estimation", constants={"mas_kg": 1})
+    with pytest.raises(ConfigError, match="--set g0: 'g0' is a built-in constant"):
+        import_logs([folder], m, tmp_path / "d", "clean", "estimation", constants={"g0": 9.8})
+    with pytest.raises(ConfigError, match="--set mass_kg: value must be a finite number"):
+        import_logs([folder], m, tmp_path / "d", "clean", "estimation",
+                    constants={"mass_kg": float("nan")})
+
+
+def test_an_undeclared_name_is_neither_channel_nor_constant(tmp_path):
+    folder = write_channel_folder(tmp_path / "f", synth_log())
+    m = folder_mapping(tmp_path, columns='weight_lbs = { expr = "mass * g0", unit = "N" }\n')
+    with pytest.raises(DataError, match="no channel named 'mass' and no constant of that name "
+                                        ".*needed for column 'weight_lbs'"):
+        import_logs([folder], m, tmp_path / "d", "clean", "estimation")
+    # a constant that is also a channel of the log is refused, not silently one of them
+    m = folder_mapping(tmp_path, "[constants]\nV = 100.0\n",
+                       'v2_kt = { expr = "V * 1", unit = "m/s" }\n')
+    with pytest.raises(DataError, match="'V' is both a channel of the log and a constant"):
+        import_logs([folder], m, tmp_path / "d", "clean", "estimation")
+
+
+SELECT = """
+[select]
+where = "H > {h} and V > 90"
+min_duration_s = {m}
+"""
+
+
+def test_selection_makes_a_flight_of_each_long_enough_part(tmp_path):
+    log = synth_log(n=1000)  # 40 s at 25 Hz
+    log["H"] = np.where((log["T"] >= 5) & (log["T"] < 15) | (log["T"] >= 20) & (log["T"] < 22)
+                        | (log["T"] >= 30), 4000.0, 1000.0) + 0.01 * log["T"]
+    folder = write_channel_folder(tmp_path / "run3", log)
+    m = folder_mapping(tmp_path, SELECT.format(h=3000, m=5.0))
+    res = import_logs([folder], m, tmp_path / "d", "clean", "estimation")
+    assert [r.flight_id for r in res] == ["run3_part1", "run3_part2"]  # the 2-s part dropped
+    f1, f2 = (dataset.read_flight(r.path) for r in res)
+    assert f1.data["time_s"].iloc[0] == 5.0 and len(f1) == 250
+    assert f2.data["time_s"].iloc[0] == 30.0 and len(f2) == 250
+    assert f1.meta.extra["part"] == [1, 2]
+    sel = res[0].selection
+    assert sel == f2.meta.extra["selection"]
+    assert sel == {"where": "H > 3000 and V > 90", "min_duration_s": 5.0,
+                   "source_duration_s": 40.0, "selected_s": 22.0, "kept_s": 20.0,
+                   "parts_kept": 2, "parts_dropped": 1, "dropped_s": 2.0}
+    with pytest.raises(DataError, match="run3: select.where 'H > 3000 and V > 90' keeps no part "
+                                        "of at least 30 s \\(selected 22 s of 40 s in 3 part"):
+        import_logs([folder], folder_mapping(tmp_path, SELECT.format(h=3000, m=30)),
+                    tmp_path / "e", "clean", "estimation")
+
+
+def test_one_selected_part_keeps_the_flight_id_and_gaps_outside_it_do_not_matter(tmp_path):
+    log = synth_log(n=1000)
+    log["T"] = np.where(log["T"] < 30, log["T"], log["T"] + 5.0)  # a 5-s gap at 30 s
+    log["H"] = np.where(log["T"] < 25, 4000.0, 1000.0)
+    folder = write_channel_folder(tmp_path / "g", log)
+    (res,) = import_logs([folder], folder_mapping(tmp_path, SELECT.format(h=3000, m=0)),
+                         tmp_path / "d", "clean", "estimation")
+    assert res.flight_id == "g" and res.n_samples == 625
+    log["H"][:] = 4000.0  # now the gap lies inside the selection
+    write_channel_folder(folder, log)
+    with pytest.raises(DataError, match="g: time gap of 5.04 s after 29.96 s \\(1 gap"):
+        import_logs([folder], folder_mapping(tmp_path, SELECT.format(h=3000, m=0)),
+                    tmp_path / "e", "clean", "estimation")
+    res = import_logs([folder], folder_mapping(tmp_path, SELECT.format(h=3000, m=0)),
+                      tmp_path / "e", "clean", "estimation", split_at_gaps=True)
+    assert [r.flight_id for r in res] == ["g_part1", "g_part2"]

@@ -4,7 +4,15 @@ import pytest
 from aoa_vs.errors import DataError
 from aoa_vs.ingest.mapping import SourceOptions
 from aoa_vs.ingest.readers import read_log
-from tests.ingest.synth import CHANNELS, as_matrix, synth_log, write_ascii, write_csv, write_mat
+from tests.ingest.synth import (
+    CHANNELS,
+    as_matrix,
+    synth_log,
+    write_ascii,
+    write_channel_folder,
+    write_csv,
+    write_mat,
+)
 
 NAMES = SourceOptions(channel_names=CHANNELS)
 
@@ -133,3 +141,84 @@ def test_mat_struct_of_channels_and_scalar_metadata(tmp_path, log):
     np.testing.assert_array_equal(raw.channel("flight.ALPHA"), log["ALPHA"])
     raw = read_log(tmp_path / "s2.mat", SourceOptions(variable="flight"))
     np.testing.assert_array_equal(raw.channel("ALPHA"), log["ALPHA"])
+
+
+# -- channel folders (one file per channel) -----------------------------------------------------
+
+def test_channel_folder_names_are_file_names_with_any_extension(tmp_path, log):
+    folder = write_channel_folder(tmp_path / "flight", log)
+    (folder / "V.txt").rename(folder / "V.csv")
+    (folder / "H.txt").rename(folder / "H")
+    raw = read_log(folder)
+    assert raw.format == "channels" and set(raw.names) == set(CHANNELS)
+    for name in CHANNELS:
+        np.testing.assert_array_equal(raw.channel(name), log[name])
+    assert raw.notes == ()
+
+
+def test_identical_duplicate_is_read_once_and_noted(tmp_path, log):
+    folder = write_channel_folder(tmp_path / "flight", log)
+    (folder / "DE").write_bytes((folder / "DE.txt").read_bytes())
+    raw = read_log(folder)
+    assert raw.names.count("DE") == 1
+    np.testing.assert_array_equal(raw.channel("DE"), log["DE"])
+    assert raw.notes == ("DE.txt repeats DE (identical values, read once)",)
+
+
+def test_different_duplicates_are_an_error_naming_both(tmp_path, log):
+    folder = write_channel_folder(tmp_path / "flight", log)
+    (folder / "DE").write_text("\n".join(str(v + 1.0) for v in log["DE"]))
+    with pytest.raises(DataError, match="DE and DE.txt are both channel 'DE' with different "
+                                        "values; list the wrong one in source.ignore"):
+        read_log(folder)
+    raw = read_log(folder, SourceOptions(ignore=("DE",)))  # the documented way out
+    np.testing.assert_array_equal(raw.channel("DE"), log["DE"])
+    assert raw.notes == ("skipped DE",)
+
+
+def test_a_file_that_is_not_a_channel_is_an_error_unless_ignored(tmp_path, log):
+    folder = write_channel_folder(tmp_path / "flight", log)
+    (folder / "README.md").write_text("Flight 7, 12 March\n")
+    (folder / ".DS_Store").write_bytes(b"\x00\x01")  # hidden files are never channels
+    with pytest.raises(DataError, match=r"README.md: line 1 is not numeric.*one value per line; "
+                                        "list it in source.ignore"):
+        read_log(folder)
+    raw = read_log(folder, SourceOptions(ignore=("*.md",)))
+    assert "README" not in raw.names and raw.notes == ("skipped .DS_Store, README.md",)
+    (folder / "pair.txt").write_text("1 2\n3 4\n")
+    with pytest.raises(DataError, match=r"pair.txt: line 1 has 2 values, expected 1"):
+        read_log(folder, SourceOptions(ignore=("*.md",)))
+
+
+def test_channels_of_another_length_and_sub_folders_are_errors(tmp_path, log):
+    folder = write_channel_folder(tmp_path / "flight", log)
+    (folder / "V.txt").write_text("\n".join(str(v) for v in log["V"][:-1]))
+    with pytest.raises(DataError, match=r"differ in length: V.txt \(49\) against 50 samples"):
+        read_log(folder)
+    (folder / "V.txt").unlink()
+    (folder / "old").mkdir()
+    with pytest.raises(DataError, match="old: a folder inside the channel folder"):
+        read_log(folder)
+    with pytest.raises(DataError, match="no channel files"):
+        read_log(write_channel_folder(tmp_path / "empty", {}))
+
+
+def test_channel_names_match_by_case_only_where_that_is_unique(tmp_path, log):
+    folder = write_channel_folder(tmp_path / "flight", {"GPS_long": log["V"], "Gps_lat": log["H"]})
+    raw = read_log(folder)
+    np.testing.assert_array_equal(raw.channel("Gps_long"), log["V"])
+    assert raw.name_of("Gps_long") == "GPS_long" and raw.name_of("Gps_lat") == "Gps_lat"
+    (folder / "GPS_lat.txt").write_text((folder / "Gps_lat.txt").read_text())
+    raw = read_log(folder)
+    assert raw.has("Gps_lat")  # the exact name wins
+    with pytest.raises(DataError, match="channel 'gps_lat' matches GPS_lat, Gps_lat but none "
+                                        "exactly"):
+        raw.channel("gps_lat")
+
+
+def test_a_file_where_a_folder_is_expected(tmp_path, log):
+    f = write_csv(tmp_path / "f.csv", log)
+    with pytest.raises(DataError, match="source.format 'channels' needs a folder"):
+        read_log(f, SourceOptions(format="channels"))
+    with pytest.raises(DataError, match="no such file or folder"):
+        read_log(tmp_path / "absent")
