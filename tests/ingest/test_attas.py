@@ -117,3 +117,13 @@ def test_mapping_loads():
     assert m.resolve("fAttasAilRud1.mat").split_at_gaps
     assert m.resolve("x.asc").columns["altitude_ft"].unit == "m"
     assert m.resolve("x.mat").columns["altitude_ft"].unit == "ft"
+
+
+def test_a_repeat_record_of_the_ailrud_layout_is_split_not_refused(tmp_path):
+    """The gap override matches fAttasAilRud*.mat: a second record of that layout (here the
+    first one under another name, in a temporary folder) is split at its gap like the first."""
+    repeat = tmp_path / "fAttasAilRud2.mat"
+    repeat.symlink_to(ATTAS / "fAttasAilRud1.mat")
+    parts = build_flights(repeat, load_mapping(MAPPING), "clean", "estimation")
+    assert [f.flight_id for f in parts] == ["fAttasAilRud2_part1", "fAttasAilRud2_part2"]
+    assert parts[0].meta.extra["mapping"]["overrides"] == ["fAttasAilRud*.mat"]
