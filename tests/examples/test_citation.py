@@ -1,0 +1,141 @@
+"""examples/citation.py: its manoeuvre windows and cross-validation on known answers, its report
+from its own JSON, and the Citation pipeline end to end (import, fit with
+scenarios/fit-citation.toml, validate against the vane) on a slice of each flight."""
+
+import importlib.util
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aoa_vs import dataset
+from aoa_vs.cli import main
+from aoa_vs.dataset import Flight, FlightMeta
+from aoa_vs.ident import FPNARX, FitConfig
+from tests.ingest.flight_test_data import CITATION, REPO, needs
+
+SPEC = importlib.util.spec_from_file_location("citation", REPO / "examples" / "citation.py")
+ex = importlib.util.module_from_spec(SPEC)
+SPEC.loader.exec_module(ex)
+FS = 10.0
+
+
+def frame(n: int) -> pd.DataFrame:
+    t = np.arange(n) / FS
+    z = np.zeros(n)
+    return pd.DataFrame({"time_s": t, "alpha_vane_deg": z + 4.0, "elevator_deg": z - 1.0,
+                         "aileron_deg": z, "rudder_deg": z, "phi_deg": z, "q_dps": z,
+                         "cas_kt": z + 160.0, "hdot_fps": z})
+
+
+def test_manoeuvre_kinds_on_a_made_up_flight():
+    d = frame(5000)  # 500 s
+    t = d["time_s"].to_numpy()
+    dutch = (t >= 100) & (t < 104)
+    d.loc[dutch, "rudder_deg"] = 6.0 * np.sign(np.sin(2 * np.pi * (t[dutch] - 100) / 4))
+    phug = (t >= 200) & (t < 340)  # 3.5 cycles of 40 s, +-8 kt, elevator held
+    d.loc[phug, "cas_kt"] = 160.0 + 8.0 * np.sin(2 * np.pi * (t[phug] - 200) / 40)
+    d.loc[phug, "hdot_fps"] = 20.0
+    short = (t >= 400) & (t < 402)  # a 2-s elevator doublet at 10 deg/s
+    d.loc[short, "elevator_deg"] = -1.0 + 3.0 * np.sign(np.sin(np.pi * (t[short] - 400)))
+    d.loc[(t >= 450) & (t < 460), "alpha_vane_deg"] = 11.0
+    kinds = ex.manoeuvre_kinds(d, FS)
+    at = {s: kinds[int(s * FS)] for s in (50, 101, 115, 130, 250, 300, 401, 408, 455, 462, 480)}
+    assert at == {50: "stationary", 101: "lateral", 115: "lateral", 130: "stationary",
+                  250: "phugoid", 300: "phugoid", 401: "short period", 408: "short period",
+                  455: "high AoA", 462: "high AoA", 480: "stationary"}
+    spans = [w for w in ex.windows(kinds, t) if w[0] == "phugoid"]
+    assert len(spans) == 1 and 200 < spans[0][1] < 215 and 320 < spans[0][2] < 340
+
+
+def flight(fid: str, n: int, seed: int) -> Flight:
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=n)
+    data = pd.DataFrame({"time_s": np.arange(n) / FS, "u_norm": x, "alpha_vane_deg": 2 + 3 * x})
+    return Flight(data=data, meta=FlightMeta(flight_id=fid, regime="clean", split="estimation",
+                                             sample_rate_hz=FS, aircraft="synthetic"))
+
+
+def test_blocks_are_dealt_round_robin_and_cv_finds_an_exact_law():
+    f = flight("f", 6300, 1)  # 630 s: blocks of 120 s, the last one 30 s
+    folds = ex.blocks(f)
+    assert [len(fold) for fold in folds] == [2, 1, 1, 1, 1]
+    assert [b.flight_id for b in folds[0]] == ["f_block0", "f_block5"]
+    assert sum(len(b) for fold in folds for b in fold) == 6300
+    cfg = FitConfig(target="alpha_vane_deg", inputs=("u_norm",), ny=0, nu=0, degree=1,
+                    selection="all", scheduling={})
+    cv = ex.within_flight_cv(f, cfg)
+    assert cv["max_mse_deg"] < 1e-9 and cv["max_pse_deg"] < 1e-8 and cv["score"] < 1e-7
+
+
+def test_goal_score_and_choice():
+    assert ex.goal_score(0.12, 0.55) == pytest.approx(1.0)
+    assert ex.goal_score(0.06, 2.2) == pytest.approx(2.0)
+    assert ex.choose({"a": {"score": 1.2}, "b": {"score": 0.9}, "c": {"score": 0.9}}) == "b"
+
+
+def test_recommended_file_is_one_of_the_configurations_tried():
+    rec = FitConfig.from_toml(REPO / "scenarios" / "fit-citation.toml")
+    assert rec.target == "alpha_vane_deg" and rec.ny == 0
+    assert any(rec.to_dict() == c.to_dict() for c in ex.CONFIGS.values())
+
+
+def test_the_report_is_written_from_its_json():
+    results = REPO / "examples" / "results"
+    r = json.loads((results / "citation.json").read_text())
+    assert ex.report_markdown(r) == (results / "citation.md").read_text()
+    rec = FitConfig.from_toml(REPO / "scenarios" / "fit-citation.toml")
+    assert r["recommended"]["file_matches"]
+    assert rec.to_dict() == ex.CONFIGS[r["recommended"]["label"]].to_dict()
+    assert list(r["configurations"]) == list(ex.CONFIGS)
+
+
+def run(argv):
+    try:
+        main([str(a) for a in argv])
+    except SystemExit as exc:
+        assert exc.code == 0, exc
+
+
+#: the eigenmotion part of each flight (aperiodic roll, Dutch roll, spiral, phugoid), s
+SLICES = {"reference-2019": (3400.0, 4300.0), "b23-2019": (3000.0, 3900.0)}
+
+
+@needs(CITATION, "Citation")
+def test_import_fit_validate_on_a_slice_of_each_flight(tmp_path):
+    """Fit on 900 s of the reference flight, validate on 900 s of b23 against the vane: the
+    report holds the numbers of the API, and the sensor beats the lift equation there."""
+    full = tmp_path / "full"
+    mapping = REPO / "mappings" / "citation.toml"
+    run(["import", CITATION / "reference-2019", "--mapping", mapping, "--out", full,
+         "--regime", "clean", "--split", "estimation"])
+    run(["import", CITATION / "b23-2019", "--mapping", mapping, "--out", full, "--regime",
+         "clean", "--split", "validation"])
+    data = tmp_path / "slices"
+    for f in (dataset.read_flight(p) for p in dataset.list_flight_files(full)):
+        lo, hi = SLICES[f.flight_id]
+        t = f.data["time_s"]
+        part = f.data[(t >= lo) & (t < hi)].reset_index(drop=True)
+        dataset.write_flight(dataset.flight_path(data, f.regime, f.split, f.flight_id), part,
+                             f.meta)
+    cfg_path = REPO / "scenarios" / "fit-citation.toml"
+    model = tmp_path / "clean.json"
+    run(["fit", data, "--regime", "clean", "--out", model, "--config", cfg_path, "--quiet"])
+    assert json.loads(model.read_text())["sample_rate_hz"] == 10.0
+    report = tmp_path / "report"
+    run(["validate", model, data, "--out", report, "--against", "vane", "--no-figures"])
+    summary = json.loads((report / "summary.json").read_text())
+    val = summary["regimes"]["clean"]["validation"]
+    train, held = (dataset.load_flights(data, "clean", s)[0] for s in ("estimation",
+                                                                      "validation"))
+    api = FPNARX(FitConfig.from_toml(cfg_path)).fit([train], [train])
+    e = held.data["alpha_vane_deg"].to_numpy()[api.max_lag_:] - api.simulate(held)
+    assert val["n_flights"] == 1
+    assert val["max_mean_abs_error_deg"] == pytest.approx(np.abs(e).mean(), rel=1e-9)
+    assert val["max_peak_abs_error_deg"] == pytest.approx(np.abs(e).max(), rel=1e-9)
+    lift = ex.LiftEquationAoA(target="alpha_vane_deg").fit([train], [])
+    e_lift = held.data["alpha_vane_deg"].to_numpy() - lift.simulate(held)
+    # the Dutch roll the lift equation cannot see: measured peak 2.1 deg there
+    assert np.abs(e).max() < 0.75 * np.abs(e_lift).max()
+    assert np.abs(e).mean() < 0.12
