@@ -1,8 +1,9 @@
 """Flight-test logs into the dataset contract (``aoa-vs import``).
 
-:func:`import_logs` reads CSV, whitespace-separated ASCII and MATLAB v5 logs
-(:mod:`.readers`), maps their channels to contract columns with a TOML mapping
-(:mod:`.mapping`, expressions in :mod:`.expr`, units in :mod:`.units`), checks them
+:func:`import_logs` reads CSV, whitespace-separated ASCII and MATLAB v5 logs and folders with
+one file per channel (:mod:`.readers`), keeps the samples the mapping selects, maps their
+channels to contract columns with a TOML mapping (:mod:`.mapping`, expressions and conditions
+in :mod:`.expr`, units in :mod:`.units`), checks them
 (:mod:`.checks`), resamples or filters where asked (:mod:`.resample`) and writes them with
 :func:`aoa_vs.dataset.write_flight`. Assessing a fit configuration on imported flights by
 leaving one out at a time is :mod:`aoa_vs.assess.loo`.

@@ -136,6 +136,6 @@ def test_import_fit_validate_on_a_slice_of_each_flight(tmp_path):
     assert val["max_peak_abs_error_deg"] == pytest.approx(np.abs(e).max(), rel=1e-9)
     lift = ex.LiftEquationAoA(target="alpha_vane_deg").fit([train], [])
     e_lift = held.data["alpha_vane_deg"].to_numpy() - lift.simulate(held)
-    # the Dutch roll the lift equation cannot see: measured peak 2.1 deg there
-    assert np.abs(e).max() < 0.75 * np.abs(e_lift).max()
-    assert np.abs(e).mean() < 0.12
+    # measured 0.038 / 0.50 deg, the lift equation 0.111 / 2.04 (the Dutch roll it cannot see)
+    assert np.abs(e).max() < 0.5 * np.abs(e_lift).max()
+    assert np.abs(e).mean() < 0.5 * np.abs(e_lift).mean()
