@@ -145,6 +145,7 @@ def build_flights(
     columns, specs = map_columns(raw, fm)
     describe = _describer(specs, raw)
     t = columns["time_s"]
+    checks.check_finite({"time_s": t}, t, source, describe)
     checks.check_time(t, source)
     step = checks.sample_step(t)
     gaps = checks.find_gaps(t, step)
