@@ -10,16 +10,14 @@ from aoa_vs import dataset
 from aoa_vs.errors import DataError
 from aoa_vs.ingest.importer import build_flights, import_logs
 from aoa_vs.ingest.mapping import Mapping, load_mapping
+from tests.ingest.flight_test_data import ATTAS, needs
 
 REPO = Path(__file__).resolve().parents[2]
-ATTAS = REPO.parent / "shared" / "flight-test" / "attas"
 MAPPING = REPO / "mappings" / "attas.toml"
 FILES = ["fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat", "fAttasAilRud1.mat",
          "fAttas_qst01.asc", "fAttas_qst01_withHeader.asc"]
 
-pytestmark = pytest.mark.skipif(
-    not ATTAS.is_dir(), reason=f"ATTAS flight-test data not found at {ATTAS} (see README, "
-                               "'Flight-test data')")
+pytestmark = needs(ATTAS, "ATTAS")
 
 # file -> (AoA range deg, TAS range m/s, altitude range ft), from the data's README.
 EXPECTED = {
@@ -119,3 +117,13 @@ def test_mapping_loads():
     assert m.resolve("fAttasAilRud1.mat").split_at_gaps
     assert m.resolve("x.asc").columns["altitude_ft"].unit == "m"
     assert m.resolve("x.mat").columns["altitude_ft"].unit == "ft"
+
+
+def test_a_repeat_record_of_the_ailrud_layout_is_split_not_refused(tmp_path):
+    """The gap override matches fAttasAilRud*.mat: a second record of that layout (here the
+    first one under another name, in a temporary folder) is split at its gap like the first."""
+    repeat = tmp_path / "fAttasAilRud2.mat"
+    repeat.symlink_to(ATTAS / "fAttasAilRud1.mat")
+    parts = build_flights(repeat, load_mapping(MAPPING), "clean", "estimation")
+    assert [f.flight_id for f in parts] == ["fAttasAilRud2_part1", "fAttasAilRud2_part2"]
+    assert parts[0].meta.extra["mapping"]["overrides"] == ["fAttasAilRud*.mat"]
