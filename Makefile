@@ -18,7 +18,7 @@ venv: $(BIN)/.installed
 ## demo: set up, then generate -> fit -> validate on scenarios/demo.toml
 demo: venv
 	$(BIN)/aoa-vs generate scenarios/demo.toml --out $(OUT)/demo/data --jobs $(JOBS)
-	$(BIN)/aoa-vs fit $(OUT)/demo/data --out $(OUT)/demo/models --config scenarios/fit-paper.toml
+	$(BIN)/aoa-vs fit $(OUT)/demo/data --out $(OUT)/demo/models
 	$(BIN)/aoa-vs validate $(OUT)/demo/models/*.json $(OUT)/demo/data --out $(OUT)/demo/report
 	@echo "demo report: $(OUT)/demo/report/report.html"
 

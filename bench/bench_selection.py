@@ -51,7 +51,7 @@ def fit(kwargs, struct, est):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # rank-deficient pooled matrices are part of the result
         t0 = time.perf_counter()
-        m = FPNARX(FitConfig(**TABLE1, **kwargs)).fit(struct, est)
+        m = FPNARX(FitConfig.paper_table1(**TABLE1, **kwargs)).fit(struct, est)
     return m, time.perf_counter() - t0
 
 

@@ -46,36 +46,36 @@ POSTFLIGHT_INPUTS = ("cl_zp_norm", "elevator_zp_deg", "qhat_zp_norm", "adothat_z
 #: label -> configuration. The first is the issue's reference; figures are drawn for CHOSEN.
 CONFIGS: dict[str, FitConfig] = {
     "least squares, all 120 degree-2 candidates, paper inputs, lags 0..1":
-        FitConfig(selection="all", scheduling={}),
-    "paper Table 1: SDC 22 terms, FP on ax_g (1), tas_kt (1, 2)": FitConfig(),
-    "SDC 22 terms, no pooling": FitConfig(scheduling={}),
-    "paper inputs, degree 1, lags 0..1 (15 terms)": FitConfig(degree=1, selection="all",
-                                                               scheduling={}),
-    "lift inputs + stabilizer, degree 1, lag 0": FitConfig(
+        FitConfig.paper_table1(selection="all", scheduling={}),
+    "paper Table 1: SDC 22 terms, FP on ax_g (1), tas_kt (1, 2)": FitConfig.paper_table1(),
+    "SDC 22 terms, no pooling": FitConfig.paper_table1(scheduling={}),
+    "paper inputs, degree 1, lags 0..1 (15 terms)": FitConfig.paper_table1(
+        degree=1, selection="all", scheduling={}),
+    "lift inputs + stabilizer, degree 1, lag 0": FitConfig.paper_table1(
         inputs=(*LIFT_INPUTS, "stabilizer_deg"), nu=0, degree=1, selection="all", scheduling={}),
-    "lift inputs, degree 1, lag 0, FP on tas_kt (1, 2)": FitConfig(
+    "lift inputs, degree 1, lag 0, FP on tas_kt (1, 2)": FitConfig.paper_table1(
         inputs=LIFT_INPUTS, nu=0, degree=1, selection="all", scheduling={"tas_kt": 2}),
-    "lift inputs, degree 2, SDC 7 terms": FitConfig(
+    "lift inputs, degree 2, SDC 7 terms": FitConfig.paper_table1(
         inputs=LIFT_INPUTS, nu=0, degree=2, max_terms=7, scheduling={}),
-    "lift inputs + kinematic AoA rate, degree 1, lag 0": FitConfig(
+    "lift inputs + kinematic AoA rate, degree 1, lag 0": FitConfig.paper_table1(
         inputs=(*LIFT_INPUTS, "adothat_norm"), nu=0, degree=1, selection="all", scheduling={}),
-    "least squares, all 45 degree-2 candidates of the on-board inputs, lags 0..1": FitConfig(
-        inputs=ONBOARD_INPUTS, selection="all", scheduling={}),
-    "lift + kinematic rate, low-passed 2 Hz (causal, on-board)": FitConfig(
+    "least squares, all 45 degree-2 candidates of the on-board inputs, lags 0..1":
+        FitConfig.paper_table1(inputs=ONBOARD_INPUTS, selection="all", scheduling={}),
+    "lift + kinematic rate, low-passed 2 Hz (causal, on-board)": FitConfig.paper_table1(
         inputs=ONBOARD_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
-    "lift + kinematic rate in deg/s, low-passed 2 Hz (causal)": FitConfig(
+    "lift + kinematic rate in deg/s, low-passed 2 Hz (causal)": FitConfig.paper_table1(
         inputs=ONBOARD_DIM_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
-    "the same, per-flight offsets (constant = their median)": FitConfig(
+    "the same, per-flight offsets (constant = their median)": FitConfig.paper_table1(
         inputs=ONBOARD_DIM_INPUTS, nu=0, degree=1, selection="all", scheduling={},
         flight_offsets="median"),
-    "lift at mass 17,550 kg - fuel used + kinematic rate, 2 Hz (causal)": FitConfig(
+    "lift at mass 17,550 kg - fuel used + kinematic rate, 2 Hz (causal)": FitConfig.paper_table1(
         inputs=("cl_fuel_lp_norm", *ONBOARD_INPUTS[1:]), nu=0, degree=1, selection="all",
         scheduling={}),
-    "lift + kinematic rate, low-passed 1.5 Hz zero-phase (post-flight)": FitConfig(
+    "lift + kinematic rate, low-passed 1.5 Hz zero-phase (post-flight)": FitConfig.paper_table1(
         inputs=POSTFLIGHT_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
-    "lift inputs, degree 1, lags 0..1": FitConfig(
+    "lift inputs, degree 1, lags 0..1": FitConfig.paper_table1(
         inputs=LIFT_INPUTS, nu=1, degree=1, selection="all", scheduling={}),
-    "lift inputs, degree 1, lag 0": FitConfig(
+    "lift inputs, degree 1, lag 0": FitConfig.paper_table1(
         inputs=LIFT_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
 }
 CHOSEN = "lift + kinematic rate, low-passed 2 Hz (causal, on-board)"

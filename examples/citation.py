@@ -82,7 +82,7 @@ def _linear(inputs: Sequence[str], nu, **changes) -> FitConfig:
     base = {"target": TARGET, "inputs": tuple(inputs), "ny": 0, "nu": nu, "degree": 1,
             "selection": "all", "scheduling": {},
             "derived": {k: v for k, v in DERIVED.items() if k in inputs}}
-    return FitConfig(**{**base, **changes})
+    return FitConfig.paper_table1(**{**base, **changes})
 
 
 def _rj90_design() -> FitConfig:
@@ -120,7 +120,7 @@ CONFIGS: dict[str, FitConfig] = {
         LP, {**dict.fromkeys(LP[:3], 5), **dict.fromkeys(LP[3:], 10)}),
     "no trim tab, low-passed 2 Hz, lags 0..10, FROLS (ERR) 30 terms": _linear(
         LP, 10, selection="err", max_terms=30),
-    "paper Table 1 (SDC 22 terms, FP on ax_g, tas_kt), vane target": FitConfig(
+    "paper Table 1 (SDC 22 terms, FP on ax_g, tas_kt), vane target": FitConfig.paper_table1(
         target=TARGET, inputs=dataset.PAPER_INPUTS, ny=0, nu=1, degree=2, selection="sdc",
         max_terms=22, scheduling={"ax_g": 1, "tas_kt": 2}),
     "rj90 recommended design (fit-paper.toml), vane target": _rj90_design(),

@@ -209,5 +209,5 @@ def study_configs(cfg) -> tuple[tuple[str, object], ...]:
         swap = {k: e.replace(FMS_WEIGHT_COLUMN, WEIGHT_COLUMN) for k, e in cfg.derived.items()}
         inputs = tuple(WEIGHT_COLUMN if c == FMS_WEIGHT_COLUMN else c for c in cfg.inputs)
         out.append(("exact-weight", cfg.replace(derived=swap, inputs=inputs)))
-    out.append(("table1", FitConfig(target=cfg.target)))
+    out.append(("table1", FitConfig.paper_table1(target=cfg.target)))
     return tuple(out)

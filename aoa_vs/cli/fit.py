@@ -22,9 +22,9 @@ from ..fileio import staged_directory
 @click.option("--out", "out", required=True, type=click.Path(path_type=Path),
               help="MODEL.json for one regime, or a folder receiving <regime>.json.")
 @click.option("--config", "config", default=None, metavar="NAME|FILE",
-              help="Fit configuration: a TOML file or a shipped name (paper, lift, monitor, "
-                   "...: scenarios/fit-<name>.toml) [default: paper Table 1, see "
-                   "aoa_vs/ident/default_fit.toml].")
+              help="Fit configuration: a TOML file or a shipped name (paper-table1, lift, "
+                   "monitor, citation, ...: scenarios/fit-<name>.toml) [default: the "
+                   "recommended design, aoa_vs/ident/default_fit.toml].")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Processes reducing the estimation flights to pooling blocks.")
 @click.option("--dask", "dask_address", default=None, metavar="ADDRESS",

@@ -1,9 +1,13 @@
-"""Fit configuration: the FP-NARX settings of paper Table 1 as a frozen dataclass.
+"""Fit configuration: the settings of both FP-NARX phases as a frozen dataclass.
 
-Every field has the paper's value as default (landing regime, Table 1): target the vane AoA,
-the seven inputs u1..u7, ``ny = 0``, ``nu = 1``, ``delay = 0``, degree ``l = 2``, SDC weights
-``alpha = 0.2`` and ``beta = 0.8``, 22 terms including the constant, and parameters that are
-polynomial functions of ``ax_g`` (order 1) and ``tas_kt`` (orders 1 and 2).
+The defaults are the project's recommended design (``scenarios/fit-paper.toml``, the same
+values; :data:`RECOMMENDED_FILE`): the lift-equation regressor ``W n_z / qbar`` with the FMS
+gross weight (lags 0..15), elevator, stabilizer, pitch rate and ``ax_g`` (lags 0..5), degree
+1, every candidate, parameters linear in TAS, the true AoA as target. The paper's own Table-1
+configuration (the vane as target, the seven inputs u1..u7, degree 2, SDC with 22 terms,
+parameters of ``ax_g`` order 1 and ``tas_kt`` orders 1-2) is :meth:`FitConfig.paper_table1`
+and the shipped file ``scenarios/fit-paper-table1.toml``: without the gross weight it cannot
+tell a heavy slow flight from a light fast one, and scores 4-5x worse on the rj90.
 """
 
 from __future__ import annotations
@@ -25,8 +29,21 @@ ORDER_CHOICES = ("fixed", "cv", "bic")
 OFFSETS = ("shared", "median")
 
 
-def _default_scheduling() -> dict[str, int]:
-    return {"ax_g": 1, "tas_kt": 2}
+#: The shipped file whose values the defaults are (a test holds the two together).
+RECOMMENDED_FILE = "fit-paper.toml"
+
+#: The lift-equation regressor of the recommended design: W n_z / qbar in klb/psf, with the
+#: FMS gross weight (the weight the aircraft knows).
+_CLS = {"cls_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"}
+
+#: Paper Table 1 (landing regime): every field :meth:`FitConfig.paper_table1` sets.
+PAPER_TABLE1: dict[str, Any] = {
+    "target": "alpha_vane_deg", "inputs": PAPER_INPUTS, "ny": 0, "nu": 1, "delay": 0,
+    "degree": 2, "constant": True, "selection": "sdc", "alpha": 0.2, "beta": 0.8,
+    "max_terms": 22, "stop": "max_terms", "threshold": 0.0, "sdc_parameters": "flight",
+    "scheduling": {"ax_g": 1, "tas_kt": 2}, "scheduling_orders": "fixed", "estimator": "ols",
+    "flight_offsets": "shared", "rank_tol": 1e-9, "cv_folds": 5, "terms": (), "derived": {},
+}
 
 
 @dataclass(frozen=True)
@@ -74,28 +91,33 @@ class FitConfig:
         ``"u[t]*v[t-1]"``, ``"ax_g[t]^2"``, ``"1"``); when given, phase (a) is skipped.
     """
 
-    target: str = "alpha_vane_deg"
-    inputs: tuple[str, ...] = PAPER_INPUTS
+    target: str = "alpha_true_deg"
+    inputs: tuple[str, ...] = ("cls_norm", "elevator_deg", "stabilizer_deg", "q_dps", "ax_g")
     ny: int = 0
-    nu: int | dict[str, int] = 1
+    nu: int | dict[str, int] = field(default_factory=lambda: {"cls_norm": 15, "ax_g": 5})
     delay: int | dict[str, int] = 0
-    degree: int = 2
+    degree: int = 1
     constant: bool = True
-    selection: str = "sdc"
+    selection: str = "all"
     alpha: float = 0.2
     beta: float = 0.8
     max_terms: int = 22
     stop: str = "max_terms"
     threshold: float = 0.0
     sdc_parameters: str = "flight"
-    scheduling: dict[str, int] = field(default_factory=_default_scheduling)
+    scheduling: dict[str, int] = field(default_factory=lambda: {"tas_kt": 1})
     scheduling_orders: str = "fixed"
     estimator: str = "ols"
     flight_offsets: str = "shared"
     rank_tol: float = 1e-9
     cv_folds: int = 5
     terms: tuple[str, ...] = ()
-    derived: dict[str, str] = field(default_factory=dict)
+    derived: dict[str, str] = field(default_factory=lambda: dict(_CLS))
+
+    @classmethod
+    def paper_table1(cls, **changes: Any) -> FitConfig:
+        """The paper's Table-1 configuration (landing regime), with ``changes`` applied."""
+        return cls(**{**PAPER_TABLE1, **changes})
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__

@@ -124,7 +124,7 @@ def _lin_flight(fid, n, seed, tas_range):
 
 
 def test_envelope_of_a_fitted_model_uses_its_signals_and_derived_ones():
-    cfg = FitConfig(target="alpha_vane_deg", inputs=("cl_norm", "ax_g"),
+    cfg = FitConfig.paper_table1(target="alpha_vane_deg", inputs=("cl_norm", "ax_g"),
                     derived={"cl_norm": "az_g / qbar_psf * 100"}, ny=0, nu=0, degree=1,
                     selection="all", scheduling={"tas_kt": 1})
     train = [_lin_flight("t1", 400, 1, (150.0, 200.0)), _lin_flight("t2", 400, 2, (150.0, 200.0))]

@@ -14,7 +14,8 @@ from aoa_vs.ident import FitConfig
 from tests.ingest.flight_test_data import ATTAS, needs
 
 N = 500
-LINEAR = FitConfig(inputs=("az_g", "qbar_psf"), nu=0, degree=1, selection="all", scheduling={})
+LINEAR = FitConfig.paper_table1(
+    inputs=("az_g", "qbar_psf"), nu=0, degree=1, selection="all", scheduling={})
 
 
 def _manoeuvre(fid: str, qbar_range: tuple[float, float], seed: int) -> Flight:
@@ -71,7 +72,7 @@ def test_attas_stall_approach_lies_outside_the_cruise_envelope(tmp_path):
     mapping = Path(__file__).resolve().parents[2] / "mappings" / "attas.toml"
     res = import_logs([ATTAS / f for f in files], mapping, tmp_path, "clean", "estimation")
     flights = [dataset.read_flight(r.path) for r in res]
-    lift = FitConfig(inputs=("cl_norm", "elevator_deg", "qhat_norm"), nu=0, degree=1,
+    lift = FitConfig.paper_table1(inputs=("cl_norm", "elevator_deg", "qhat_norm"), nu=0, degree=1,
                      selection="all", scheduling={})
     frac = {r.flight_id: r.outside_envelope_frac for r in leave_one_out(flights, lift)}
     # measured: Elv1 0.187 (its elevator inputs exceed the other manoeuvres'), Ail1 0, Rud1 0,

@@ -388,7 +388,7 @@ def _table1(**kw):
     base = {"target": "alpha_vane_deg", "inputs": PAPER_INPUTS, "ny": 0, "nu": 1, "degree": 2,
             "selection": "sdc", "max_terms": 22, "scheduling": {"ax_g": 1, "tas_kt": 2},
             "derived": {}}
-    return FitConfig(**{**base, **kw})
+    return FitConfig.paper_table1(**{**base, **kw})
 
 
 def test_report_directory_is_not_private(report):
@@ -435,9 +435,10 @@ def test_study_rows_exact_weight_and_table1_on_same_flights(noisy):
     e = load_flights(noisy, "landing", "estimation")
     for f in (*s, *e):  # an FMS weight 2 % high on every flight
         f.data["gross_weight_fms_lbs"] = 1.02 * f.data["gross_weight_lbs"]
-    cfg = FitConfig(target="alpha_true_deg", inputs=("cls_norm", "az_g"), ny=0, nu=1, degree=1,
-                    selection="all", scheduling={},
-                    derived={"cls_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"})
+    cfg = FitConfig.paper_table1(
+        target="alpha_true_deg", inputs=("cls_norm", "az_g"), ny=0, nu=1, degree=1,
+        selection="all", scheduling={},
+        derived={"cls_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         model = FPNARX(cfg).fit(s, e)

@@ -63,7 +63,7 @@ def test_blocks_are_dealt_round_robin_and_cv_finds_an_exact_law():
     assert [len(fold) for fold in folds] == [2, 1, 1, 1, 1]
     assert [b.flight_id for b in folds[0]] == ["f_block0", "f_block5"]
     assert sum(len(b) for fold in folds for b in fold) == 6300
-    cfg = FitConfig(target="alpha_vane_deg", inputs=("u_norm",), ny=0, nu=0, degree=1,
+    cfg = FitConfig.paper_table1(target="alpha_vane_deg", inputs=("u_norm",), ny=0, nu=0, degree=1,
                     selection="all", scheduling={})
     cv = ex.within_flight_cv(f, cfg)
     assert cv["max_mse_deg"] < 1e-9 and cv["max_pse_deg"] < 1e-8 and cv["score"] < 1e-7

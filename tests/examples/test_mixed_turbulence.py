@@ -111,4 +111,4 @@ def test_candidates_add_lag0_powers_of_the_lift_regressor():
     assert sq.nu_of("cls_norm") == base.nu_of("cls_norm") == 15
     assert sq.derived["cls2_norm"] == f"({base.derived['cls_norm']}) ** 2"
     with pytest.raises(ConfigError, match="cls_norm"):
-        mt.candidates(FitConfig())
+        mt.candidates(FitConfig.paper_table1())

@@ -13,7 +13,7 @@ from .helpers import fp_flights
 
 def test_estimation_block_is_the_qr_factor_of_the_flights_pooled_regressors(tmp_path):
     f = fp_flights(n_flights=1, n=300, noise=0.1)[0]
-    cfg = FitConfig(inputs=("az_g", "ax_g"), degree=1, scheduling={"tas_kt": 2})
+    cfg = FitConfig.paper_table1(inputs=("az_g", "ax_g"), degree=1, scheduling={"tas_kt": 2})
     signals = tuple(lagged_signals(cfg))
     monos = tuple(monomials(len(signals), 1))
     arr = {c: f.data[c].to_numpy() for c in cfg.columns}

@@ -14,13 +14,13 @@ from aoa_vs.ident.candidates import (
 
 
 def test_paper_candidate_set_has_120_monomials():
-    sig = lagged_signals(FitConfig())
+    sig = lagged_signals(FitConfig.paper_table1())
     assert len(sig) == 14 and max_lag(sig) == 1
     assert len(monomials(len(sig), 2)) == 120  # 1 + 14 + 14*15/2
 
 
 def test_lag_layout_per_input_order_delay_and_ar():
-    cfg = FitConfig(ny=2, inputs=("az_g", "ax_g"), nu={"ax_g": 2}, delay={"az_g": 1})
+    cfg = FitConfig.paper_table1(ny=2, inputs=("az_g", "ax_g"), nu={"ax_g": 2}, delay={"az_g": 1})
     assert lagged_signals(cfg) == [("alpha_vane_deg", 1), ("alpha_vane_deg", 2), ("az_g", 1),
                                    ("az_g", 2), ("ax_g", 0), ("ax_g", 1), ("ax_g", 2)]
 

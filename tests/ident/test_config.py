@@ -10,11 +10,22 @@ from aoa_vs.ident import FitConfig
 DEFAULT_TOML = Path(aoa_vs.ident.__file__).parent / "default_fit.toml"
 
 
-def test_defaults_are_table_1():
+def test_the_default_is_the_recommended_design_and_table_1_is_one_name_away():
+    from aoa_vs.ident.config import RECOMMENDED_FILE
+    from aoa_vs.resources import fit_config_path
+
+    assert FitConfig() == FitConfig.from_toml(fit_config_path("paper"))
+    assert fit_config_path("paper").name == RECOMMENDED_FILE
     c = FitConfig()
-    assert c.target == "alpha_vane_deg" and c.inputs == PAPER_INPUTS
-    assert (c.ny, c.nu, c.delay, c.degree, c.alpha, c.beta) == (0, 1, 0, 2, 0.2, 0.8)
-    assert c.scheduling == {"ax_g": 1, "tas_kt": 2}
+    assert c.target == "alpha_true_deg" and "cls_norm" in c.inputs
+    assert "gross_weight_fms_lbs" in c.derived["cls_norm"]  # the weight the aircraft knows
+    t1 = FitConfig.paper_table1()
+    assert t1 == FitConfig.from_toml(fit_config_path("paper-table1"))
+    assert t1.target == "alpha_vane_deg" and t1.inputs == PAPER_INPUTS
+    assert (t1.ny, t1.nu, t1.delay, t1.degree, t1.alpha, t1.beta) == (0, 1, 0, 2, 0.2, 0.8)
+    assert (t1.selection, t1.max_terms, t1.derived) == ("sdc", 22, {})
+    assert t1.scheduling == {"ax_g": 1, "tas_kt": 2}
+    assert FitConfig.paper_table1(max_terms=5).max_terms == 5
 
 
 def test_shipped_default_file_documents_and_equals_the_defaults():
@@ -25,7 +36,7 @@ def test_shipped_default_file_documents_and_equals_the_defaults():
 
 
 def test_per_input_orders_and_replace():
-    c = FitConfig(nu={"ax_g": 3}, delay={"az_g": 1})
+    c = FitConfig.paper_table1(nu={"ax_g": 3}, delay={"az_g": 1})
     assert c.nu_of("ax_g") == 3 and c.nu_of("az_g") == 1 and c.delay_of("az_g") == 1
     assert c.replace(scheduling={}).scheduling == {}
     with pytest.raises(ConfigError, match="bogus"):
@@ -57,10 +68,10 @@ def test_fit_table_is_accepted(tmp_path):
 
 
 def test_derived_signals_expand_to_their_columns_and_bad_ones_name_the_key():
-    c = FitConfig(inputs=("az_g", "cl_norm"), scheduling={},
+    c = FitConfig.paper_table1(inputs=("az_g", "cl_norm"), scheduling={},
                   derived={"cl_norm": "gross_weight_lbs * az_g / qbar_psf"})
     assert c.columns == ("alpha_vane_deg", "az_g", "gross_weight_lbs", "qbar_psf")
     with pytest.raises(ConfigError, match="derived.cl_norm"):
-        FitConfig(derived={"cl_norm": "az_g +* 2"})
+        FitConfig.paper_table1(derived={"cl_norm": "az_g +* 2"})
     with pytest.raises(ConfigError, match="derived.cl_norm"):
-        FitConfig(derived={"cl_norm": "__import__('os')"})
+        FitConfig.paper_table1(derived={"cl_norm": "__import__('os')"})

@@ -15,7 +15,7 @@ from .helpers import (
 
 def test_frols_picks_the_true_terms_of_a_known_system():
     flights = static_flights(noise=0.0)
-    cfg = FitConfig(inputs=INPUTS3, max_terms=5, scheduling={}, selection="err")
+    cfg = FitConfig.paper_table1(inputs=INPUTS3, max_terms=5, scheduling={}, selection="err")
     m = FPNARX(cfg).fit(flights, flights)
     assert set(m.terms_) == TRUE_STATIC_TERMS
     truth = {"1": 2, "az_g[t-1]": 3, "ax_g[t]": 1.5, "az_g[t]*tas_kt[t]": 0.8, "ax_g[t]^2": -0.6}
@@ -27,7 +27,7 @@ def test_frols_picks_the_true_terms_of_a_known_system():
 @pytest.mark.parametrize("n_flights", [1, 3])
 def test_err_values_sum_to_the_explained_fraction(n_flights):
     flights = static_flights(n_flights=n_flights, noise=0.3, seed=7)
-    cfg = FitConfig(inputs=INPUTS3, max_terms=8, scheduling={}, selection="err")
+    cfg = FitConfig.paper_table1(inputs=INPUTS3, max_terms=8, scheduling={}, selection="err")
     m = FPNARX(cfg).fit(flights, flights)
     # independent check: per-flight least squares on the raw monomials, averaged over flights
     explained = []
@@ -45,7 +45,8 @@ def test_err_values_sum_to_the_explained_fraction(n_flights):
 
 def test_sdc_picks_the_input_term_that_err_ranks_below_an_ar_term():
     flights = disturbance_flights()
-    base = FitConfig(inputs=("elevator_deg",), ny=1, nu=0, degree=1, max_terms=2, scheduling={})
+    base = FitConfig.paper_table1(
+        inputs=("elevator_deg",), ny=1, nu=0, degree=1, max_terms=2, scheduling={})
     by_err = FPNARX(base.replace(selection="err")).fit(flights, flights)
     by_sdc = FPNARX(base.replace(selection="sdc")).fit(flights, flights)
     assert by_err.terms_ == ["1", "alpha_vane_deg[t-1]"]  # one-step ERR prefers the AR term
@@ -67,7 +68,7 @@ def test_sdc_with_ar_term_recovers_a_true_narx_system():
 
     flights = make_flights(system, 3, 1500, seed=5, inputs=("elevator_deg",), pole=0.5,
                            levels={"elevator_deg": (0.0, 0.2, 1.0)})
-    cfg = FitConfig(inputs=("elevator_deg",), ny=1, nu=1, degree=2, max_terms=4,
+    cfg = FitConfig.paper_table1(inputs=("elevator_deg",), ny=1, nu=1, degree=2, max_terms=4,
                     constant=False, scheduling={})
     m = FPNARX(cfg).fit(flights, flights)
     truth = {"alpha_vane_deg[t-1]": 0.8, "elevator_deg[t]": 0.5,
@@ -97,7 +98,7 @@ def test_dependent_candidates_are_never_selected():
 
 def test_stop_rules_threshold_and_bic_stop_early():
     flights = static_flights(noise=0.05)
-    base = FitConfig(inputs=INPUTS3, max_terms=20, scheduling={})
+    base = FitConfig.paper_table1(inputs=INPUTS3, max_terms=20, scheduling={})
     thr = FPNARX(base.replace(stop="threshold", threshold=0.01)).fit(flights, flights)
     bic = FPNARX(base.replace(stop="bic")).fit(flights, flights)
     assert TRUE_STATIC_TERMS <= set(thr.terms_) and len(thr.terms_) < 20
@@ -106,7 +107,8 @@ def test_stop_rules_threshold_and_bic_stop_early():
 
 def test_pooled_sdc_parameters_give_the_pooled_fits_simulation_error():
     flights = static_flights(n_flights=3, noise=0.3, seed=9)
-    cfg = FitConfig(inputs=INPUTS3, max_terms=4, scheduling={}, sdc_parameters="pooled")
+    cfg = FitConfig.paper_table1(
+        inputs=INPUTS3, max_terms=4, scheduling={}, sdc_parameters="pooled")
     m = FPNARX(cfg).fit(flights, flights)
     p = np.vstack([raw_monomials(f, m.terms_, 1) for f in flights])
     y = np.concatenate([f.data["alpha_vane_deg"].to_numpy()[1:] for f in flights])

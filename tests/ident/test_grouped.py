@@ -34,14 +34,14 @@ def two_phase(campaign):
     struct, est, val = campaign
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # rank-deficient pooled matrix: part of the finding
-        m = FPNARX(FitConfig(**TABLE1, selection="sdc")).fit(struct, est)
+        m = FPNARX(FitConfig.paper_table1(**TABLE1, selection="sdc")).fit(struct, est)
     return m, _errors(m, val)
 
 
 @pytest.mark.parametrize("selection", ["fp-sdc", "fp-err"])
 def test_fp_selection_recovers_the_known_fp_system(campaign, two_phase, selection):
     struct, est, val = campaign
-    m = FPNARX(FitConfig(**TABLE1, selection=selection, stop="bic")).fit(struct, est)
+    m = FPNARX(FitConfig.paper_table1(**TABLE1, selection=selection, stop="bic")).fit(struct, est)
     assert set(m.terms_) == set(FP_SYSTEM)
     assert m.rank_ == m.coef_.size == 24 and not m.dependent_columns_
     peak, mean = _errors(m, val)
@@ -75,8 +75,8 @@ def test_a_block_that_adds_nothing_is_never_taken_and_bic_stops_on_noise():
 
 def test_fp_sdc_needs_a_static_model():
     with pytest.raises(ConfigError, match="fp-sdc.*ny = 0"):
-        FitConfig(**{**TABLE1, "ny": 1}, selection="fp-sdc")
-    FitConfig(**{**TABLE1, "ny": 1}, selection="fp-err")  # ERR needs no simulation
+        FitConfig.paper_table1(**{**TABLE1, "ny": 1}, selection="fp-sdc")
+    FitConfig.paper_table1(**{**TABLE1, "ny": 1}, selection="fp-err")  # ERR needs no simulation
 
 
 def test_fp_flights_are_the_documented_system():

@@ -16,7 +16,7 @@ def _system(s, rng):
 
 def test_inputs_are_ranked_by_what_they_add():
     flights = make_flights(_system, 4, 600, seed=4, inputs=NAMES, pole=0.6, levels=LEVELS)
-    cfg = FitConfig(inputs=NAMES, nu=0, max_terms=6, scheduling={})
+    cfg = FitConfig.paper_table1(inputs=NAMES, nu=0, max_terms=6, scheduling={})
     rows = rank_inputs(flights[:2], cfg, validation_flights=flights[2:])
     assert [r["input"] for r in rows[:3]] == ["ax_g", "az_g", "tas_kt"]
     gains = [r["gain_pct"] for r in rows]

@@ -10,7 +10,8 @@ from aoa_vs.ident.synthetic import make_flights
 
 from .helpers import INPUTS3, LEVELS, fp_flights, static_flights
 
-CFG = FitConfig(inputs=("az_g", "ax_g"), degree=2, max_terms=6, scheduling={"tas_kt": 2})
+CFG = FitConfig.paper_table1(
+    inputs=("az_g", "ax_g"), degree=2, max_terms=6, scheduling={"tas_kt": 2})
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +91,8 @@ def test_no_regressor_row_uses_samples_of_two_flights():
     for k, f in enumerate(flights):
         f.data.loc[f.data.index[-1], "az_g"] = 1e6 * (k + 1)
         f.data.loc[f.data.index[0], "alpha_vane_deg"] = -1e6 * (k + 1)
-    cfg = FitConfig(inputs=("az_g",), degree=1, selection="all", scheduling={}, constant=False)
+    cfg = FitConfig.paper_table1(
+        inputs=("az_g",), degree=1, selection="all", scheduling={}, constant=False)
     m = FPNARX(cfg).fit(flights, flights)
     assert max(m.sigma2_.values()) < 1e-16
     assert m.parameters()[0][m.terms_.index("az_g[t-1]")] == pytest.approx(3.0, rel=1e-12)
@@ -105,7 +107,7 @@ def test_divergent_simulation_raises_instead_of_returning_inf():
         return y
 
     flights = make_flights(system, 2, 400, seed=2, inputs=("elevator_deg",), levels=LEVELS)
-    cfg = FitConfig(inputs=("elevator_deg",), ny=1, nu=0, degree=1, selection="all",
+    cfg = FitConfig.paper_table1(inputs=("elevator_deg",), ny=1, nu=0, degree=1, selection="all",
                     constant=False, scheduling={})
     m = FPNARX(cfg).fit(flights, flights)
     np.testing.assert_allclose(m.simulate(flights[0]),
@@ -118,7 +120,7 @@ def test_divergent_simulation_raises_instead_of_returning_inf():
 
 def test_basic_linear_and_all_candidate_variants_fit():
     flights = static_flights(n_flights=2, n=500, noise=0.01)
-    base = FitConfig(inputs=INPUTS3, scheduling={})
+    base = FitConfig.paper_table1(inputs=INPUTS3, scheduling={})
     lin = FPNARX(base.replace(degree=1, selection="all")).fit(flights, flights)
     assert len(lin.terms_) == 1 + 6
     full = FPNARX(base.replace(selection="all")).fit(flights, flights)
@@ -140,8 +142,9 @@ def test_derived_lift_signal_is_computed_fitted_and_required_by_its_columns():
 
     levels = dict(LEVELS, qbar_psf=(60.0, 5.0, 3.0))
     flights = make_flights(system, 3, 400, seed=6, inputs=("az_g", "qbar_psf"), levels=levels)
-    cfg = FitConfig(inputs=("cl_norm",), nu=0, degree=1, selection="all", scheduling={},
-                    derived={"cl_norm": "az_g / qbar_psf"})
+    cfg = FitConfig.paper_table1(
+        inputs=("cl_norm",), nu=0, degree=1, selection="all", scheduling={},
+        derived={"cl_norm": "az_g / qbar_psf"})
     m = FPNARX(cfg).fit(flights, flights)
     assert m.required_columns_ == ["az_g", "qbar_psf"]
     np.testing.assert_allclose(m.parameters()[0], [0.5, 4.0], rtol=1e-9)

@@ -9,7 +9,8 @@ from aoa_vs.ident.synthetic import make_flights
 
 from .helpers import FP_TERMS, LEVELS, fp_flights, fp_theta
 
-FP_CFG = FitConfig(inputs=("az_g", "ax_g"), degree=1, max_terms=3, scheduling={"tas_kt": 2})
+FP_CFG = FitConfig.paper_table1(
+    inputs=("az_g", "ax_g"), degree=1, max_terms=3, scheduling={"tas_kt": 2})
 
 
 def _sim_error(model, flights):
@@ -63,7 +64,8 @@ def test_rank_deficiency_is_detected_named_and_solved_without_wild_coefficients(
     levels = dict(LEVELS, stabilizer_deg=(-2.0, 1.0, 0.0))
     flights = make_flights(system, 4, 600, seed=2, inputs=("az_g", "stabilizer_deg"),
                            levels=levels)
-    cfg = FitConfig(inputs=("az_g", "stabilizer_deg"), degree=1, selection="all", scheduling={})
+    cfg = FitConfig.paper_table1(
+        inputs=("az_g", "stabilizer_deg"), degree=1, selection="all", scheduling={})
     with pytest.warns(UserWarning, match="stabilizer_deg"):
         m = FPNARX(cfg).fit(flights, flights)
     assert m.rank_ == 4
@@ -123,7 +125,8 @@ def test_per_flight_offsets_recover_the_other_parameters_and_the_offsets():
     ranked = np.empty_like(offsets)
     ranked[order] = offsets
     flights, _ = _offset_flights(ranked)
-    cfg = FitConfig(inputs=("az_g", "ax_g"), nu=0, degree=1, selection="all", scheduling={})
+    cfg = FitConfig.paper_table1(
+        inputs=("az_g", "ax_g"), nu=0, degree=1, selection="all", scheduling={})
     shared = FPNARX(cfg).fit(flights, flights)
     fe = FPNARX(cfg.replace(flight_offsets="median")).fit(flights, flights)
     want = {"az_g[t]": 3.0, "ax_g[t]": 1.5}
@@ -146,7 +149,7 @@ def test_per_flight_offsets_recover_the_other_parameters_and_the_offsets():
 def test_per_flight_offsets_with_scheduling_and_order_choice():
     offsets = np.array([0.3, -0.4, 0.8, 0.0, 1.1, -0.2])
     flights, _ = _offset_flights(offsets, scheduled=True, seed=12)
-    cfg = FitConfig(inputs=("az_g", "ax_g"), nu=0, degree=1, selection="all",
+    cfg = FitConfig.paper_table1(inputs=("az_g", "ax_g"), nu=0, degree=1, selection="all",
                     scheduling={"tas_kt": 2}, scheduling_orders="cv",
                     flight_offsets="median")
     m = FPNARX(cfg).fit(flights, flights)
@@ -164,11 +167,12 @@ def test_per_flight_offsets_with_scheduling_and_order_choice():
 
 def test_per_flight_offsets_need_the_constant():
     with pytest.raises(ConfigError, match="flight_offsets"):
-        FitConfig(constant=False, flight_offsets="median")
+        FitConfig.paper_table1(constant=False, flight_offsets="median")
     with pytest.raises(ConfigError, match="flight_offsets"):
-        FitConfig(flight_offsets="mean")
+        FitConfig.paper_table1(flight_offsets="mean")
     flights, _ = _offset_flights([0.0, 1.0])
-    cfg = FitConfig(inputs=("az_g",), nu=0, degree=1, scheduling={}, terms=("az_g[t]",),
-                    flight_offsets="median")
+    cfg = FitConfig.paper_table1(
+        inputs=("az_g",), nu=0, degree=1, scheduling={}, terms=("az_g[t]",),
+        flight_offsets="median")
     with pytest.raises(ConfigError, match="constant regressor"):
         FPNARX(cfg).fit(flights, flights)

@@ -103,7 +103,7 @@ def record(name: str) -> dict:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # rank-deficient pooled matrix: expected in table1
-        m = FPNARX(FitConfig(**kwargs)).fit(struct, est)
+        m = FPNARX(FitConfig.paper_table1(**kwargs)).fit(struct, est)
     errors = []
     for f in val:
         e = m.simulate(f) - f.data[m.target_].to_numpy()[m.max_lag_:]

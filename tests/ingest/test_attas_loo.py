@@ -21,12 +21,13 @@ REPO = Path(__file__).resolve().parents[2]
 MAPPING = REPO / "mappings" / "attas.toml"
 CRUISE = ("fAttasElv1.mat", "fAttasAil1.mat", "fAttasRud1.mat")
 STALL = "fAttas_qst01.asc"
-VS = FitConfig(inputs=("cl_norm", "elevator_deg", "qhat_norm"), nu=0, degree=1,
+VS = FitConfig.paper_table1(inputs=("cl_norm", "elevator_deg", "qhat_norm"), nu=0, degree=1,
                selection="all", scheduling={})
-LS120 = FitConfig(selection="all", scheduling={})  # paper inputs, lags 0..1, degree 2
-ONBOARD = FitConfig(inputs=("cl_lp_norm", "elevator_lp_deg", "qhat_lp_norm", "adothat_lp_norm"),
-                    nu=0, degree=1, selection="all", scheduling={})
-POSTFLIGHT = FitConfig(inputs=("cl_zp_norm", "elevator_zp_deg", "qhat_zp_norm",
+LS120 = FitConfig.paper_table1(selection="all", scheduling={})  # paper inputs, lags 0..1, degree 2
+ONBOARD = FitConfig.paper_table1(
+    inputs=("cl_lp_norm", "elevator_lp_deg", "qhat_lp_norm", "adothat_lp_norm"), nu=0, degree=1,
+    selection="all", scheduling={})
+POSTFLIGHT = FitConfig.paper_table1(inputs=("cl_zp_norm", "elevator_zp_deg", "qhat_zp_norm",
                                "adothat_zp_norm"), nu=0, degree=1, selection="all", scheduling={})
 
 pytestmark = needs(ATTAS, "ATTAS")

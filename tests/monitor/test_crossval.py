@@ -28,8 +28,9 @@ def _system(s, rng):
 @pytest.fixture(scope="module")
 def fitted():
     flights = make_flights(_system, 12, 400, seed=7, inputs=INPUTS, levels=LEVELS, pole=0.8)
-    cfg = FitConfig(target="alpha_vane_deg", inputs=INPUTS, ny=0, nu=1, derived={}, degree=2,
-                    selection="err", max_terms=12, scheduling={})
+    cfg = FitConfig.paper_table1(
+        target="alpha_vane_deg", inputs=INPUTS, ny=0, nu=1, derived={}, degree=2, selection="err",
+        max_terms=12, scheduling={})
     model = FPNARX(cfg).fit(flights[:4], flights[4:])
     return model, flights
 

@@ -30,11 +30,11 @@ from tests.cli.test_monitor import SCENARIO as FAULTS
 ROOT = Path(__file__).parents[2]
 FIT_PAPER = ROOT / "scenarios" / "fit-paper.toml"
 
-FEEDBACK = FitConfig(
+FEEDBACK = FitConfig.paper_table1(
     target="alpha_vane_deg", inputs=("az_g", "ax_g", "qbar_psf", "tas_kt", "q_dps", "cl_norm"),
     ny=2, nu=1, degree=2, selection="err", max_terms=12, scheduling={"tas_kt": 1},
     derived={"cl_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"})
-TABLE1 = FitConfig(
+TABLE1 = FitConfig.paper_table1(
     target="alpha_true_deg", inputs=PAPER_INPUTS, ny=0, nu=1, degree=2, selection="sdc",
     max_terms=22, scheduling={"ax_g": 1, "tas_kt": 2})
 
