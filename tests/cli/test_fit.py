@@ -123,7 +123,8 @@ def test_parallel_pooling_gives_the_same_model_bytes(dataset, config, tmp_path, 
 def test_rank_warning_is_one_line_even_when_quiet(dataset, tmp_path, capsys):
     cfg = tmp_path / "fit.toml"
     # every candidate, pooled on ax_g: ax_g[t] x ax_g is a combination of ax_g[t]^2 and ax_g[t]
-    cfg.write_text('selection = "all"\ninputs = ["az_g", "ax_g"]\n[scheduling]\nax_g = 1\n')
+    cfg.write_text('target = "alpha_vane_deg"\nselection = "all"\ninputs = ["az_g", "ax_g"]\n'
+                   'nu = 1\ndegree = 2\n[scheduling]\nax_g = 1\n[derived]\n')
     code, err = run(["fit", dataset, "--regime", "landing", "--out", tmp_path / "m.json",
                      "--config", cfg, "--quiet"], capsys)
     assert code == 0
