@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import os
 import pty
+import re
 import subprocess
 import sys
 
@@ -67,9 +68,10 @@ def _generate(tmp_path, name: str, stderr_tty: bool, *extra: str) -> str:
 
 
 def test_generate_shows_a_bar_on_a_terminal_and_none_in_a_pipe(tmp_path):
+    bar = re.compile(r"generate: +\d+%\|.*\| [0-2]/2 ")  # tqdm redraws at its own pace
     on_tty = _generate(tmp_path, "a", True)
-    assert "generate" in on_tty and "2/2" in on_tty
+    assert bar.search(on_tty), on_tty
     in_pipe = _generate(tmp_path, "b", False)
-    assert "2/2" not in in_pipe and "generating 2 flight(s)" in in_pipe
+    assert not bar.search(in_pipe) and "generating 2 flight(s)" in in_pipe
     quiet_tty = _generate(tmp_path, "c", True, "--quiet")
-    assert "2/2" not in quiet_tty and "generating" not in quiet_tty
+    assert not bar.search(quiet_tty) and "generating" not in quiet_tty
