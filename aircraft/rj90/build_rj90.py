@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -32,8 +32,8 @@ CM_IH = -A_TAIL * ETA_TAIL * VH                    # stabilizer effectiveness (-
 CL_IH = A_TAIL * ETA_TAIL * HTAIL_FT2 / S_FT2      # (0.95)
 TAU_ELEV = 0.45                                    # elevator effectiveness vs all-moving tail
 CM_DE, CL_DE = TAU_ELEV * CM_IH, TAU_ELEV * CL_IH
-CMQ, CMADOT, CLQ, CLADOT = -35.0, -12.0, 4.5, 1.5
-X_NP_MAC = 0.48                                    # stick-fixed neutral point, fraction of MAC
+CMQ, CMADOT, CLQ, CLADOT = -46.0, -16.0, 4.5, 1.5
+X_NP_MAC = 0.50                                    # stick-fixed neutral point, fraction of MAC
 CYB, CYDR = -0.90, 0.20
 CLB, CLP, CLR, CLDA, CLDR = -0.10, -0.45, 0.15, 0.12, 0.010
 CNB, CNP, CNR, CNDR, CNDA = 0.13, -0.04, -0.22, -0.090, -0.006
@@ -53,12 +53,12 @@ STAB_RATE_DPS, ELEV_RATE_DPS = 0.5, 40.0
 
 @dataclass(frozen=True)
 class Config:
-    """Aerodynamics of one flap/slat setting (lift per deg, AoA in deg)."""
+    """Aerodynamics of one flap/slat setting at low speed (M_REF; lift per deg, AoA in deg)."""
 
     flap_deg: float
     slat_deg: float
     cl0: float          # CL at AoA 0 (body axis; includes wing incidence)
-    a_per_deg: float    # lift-curve slope in the linear range
+    a_per_deg: float    # lift-curve slope at the foot of the curve (below the bend)
     clmax: float
     round_deg: float    # width of the rounding below stall
     neg_lin_deg: float  # end of the linear range at negative AoA
@@ -69,25 +69,127 @@ class Config:
     post_drop: float    # CL lost just past stall
 
     @property
+    def alpha_zero_lift_deg(self) -> float:
+        return -self.cl0 / self.a_per_deg
+
+    @property
+    def alpha_lin_deg(self) -> float:
+        """End of the (bending) linear range, where the rounding to CLmax starts.
+
+        CL(alpha_s) = CLmax with the bend (slope falling to 1 - BEND_DROP over the bend) and the
+        rounding (slope falling linearly to 0 over ``round_deg``) solved in closed form.
+        """
+        c = BEND_DROP * BEND_FRACTION / 3.0
+        x = (self.clmax - self.cl0 - (1 - BEND_DROP) * self.a_per_deg * self.round_deg / 2
+             ) / self.a_per_deg
+        return (x - c * self.alpha_zero_lift_deg) / (1.0 - c)
+
+    @property
+    def alpha_bend_deg(self) -> float:
+        """Where the slope starts to fall (BEND_FRACTION of the way from zero lift)."""
+        a0, al = self.alpha_zero_lift_deg, self.alpha_lin_deg
+        return al - BEND_FRACTION * (al - a0)
+
+    @property
     def alpha_stall_deg(self) -> float:
-        return (self.clmax - self.cl0) / self.a_per_deg + self.round_deg / 2.0
+        return self.alpha_lin_deg + self.round_deg
 
 
 def _k(e: float) -> float:
     return 1.0 / (math.pi * ASPECT * e)
 
 
+#: The lift-curve bend (aircraft/README.md, "Lift curve"): over the upper BEND_FRACTION of the
+#: AoA range from zero lift to the end of the linear range the slope falls quadratically, to
+#: 1 - BEND_DROP of its foot value; the rounding then takes it to zero at CLmax. Gives about
+#: -10 % at 8 deg and -20 % at the end of the linear range in every configuration.
+BEND_FRACTION, BEND_DROP = 0.74, 0.20
+
 CONFIGS = (
-    Config(0, 0, 0.25, 0.092, 1.45, 3.0, -14.0, 0.0270, _k(0.78), 0.15, -0.11, 0.30),
-    Config(20, 0, 0.85, 0.096, 1.90, 3.0, -12.0, 0.0555, _k(0.72), 0.45, -0.21, 0.35),
-    Config(40, 0, 1.45, 0.098, 2.25, 3.0, -11.0, 0.1105, _k(0.68), 0.95, -0.33, 0.40),
-    Config(0, 25, 0.22, 0.092, 2.05, 4.0, -14.0, 0.0350, _k(0.78), 0.15, -0.09, 0.35),
-    Config(20, 25, 0.82, 0.096, 2.35, 4.0, -12.0, 0.0635, _k(0.72), 0.45, -0.19, 0.40),
-    Config(40, 25, 1.41, 0.098, 2.72, 4.0, -12.0, 0.1185, _k(0.68), 0.95, -0.31, 0.45),
+    Config(0, 0, 0.25, 0.094, 1.45, 2.5, -14.0, 0.0255, _k(0.78), 0.15, -0.11, 0.30),
+    Config(20, 0, 0.78, 0.100, 1.90, 3.0, -12.0, 0.0555, _k(0.72), 0.45, -0.21, 0.35),
+    Config(40, 0, 1.09, 0.108, 2.20, 3.0, -11.0, 0.1105, _k(0.68), 0.95, -0.33, 0.40),
+    Config(0, 25, 0.22, 0.096, 2.05, 4.0, -14.0, 0.0350, _k(0.78), 0.15, -0.09, 0.35),
+    Config(20, 25, 0.75, 0.108, 2.35, 3.5, -12.0, 0.0635, _k(0.70), 0.45, -0.19, 0.40),
+    Config(40, 25, 1.05, 0.112, 2.62, 3.0, -12.0, 0.1185, _k(0.68), 0.95, -0.31, 0.45),
 )
 CMA_PER_DEG = -(X_NP_MAC - 0.25) * 5.6 / 57.29578   # -SM_ref * CL_alpha(aircraft)
 
 ALPHAS = ([-90, -60, -45, -35, -30, -25] + list(range(-22, 31)) + [32, 35, 40, 45, 50, 60, 75, 90])
+
+# --- compressibility (clean wing; flaps and slats are never out above M 0.35) -------------------
+#: False builds the model without compressibility of lift and moment (the tables hold the
+#: low-speed values at every Mach; the drag rise stays): kept for before/after studies.
+MACH_EFFECTS = True
+M_REF = 0.20                       # the low-speed tables hold at this Mach (approach)
+SWEEP_HALF_CHORD_DEG = 22.0        # E175-class wing: ~25 deg at the quarter chord
+KAPPA = 0.95                       # section lift slope / 2 pi (DATCOM)
+CM0_WING = -0.05                   # camber moment of the clean wing (x K(M) with Mach)
+MACHS = (0.0, 0.2, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.7, 0.74, 0.78, 0.8, 0.82, 0.85, 0.9, 1.0)
+M_SHOCK = 0.82                     # above it the lift slope falls (shock-induced separation)
+#: Clean 1-g CLmax (the peak of the lift curve) against Mach: the low-speed value to M 0.25,
+#: then falling with the shock-induced separation that bounds transport buffet boundaries.
+CLMAX_CLEAN_MACH = ((0.25, 1.45), (0.4, 1.40), (0.5, 1.31), (0.6, 1.19), (0.7, 1.06),
+                    (0.75, 0.98), (0.8, 0.90), (0.85, 0.80), (0.9, 0.70), (1.0, 0.60))
+#: Korn's drag-divergence Mach (technology factor, thickness) and Lock's fourth-power rise.
+KORN_KAPPA, THICKNESS = 0.90, 0.11
+SWEEP_QUARTER_CHORD_DEG = 25.0
+#: Aft shift of the wing's aerodynamic centre with Mach (fraction of MAC): Mach tuck.
+AC_SHIFT_MACH = ((0.0, 0.0), (0.68, 0.0), (0.72, 0.003), (0.76, 0.008), (0.78, 0.012),
+                 (0.8, 0.018), (0.82, 0.026), (0.85, 0.042), (0.9, 0.07), (1.0, 0.10))
+
+
+#: Mach trim: from this Mach, at this (cruise) CL, the stabilizer cancels the tuck.
+MACH_TRIM_FROM, MACH_TRIM_CL = 0.60, 0.50
+
+
+def _interp(pts, x: float) -> float:
+    if x <= pts[0][0]:
+        return pts[0][1]
+    for (x0, y0), (x1, y1) in zip(pts, pts[1:], strict=False):
+        if x <= x1:
+            return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+    return pts[-1][1]
+
+
+def lift_slope_per_rad(mach: float) -> float:
+    """Wing lift-curve slope, DATCOM 4.1.3.2 (Helmbold-Diederich with Prandtl-Glauert beta)."""
+    m = min(mach, M_SHOCK)
+    b2 = 1.0 - m * m
+    t2 = math.tan(math.radians(SWEEP_HALF_CHORD_DEG)) ** 2
+    a = 2 * math.pi * ASPECT / (2 + math.sqrt(4 + ASPECT**2 * b2 / KAPPA**2 * (1 + t2 / b2)))
+    if mach > M_SHOCK:  # past the shock onset the slope falls (plausible, not data)
+        a *= max(0.6, 1.0 - 2.0 * (mach - M_SHOCK))
+    return a
+
+
+def mach_factor(mach: float) -> float:
+    """Lift-slope ratio to the low-speed tables' Mach (1 at and below M_REF)."""
+    if not MACH_EFFECTS:
+        return 1.0
+    return lift_slope_per_rad(max(mach, M_REF)) / lift_slope_per_rad(M_REF)
+
+
+def clean_at_mach(mach: float) -> Config:
+    """The clean configuration at ``mach``: slope and zero-AoA lift x K(M), CLmax(M)."""
+    c = CONFIGS[0]
+    k = mach_factor(mach)
+    if not MACH_EFFECTS:
+        return c
+    return replace(c, cl0=c.cl0 * k, a_per_deg=c.a_per_deg * k,
+                   clmax=min(c.clmax * k, _interp(CLMAX_CLEAN_MACH, mach)))
+
+
+def drag_divergence_mach(cl: float) -> float:
+    """Korn's equation (Malone and Mason) for a swept wing."""
+    cs = math.cos(math.radians(SWEEP_QUARTER_CHORD_DEG))
+    return KORN_KAPPA / cs - THICKNESS / cs**2 - cl / (10 * cs**3)
+
+
+def wave_drag(mach: float, cl: float) -> float:
+    """Lock's fourth-power law from the critical Mach (dCD/dM = 0.1 at M_DD)."""
+    m_crit = drag_divergence_mach(max(cl, 0.0)) - (0.1 / 80) ** (1 / 3)
+    return 20.0 * max(0.0, mach - m_crit) ** 4
 
 
 def _smooth(x: float) -> float:
@@ -96,17 +198,21 @@ def _smooth(x: float) -> float:
 
 
 def lift(c: Config, alpha: float) -> float:
-    """CL(alpha) of one configuration: linear, rounded to CLmax, post-stall, flat plate."""
+    """CL(alpha) of one configuration: linear foot, bend, rounding to CLmax, post-stall."""
     a, rnd = c.a_per_deg, c.round_deg
-    a_s = c.alpha_stall_deg
-    a_lin = a_s - rnd
+    a_s, a_lin, a_b = c.alpha_stall_deg, c.alpha_lin_deg, c.alpha_bend_deg
+    bend = a_lin - a_b
     n_lin, n_rnd = c.neg_lin_deg, 4.0
     a_ns = n_lin - n_rnd
     cl_nmin = c.cl0 + a * n_lin - a * n_rnd / 2.0
-    if n_lin <= alpha <= a_lin:
+    cl_lin = c.cl0 + a * (a_lin - BEND_DROP * bend / 3.0)
+    if n_lin <= alpha <= a_b:
         cl = c.cl0 + a * alpha
+    elif a_b < alpha <= a_lin:
+        cl = c.cl0 + a * (alpha - BEND_DROP * (alpha - a_b) ** 3 / (3 * bend**2))
     elif a_lin < alpha <= a_s:
-        cl = c.clmax - a / (2 * rnd) * (a_s - alpha) ** 2
+        x = alpha - a_lin
+        cl = cl_lin + (1 - BEND_DROP) * a * (x - x * x / (2 * rnd))
     elif alpha > a_s:
         cl = c.clmax - c.post_drop * (1 - math.exp(-(((alpha - a_s) / 3.0) ** 2)))
     elif a_ns <= alpha < n_lin:
@@ -118,9 +224,12 @@ def lift(c: Config, alpha: float) -> float:
     return (1 - w) * cl + w * flat
 
 
-def drag(c: Config, alpha: float) -> float:
-    """CD(alpha): parabolic polar on the actual CL plus separation drag past either stall."""
-    cl = lift(c, alpha)
+def profile_drag(c: Config, alpha: float) -> float:
+    """CD0 plus separation drag 1.8 (sin^2 alpha - sin^2 alpha_stall) past either stall.
+
+    The induced part k (CL - CL_md)^2 is a separate term on the lift of the moment (Mach
+    included), so that compressible lift carries its own induced drag.
+    """
     a_s = c.alpha_stall_deg
     a_ns = c.neg_lin_deg - 4.0
     sep = 0.0
@@ -129,7 +238,12 @@ def drag(c: Config, alpha: float) -> float:
         sep = 1.8 * (s2 - math.sin(math.radians(a_s)) ** 2)
     elif alpha < a_ns:
         sep = 1.8 * (s2 - math.sin(math.radians(a_ns)) ** 2)
-    return c.cd0 + c.k_ind * (cl - c.cl_md) ** 2 + sep
+    return c.cd0 + sep
+
+
+def drag(c: Config, alpha: float) -> float:
+    """Low-speed CD(alpha): profile and separation drag plus the parabolic induced drag."""
+    return profile_drag(c, alpha) + c.k_ind * (lift(c, alpha) - c.cl_md) ** 2
 
 
 def moment(c: Config, alpha: float) -> float:
@@ -139,6 +253,23 @@ def moment(c: Config, alpha: float) -> float:
     if alpha > a_s:
         cm -= 0.15 * (1 - math.exp(-(((alpha - a_s) / 4.0) ** 2)))
     return cm
+
+
+def lift_mach_increment(alpha: float, mach: float) -> float:
+    """CL(alpha, M) - CL(alpha, M_REF) of the clean wing (added in every configuration)."""
+    return lift(clean_at_mach(mach), alpha) - lift(CONFIGS[0], alpha)
+
+
+def moment_mach_increment(alpha: float, mach: float) -> float:
+    """Cm(alpha, M) - Cm(alpha, M_REF): the extra lift at the neutral point, the camber moment
+    x K(M), and Mach tuck (the aerodynamic centre moving aft, x the clean CL)."""
+    if not MACH_EFFECTS:
+        return 0.0
+    k = mach_factor(mach)
+    d_cl = lift_mach_increment(alpha, mach)
+    cl = lift(clean_at_mach(mach), alpha)
+    return (-(X_NP_MAC - 0.25) * d_cl + CM0_WING * (k - 1.0)
+            - _interp(AC_SHIFT_MACH, mach) * cl)
 
 
 # --- XML writers ---------------------------------------------------------------------------
@@ -202,19 +333,59 @@ QSC = QS + ["metrics/cbarw-ft"]
 QSB = QS + ["metrics/bw-ft"]
 
 
-def _mach_drag() -> str:
-    rows = "\n".join(f"        {m:4.2f} {d:.4f}" for m, d in
-                     ((0.0, 0), (0.60, 0), (0.70, 0.0005), (0.76, 0.0020), (0.80, 0.0060),
-                      (0.84, 0.0150), (0.90, 0.0400), (1.00, 0.0800)))
-    return (f"      <table>\n       <independentVar>velocities/mach</independentVar>\n"
-            f"       <tableData>\n{rows}\n       </tableData>\n      </table>\n")
+#: CL breakpoints of the wave-drag table.
+WAVE_CLS = (0.0, 0.2, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0)
+
+
+def _table2(name: str, desc: str, row_var: str, rows, col_var: str, cols, fn,
+            fmt: str = "10.5f") -> str:
+    """A 2-D table function (row x column breakpoints)."""
+    out = [f'    <function name="{name}">', f"     <description>{desc}</description>",
+           "     <table>", f'      <independentVar lookup="row">{row_var}</independentVar>',
+           f'      <independentVar lookup="column">{col_var}</independentVar>',
+           "      <tableData>", "              " + "".join(f"{c:>10g}" for c in cols)]
+    for r in rows:
+        out.append(f"        {r:6g}" + "".join(f"{fn(r, c):{fmt}}" for c in cols))
+    out += ["      </tableData>", "     </table>", "    </function>"]
+    return "\n".join(out)
+
+
+def _config_table(name: str, desc: str, attr: str) -> str:
+    """A flap x slat table of one configuration parameter."""
+    flaps = sorted({c.flap_deg for c in CONFIGS})
+    slats = sorted({c.slat_deg for c in CONFIGS})
+    return _table2(name, desc, "fcs/flap-pos-deg", flaps, "fcs/slat-pos-deg", slats,
+                   lambda f, s: getattr(_config(f, s), attr), "10.6f")
+
+
+def mach_tables() -> str:
+    """The compressibility increments (alpha x Mach) and the wave drag (Mach x CL)."""
+    alphas = [a for a in ALPHAS if -25 <= a <= 30]
+    return "\n".join([
+        _table2("aero/table/dCL-mach", "lift: clean-wing compressibility, CL(alpha, M) - "
+                "CL(alpha, M_REF)", "aero/alpha-deg", alphas, "velocities/mach", MACHS,
+                lift_mach_increment),
+        _table2("aero/table/dCm-mach", "pitch: compressibility and Mach tuck, Cm(alpha, M) - "
+                "Cm(alpha, M_REF)", "aero/alpha-deg", alphas, "velocities/mach", MACHS,
+                moment_mach_increment),
+        '    <function name="aero/function/CL-wing">\n'
+        "     <description>lift coefficient of the wing-body, Mach included (out of ground "
+        "effect)</description>\n"
+        "     <sum><property>aero/table/CL</property><property>aero/table/dCL-mach</property>"
+        "</sum>\n    </function>",
+        _table2("aero/table/CDwave", "wave drag: Korn drag-divergence Mach, Lock 4th-power rise",
+                "velocities/mach", MACHS, "aero/function/CL-wing", WAVE_CLS,
+                lambda m, cl: wave_drag(m, cl), "10.6f"),
+        _config_table("aero/table/k-induced", "induced-drag factor 1/(pi A e)", "k_ind"),
+        _config_table("aero/table/CL-min-drag", "CL of minimum drag", "cl_md"),
+    ])
 
 
 def aerodynamics() -> str:
     kcl = "      <property>aero/function/kCLge</property>\n"
     lift_axis = "\n".join([
-        _coef("CLbasic", "lift, alpha x flap x slat table, times ground effect",
-              QS + ["aero/table/CL"], extra=kcl),
+        _coef("CLbasic", "lift, alpha x flap x slat table + Mach increment, times ground "
+              "effect", QS + ["aero/function/CL-wing"], extra=kcl),
         _coef("CLde", "lift due to elevator", QS + ["fcs/elevator-pos-rad"], CL_DE),
         _coef("CLih", "lift due to stabilizer", QS + ["fcs/stabilizer-pos-rad"], CL_IH),
         _coef("CLq", "lift due to pitch rate", QS + ["aero/ci2vel", "velocities/q-aero-rad_sec"],
@@ -223,8 +394,15 @@ def aerodynamics() -> str:
               CLADOT),
     ])
     drag_axis = "\n".join([
-        _coef("CDbasic", "drag polar + separation, alpha x flap x slat table",
+        _coef("CDbasic", "profile + separation drag, alpha x flap x slat table",
               QS + ["aero/table/CD"]),
+        '   <function name="aero/coefficient/CDi">\n'
+        "    <description>induced drag k (CL - CL_md)^2 on the lift with Mach</description>\n"
+        "    <product>\n" + "".join(f"      <property>{f}</property>\n" for f in QS)
+        + "      <property>aero/table/k-induced</property>\n"
+        "      <pow><difference><property>aero/function/CL-wing</property>"
+        "<property>aero/table/CL-min-drag</property></difference><value>2</value></pow>\n"
+        "    </product>\n   </function>",
         '   <function name="aero/coefficient/CDge">\n'
         "    <description>induced drag removed in ground effect</description>\n"
         "    <product>\n" + "".join(f"      <property>{f}</property>\n" for f in QS)
@@ -233,7 +411,7 @@ def aerodynamics() -> str:
         "      <pow><property>aero/table/CL</property><value>2</value></pow>\n"
         "    </product>\n   </function>",
         _coef("CDgear", "drag due to gear", QS + ["gear/gear-pos-norm"], CD_GEAR),
-        _coef("CDmach", "wave drag", QS, extra=_mach_drag()),
+        _coef("CDwave", "wave drag", QS + ["aero/table/CDwave"]),
         _coef("CDde", "drag due to elevator", QS,
               extra="      <abs><property>fcs/elevator-pos-rad</property></abs>\n"
                     "      <value>0.03</value>\n"),
@@ -256,6 +434,7 @@ def aerodynamics() -> str:
     pitch_axis = "\n".join([
         _coef("Cmbasic", "pitching moment about AERORP, alpha x flap x slat table",
               QSC + ["aero/table/Cm"]),
+        _coef("Cmmach", "pitch: compressibility and Mach tuck", QSC + ["aero/table/dCm-mach"]),
         _coef("Cmde", "pitch due to elevator", QSC + ["fcs/elevator-pos-rad"], CM_DE),
         _coef("Cmih", "pitch due to stabilizer", QSC + ["fcs/stabilizer-pos-rad"], CM_IH),
         _coef("Cmq", "pitch damping", QSC + ["aero/ci2vel", "velocities/q-aero-rad_sec"], CMQ),
@@ -274,8 +453,9 @@ def aerodynamics() -> str:
   <alphalimits unit="DEG"><min>-14</min><max>22</max></alphalimits>
 {_ground_effect()}
 {_table3(lift, "CL")}
-{_table3(drag, "CD")}
+{_table3(profile_drag, "CD")}
 {_table3(moment, "Cm")}
+{mach_tables()}
   <axis name="LIFT">
 {lift_axis}
   </axis>
@@ -327,6 +507,38 @@ def _actuator(name: str, inp: str, rate: float, lo: float, hi: float, out: str) 
             f"   <output>{out}</output>\n  </actuator>\n")
 
 
+def _alpha_at_cl(c: Config, cl: float) -> float:
+    """AoA (deg) of the lift coefficient ``cl`` below stall (bisection on the monotonic part)."""
+    lo, hi = c.neg_lin_deg, c.alpha_stall_deg
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if lift(c, mid) < cl else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def tuck_cm(mach: float, cl: float = MACH_TRIM_CL) -> float:
+    """Clean-configuration Cm about the quarter chord at ``cl``, at ``mach`` minus at M_REF."""
+    c = CONFIGS[0]
+    a_m, a_0 = _alpha_at_cl(clean_at_mach(mach), cl), _alpha_at_cl(c, cl)
+    return moment(c, a_m) + moment_mach_increment(a_m, mach) - moment(c, a_0)
+
+
+def mach_trim_deg(mach: float) -> float:
+    """Stabilizer offset of the Mach trim: cancels the tuck beyond MACH_TRIM_FROM at cruise CL."""
+    if not MACH_EFFECTS or mach <= MACH_TRIM_FROM:
+        return 0.0
+    return -math.degrees((tuck_cm(mach) - tuck_cm(MACH_TRIM_FROM)) / CM_IH)
+
+
+def _mach_trim() -> str:
+    rows = "\n".join(f"       {m:5.2f} {mach_trim_deg(m):8.4f}" for m in MACHS)
+    return ("  <!-- Mach trim (as on transports): the stabilizer cancels the tuck above "
+            f"M {MACH_TRIM_FROM:g} -->\n"
+            '  <fcs_function name="fcs/mach-trim-deg">\n   <function>\n    <table>\n'
+            "     <independentVar>velocities/mach</independentVar>\n     <tableData>\n"
+            f"{rows}\n     </tableData>\n    </table>\n   </function>\n  </fcs_function>\n")
+
+
 def flight_control() -> str:
     d2r = math.pi / 180.0
     ratio = CM_IH / CM_DE  # elevator degrees that one stabilizer degree replaces
@@ -357,8 +569,9 @@ def flight_control() -> str:
         + _gain("fcs/elevator-pos-rad-gain", "fcs/elevator-pos-deg", d2r, "fcs/elevator-pos-rad")
         + _scale("fcs/stabilizer-trim-deg", "fcs/pitch-trim-cmd-norm", "fcs/stabilizer-trim-deg",
                  STAB_NOSE_UP_DEG, STAB_NOSE_DN_DEG)
+        + _mach_trim()
         + '  <summer name="fcs/stabilizer-demand-deg">\n   <input>fcs/stabilizer-trim-deg</input>\n'
-          "   <input>fcs/autotrim-deg</input>\n"
+          "   <input>fcs/autotrim-deg</input>\n   <input>fcs/mach-trim-deg</input>\n"
           f"   <clipto><min>{STAB_NOSE_UP_DEG:g}</min><max>{STAB_NOSE_DN_DEG:g}</max></clipto>\n"
           "  </summer>\n"
         + _actuator("fcs/stabilizer-actuator", "fcs/stabilizer-demand-deg", STAB_RATE_DPS,

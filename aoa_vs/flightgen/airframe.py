@@ -12,6 +12,7 @@ scenario that only changes the aircraft name flies the same regime on another ai
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -112,8 +113,24 @@ class Limits:
 
 
 @dataclass(frozen=True)
+class CruiseBand:
+    """A cruise band of a level-flight regime: altitude and Mach ranges, and the highest lift
+    coefficient a draw may need (the buffet margin crews keep; it caps altitude and slow Mach
+    at high weight)."""
+
+    altitude_ft: Range
+    mach: Range
+    max_cl: float
+
+
+@dataclass(frozen=True)
 class Regime:
-    """One configuration of the aircraft and the envelope it is flown in."""
+    """One configuration of the aircraft and the envelope it is flown in.
+
+    ``cl_max`` (trimmed 1-g maximum lift coefficient, ``aircraft/characterise.py`` measures
+    it) gives the stall speed the crew speed programme scales from; ``cruise`` an optional
+    cruise band (Mach-scheduled draws at altitude).
+    """
 
     name: str
     flap_deg: float
@@ -125,6 +142,11 @@ class Regime:
     cg_pct_mac: Range
     altitude_ft: Range
     limits: Limits
+    cl_max: float | None = None
+    cruise: CruiseBand | None = None
+    #: The aircraft's reference wing area (top-level ``wing_area_ft2``), copied here so that a
+    #: regime alone defines its speed programme.
+    wing_area_ft2: float | None = None
 
 
 @dataclass(frozen=True)
@@ -148,6 +170,9 @@ class Airframe:
     presets: tuple[tuple[str, float], ...]
     derive: Derive
     regimes: tuple[Regime, ...]
+    #: Reference wing area (the model's ``metrics/Sw-sqft``), for stall speeds and lift
+    #: coefficients of the speed programmes.
+    wing_area_ft2: float | None = None
 
     def regime(self, name: str) -> Regime:
         """Return the named regime; unknown names raise :class:`ConfigError`."""
@@ -213,7 +238,7 @@ def load_airframe(name: str | Path, directories: Sequence[Path] | None = None) -
 _TOP_KEYS = {
     "name", "model", "source", "description", "n_engines", "has_slats", "has_stabilizer",
     "mac_in", "lemac_in", "vane", "properties", "scaling", "mass", "presets", "derive",
-    "regimes",
+    "regimes", "wing_area_ft2",
 }
 
 
@@ -306,7 +331,9 @@ def _parse(raw: Mapping[str, Any], path: Path) -> Airframe:
 
     regimes_r = top.sub("regimes")
     regimes_r.check_keys(set(REGIMES))
-    regimes = tuple(_parse_regime(regimes_r.sub(name), name, has_slats) for name in REGIMES)
+    area = top.number("wing_area_ft2", positive=True) if "wing_area_ft2" in raw else None
+    regimes = tuple(dataclasses.replace(_parse_regime(regimes_r.sub(name), name, has_slats),
+                                        wing_area_ft2=area) for name in REGIMES)
 
     n_engines = top.index("n_engines")
     if n_engines < 1:
@@ -318,6 +345,7 @@ def _parse(raw: Mapping[str, Any], path: Path) -> Airframe:
         mac_in=top.number("mac_in", positive=True), lemac_in=top.number("lemac_in"),
         vane=top.point("vane"), properties=props, scaling=scaling, mass=mass,
         presets=presets, derive=derive, regimes=regimes,
+        wing_area_ft2=area,
     )
 
 
@@ -372,7 +400,7 @@ def _parse_derive(r: _Reader) -> Derive:
 
 def _parse_regime(r: _Reader, name: str, has_slats: bool) -> Regime:
     r.check_keys({"flap_deg", "slat_deg", "gear_down", "gamma_deg", "kcas", "gross_weight_lbs",
-                  "cg_pct_mac", "altitude_ft", "limits"})
+                  "cg_pct_mac", "altitude_ft", "limits", "cl_max", "cruise"})
     slat = r.number("slat_deg", 0.0)
     if slat and not has_slats:
         raise ConfigError(f"{r.where('slat_deg')}: aircraft has no slats (has_slats = false)")
@@ -386,10 +414,24 @@ def _parse_regime(r: _Reader, name: str, has_slats: bool) -> Regime:
                  gear_down=r.flag("gear_down"), gamma_deg=r.number("gamma_deg"),
                  kcas=r.interval("kcas"), gross_weight_lbs=r.interval("gross_weight_lbs"),
                  cg_pct_mac=r.interval("cg_pct_mac"), altitude_ft=r.interval("altitude_ft"),
-                 limits=limits)
+                 limits=limits,
+                 cl_max=r.number("cl_max", positive=True) if "cl_max" in r.table else None,
+                 cruise=_parse_cruise(r.sub("cruise")) if "cruise" in r.table else None)
     if reg.kcas.hi > limits.max_kcas:
         raise ConfigError(f"{r.where('kcas')}: upper speed {reg.kcas.hi} exceeds "
                           f"limits.max_kcas {limits.max_kcas}")
     if reg.kcas.lo <= 0 or reg.gross_weight_lbs.lo <= 0:
         raise ConfigError(f"{r.where('kcas')}: speeds and weights must be > 0")
     return reg
+
+
+def _parse_cruise(r: _Reader) -> CruiseBand:
+    r.check_keys({"altitude_ft", "mach", "max_cl"})
+    band = CruiseBand(altitude_ft=r.interval("altitude_ft"), mach=r.interval("mach"),
+                      max_cl=r.number("max_cl", positive=True))
+    if not 0.0 < band.mach.lo <= band.mach.hi < 1.0:
+        raise ConfigError(f"{r.where('mach')}: expected 0 < lo <= hi < 1, got "
+                          f"[{band.mach.lo:g}, {band.mach.hi:g}]")
+    if band.altitude_ft.lo < 0.0:
+        raise ConfigError(f"{r.where('altitude_ft')}: must be >= 0")
+    return band

@@ -41,7 +41,7 @@ from ..dataset import (
 )
 from ..errors import ConfigError, DataError, TrimError
 from .airframe import Airframe, find_airframe, load_airframe
-from .conditions import draw_flight
+from .conditions import check_conditions, draw_flight
 from .faults import manifest_columns
 from .flight import effective_regime, fly
 from .scenario import Scenario
@@ -230,7 +230,7 @@ def check_scenarios(scenarios: Sequence[Scenario],
     """Fail early on an unknown aircraft or regime, or a bad configuration override."""
     for sc in scenarios:
         try:
-            effective_regime(_airframe(sc.aircraft, aircraft_dirs), sc)
+            check_conditions(sc, effective_regime(_airframe(sc.aircraft, aircraft_dirs), sc))
         except ConfigError as exc:
             raise ConfigError(f"{sc.source}: {exc}") from None
 

@@ -21,10 +21,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .airframe import Airframe
+from .conditions import stall_speed_kcas
 from .trim import Condition, Trimmed, trim_flight
 
-_KT_TO_FPS = 1.6878098571
-_RHO0 = 0.0023769  # slug/ft^3, ISA sea level
+__all__ = ["LEVEL1", "LiftCurve", "Mode", "fit_modes", "fly_doublets", "lateral_modes",
+           "lift_curve", "longitudinal_modes", "stall_speed_kcas"]
 
 #: MIL-F-8785C Level 1, Class III (large transports): flight phase -> limits.
 #: Category C (terminal: landing, take-off) and B (cruise: clean).
@@ -76,13 +77,16 @@ class LiftCurve:
 
 
 def lift_curve(airframe: Airframe, regime: str, condition: Condition,
-               alphas_deg: np.ndarray | None = None) -> LiftCurve:
+               alphas_deg: np.ndarray | None = None, mach: float | None = None) -> LiftCurve:
     """Static sweep: at each AoA re-initialise JSBSim (q = 0) and read the aero forces.
 
     The controls stay at their trimmed values for ``condition`` (flaps, slats, gear,
-    stabilizer/pitch trim) with the elevator at the trim position. JSBSim's alpha-dot at an
-    initial condition follows from the non-equilibrium accelerations; its lift contribution is
-    below 0.3 % of CL here and is left in.
+    stabilizer/pitch trim) with the elevator at the trim position. The sweep flies at the
+    condition's speed, or at ``mach`` (same altitude) when given: the coefficients depend on
+    AoA and Mach, so a low-speed curve can be read from a trim at any speed. JSBSim's
+    alpha-dot at an initial condition follows from the non-equilibrium accelerations (lift
+    far from weight at most AoA): the model's alpha-dot terms (``aero/coefficient/CLadot``,
+    ``Cmadot``, where they exist) are taken out, so the curves are static.
     """
     if alphas_deg is None:
         alphas_deg = np.arange(-10.0, 26.0 + 1e-9, 0.25)
@@ -90,23 +94,30 @@ def lift_curve(airframe: Airframe, regime: str, condition: Condition,
     fdm = tr.fdm
     area = fdm["metrics/Sw-sqft"]
     cbar = fdm["metrics/cbarw-ft"]
+    pm = fdm.get_property_manager()
+    lift_adot, pitch_adot = (pm.get_node(f"aero/coefficient/{n}", False) for n in
+                             ("CLadot", "Cmadot"))
     cl, cd, cm = [], [], []
     for a in alphas_deg:
-        fdm["ic/vc-kts"] = condition.kcas
+        if mach is None:
+            fdm["ic/vc-kts"] = condition.kcas
+        else:
+            fdm["ic/mach"] = mach
         fdm["ic/alpha-deg"] = float(a)
         fdm["ic/gamma-deg"] = 0.0
         fdm["ic/q-rad_sec"] = 0.0
         fdm.run_ic()
         qs = fdm["aero/qbar-psf"] * area
-        cl.append(fdm["forces/fwz-aero-lbs"] / qs)
+        lift = fdm["forces/fwz-aero-lbs"]
+        moment = fdm["moments/m-aero-lbsft"]
+        if lift_adot is not None:
+            lift -= lift_adot.get_double_value()
+        if pitch_adot is not None:
+            moment -= pitch_adot.get_double_value()
+        cl.append(lift / qs)
         cd.append(fdm["forces/fwx-aero-lbs"] / qs)
-        cm.append(fdm["moments/m-aero-lbsft"] / (qs * cbar))
+        cm.append(moment / (qs * cbar))
     return LiftCurve(np.asarray(alphas_deg, float), np.array(cl), np.array(cd), np.array(cm))
-
-
-def stall_speed_kcas(airframe_area_ft2: float, weight_lbs: float, cl_max: float) -> float:
-    """1-g stall speed (equivalent airspeed ~ CAS at low altitude), knots."""
-    return math.sqrt(2 * weight_lbs / (_RHO0 * airframe_area_ft2 * cl_max)) / _KT_TO_FPS
 
 
 # --- dynamic modes --------------------------------------------------------------------------

@@ -67,6 +67,10 @@ MANOEUVRES = ("doublet", "3211", "multisine", "random")
 SENSOR_CHANNELS = ("accel", "rate", "attitude", "heading", "qbar", "airspeed", "mach",
                    "altitude", "vane", "surface", "weight")
 CONFIGURATION_KEYS = ("flap_deg", "slat_deg", "gear_down", "gamma_deg")
+#: Speed programmes of ``[conditions] speed`` (crew: Vref/V2 of the drawn weight).
+SPEED_PROGRAMMES = ("crew", "uniform")
+#: Regimes whose crew speed follows the weight (so a ``kcas`` range has no meaning there).
+WEIGHT_SCHEDULED_REGIMES = ("landing", "takeoff")
 
 Range = tuple[float, float]
 
@@ -88,7 +92,16 @@ class SimulationSpec:
 
 @dataclass(frozen=True)
 class ConditionRanges:
-    """Uniform draw ranges; ``None`` means 'the aircraft's regime envelope'."""
+    """Draw ranges; ``None`` means 'the aircraft's regime envelope'.
+
+    ``speed`` names the speed programme (:data:`SPEED_PROGRAMMES`, see
+    :mod:`aoa_vs.flightgen.conditions`): ``crew`` flies approaches at Vref of the drawn weight
+    plus the wind additive (half the headwind plus the gust, clipped to ``wind_additive_kt``)
+    and climb-outs at V2 plus a ``climb_additive_kt`` draw; ``uniform`` draws ``kcas``
+    uniformly, independent of weight. ``cruise_fraction`` of the flights (level-flight regimes)
+    are drawn in the regime's cruise band, Mach-scheduled, ``cruise_altitude_ft`` and
+    ``cruise_mach`` narrowing it.
+    """
 
     gross_weight_lbs: Range | None = None
     cg_pct_mac: Range | None = None
@@ -97,6 +110,13 @@ class ConditionRanges:
     isa_dev_degc: Range = (-15.0, 15.0)
     wind_speed_kt: Range = (0.0, 15.0)
     wind_from_deg: Range = (0.0, 360.0)
+    speed: str = "crew"
+    wind_additive_kt: Range = (5.0, 15.0)
+    gust_kt: Range = (0.0, 10.0)
+    climb_additive_kt: Range = (10.0, 20.0)
+    cruise_fraction: float = 0.0
+    cruise_altitude_ft: Range | None = None
+    cruise_mach: Range | None = None
 
 
 @dataclass(frozen=True)
@@ -369,6 +389,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<memory>",
     from . import sections  # noqa: F401  (registers the optional tables, e.g. [faults])
 
     top = _Ctx(data, source)
+    regime = top.string("regime", choices=REGIMES)
     name = top.string("name", default_name)
     if not name or any(c in name for c in "/\\=") or name.startswith("."):
         raise top.error("name", f"{name!r} cannot be used in file names")
@@ -376,12 +397,12 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<memory>",
         name=name,
         description=top.string("description", ""),
         aircraft=top.string("aircraft"),
-        regime=top.string("regime", choices=REGIMES),
+        regime=regime,
         seed=top.integer("seed", lo=0, hi=2**63 - 1),
         splits=_splits(top.table("splits")),
         configuration=_configuration(top.table("configuration")),
         simulation=_simulation(top.table("simulation")),
-        conditions=_conditions(top.table("conditions")),
+        conditions=_conditions(top.table("conditions"), regime),
         turbulence=_turbulence(top.table("turbulence")),
         pilot=_pilot(top.table("pilot")),
         sensors=_sensors(top.table("sensors")),
@@ -441,8 +462,16 @@ def _simulation(t: _Ctx) -> SimulationSpec:
     return s
 
 
-def _conditions(t: _Ctx) -> ConditionRanges:
+def _conditions(t: _Ctx, regime: str) -> ConditionRanges:
     d = ConditionRanges()
+    speed = t.string("speed", d.speed, choices=SPEED_PROGRAMMES)
+    if speed == "crew" and regime in WEIGHT_SCHEDULED_REGIMES and t.has("kcas"):
+        raise t.error("kcas", f"crew speeds follow the weight in the {regime} regime; a "
+                              "[min, max] speed range needs speed = \"uniform\"")
+    fraction = t.number("cruise_fraction", d.cruise_fraction, lo=0.0, hi=1.0)
+    for key in ("cruise_altitude_ft", "cruise_mach"):
+        if t.has(key) and fraction == 0.0:
+            raise t.error(key, "has no effect with cruise_fraction = 0")
     c = ConditionRanges(
         gross_weight_lbs=t.range("gross_weight_lbs", d.gross_weight_lbs, lo=1.0),
         cg_pct_mac=t.range("cg_pct_mac", d.cg_pct_mac, lo=-50.0, hi=150.0),
@@ -451,6 +480,13 @@ def _conditions(t: _Ctx) -> ConditionRanges:
         isa_dev_degc=t.range("isa_dev_degc", d.isa_dev_degc, lo=-60.0, hi=60.0),
         wind_speed_kt=t.range("wind_speed_kt", d.wind_speed_kt, lo=0.0, hi=100.0),
         wind_from_deg=t.range("wind_from_deg", d.wind_from_deg, lo=0.0, hi=360.0),
+        speed=speed,
+        wind_additive_kt=t.range("wind_additive_kt", d.wind_additive_kt, lo=0.0, hi=50.0),
+        gust_kt=t.range("gust_kt", d.gust_kt, lo=0.0, hi=50.0),
+        climb_additive_kt=t.range("climb_additive_kt", d.climb_additive_kt, lo=0.0, hi=100.0),
+        cruise_fraction=fraction,
+        cruise_altitude_ft=t.range("cruise_altitude_ft", None, lo=0.0, hi=60_000.0),
+        cruise_mach=t.range("cruise_mach", None, lo=0.05, hi=0.95),
     )
     t.done()
     return c
