@@ -181,10 +181,11 @@ def _stats(values: list[float]) -> tuple[float, float]:
     return statistics.median(values), max(values)
 
 
-def tables(results: dict[str, dict[int, dict]], seeds: list[int], command: str) -> tuple[str,
-                                                                                         dict]:
+def tables(results: dict[str, dict[int, dict]], command: str) -> tuple[str, dict]:
     rows, payload = [], []
+    all_seeds = sorted({k for per_seed in results.values() for k in per_seed})
     for state, per_seed in results.items():
+        seeds = sorted(per_seed)
         for regime in STATES[state][1]:
             vals = [per_seed[k][regime] for k in seeds]
             mse = _stats([v["fp-narx"]["max_mse_deg"] for v in vals])
@@ -203,7 +204,8 @@ def tables(results: dict[str, dict[int, dict]], seeds: list[int], command: str) 
                             "negative_mean_pitch_flights": neg, "flights": n,
                             "mean_aoa_range_deg": list(aoa), "mach_max": mach,
                             "altitude_max_ft": alt, "seeds_k": seeds})
-            rows.append(f"| {STATES[state][0]} | {regime} | {mse[0]:.3f} | {mse[1]:.3f} | "
+            rows.append(f"| {STATES[state][0]} | {regime} | {len(seeds)} | {mse[0]:.3f} | "
+                        f"{mse[1]:.3f} | "
                         f"{pse[0]:.3f} | {pse[1]:.3f} | {nf[0]:.3f} | {nf[1]:.3f} | "
                         f"{'/'.join(map(str, neg))} of {n} | {aoa[0]:.1f} .. {aoa[1]:.1f} | "
                         f"{mach:.2f} / {alt / 1000:.0f} |")
@@ -214,16 +216,17 @@ def tables(results: dict[str, dict[int, dict]], seeds: list[int], command: str) 
         "10 x 90 s, estimation 30 x 90 s, validation 28 x 100 s, light turbulence) and validated "
         "on the 28 validation flights against the true AoA. max MSE = max over flights of mean "
         "|e| (eq. 21), max PSE = max over flights of peak |e| (eq. 22), degrees; median and "
-        f"worst over the DEVELOPMENT seeds scenario seed + 1000 k, k = {', '.join(map(str, seeds))}"
+        "worst over the DEVELOPMENT seeds scenario seed + 1000 k, k = "
+        f"{', '.join(map(str, all_seeds))} (column 'seeds': how many a row has)"
         " (landing 1101.., takeoff 1202.., clean 1303..). Noise-free inputs: the same model on "
         "the `_true` input columns (the review's noise-free-input PSE). Each row adds one "
         "change to the row above it (states: `bench/bench_realism_aero.py`).", "",
-        "| change | regime | max MSE median | max MSE worst | max PSE median | max PSE worst | "
-        "noise-free PSE median | noise-free PSE worst | flights with mean pitch < 0 (per seed) "
-        "| mean AoA per flight deg | max Mach / altitude kft |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| change | regime | seeds | max MSE median | max MSE worst | max PSE median | "
+        "max PSE worst | noise-free PSE median | noise-free PSE worst | flights with mean "
+        "pitch < 0 (per seed) | mean AoA per flight deg | max Mach / altitude kft |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         *rows, "", f"Command: `{command}`", ""])
-    return md, {"rows": payload, "command": command, "seeds_k": seeds}
+    return md, {"rows": payload, "command": command, "seeds_k": all_seeds}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -241,22 +244,27 @@ def main(argv: list[str] | None = None) -> int:
     seeds = [int(k) for k in args.seeds.split(",")]
     out = args.out.resolve()
     base = baseline_tree(out)
-    results: dict[str, dict[int, dict]] = {}
-    for state in states:
-        results[state] = {}
-        for k in seeds:
+    results: dict[str, dict[int, dict]] = {s: {} for s in states}
+    for k in seeds:  # seed-major: a partial run has every change at the first seeds
+        for state in states:
             t0 = time.perf_counter()
             results[state][k] = measure(state, k, out, args.jobs, base)
             print(f"{state} k={k}: {time.perf_counter() - t0:.0f} s", flush=True)
+            write_tables(results, states, args.seeds)
+    print(write_tables(results, states, args.seeds))
+    return 0
+
+
+def write_tables(results: dict[str, dict[int, dict]], states: list[str], seeds: str) -> str:
+    """Write the tables of what is measured so far (each row: the seeds it has)."""
     command = ("nice -n 10 .venv/bin/python bench/bench_realism_aero.py --states "
-               f"{','.join(states)} --seeds {args.seeds}")
-    md, payload = tables(results, seeds, command)
+               f"{','.join(states)} --seeds {seeds}")
+    md, payload = tables({s: r for s, r in results.items() if r}, command)
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "realism-aero.md").write_text(md, encoding="utf-8")
     (RESULTS / "realism-aero.json").write_text(json.dumps(payload, indent=1) + "\n",
                                                encoding="utf-8")
-    print(md)
-    return 0
+    return md
 
 
 if __name__ == "__main__":
