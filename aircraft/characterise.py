@@ -181,7 +181,9 @@ def mach_rows(af: Airframe) -> list[str]:
     alt = _mid(band.altitude_ft) if band is not None else reg.altitude_ft.hi
     c = Condition(_mid(reg.gross_weight_lbs), _mid(reg.cg_pct_mac), alt, _mid(reg.kcas))
     alphas = np.arange(-4.0, 18.0 + 1e-9, 0.25)
-    curves = {m: ch.lift_curve(af, "clean", c, alphas, mach=m) for m in MACH_TABLE}
+    without = tuple(n for n in ("Cmih", "Cmde") if af.has_stabilizer)
+    curves = {m: ch.lift_curve(af, "clean", c, alphas, mach=m, moment_without=without)
+              for m in MACH_TABLE}
     ref = curves[MACH_TABLE[0]]
 
     def at_cl(lc: ch.LiftCurve, values: np.ndarray, cl: float) -> float:
@@ -297,7 +299,8 @@ def table(af: Airframe) -> str:
            "at light/mid/heavy x fore/aft CG, lowest altitude of the regime:", "",
            *crew_rows] if (crew_rows := crew_speed_rows(af))[2:] else []),
         *(["", "Compressibility, clean configuration (static sweeps at the cruise band's mid "
-           "altitude, stabilizer trimmed there; Cm shift against M 0.2 at the same CL):", "",
+           "altitude; Cm shift: the airframe's, stabilizer and elevator moments left out, so "
+           "without the Mach trim, against M 0.2 at the same CL):", "",
            *mach_rows(af)] if af.regime("clean").cruise is not None else []),
         "", "Dynamic modes at the four weight/CG corners, mid speed, level flight (auto-trim "
         "off, yaw damper on), fitted to the free response after a 1 s pulse:", "",

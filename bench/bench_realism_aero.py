@@ -10,7 +10,8 @@ baseline   the branch point on ``main`` (a detached git worktree of ``git merge-
 bend       + the bending lift curve (the baseline's configurations, no Mach effects)
 mach       + Mach effects on lift, pitching moment and drag (compressibility, tuck, Korn/Lock)
 approach   + the final configurations: flaps-40 CL0 1.41 -> 1.05 (approach AoA +3..+6 deg),
-             slopes and CLmax retuned to keep stall AoA/CLmax, neutral point 48 -> 50 % MAC
+             slopes and CLmax retuned to keep stall AoA/CLmax, neutral point 48 -> 50 % MAC,
+             pitch damping Cmq -35 -> -48, Cm_alphadot -12 -> -16 (Level 1 kept)
 crew       + crew speeds (VREF + wind additive, V2 + 10..20 kt): landing and take-off only
 cruise     + cruise in the clean campaign (half the flights FL250-390, M 0.60-0.80): clean only
 ========== ===================================================================================
@@ -51,6 +52,9 @@ STATES = {  # name -> (label, regimes measured)
     "crew": ("+ crew speeds (VREF + wind additive, V2 + 10..20 kt)", ("landing", "takeoff")),
     "cruise": ("+ cruise in the clean campaign (FL250-390, M 0.60-0.80)", ("clean",)),
 }
+
+#: Builder parameters the ``approach`` state retunes; ``bend`` and ``mach`` keep the baseline's.
+BASELINE_PARAMETERS = ("X_NP_MAC", "CMA_PER_DEG", "CMQ", "CMADOT", "CLQ", "CLADOT")
 
 #: Run inside the state's tree (PYTHONPATH) after generation and fit: one JSON line.
 _ASSESS = r"""
@@ -117,7 +121,8 @@ def build_variant(state: str, base: Path, dest: Path) -> Path:
     new = _load(ROOT / "aircraft" / "rj90" / "build_rj90.py", f"build_rj90_{state}")
     old = _load(base / "aircraft" / "rj90" / "build_rj90.py", "build_rj90_baseline")
     new.CONFIGS = tuple(new.Config(**dataclasses.asdict(c)) for c in old.CONFIGS)
-    new.X_NP_MAC, new.CMA_PER_DEG = old.X_NP_MAC, old.CMA_PER_DEG
+    for name in BASELINE_PARAMETERS:  # the baseline's stability derivatives too
+        setattr(new, name, getattr(old, name))
     new.MACH_EFFECTS = state != "bend"
     (folder / "rj90" / "Engines").mkdir(parents=True, exist_ok=True)
     (folder / "rj90" / "rj90.xml").write_text(new.aircraft_xml(), encoding="utf-8")

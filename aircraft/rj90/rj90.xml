@@ -1196,7 +1196,7 @@
       <property>metrics/cbarw-ft</property>
       <property>aero/ci2vel</property>
       <property>velocities/q-aero-rad_sec</property>
-      <value>-46</value>
+      <value>-48</value>
     </product>
    </function>
    <function name="aero/coefficient/Cmadot">

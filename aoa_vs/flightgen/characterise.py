@@ -77,7 +77,8 @@ class LiftCurve:
 
 
 def lift_curve(airframe: Airframe, regime: str, condition: Condition,
-               alphas_deg: np.ndarray | None = None, mach: float | None = None) -> LiftCurve:
+               alphas_deg: np.ndarray | None = None, mach: float | None = None,
+               moment_without: tuple[str, ...] = ()) -> LiftCurve:
     """Static sweep: at each AoA re-initialise JSBSim (q = 0) and read the aero forces.
 
     The controls stay at their trimmed values for ``condition`` (flaps, slats, gear,
@@ -86,7 +87,9 @@ def lift_curve(airframe: Airframe, regime: str, condition: Condition,
     AoA and Mach, so a low-speed curve can be read from a trim at any speed. JSBSim's
     alpha-dot at an initial condition follows from the non-equilibrium accelerations (lift
     far from weight at most AoA): the model's alpha-dot terms (``aero/coefficient/CLadot``,
-    ``Cmadot``, where they exist) are taken out, so the curves are static.
+    ``Cmadot``, where they exist) are taken out, so the curves are static. ``moment_without``
+    names pitch coefficients (``aero/coefficient/<name>``) left out of Cm, e.g. the stabilizer's
+    and elevator's when a Mach sweep must not see the Mach trim move the stabilizer.
     """
     if alphas_deg is None:
         alphas_deg = np.arange(-10.0, 26.0 + 1e-9, 0.25)
@@ -97,6 +100,9 @@ def lift_curve(airframe: Airframe, regime: str, condition: Condition,
     pm = fdm.get_property_manager()
     lift_adot, pitch_adot = (pm.get_node(f"aero/coefficient/{n}", False) for n in
                              ("CLadot", "Cmadot"))
+    left_out = [pm.get_node(f"aero/coefficient/{n}", False) for n in moment_without]
+    if any(node is None for node in left_out):
+        raise ValueError(f"moment_without: no such coefficient among {moment_without}")
     cl, cd, cm = [], [], []
     for a in alphas_deg:
         if mach is None:
@@ -114,6 +120,8 @@ def lift_curve(airframe: Airframe, regime: str, condition: Condition,
             lift -= lift_adot.get_double_value()
         if pitch_adot is not None:
             moment -= pitch_adot.get_double_value()
+        for node in left_out:
+            moment -= node.get_double_value()
         cl.append(lift / qs)
         cd.append(fdm["forces/fwx-aero-lbs"] / qs)
         cm.append(moment / (qs * cbar))

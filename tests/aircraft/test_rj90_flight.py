@@ -10,6 +10,7 @@ from aoa_vs.flightgen.characterise import (
     lateral_modes,
     longitudinal_modes,
 )
+from aoa_vs.flightgen.conditions import slowest_kcas
 
 from .conftest import mid_condition
 
@@ -57,7 +58,8 @@ def test_doublets_in_turbulence_stay_controlled(rj90, regime: str, turbulence: s
 def test_heavy_fore_cg_slow_approach_in_moderate_turbulence(rj90) -> None:
     r = rj90.regime("landing")
     cond = mid_condition(rj90, "landing", gross_weight_lbs=r.gross_weight_lbs.hi,
-                         cg_pct_mac=r.cg_pct_mac.lo, kcas=r.kcas.lo,
+                         cg_pct_mac=r.cg_pct_mac.lo,
+                         kcas=slowest_kcas(r, r.gross_weight_lbs.hi),  # VREF of the weight
                          altitude_ft=r.altitude_ft.hi)
     d = fly_doublets(rj90, "landing", cond, "moderate", seed=11)
     assert d.controlled, d.reason
@@ -69,7 +71,9 @@ def test_light_fast_approach_reaches_negative_aoa_safely(rj90) -> None:
                          kcas=r.kcas.hi, altitude_ft=r.altitude_ft.hi)
     d = fly_doublets(rj90, "landing", cond, "light", seed=5)
     assert d.controlled, d.reason
-    assert d.alpha_min_deg < -6.0  # the lift model holds here (linear to -12 deg)
+    # 160 KCAS light is VREF + 45 kt: the approach AoA (-0.5 deg trimmed) goes negative,
+    # where the lift model is linear to -12 deg
+    assert d.alpha_min_deg < -2.5
 
 
 def test_severe_turbulence_approach_stays_controlled(rj90) -> None:

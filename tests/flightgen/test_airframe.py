@@ -85,3 +85,34 @@ def test_invalid_toml_is_a_config_error(tmp_path: Path) -> None:
     path.write_text("name = [unclosed\n")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_airframe(path)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("max_cl = 0.60", "max_cl = -0.6", r"regimes.clean.cruise.max_cl: must be > 0"),
+        ("mach = [0.60, 0.80]", "mach = [0.60, 1.20]", r"regimes.clean.cruise.mach: expected"),
+        ("max_cl = 0.60 }", "max_cl = 0.60, fl = 1 }", r"regimes.clean.cruise.fl: unknown key"),
+        ("cl_max = 2.55", "cl_max = 0", r"regimes.landing.cl_max: must be > 0"),
+        ("wing_area_ft2 = 783.0", "wing_area_ft2 = 'big'", r"wing_area_ft2: expected a finite"),
+    ],
+)
+def test_bad_speed_programme_data_names_file_and_key(tmp_path: Path, old: str, new: str,
+                                                     message: str) -> None:
+    text = (shipped_dir("aircraft") / "rj90.toml").read_text()
+    assert old in text
+    path = tmp_path / "variant.toml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(ConfigError, match=message) as info:
+        load_airframe(path)
+    assert str(path) in str(info.value)
+
+
+def test_rj90_regimes_carry_the_speed_programme_data() -> None:
+    af = load_airframe("rj90")
+    assert af.wing_area_ft2 == 783.0
+    assert all(r.wing_area_ft2 == 783.0 and r.cl_max for r in af.regimes)
+    cruise = af.regime("clean").cruise
+    assert (cruise.altitude_ft.lo, cruise.altitude_ft.hi) == (25000.0, 39000.0)
+    assert (cruise.mach.lo, cruise.mach.hi) == (0.60, 0.80)
+    assert af.regime("landing").cruise is None
