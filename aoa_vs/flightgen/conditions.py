@@ -8,7 +8,8 @@ the next ``attempt`` of the same index.
 
 Speed programmes (``[conditions] speed``):
 
-* ``crew`` (default): what a crew flies. Approach (``landing``) at VREF = 1.23 VS1g of the drawn
+* ``crew`` (the default where the aircraft description gives the stall data): what a crew
+  flies. Approach (``landing``) at VREF = 1.23 VS1g of the drawn
   weight (CS/FAR 25.125) plus the wind additive: half the headwind component plus the gust,
   clipped to ``wind_additive_kt`` (5..15 kt, the Airbus/Boeing practice). Climb-out
   (``takeoff``) at V2 = 1.13 VS1g (CS/FAR 25.107) plus a ``climb_additive_kt`` draw (10..20 kt).
@@ -266,8 +267,20 @@ def cruise_draw(band: CruiseBand, regime: Regime, weight_lbs: float, isa_dev_deg
 # --- ranges and draws ------------------------------------------------------------------------
 
 
+def programme(scenario: Scenario, regime: Regime) -> str:
+    """The speed programme flown: the scenario's ``speed``, or by default ``crew`` where the
+    aircraft gives the stall data and the scenario no ``kcas`` range of its own for a
+    weight-scheduled regime (a range then means those speeds), else ``uniform``."""
+    c = scenario.conditions
+    if c.speed is not None:
+        return c.speed
+    has_data = regime.cl_max is not None and regime.wing_area_ft2 is not None
+    own_range = c.kcas is not None and regime.name in WEIGHT_SCHEDULED_REGIMES
+    return "crew" if has_data and not own_range else "uniform"
+
+
 def _crew_scheduled(scenario: Scenario, regime: Regime) -> bool:
-    return scenario.conditions.speed == "crew" and regime.name in WEIGHT_SCHEDULED_REGIMES
+    return programme(scenario, regime) == "crew" and regime.name in WEIGHT_SCHEDULED_REGIMES
 
 
 def condition_ranges(scenario: Scenario, regime: Regime) -> dict[str, Range]:
@@ -338,7 +351,8 @@ def draw_flight(scenario: Scenario, regime: Regime, split: str, index: int,
     # not over the hull that also covers crew and cruise speeds.
     lo, hi = c.kcas if c.kcas is not None else (regime.kcas.lo, regime.kcas.hi)
     vals["kcas"] = lo + u["kcas"] * (hi - lo)
-    prog: dict[str, Any] = {"speed_programme": c.speed, "gust_kt": vals["gust_kt"]}
+    prog: dict[str, Any] = {"speed_programme": programme(scenario, regime),
+                            "gust_kt": vals["gust_kt"]}
     draw = {k: vals[k] for k in UNIFORMS[:7]}
     if c.cruise_fraction > 0.0 and u["cruise_pick"] < c.cruise_fraction:
         alt, mach, kcas = cruise_draw(cruise_band(scenario, regime), regime,

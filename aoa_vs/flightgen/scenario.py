@@ -21,6 +21,8 @@ A scenario file describes one campaign for one aircraft and one regime::
     duration_s = 90.0
 
     [conditions]                    # [min, max] ranges; missing ones come from the aircraft
+    speed = "crew"                  # crew (VREF/V2 of the weight) | uniform (kcas range)
+    cruise_fraction = 0.5           # level regimes: share of flights in the cruise band
     gross_weight_lbs = [70000, 90000]
     isa_dev_degc = [-15, 15]
     wind_speed_kt = [0, 20]
@@ -98,9 +100,11 @@ class ConditionRanges:
     :mod:`aoa_vs.flightgen.conditions`): ``crew`` flies approaches at Vref of the drawn weight
     plus the wind additive (half the headwind plus the gust, clipped to ``wind_additive_kt``)
     and climb-outs at V2 plus a ``climb_additive_kt`` draw; ``uniform`` draws ``kcas``
-    uniformly, independent of weight. ``cruise_fraction`` of the flights (level-flight regimes)
-    are drawn in the regime's cruise band, Mach-scheduled, ``cruise_altitude_ft`` and
-    ``cruise_mach`` narrowing it.
+    uniformly, independent of weight. Unset (``None``): ``crew`` where the aircraft
+    description gives the regime's ``cl_max`` and the scenario no ``kcas`` range for a
+    weight-scheduled regime, else ``uniform`` (:func:`.conditions.programme`).
+    ``cruise_fraction`` of the flights (level-flight regimes) are drawn in the regime's cruise
+    band, Mach-scheduled, ``cruise_altitude_ft`` and ``cruise_mach`` narrowing it.
     """
 
     gross_weight_lbs: Range | None = None
@@ -110,7 +114,7 @@ class ConditionRanges:
     isa_dev_degc: Range = (-15.0, 15.0)
     wind_speed_kt: Range = (0.0, 15.0)
     wind_from_deg: Range = (0.0, 360.0)
-    speed: str = "crew"
+    speed: str | None = None
     wind_additive_kt: Range = (5.0, 15.0)
     gust_kt: Range = (0.0, 10.0)
     climb_additive_kt: Range = (10.0, 20.0)
@@ -464,7 +468,7 @@ def _simulation(t: _Ctx) -> SimulationSpec:
 
 def _conditions(t: _Ctx, regime: str) -> ConditionRanges:
     d = ConditionRanges()
-    speed = t.string("speed", d.speed, choices=SPEED_PROGRAMMES)
+    speed = t.string("speed", choices=SPEED_PROGRAMMES) if t.has("speed") else None
     if speed == "crew" and regime in WEIGHT_SCHEDULED_REGIMES and t.has("kcas"):
         raise t.error("kcas", f"crew speeds follow the weight in the {regime} regime; a "
                               "[min, max] speed range needs speed = \"uniform\"")

@@ -22,7 +22,6 @@ flights = {estimation}
 duration_s = {duration}
 
 [conditions]
-speed = "uniform"
 gross_weight_lbs = [68000, 78000]
 kcas = [160, 180]
 

@@ -17,6 +17,7 @@ from aoa_vs.flightgen.conditions import (
     jsbsim_seed,
     mach_from_cas,
     pressure_psf,
+    programme,
 )
 from aoa_vs.flightgen.scenario import load_scenario
 from aoa_vs.flightgen.trim import new_fdm
@@ -89,7 +90,8 @@ def _crew(tmp_path, regime: str, extra: str = ""):
 
 def test_crew_approach_is_vref_of_the_weight_plus_the_wind_additive(tmp_path):
     sc, reg = _crew(tmp_path, "landing")
-    assert sc.conditions.speed == "crew"  # the default programme
+    assert sc.conditions.speed is None  # unset: crew, the default for the rj90
+    assert programme(sc, reg) == "crew"
     draws = [draw_flight(sc, reg, "validation", i) for i in range(300)]
     for d in draws:
         vs = math.sqrt(2 * d.gross_weight_lbs / (0.0023769 * 783.0 * reg.cl_max)) / 1.6878098571
@@ -170,8 +172,10 @@ def test_atmosphere_and_mach_to_cas_match_jsbsim(altitude_ft, isa_dev_degc):
 
 
 @pytest.mark.parametrize("regime, extra, key, words", [
-    ("landing", "kcas = [120, 140]", "conditions.kcas", "crew speeds follow the weight"),
-    ("takeoff", "kcas = [150, 170]", "conditions.kcas", 'needs speed = "uniform"'),
+    ("landing", 'speed = "crew"\nkcas = [120, 140]', "conditions.kcas",
+     "crew speeds follow the weight"),
+    ("takeoff", 'speed = "crew"\nkcas = [150, 170]', "conditions.kcas",
+     'needs speed = "uniform"'),
     ("landing", 'speed = "fast"', "conditions.speed", "not one of"),
     ("clean", "cruise_fraction = 1.5", "conditions.cruise_fraction", "out of range"),
     ("clean", "cruise_mach = [0.6, 0.7]", "conditions.cruise_mach", "cruise_fraction = 0"),
@@ -187,10 +191,23 @@ def test_bad_speed_programme_keys_are_named(tmp_path, regime, extra, key, words)
 
 def test_programme_the_aircraft_cannot_fly_is_refused_before_any_flight(tmp_path):
     p = tmp_path / "f100.toml"
-    p.write_text(CREW.format(regime="landing", extra="").replace('"rj90"', '"fokker100"'))
+    p.write_text(CREW.format(regime="landing", extra='speed = "crew"').replace('"rj90"',
+                                                                              '"fokker100"'))
     sc = load_scenario(p)
     with pytest.raises(ConfigError, match=r"f100.toml.*'conditions.speed'.*cl_max"):
         check_scenarios([sc])
     p.write_text(CREW.format(regime="landing", extra="cruise_fraction = 0.5"))
     with pytest.raises(ConfigError, match=r"'conditions.cruise_fraction'.*no cruise band"):
         check_scenarios([load_scenario(p)])
+
+
+def test_default_programme_follows_what_the_scenario_and_aircraft_give(tmp_path):
+    sc, reg = _crew(tmp_path, "landing", "kcas = [125, 135]")  # its own range: those speeds
+    assert programme(sc, reg) == "uniform"
+    assert all(125 <= draw_flight(sc, reg, "structure", i).kcas <= 135 for i in range(20))
+    p = tmp_path / "f100.toml"
+    p.write_text(CREW.format(regime="landing", extra="").replace('"rj90"', '"fokker100"'))
+    sc = load_scenario(p)
+    reg = load_airframe("fokker100").regime("landing")
+    assert programme(sc, reg) == "uniform"  # no stall data in the stock descriptions
+    check_scenarios([sc])

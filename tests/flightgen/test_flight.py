@@ -108,9 +108,8 @@ def test_specific_force_belongs_to_the_same_instant(setup):
 
 
 @pytest.mark.parametrize("regime, flap, slat, gear, extra", [
-    ("landing", 40.0, 25.0, 1.0,
-     "speed = \"uniform\"\nkcas = [128, 135]\naltitude_ft = [3000, 3500]"),
-    ("takeoff", 20.0, 25.0, 0.0, "speed = \"uniform\"\nkcas = [165, 170]"),
+    ("landing", 40.0, 25.0, 1.0, "kcas = [128, 135]\naltitude_ft = [3000, 3500]"),
+    ("takeoff", 20.0, 25.0, 0.0, "kcas = [165, 170]"),
     ("clean", 0.0, 0.0, 0.0, "kcas = [240, 250]\naltitude_ft = [12000, 14000]"),
 ])
 def test_regime_configuration_in_the_log(tmp_path, regime, flap, slat, gear, extra):
