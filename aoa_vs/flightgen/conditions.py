@@ -33,6 +33,7 @@ import numpy as np
 from ..dataset import SPLITS
 from ..errors import ConfigError
 from .airframe import CruiseBand, Regime
+from .airframe import Range as Interval
 from .scenario import WEIGHT_SCHEDULED_REGIMES, Range, Scenario
 
 KT_TO_FPS = 1.6878098571011957
@@ -218,9 +219,9 @@ def cruise_band(scenario: Scenario, regime: Regime) -> CruiseBand:
                           ".cruise and wing_area_ft2)")
     alt, mach = band.altitude_ft, band.mach
     if c.cruise_altitude_ft is not None:
-        alt = type(alt)(*c.cruise_altitude_ft)
+        alt = Interval(*c.cruise_altitude_ft)
     if c.cruise_mach is not None:
-        mach = type(mach)(*c.cruise_mach)
+        mach = Interval(*c.cruise_mach)
     return CruiseBand(altitude_ft=alt, mach=mach, max_cl=band.max_cl)
 
 

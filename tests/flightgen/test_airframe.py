@@ -48,8 +48,8 @@ def test_unknown_regime_is_a_config_error() -> None:
         load_airframe("fokker100").regime("cruise")
 
 
-def _variant(tmp_path: Path, old: str, new: str) -> Path:
-    text = (shipped_dir("aircraft") / "fokker100.toml").read_text()
+def _variant(tmp_path: Path, old: str, new: str, name: str = "fokker100") -> Path:
+    text = (shipped_dir("aircraft") / f"{name}.toml").read_text()
     assert old in text
     path = tmp_path / "variant.toml"
     path.write_text(text.replace(old, new, 1))
@@ -57,24 +57,38 @@ def _variant(tmp_path: Path, old: str, new: str) -> Path:
 
 
 @pytest.mark.parametrize(
-    ("old", "new", "message"),
+    ("name", "old", "new", "message"),
     [
-        ("mac_in = 149.605", "mac_in = -1.0", r"mac_in: must be > 0"),
-        ("mac_in = 149.605", "mac_inch = 149.605", r"mac_inch: unknown key"),
-        ('source = "jsbsim"', 'source = "x-plane"', r"source: must be one of"),
-        ("kcas = [122.0, 132.0]", "kcas = [132.0, 122.0]", r"regimes.landing.kcas: expected"),
-        ("kcas = [122.0, 132.0]", "kcas = [122.0, 190.0]", r"regimes.landing.kcas: upper speed"),
-        ("slat_deg = 0.0", "slat_deg = 25.0", r"regimes.landing.slat_deg: aircraft has no"),
-        ('elevator_cmd = "fcs/elevator-cmd-norm"', "", r"properties.elevator_cmd: missing"),
-        ("gear_down = true", 'gear_down = "yes"', r"gear_down: expected true/false"),
-        ("fuel_tanks = [0, 1]", "fuel_tanks = []", r"mass.fuel_tanks: expected a list"),
-        ("n_engines = 2", "n_engines = 0", r"n_engines: must be >= 1"),
-        ("[presets]", "[presetz]", r"presetz: unknown key"),
+        ("fokker100", "mac_in = 149.605", "mac_in = -1.0", r"mac_in: must be > 0"),
+        ("fokker100", "mac_in = 149.605", "mac_inch = 149.605", r"mac_inch: unknown key"),
+        ("fokker100", 'source = "jsbsim"', 'source = "x-plane"', r"source: must be one of"),
+        ("fokker100",
+         "kcas = [122.0, 132.0]", "kcas = [132.0, 122.0]", r"regimes.landing.kcas: expected"),
+        ("fokker100",
+         "kcas = [122.0, 132.0]", "kcas = [122.0, 190.0]", r"regimes.landing.kcas: upper speed"),
+        ("fokker100",
+         "slat_deg = 0.0", "slat_deg = 25.0", r"regimes.landing.slat_deg: aircraft has no"),
+        ("fokker100",
+         'elevator_cmd = "fcs/elevator-cmd-norm"', "", r"properties.elevator_cmd: missing"),
+        ("fokker100", "gear_down = true", 'gear_down = "yes"', r"gear_down: expected true/false"),
+        ("fokker100",
+         "fuel_tanks = [0, 1]", "fuel_tanks = []", r"mass.fuel_tanks: expected a list"),
+        ("fokker100", "n_engines = 2", "n_engines = 0", r"n_engines: must be >= 1"),
+        ("fokker100", "[presets]", "[presetz]", r"presetz: unknown key"),
+        # the rj90's speed-programme data (crew stall speeds, cruise band)
+        ("rj90", "max_cl = 0.60", "max_cl = -0.6", r"regimes.clean.cruise.max_cl: must be > 0"),
+        ("rj90",
+         "mach = [0.60, 0.80]", "mach = [0.60, 1.20]", r"regimes.clean.cruise.mach: expected"),
+        ("rj90",
+         "max_cl = 0.60 }", "max_cl = 0.60, fl = 1 }", r"regimes.clean.cruise.fl: unknown key"),
+        ("rj90", "cl_max = 2.55", "cl_max = 0", r"regimes.landing.cl_max: must be > 0"),
+        ("rj90",
+         "wing_area_ft2 = 783.0", "wing_area_ft2 = 'big'", r"wing_area_ft2: expected a finite"),
     ],
 )
-def test_bad_description_names_file_and_key(tmp_path: Path, old: str, new: str,
+def test_bad_description_names_file_and_key(tmp_path: Path, name: str, old: str, new: str,
                                             message: str) -> None:
-    path = _variant(tmp_path, old, new)
+    path = _variant(tmp_path, old, new, name)
     with pytest.raises(ConfigError, match=message) as info:
         load_airframe(path)
     assert str(path) in str(info.value)
@@ -85,27 +99,6 @@ def test_invalid_toml_is_a_config_error(tmp_path: Path) -> None:
     path.write_text("name = [unclosed\n")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_airframe(path)
-
-
-@pytest.mark.parametrize(
-    ("old", "new", "message"),
-    [
-        ("max_cl = 0.60", "max_cl = -0.6", r"regimes.clean.cruise.max_cl: must be > 0"),
-        ("mach = [0.60, 0.80]", "mach = [0.60, 1.20]", r"regimes.clean.cruise.mach: expected"),
-        ("max_cl = 0.60 }", "max_cl = 0.60, fl = 1 }", r"regimes.clean.cruise.fl: unknown key"),
-        ("cl_max = 2.55", "cl_max = 0", r"regimes.landing.cl_max: must be > 0"),
-        ("wing_area_ft2 = 783.0", "wing_area_ft2 = 'big'", r"wing_area_ft2: expected a finite"),
-    ],
-)
-def test_bad_speed_programme_data_names_file_and_key(tmp_path: Path, old: str, new: str,
-                                                     message: str) -> None:
-    text = (shipped_dir("aircraft") / "rj90.toml").read_text()
-    assert old in text
-    path = tmp_path / "variant.toml"
-    path.write_text(text.replace(old, new, 1))
-    with pytest.raises(ConfigError, match=message) as info:
-        load_airframe(path)
-    assert str(path) in str(info.value)
 
 
 def test_rj90_regimes_carry_the_speed_programme_data() -> None:
