@@ -175,11 +175,11 @@ def stall_speed_kcas(wing_area_ft2: float, weight_lbs: float, cl_max: float) -> 
     return math.sqrt(2 * weight_lbs / (RHO0_SLUG_FT3 * wing_area_ft2 * cl_max)) / KT_TO_FPS
 
 
-def _stall_speed(regime: Regime, weight_lbs: float, source: str) -> float:
+def _stall_speed(regime: Regime, weight_lbs: float) -> float:
     if regime.cl_max is None or regime.wing_area_ft2 is None:
         missing = (f"regimes.{regime.name}.cl_max" if regime.cl_max is None
                    else "wing_area_ft2")
-        raise ConfigError(f"{source}: key 'conditions.speed': \"crew\" needs the aircraft "
+        raise ConfigError(f"key 'conditions.speed': \"crew\" needs the aircraft "
                           f"description's {missing} (or speed = \"uniform\")")
     return stall_speed_kcas(regime.wing_area_ft2, weight_lbs, regime.cl_max)
 
@@ -188,7 +188,7 @@ def crew_speed(scenario: Scenario, regime: Regime, weight_lbs: float, headwind_k
                gust_kt: float, climb_additive_kt: float) -> tuple[float, float, float]:
     """(KCAS, reference speed, additive) of the crew programme in a weight-scheduled regime."""
     c = scenario.conditions
-    vs = _stall_speed(regime, weight_lbs, scenario.source)
+    vs = _stall_speed(regime, weight_lbs)
     if regime.name == "landing":
         lo, hi = c.wind_additive_kt
         add = min(hi, max(lo, 0.5 * max(headwind_kt, 0.0) + gust_kt))
@@ -214,7 +214,7 @@ def cruise_band(scenario: Scenario, regime: Regime) -> CruiseBand:
     c = scenario.conditions
     band = regime.cruise
     if band is None or regime.wing_area_ft2 is None:
-        raise ConfigError(f"{scenario.source}: key 'conditions.cruise_fraction': the aircraft's "
+        raise ConfigError(f"key 'conditions.cruise_fraction': the aircraft's "
                           f"regime {regime.name!r} has no cruise band (regimes.{regime.name}"
                           ".cruise and wing_area_ft2)")
     alt, mach = band.altitude_ft, band.mach
@@ -301,8 +301,8 @@ def condition_ranges(scenario: Scenario, regime: Regime) -> dict[str, Range]:
         lo_add, hi_add = (c.wind_additive_kt if regime.name == "landing"
                           else c.climb_additive_kt)
         ref = VREF_FACTOR if regime.name == "landing" else V2_FACTOR
-        kcas = (ref * _stall_speed(regime, weights[0], scenario.source) + lo_add,
-                ref * _stall_speed(regime, weights[1], scenario.source) + hi_add)
+        kcas = (ref * _stall_speed(regime, weights[0]) + lo_add,
+                ref * _stall_speed(regime, weights[1]) + hi_add)
     if c.cruise_fraction > 0.0:
         band = cruise_band(scenario, regime)
         speeds = [min(cas_from_mach(m, pressure_psf(h, t)), regime.limits.max_kcas)
@@ -325,7 +325,8 @@ def condition_ranges(scenario: Scenario, regime: Regime) -> dict[str, Range]:
 
 
 def check_conditions(scenario: Scenario, regime: Regime) -> None:
-    """Raise :class:`ConfigError` (naming the file and key) if the programme cannot be drawn."""
+    """Raise :class:`ConfigError` naming the key if the programme cannot be drawn (the
+    campaign's scenario check prefixes the file)."""
     ranges = condition_ranges(scenario, regime)
     if scenario.conditions.cruise_fraction > 0.0:
         band = cruise_band(scenario, regime)
@@ -333,8 +334,7 @@ def check_conditions(scenario: Scenario, regime: Regime) -> None:
             try:
                 cruise_ceiling_ft(band, regime, ranges["gross_weight_lbs"][1], t)
             except ConfigError as exc:
-                raise ConfigError(f"{scenario.source}: key 'conditions.cruise_fraction': "
-                                  f"{exc}") from None
+                raise ConfigError(f"key 'conditions.cruise_fraction': {exc}") from None
 
 
 def draw_flight(scenario: Scenario, regime: Regime, split: str, index: int,
