@@ -105,6 +105,11 @@ def baseline_tree(out: Path) -> Path:
     return tree
 
 
+def _commit(tree: Path) -> str:
+    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=tree, check=True,
+                          capture_output=True, text=True).stdout.strip()
+
+
 def _load(path: Path, name: str):
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
@@ -145,12 +150,13 @@ def scenario_copy(src: Path, dest: Path, k: int, uniform: bool) -> Path:
     return dest
 
 
-def measure(state: str, k: int, out: Path, jobs: int, base: Path) -> dict[str, dict]:
-    """Generate, fit and validate one state at one development seed."""
+def measure(state: str, k: int, out: Path, jobs: int) -> dict[str, dict]:
+    """Generate, fit and validate one state at one development seed (cached in ``out``)."""
     work = out / state / f"k{k}"
     done = work / "result.json"
     if done.is_file():
         return json.loads(done.read_text())
+    base = baseline_tree(out)
     work.mkdir(parents=True, exist_ok=True)
     log = work / "log.txt"
     regimes = STATES[state][1]
@@ -175,6 +181,7 @@ def measure(state: str, k: int, out: Path, jobs: int, base: Path) -> dict[str, d
         res[r] = json.loads(_run([py, "-c", _ASSESS, str(models / f"{r}.json"), str(data), r],
                                  env, log).strip().splitlines()[-1])
     res["_wall_s"] = time.perf_counter() - t0
+    res["_commit"] = _commit(tree)
     done.write_text(json.dumps(res, indent=1))
     shutil.rmtree(data / "regime=landing", ignore_errors=True)  # keep out/ small
     shutil.rmtree(data / "regime=takeoff", ignore_errors=True)
@@ -240,6 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--states", default=",".join(STATES))
     ap.add_argument("--seeds", default="1,2,3", help="k of the development seeds seed + 1000 k")
+    ap.add_argument("--note", default="", help="a line added under the table (e.g. commits)")
     args = ap.parse_args(argv)
     states = [s.strip() for s in args.states.split(",") if s.strip()]
     bad = [s for s in states if s not in STATES]
@@ -248,23 +256,26 @@ def main(argv: list[str] | None = None) -> int:
                          f"{', '.join(STATES)})")
     seeds = [int(k) for k in args.seeds.split(",")]
     out = args.out.resolve()
-    base = baseline_tree(out)
     results: dict[str, dict[int, dict]] = {s: {} for s in states}
     for k in seeds:  # seed-major: a partial run has every change at the first seeds
         for state in states:
             t0 = time.perf_counter()
-            results[state][k] = measure(state, k, out, args.jobs, base)
+            results[state][k] = measure(state, k, out, args.jobs)
             print(f"{state} k={k}: {time.perf_counter() - t0:.0f} s", flush=True)
-            write_tables(results, states, args.seeds)
-    print(write_tables(results, states, args.seeds))
+            write_tables(results, states, args.seeds, args.note)
+    print(write_tables(results, states, args.seeds, args.note))
     return 0
 
 
-def write_tables(results: dict[str, dict[int, dict]], states: list[str], seeds: str) -> str:
+def write_tables(results: dict[str, dict[int, dict]], states: list[str], seeds: str,
+                 note: str = "") -> str:
     """Write the tables of what is measured so far (each row: the seeds it has)."""
     command = ("nice -n 10 .venv/bin/python bench/bench_realism_aero.py --states "
                f"{','.join(states)} --seeds {seeds}")
     md, payload = tables({s: r for s, r in results.items() if r}, command)
+    if note:
+        md += f"{note}\n"
+        payload["note"] = note
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "realism-aero.md").write_text(md, encoding="utf-8")
     (RESULTS / "realism-aero.json").write_text(json.dumps(payload, indent=1) + "\n",
