@@ -63,6 +63,9 @@ def test_flown_turbulence_matches_milspec(tmp_path, level, altitude):
     # No mean wind: the u axis is north, v east, w down.
     # 4 x 150 s gives the sigmas to a few percent; JSBSim's u/v come out ~8 % low everywhere
     # (w within 2-8 %), hence the tolerances. A wrong level or W20 is off by 35 % or more.
+    # Below 1000 ft the sigmas hold only there: samples a flight flew above it (the
+    # attitude-hold pilot lets the aircraft climb a few hundred feet) are left out.
+    parts = [f[f["altitude_true_ft"] < 1000.0] if altitude < 1000.0 else f for f in parts]
     for col, sigma, tol in (("turb_north_fps", su, 0.15), ("turb_east_fps", sv, 0.15),
                             ("turb_down_fps", sw, 0.10)):
         measured = np.sqrt(np.mean([np.var(f[col]) for f in parts]))
