@@ -28,6 +28,7 @@ nav:
   - Home: index.md
   - Method: method.md
   - Flight generation: generation.md
+  - The aircraft: aircraft.md
   - Identification: identification.md
   - Validation and results: validation.md
   - Flight-test data: flight-test.md
