@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from .sensors import first_order_lag
 
 FAULT_KINDS = ("stuck", "bias", "drift", "noise", "oscillation", "lag")
 
@@ -153,8 +154,6 @@ def _extra_lag(t: np.ndarray, x: np.ndarray, tau_s: float) -> np.ndarray:
     """First-order lag starting from the onset value (no jump at onset)."""
     if tau_s <= 0 or x.size < 2:
         return x.copy()
-    from .sensors import first_order_lag
-
     rate_hz = 1.0 / float(np.median(np.diff(t)))
     return first_order_lag(x, tau_s, rate_hz, sample_delay=True)
 

@@ -6,9 +6,25 @@ steps. Everything logged in a sample belongs to the same instant: JSBSim's
 specific forces are computed from ``forces/fb{x,y,z}-total-lbs / inertia/weight-lbs``, which
 the same ``run()`` computed from the same state as ``aero/alpha-deg`` (checked in the tests).
 
-Accelerometer convention (body axes, specific force in g, at the CG): ``az_g`` is the normal
-load factor, +1 in level flight (positive up, JSBSim's Nz); ``ax_g`` is positive forward;
-``ay_g`` positive right.
+The angular accelerations ``accelerations/{p,q,r}idot-rad_sec2`` read after ``run()`` are
+those of the same state (the next step integrates them: q[k+1] = q[k] + dt qidot[k], checked in
+``tests/flightgen/test_flight.py``), as are the turbulence velocities and the air-relative
+body velocities ``velocities/{u,w}-aero-fps``.
+
+Accelerometer convention (body axes, specific force in g): ``az_g`` is the normal load factor,
++1 in level flight (positive up, JSBSim's Nz); ``ax_g`` is positive forward; ``ay_g`` positive
+right. They are read at the inertial unit's station of the measurement chain
+(:mod:`aoa_vs.flightgen.chain`); ``a{x,y,z}_cg_true_g`` hold the error-free CG values.
+
+The measured columns are what the sensors report through the chain; each ``_true`` column is
+the error-free value AT THE SENSOR'S STATION and instant (lever-arm terms and the vane's gust
+lead included; no bias, noise, quantisation, boresight or calibration residual, vane dynamics,
+bus hold or latency), so "noise-free inputs" studies swap in what a perfect sensor at the
+same place would read. ``alpha_true_deg`` is always the aerodynamic AoA at the CG.
+
+When the vane meets the gust field ahead of the CG, the loop flies :data:`TAIL_S` past the
+logged window (not checked against the envelope, not logged) so that the look-ahead has the
+field the CG meets after the last sample; the turbulence is recorded at the integration rate.
 
 A flight is rejected (and the campaign draws a replacement) when its trim fails or, while it
 is flown, it stalls (AoA above the regime's limit, filtered over :data:`ALPHA_CHECK_TAU_S`),
@@ -35,6 +51,7 @@ from ..errors import ConfigError, TrimError
 from . import sensors as sens
 from . import turbulence as turb
 from .airframe import Airframe, Regime
+from .chain import Installation, Record, apply_chain, draw_installation
 from .conditions import FlightDraw, condition_ranges
 from .pilot import PilotLoop, draw_programme
 from .scenario import Scenario, section_appliers
@@ -48,6 +65,8 @@ MIN_ALTITUDE_FT = 300.0
 ALPHA_CHECK_TAU_S = 0.5
 SPEED_CHECK_TAU_S = 1.0
 FT_PER_IN = 1.0 / 12.0
+#: Flown after the logged window when the vane's gust lead needs the field ahead (s).
+TAIL_S = 1.0
 KT_PER_FPS = 1.0 / 1.6878098571011957
 
 #: (key, JSBSim property) read at every sample; airframe-specific ones are added per flight.
@@ -79,7 +98,15 @@ _COMMON_PROPS = (
     ("turb_e", "atmosphere/turb-east-fps"),
     ("turb_d", "atmosphere/turb-down-fps"),
     ("sim_time", "simulation/sim-time-sec"),
+    ("pidot", "accelerations/pidot-rad_sec2"),
+    ("qidot", "accelerations/qidot-rad_sec2"),
+    ("ridot", "accelerations/ridot-rad_sec2"),
+    ("u_aero", "velocities/u-aero-fps"),
+    ("w_aero", "velocities/w-aero-fps"),
+    ("p_static", "atmosphere/P-psf"),
+    ("t_static", "atmosphere/T-R"),
 )
+_TURB_KEYS = ("turb_n", "turb_e", "turb_d")
 
 #: The measured columns, in file order after ``time_s`` and the two AoA columns.
 MEASURED = ("az_g", "ax_g", "qbar_psf", "tas_kt", "elevator_deg", "stabilizer_deg", "theta_deg",
@@ -163,7 +190,7 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
     if reason:
         return FlightResult(draw, reason=reason, simulated_s=simulated,
                             wall_s=time.perf_counter() - t_wall)
-    frame, extra_meta = _columns(raw, af, scenario, draw)
+    frame, extra_meta = _columns(raw, af, reg, scenario, draw)
     extra_meta["trim"] = trim_record
     extra_meta["summary"] = summary(frame)
     # JSBSim's own clock at the first and last sample (trim leaves it at 0).
@@ -205,6 +232,7 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
            for n in (p.elevator_cmd, p.aileron_cmd, p.rudder_cmd, f"{p.throttle_cmd}[0]")}
 
     n_total = n_settle + n_log
+    n_tail = round(TAIL_S * LOG_RATE_HZ) if scenario.chain.vane_gust_lead else 0
     programme = draw_programme(scenario.pilot, n_total, LOG_RATE_HZ, n_settle / LOG_RATE_HZ,
                                draw.pilot_seed)
     loop = PilotLoop(gains=scenario.pilot.loop, elevator_trim=get[p.elevator_cmd](),
@@ -218,39 +246,61 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     lim = reg.limits
     lo_kt, hi_kt = speed_band[0] - SPEED_MARGIN_KT, speed_band[1] + SPEED_MARGIN_KT
     buf = np.empty((n_log, len(keys)))
+    # The turbulence on the integration grid from the first logged sample on (the vane's
+    # frozen-field look-ahead); the axes follow the heading with flight-path gust axes.
+    fine = np.empty(((n_log + n_tail) * steps, 3))
+    i_turb = [ix[k] for k in _TURB_KEYS]
+    turb_get = [getters[i] for i in i_turb]
+    i_psi = ix["psi"]
+    tu = scenario.turbulence
+    set_psiw = (_node(pm, "atmosphere/psiw-rad").set_double_value
+                if tu.enabled and tu.axes == "flight-path" else None)
     degs = 180.0 / math.pi
     k_alpha = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * ALPHA_CHECK_TAU_S))
     k_cas = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * SPEED_CHECK_TAU_S))
     alpha_f, cas_f = tr.alpha_deg, tr.kcas
-    for k in range(n_total):
+    last = n_total - 1
+    for k in range(n_total + n_tail):
         row = [g() for g in getters]
         alpha_f += k_alpha * (row[i_alpha] - alpha_f)
         cas_f += k_cas * (row[i_cas] - cas_f)
-        reason = _check(row, alpha_f, cas_f, i_phi, i_alt, lim, lo_kt, hi_kt)
-        if reason:
-            return {}, f"{reason} at t={(k - n_settle) / LOG_RATE_HZ:.2f} s", k
+        if k < n_total:
+            reason = _check(row, alpha_f, cas_f, i_phi, i_alt, lim, lo_kt, hi_kt)
+            if reason:
+                return {}, f"{reason} at t={(k - n_settle) / LOG_RATE_HZ:.2f} s", k
+        j = min(k, last)
         elev, ail, rud, thr = loop.commands(row[i_theta], row[i_q] * degs, row[i_phi],
-                                            row[i_p] * degs, row[i_cas], stick[k], wheel[k],
-                                            pedal[k])
-        if k >= n_settle:
+                                            row[i_p] * degs, row[i_cas], stick[j], wheel[j],
+                                            pedal[j])
+        if set_psiw is not None:
+            turb.align_axes(set_psiw, row[i_psi])
+        m = (k - n_settle) * steps
+        if n_settle <= k < n_total:
             buf[k - n_settle] = row
+        if k >= n_settle:
+            fine[m] = [row[i] for i in i_turb]
         set_elev(elev)
         set_ail(ail)
         set_rud(rud)
         for s in set_thr:
             s(thr)
-        for _ in range(steps):
+        for i in range(1, steps + 1):
             run()
+            if k >= n_settle and i < steps:
+                fine[m + i] = [g() for g in turb_get]
     if not np.isfinite(buf).all():
         col = keys[int(np.argwhere(~np.isfinite(buf))[0][1])]
         return {}, f"diverged: non-finite {col}", n_total
+    if not np.isfinite(fine).all():
+        return {}, "diverged: non-finite turbulence after the logged window", n_total + n_tail
     raw = {k: buf[:, i].copy() for k, i in ix.items()}
     raw["stab"] = raw["stab"] * stab_scale
     raw["flap"] = raw["flap"] / af.scaling.flap_pos_per_deg
     if not af.has_slats:
         raw["slat"] = np.zeros(n_log)
     raw["_manoeuvres"] = programme.manoeuvres  # type: ignore[assignment]
-    return raw, "", n_total
+    raw["_turbulence_fine"] = fine  # type: ignore[assignment]
+    return raw, "", n_total + n_tail
 
 
 def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, lim: Any,
@@ -296,7 +346,17 @@ def _node(pm: Any, name: str) -> Any:
     return node
 
 
-def _columns(raw: dict[str, np.ndarray], af: Airframe, scenario: Scenario,
+def installation(scenario: Scenario, reg: Regime) -> Installation:
+    """The campaign airframe's fixed residuals in this regime's flap setting (none if the
+    sensors are noise-free)."""
+    if scenario.sensors.mode == "noise-free":
+        return Installation()
+    seed = scenario.chain.airframe_seed
+    return draw_installation(scenario.chain, scenario.seed if seed is None else seed,
+                             reg.flap_deg)
+
+
+def _columns(raw: dict[str, np.ndarray], af: Airframe, reg: Regime, scenario: Scenario,
              draw: FlightDraw) -> tuple[pd.DataFrame, dict[str, Any]]:
     n = len(raw["alpha"])
     w = raw["weight"]
@@ -323,10 +383,13 @@ def _columns(raw: dict[str, np.ndarray], af: Airframe, scenario: Scenario,
         "slat_deg": raw["slat"],
     }
     channels = sens.resolve(scenario.sensors, scenario.source)
-    measured = sens.measure_all(true, channels, draw.sensor_seed, LOG_RATE_HZ)
     arm = vane_arm_ft(af, float(np.mean(raw["cg_x"])))
-    vane_true, vane = sens.measure_vane(raw["alpha"], raw["q"], raw["vt_fps"], arm,
-                                        channels["vane"], draw.sensor_seed, LOG_RATE_HZ)
+    rec = Record(true_cg=true, signals=raw, vane_arm_ft=arm, rate_hz=LOG_RATE_HZ,
+                 turbulence_ned=raw["_turbulence_fine"],
+                 fine_rate_hz=float(scenario.simulation.rate_hz))
+    out = apply_chain(rec, scenario.chain, channels, installation(scenario, reg),
+                      draw.sensor_seed)
+    measured, true, vane, vane_true = out.measured, out.true, out.vane, out.vane_true
     # Rates: the gyro measures inertial rates; the true columns hold the Earth-relative ones.
     true["q_dps"], true["p_dps"], true["r_dps"] = (np.degrees(raw["q"]), np.degrees(raw["p"]),
                                                    np.degrees(raw["r"]))
@@ -354,9 +417,11 @@ def _columns(raw: dict[str, np.ndarray], af: Airframe, scenario: Scenario,
         "turb_north_fps": raw["turb_n"],
         "turb_east_fps": raw["turb_e"],
         "turb_down_fps": raw["turb_d"],
+        **out.extra_true,
     })
     extra_meta: dict[str, Any] = {"vane_arm_ft": arm,
-                                  "sensors": sens.settings_record(channels)}
+                                  "sensors": sens.settings_record(channels),
+                                  "chain": out.meta}
     rng = np.random.default_rng(draw.sections_seed)
     for name, apply in section_appliers(scenario):
         extra_meta[name] = apply(cols, scenario.sections[name], rng, draw.split)
@@ -382,7 +447,9 @@ def _meta(scenario: Scenario, af: Airframe, reg: Regime, draw: FlightDraw, fligh
         "pilot": {"loop": dataclasses.asdict(scenario.pilot.loop),
                   "manoeuvres": [m.to_dict() for m in raw["_manoeuvres"]]},
         "accelerometer_convention": "az_g = normal load factor (+1 level flight, up), "
-                                    "ax_g forward, ay_g right; specific force at the CG",
+                                    "ax_g forward, ay_g right; specific force at the IMU "
+                                    "station (chain.imu_arm_ft from the CG: forward, right, "
+                                    "down); a*_cg_true_g at the CG",
         **extra_meta,
     }
     return FlightMeta(flight_id=flight_id, regime=scenario.regime, split=draw.split,

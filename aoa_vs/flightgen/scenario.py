@@ -39,9 +39,13 @@ A scenario file describes one campaign for one aircraft and one regime::
     [sensors.vane]
     noise_std = 0.15                # in the channel's unit (deg for the vane)
 
+    [chain]                         # the measurement chain (aoa_vs.flightgen.chain.spec)
+    preset = "realistic"            # realistic | ideal; single keys override the preset
+
 Every table rejects unknown keys, wrong types and out-of-range values with a
 :class:`~aoa_vs.errors.ConfigError` naming the file and the key. Optional tables added by
-later stages (e.g. ``[faults]``) plug in through :func:`register_section`.
+later stages (e.g. ``[faults]``) plug in through :func:`register_section`; the generator's
+own ones are registered by :mod:`aoa_vs.flightgen.sections` (imported with the package).
 """
 
 from __future__ import annotations
@@ -57,6 +61,8 @@ from typing import Any
 
 from ..dataset import REGIMES, SPLITS
 from ..errors import ConfigError
+from .chain import ChainSpec, check_overrides, parse_chain
+from .sensors import SENSOR_CHANNELS, SENSOR_MODES, ChannelSpec, SensorSpec
 
 TURBULENCE_LEVELS: dict[str, tuple[float, int]] = {
     # level: (windspeed at 20 ft AGL [ft/s], probability-of-exceedance severity index)
@@ -66,8 +72,10 @@ TURBULENCE_LEVELS: dict[str, tuple[float, int]] = {
     "severe": (75.0, 6),
 }
 MANOEUVRES = ("doublet", "3211", "multisine", "random")
-SENSOR_CHANNELS = ("accel", "rate", "attitude", "heading", "qbar", "airspeed", "mach",
-                   "altitude", "vane", "surface", "weight")
+#: JSBSim Dryden forms: ``atmosphere/turb-type`` 3 (Milspec) and 4 (Tustin).
+TURBULENCE_MODELS = ("milspec", "tustin")
+#: Gust axes: along the flight path, or JSBSim's own (along the mean wind).
+TURBULENCE_AXES = ("flight-path", "wind")
 CONFIGURATION_KEYS = ("flap_deg", "slat_deg", "gear_down", "gamma_deg")
 #: Speed programmes of ``[conditions] speed`` (crew: Vref/V2 of the drawn weight).
 SPEED_PROGRAMMES = ("crew", "uniform")
@@ -125,11 +133,13 @@ class ConditionRanges:
 
 @dataclass(frozen=True)
 class TurbulenceSpec:
-    """JSBSim Milspec Dryden turbulence (``atmosphere/turb-type`` 3)."""
+    """JSBSim Dryden turbulence: intensity, form and axes (see ``turbulence.py``)."""
 
     level: str = "light"
     windspeed_at_20ft_fps: float = 25.0
     severity: int = 3
+    model: str = "milspec"
+    axes: str = "flight-path"
 
     @property
     def enabled(self) -> bool:
@@ -171,23 +181,6 @@ class PilotSpec:
 
 
 @dataclass(frozen=True)
-class ChannelSpec:
-    """One sensor channel, in the channel's unit: per-flight bias (std), white noise (std),
-    quantisation step and first-order lag time constant."""
-
-    bias_std: float
-    noise_std: float
-    resolution: float
-    lag_s: float
-
-
-@dataclass(frozen=True)
-class SensorSpec:
-    mode: str = "default"
-    overrides: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
 class Scenario:
     """One campaign: an aircraft, a regime, splits, condition ranges, turbulence, pilot."""
 
@@ -202,6 +195,7 @@ class Scenario:
     turbulence: TurbulenceSpec = field(default_factory=TurbulenceSpec)
     pilot: PilotSpec = field(default_factory=PilotSpec)
     sensors: SensorSpec = field(default_factory=SensorSpec)
+    chain: ChainSpec = field(default_factory=ChainSpec)
     sections: Mapping[str, Any] = field(default_factory=dict)
     description: str = ""
     source: str = field(default="<memory>", compare=False)
@@ -390,8 +384,6 @@ def load_scenario(path: str | Path) -> Scenario:
 def parse_scenario(data: Mapping[str, Any], source: str = "<memory>",
                    default_name: str = "scenario") -> Scenario:
     """Validate a scenario given as a parsed TOML mapping."""
-    from . import sections  # noqa: F401  (registers the optional tables, e.g. [faults])
-
     top = _Ctx(data, source)
     regime = top.string("regime", choices=REGIMES)
     name = top.string("name", default_name)
@@ -410,10 +402,12 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<memory>",
         turbulence=_turbulence(top.table("turbulence")),
         pilot=_pilot(top.table("pilot")),
         sensors=_sensors(top.table("sensors")),
+        chain=parse_chain(top.table("chain")),
         sections=_sections(top),
         source=source,
     )
     top.done()
+    check_overrides(scenario.chain, scenario.sensors, source)
     return scenario
 
 
@@ -503,6 +497,8 @@ def _turbulence(t: _Ctx) -> TurbulenceSpec:
         level=level,
         windspeed_at_20ft_fps=t.number("windspeed_at_20ft_fps", w20, lo=0.0, hi=200.0),
         severity=t.integer("severity", sev, lo=0, hi=7),
+        model=t.string("model", "milspec", choices=TURBULENCE_MODELS),
+        axes=t.string("axes", "flight-path", choices=TURBULENCE_AXES),
     )
     t.done()
     return spec
@@ -544,7 +540,7 @@ def _pilot(t: _Ctx) -> PilotSpec:
 
 
 def _sensors(t: _Ctx) -> SensorSpec:
-    mode = t.string("mode", "default", choices=("default", "noise-free"))
+    mode = t.string("mode", "default", choices=SENSOR_MODES)
     overrides: dict[str, dict[str, float]] = {}
     for name in list(t.data):
         if name == "mode":

@@ -31,7 +31,17 @@ vane       alpha_vane_deg               0.10       0.10       0.044       0.05
 surface    elevator/stabilizer/aileron/ 0.05       0.05       0.02        0.01
            rudder/flap/slat_deg
 weight     gross_weight_fms_lbs         0.01 (x W) 0          0           0
+static     static pressure [psf]        0.20       0.15       0           0.05
+pitot      total pressure [psf]         0.20       0.15       0           0.05
+tat        total air temperature [K]    0.50       0.10       0           1.0
 =========  ==========================  =========  =========  ==========  =======
+
+The ``static``, ``pitot`` and ``tat`` channels feed the air-data computer of the realistic
+chain (:mod:`aoa_vs.flightgen.chain.airdata`): there qbar, airspeed, Mach and altitude are
+derived from them and keep only their word resolution from the table (their bias, noise and
+lag figures belong to the independent-channel air data of the ideal chain). What the chain
+adds in front of these models (sensor stations, vane dynamics, buses) is described in
+:mod:`aoa_vs.flightgen.chain`.
 
 The weight channel is the FMS gross weight, the only weight an on-board virtual sensor has: the
 zero-fuel weight from the load sheet plus the fuel quantity, then decremented by the fuel-flow
@@ -42,11 +52,12 @@ tables: +-5-10 % on the payload of a 90-seat aircraft, i.e. +-1-2 % of gross wei
 fuel gauging tolerance (about +-1-2 % of the fuel on board) give about 1 % of gross weight.
 ``gross_weight_lbs`` stays the truth (JSBSim's mass).
 
-The vane: ``alpha_vane_deg`` is the average of the two fuselage-side vanes at the vane
-station, so roll-rate and sideslip effects cancel to first order; the pitch rate q induces a
-local flow angle -q * l / V at a vane a distance l ahead of the CG (:func:`vane_local_alpha`),
-which stays in the signal (``alpha_vane_true_deg`` is that local angle without sensor errors).
-Mode ``noise-free`` sets every figure to zero: measured equals true.
+The vane channel's figures act on the local flow angle at the vane station that the chain
+forms (:mod:`aoa_vs.flightgen.chain.vane`); ``alpha_vane_true_deg`` is that angle without
+sensor errors.
+
+Mode ``noise-free`` sets every figure to zero: measured equals true, up to what the chain
+adds without any random error (bus hold and latency, vane dynamics).
 """
 
 from __future__ import annotations
@@ -54,13 +65,38 @@ from __future__ import annotations
 import math
 import zlib
 from collections.abc import Mapping
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from scipy import signal
 
 from ..errors import ConfigError
-from .scenario import SENSOR_CHANNELS, ChannelSpec, SensorSpec
+
+SENSOR_CHANNELS = ("accel", "rate", "attitude", "heading", "qbar", "airspeed", "mach",
+                   "altitude", "vane", "surface", "weight", "static", "pitot", "tat")
+#: The channels the realistic air-data computer derives from pressures and temperature.
+AIRDATA_CHANNELS = ("qbar", "airspeed", "mach", "altitude")
+SENSOR_MODES = ("default", "noise-free")
+
+
+@dataclass(frozen=True)
+class ChannelSpec:
+    """One sensor channel, in the channel's unit: per-flight bias (std), white noise (std),
+    quantisation step and first-order lag time constant."""
+
+    bias_std: float
+    noise_std: float
+    resolution: float
+    lag_s: float
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """The scenario's ``[sensors]`` table: a mode and per-channel overrides."""
+
+    mode: str = "default"
+    overrides: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+
 
 DEFAULTS: dict[str, ChannelSpec] = {
     "accel": ChannelSpec(bias_std=0.002, noise_std=0.003, resolution=0.001, lag_s=0.02),
@@ -74,6 +110,9 @@ DEFAULTS: dict[str, ChannelSpec] = {
     "vane": ChannelSpec(bias_std=0.10, noise_std=0.10, resolution=0.044, lag_s=0.05),
     "surface": ChannelSpec(bias_std=0.05, noise_std=0.05, resolution=0.02, lag_s=0.01),
     "weight": ChannelSpec(bias_std=0.01, noise_std=0.0, resolution=0.0, lag_s=0.0),
+    "static": ChannelSpec(bias_std=0.20, noise_std=0.15, resolution=0.0, lag_s=0.05),
+    "pitot": ChannelSpec(bias_std=0.20, noise_std=0.15, resolution=0.0, lag_s=0.05),
+    "tat": ChannelSpec(bias_std=0.50, noise_std=0.10, resolution=0.0, lag_s=1.0),
 }
 assert set(DEFAULTS) == set(SENSOR_CHANNELS)
 
@@ -172,27 +211,6 @@ def measure_weight(weight_lbs: np.ndarray, channel: ChannelSpec, seed: int,
                   column_rng(seed, FMS_WEIGHT_COLUMN), rate_hz)
     return quantise(first_order_lag(w, channel.lag_s, rate_hz) * (1.0 + rel),
                     channel.resolution)
-
-
-def vane_local_alpha(alpha_deg: np.ndarray, q_rad_s: np.ndarray, tas_fps: np.ndarray,
-                     arm_ft: float) -> np.ndarray:
-    """Local flow angle at a vane ``arm_ft`` ahead of the CG: alpha - q l / V (small angles).
-
-    A nose-up pitch rate moves the nose up through the air, so a forward vane sees less AoA.
-    """
-    return alpha_deg - np.degrees(q_rad_s * arm_ft / np.maximum(tas_fps, 1.0))
-
-
-def measure_vane(alpha_deg: np.ndarray, q_rad_s: np.ndarray, tas_fps: np.ndarray,
-                 arm_ft: float, channel: ChannelSpec, seed: int,
-                 rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    """(error-free local vane angle, measured vane AoA): the single place the vane is made.
-
-    A later fault-injection step takes the measured signal from here, keeps it as
-    ``alpha_vane_nofault_deg`` and overwrites ``alpha_vane_deg``.
-    """
-    local = vane_local_alpha(alpha_deg, q_rad_s, tas_fps, arm_ft)
-    return local, measure(local, channel, column_rng(seed, "alpha_vane_deg"), rate_hz)
 
 
 def measure_all(true: Mapping[str, np.ndarray], channels: Mapping[str, ChannelSpec],

@@ -11,7 +11,7 @@ import pytest
 from aoa_vs.dataset import REQUIRED_COLUMNS, validate_frame
 from aoa_vs.flightgen.airframe import load_airframe
 from aoa_vs.flightgen.conditions import draw_flight
-from aoa_vs.flightgen.flight import MEASURED, fly
+from aoa_vs.flightgen.flight import MEASURED, TAIL_S, fly
 from aoa_vs.flightgen.scenario import load_scenario
 from aoa_vs.flightgen.sensors import true_name
 from aoa_vs.flightgen.trim import Condition, trim_flight
@@ -42,7 +42,8 @@ def test_exact_50hz_samples_and_contract(flown):
     validate_frame(f, "f0", sample_rate_hz=50.0)
     for c in MEASURED:
         assert true_name(c) in f.columns
-    assert flown.simulated_s == pytest.approx(12.0 + 0.02)
+    # settle + log + the tail flown for the vane's gust look-ahead (realistic chain)
+    assert flown.simulated_s == pytest.approx(12.0 + 0.02 + TAIL_S)
     # JSBSim's clock: sample k is at settle_s + k / 50 s exactly.
     assert flown.meta.extra["jsbsim_time_s"] == pytest.approx([2.0, 12.0], abs=1e-9)
 

@@ -39,7 +39,7 @@ def test_digest_depends_on_content_not_formatting(tmp_path):
     ("\n[pilot.loop]\ntheta_norm_per_deg = 'x'\n", "pilot.loop.theta_norm_per_deg",
      "expected a number"),
     ("\n[sensors]\nmode = 'perfect'\n", "sensors.mode", "not one of"),
-    ("\n[sensors.pitot]\nnoise_std = 1\n", "sensors.pitot", "unknown sensor channel"),
+    ("\n[sensors.radar]\nnoise_std = 1\n", "sensors.radar", "unknown sensor channel"),
     ("\n[sensors.vane]\nnoise = 1\n", "sensors.vane.noise", "unknown key"),
     ("\n[sensors.vane]\nnoise_std = -1\n", "sensors.vane.noise_std", "out of range"),
     ("\n[configuration]\nflap_deg = 90\n", "configuration.flap_deg", "out of range"),

@@ -28,8 +28,8 @@ def test_noise_free_mode_is_identity():
 def test_overrides_and_unknown_channel():
     ch = s.resolve(SensorSpec(overrides={"vane": {"noise_std": 0.3}}))
     assert ch["vane"].noise_std == 0.3 and ch["vane"].lag_s == s.DEFAULTS["vane"].lag_s
-    with pytest.raises(ConfigError, match="sensors.pitot"):
-        s.resolve(SensorSpec(overrides={"pitot": {}}))
+    with pytest.raises(ConfigError, match="sensors.radar"):
+        s.resolve(SensorSpec(overrides={"radar": {}}))
 
 
 def test_noise_bias_and_quantisation_statistics():
@@ -52,15 +52,6 @@ def test_first_order_lag_step_response():
     k = np.arange(100)
     expected = np.where(k >= 1, 1 - np.exp(-(k) / (RATE * 0.1)), 0.0)
     assert np.allclose(y, expected, atol=1e-12)
-
-
-def test_vane_pitch_rate_error_known_answer():
-    # q = 0.1 rad/s, 20 ft ahead of the CG, 200 ft/s: local AoA lower by 0.01 rad.
-    local = s.vane_local_alpha(np.array([5.0]), np.array([0.1]), np.array([200.0]), 20.0)
-    assert np.isclose(local[0], 5.0 - np.degrees(0.01))
-    ch = s.resolve(SensorSpec(mode="noise-free"))["vane"]
-    t, m = s.measure_vane(np.full(5, 3.0), np.zeros(5), np.full(5, 200.0), 20.0, ch, 1, RATE)
-    assert np.array_equal(t, m) and np.allclose(m, 3.0)
 
 
 def test_columns_draw_independent_reproducible_errors():
