@@ -138,7 +138,7 @@ class TurbulenceSpec:
     level: str = "light"
     windspeed_at_20ft_fps: float = 25.0
     severity: int = 3
-    model: str = "milspec"
+    model: str = "tustin"
     axes: str = "flight-path"
 
     @property
@@ -497,7 +497,7 @@ def _turbulence(t: _Ctx) -> TurbulenceSpec:
         level=level,
         windspeed_at_20ft_fps=t.number("windspeed_at_20ft_fps", w20, lo=0.0, hi=200.0),
         severity=t.integer("severity", sev, lo=0, hi=7),
-        model=t.string("model", "milspec", choices=TURBULENCE_MODELS),
+        model=t.string("model", "tustin", choices=TURBULENCE_MODELS),
         axes=t.string("axes", "flight-path", choices=TURBULENCE_AXES),
     )
     t.done()

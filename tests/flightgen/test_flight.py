@@ -10,6 +10,8 @@ import pytest
 
 from aoa_vs.dataset import REQUIRED_COLUMNS, validate_frame
 from aoa_vs.flightgen.airframe import load_airframe
+from aoa_vs.flightgen.chain import REALISTIC, Installation
+from aoa_vs.flightgen.chain.bus import hold_indices
 from aoa_vs.flightgen.conditions import draw_flight
 from aoa_vs.flightgen.flight import MEASURED, TAIL_S, fly
 from aoa_vs.flightgen.scenario import load_scenario
@@ -48,8 +50,21 @@ def test_exact_50hz_samples_and_contract(flown):
     assert flown.meta.extra["jsbsim_time_s"] == pytest.approx([2.0, 12.0], abs=1e-9)
 
 
-def test_sensor_errors_present_at_default_levels(flown):
-    f = flown.frame
+@pytest.fixture(scope="module")
+def flown_ideal(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ideal")
+    sc = load_scenario(write_scenario(d, duration=10.0, extra=IDEAL_CHAIN))
+    af = load_airframe(sc.aircraft)
+    res = fly(sc, af, draw_flight(sc, af.regime(sc.regime), "estimation", 0), 10.0, "f0")
+    assert res.ok, res.reason
+    return res
+
+
+IDEAL_CHAIN = '\n[chain]\npreset = "ideal"\n'
+
+
+def test_sensor_errors_present_at_default_levels(flown_ideal):
+    f = flown_ideal.frame
     err = f["az_g"] - f["az_true_g"]
     assert 0.0025 < np.std(err) < 0.01
     ratio = f["gross_weight_fms_lbs"] / f["gross_weight_lbs"]
@@ -57,11 +72,71 @@ def test_sensor_errors_present_at_default_levels(flown):
     vane_err = f["alpha_vane_deg"] - f["alpha_vane_true_deg"]
     assert np.std(vane_err) > 0.08
     # The local flow term: vane ahead of the CG reads alpha - q l / V.
-    arm = flown.meta.extra["vane_arm_ft"]
+    arm = flown_ideal.meta.extra["vane_arm_ft"]
     assert arm > 30
     expected = f["alpha_true_deg"] - np.degrees(np.radians(f["q_true_dps"]) * arm
                                                 / (f["tas_true_kt"] * 1.6878098571))
     assert np.abs(f["alpha_vane_true_deg"] - expected).max() < 0.01
+    assert np.array_equal(f["az_true_g"], f["az_cg_true_g"])  # the ideal IMU sits at the CG
+
+
+def test_realistic_chain_vane_meets_the_gust_ahead(flown):
+    f, ex = flown.frame, flown.meta.extra
+    arm = ex["vane_arm_ft"]
+    small = f["alpha_true_deg"] - np.degrees(np.radians(f["q_true_dps"]) * arm
+                                             / (f["tas_true_kt"] * 1.6878098571))
+    lead = (f["alpha_vane_true_deg"] - small).to_numpy()
+    # Frozen field: the vane's extra angle is minus the vertical gust the CG meets l/V later
+    # minus the one it meets now, over V (checked here on the 50 Hz log, hence the tolerance).
+    v = f["tas_true_kt"].to_numpy() * 1.6878098571
+    tau = arm / v
+    t = f["time_s"].to_numpy()
+    w = f["turb_down_fps"].to_numpy()
+    k = t + tau <= t[-1]
+    ahead = np.interp(t[k] + tau[k], t, w)
+    expected = -np.degrees((ahead - w[k]) / v[k])
+    assert 0.1 < np.std(lead[k]) and np.corrcoef(lead[k], expected)[0, 1] > 0.97
+    assert ex["chain"]["vane_lead_s"][0] == pytest.approx(arm / v.max(), rel=0.01)
+    assert ex["chain"]["preset"] == "realistic" and ex["turbulence"]["axes"] == "flight-path"
+
+
+def test_imu_station_lever_arm_on_a_real_flight(tmp_path):
+    sc = load_scenario(write_scenario(tmp_path, duration=6.0, extra="""
+[chain]
+imu_arm_ft = [20.0, 0.0, 0.0]
+[sensors]
+mode = "noise-free"
+"""))
+    af = load_airframe(sc.aircraft)
+    res = fly(sc, af, draw_flight(sc, af.regime(sc.regime), "structure", 0), 6.0, "i0")
+    assert res.ok, res.reason
+    f = res.frame
+    # 20 ft ahead: az gains (qdot - p r) x / g (hand computation of omega_dot x r +
+    # omega x (omega x r) for r = (x, 0, 0)); qdot from the logged pitch rate.
+    q, p, r = (np.radians(f[c].to_numpy()) for c in ("q_true_dps", "p_true_dps", "r_true_dps"))
+    qdot = np.gradient(q, 1 / 50.0)
+    hand = (qdot - p * r) * 20.0 / 32.174049
+    got = (f["az_true_g"] - f["az_cg_true_g"]).to_numpy()
+    assert np.std(got) > 0.005
+    assert np.sqrt(np.mean((got - hand)[2:-2] ** 2)) < 0.1 * np.std(got)
+    ax = (f["ax_true_g"] - f["ax_cg_true_g"]).to_numpy()
+    assert np.allclose(ax, -(q**2 + r**2) * 20.0 / 32.174049, atol=2e-4)
+
+
+def test_angular_accelerations_belong_to_the_logged_instant(setup):
+    """qidot read after run() is what takes qi to the next step (the same state as forces)."""
+    _, af, _ = setup
+    tr = trim_flight(af, "takeoff", Condition(72000, 25, 3000, 170), 100)
+    fdm = tr.fdm
+    fdm["fcs/elevator-cmd-norm"] = 0.2
+    q, qd = [], []
+    for _ in range(50):
+        fdm.run()
+        q.append(fdm["velocities/qi-rad_sec"])
+        qd.append(fdm["accelerations/qidot-rad_sec2"])
+    q, qd = np.array(q), np.array(qd)
+    assert np.abs(np.diff(q) / 0.01 - qd[:-1]).max() < 1e-9 * np.abs(qd).max() + 1e-12
+    assert np.abs(np.diff(q) / 0.01 - qd[1:]).max() > 1e-4
 
 
 def test_metadata_records_conditions_seeds_and_settings(flown, setup):
@@ -74,7 +149,7 @@ def test_metadata_records_conditions_seeds_and_settings(flown, setup):
         assert key in m.conditions
     ex = m.extra
     assert ex["integration_rate_hz"] == 100 and ex["scenario_hash"] == sc.digest
-    assert ex["turbulence"]["turb_type"] == 3 and ex["turbulence"]["seed"] >= 2
+    assert ex["turbulence"]["turb_type"] == 4 and ex["turbulence"]["seed"] >= 2
     assert ex["sensors"]["vane"]["noise_std"] >= 0.1
     assert ex["pilot"]["manoeuvres"] and "jsbsim_version" in ex
     assert -5 < ex["trim"]["alpha_deg"] < 15 and 0 < ex["trim"]["throttle_norm"] < 1
@@ -154,10 +229,26 @@ def test_envelope_exceedance_is_rejected_with_reason(setup):
 
 def test_noise_free_mode_logs_true_values(tmp_path):
     sc = load_scenario(write_scenario(tmp_path, duration=4.0,
-                                      extra='\n[sensors]\nmode = "noise-free"\n'))
+                                      extra='\n[sensors]\nmode = "noise-free"\n' + IDEAL_CHAIN))
     af = load_airframe(sc.aircraft)
     res = fly(sc, af, draw_flight(sc, af.regime(sc.regime), "structure", 0), 4.0, "n0")
     f = res.frame
     for c in ("az_g", "theta_deg", "qbar_psf", "elevator_deg", "gross_weight_fms_lbs"):
         assert np.array_equal(f[c], f[true_name(c)])
-    assert np.array_equal(f["alpha_vane_deg"], f["alpha_vane_true_deg"])
+
+
+def test_noise_free_realistic_chain_logs_the_held_truth(tmp_path):
+    sc = load_scenario(write_scenario(tmp_path, duration=4.0,
+                                      extra='\n[sensors]\nmode = "noise-free"\n'))
+    af = load_airframe(sc.aircraft)
+    res = fly(sc, af, draw_flight(sc, af.regime(sc.regime), "structure", 0), 4.0, "n0")
+    f, ch = res.frame, res.meta.extra["chain"]
+    assert ch["installation"] == Installation().to_dict()
+    for c, b in (("az_g", "irs"), ("theta_deg", "irs"), ("qbar_psf", "adc"),
+                 ("cas_kt", "adc"), ("elevator_deg", "surface")):
+        bus_name = "fcs" if b == "surface" else b
+        spec = REALISTIC.buses[bus_name]
+        idx = hold_indices(len(f), 50.0, spec.refresh_hz, spec.latency_s,
+                           ch["bus_phase_s"][bus_name])
+        assert np.allclose(f[c], f[true_name(c)].to_numpy()[idx], rtol=1e-10, atol=1e-9), c
+    assert np.array_equal(f["gross_weight_fms_lbs"], f["gross_weight_lbs"])
