@@ -124,6 +124,8 @@ class FlightResult:
     meta: FlightMeta | None = None
     simulated_s: float = 0.0
     wall_s: float = 0.0
+    #: What JSBSim produced (``fly(..., keep_record=True)``), for :func:`measure_flight`.
+    record: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -157,8 +159,12 @@ def _condition(draw: FlightDraw) -> Condition:
 
 
 def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: float,
-        flight_id: str) -> FlightResult:
-    """Fly one attempt; a rejection is a result with a ``reason``, not an exception."""
+        flight_id: str, *, keep_record: bool = False) -> FlightResult:
+    """Fly one attempt; a rejection is a result with a ``reason``, not an exception.
+
+    ``keep_record`` keeps what JSBSim produced (``FlightResult.record``), from which
+    :func:`measure_flight` makes the log through another chain or sensor set-up.
+    """
     t_wall = time.perf_counter()
     af = effective_airframe(airframe, scenario)
     reg = af.regime(scenario.regime)
@@ -190,14 +196,30 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
     if reason:
         return FlightResult(draw, reason=reason, simulated_s=simulated,
                             wall_s=time.perf_counter() - t_wall)
+    record = {"raw": raw, "trim": trim_record}
+    frame, meta = measure_flight(scenario, airframe, draw, flight_id, record)
+    return FlightResult(draw, frame=frame, meta=meta, simulated_s=simulated,
+                        wall_s=time.perf_counter() - t_wall,
+                        record=record if keep_record else None)
+
+
+def measure_flight(scenario: Scenario, airframe: Airframe, draw: FlightDraw, flight_id: str,
+                   record: dict[str, Any]) -> tuple[pd.DataFrame, FlightMeta]:
+    """The log and metadata of a flown ``record`` through ``scenario``'s chain and sensors.
+
+    The JSBSim part of a flight does not depend on the chain or the sensor figures, so a
+    record flown under another of them gives the log that flying ``scenario`` would give, as
+    long as it has the tail the vane's gust lead needs (fly it with ``vane_gust_lead``).
+    """
+    af = effective_airframe(airframe, scenario)
+    reg = af.regime(scenario.regime)
+    raw = record["raw"]
     frame, extra_meta = _columns(raw, af, reg, scenario, draw)
-    extra_meta["trim"] = trim_record
+    extra_meta["trim"] = record["trim"]
     extra_meta["summary"] = summary(frame)
     # JSBSim's own clock at the first and last sample (trim leaves it at 0).
     extra_meta["jsbsim_time_s"] = [float(raw["sim_time"][0]), float(raw["sim_time"][-1])]
-    meta = _meta(scenario, af, reg, draw, flight_id, raw, extra_meta)
-    return FlightResult(draw, frame=frame, meta=meta, simulated_s=simulated,
-                        wall_s=time.perf_counter() - t_wall)
+    return frame, _meta(scenario, af, reg, draw, flight_id, raw, extra_meta)
 
 
 def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: FlightDraw,

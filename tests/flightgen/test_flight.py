@@ -13,7 +13,7 @@ from aoa_vs.flightgen.airframe import load_airframe
 from aoa_vs.flightgen.chain import REALISTIC, Installation
 from aoa_vs.flightgen.chain.bus import hold_indices
 from aoa_vs.flightgen.conditions import draw_flight
-from aoa_vs.flightgen.flight import MEASURED, TAIL_S, fly
+from aoa_vs.flightgen.flight import MEASURED, TAIL_S, fly, measure_flight
 from aoa_vs.flightgen.scenario import load_scenario
 from aoa_vs.flightgen.sensors import true_name
 from aoa_vs.flightgen.trim import Condition, trim_flight
@@ -252,3 +252,18 @@ def test_noise_free_realistic_chain_logs_the_held_truth(tmp_path):
                            ch["bus_phase_s"][bus_name])
         assert np.allclose(f[c], f[true_name(c)].to_numpy()[idx], rtol=1e-10, atol=1e-9), c
     assert np.array_equal(f["gross_weight_fms_lbs"], f["gross_weight_lbs"])
+
+
+def test_a_record_measured_through_another_chain_is_that_chain_s_flight(tmp_path):
+    """What bench/bench_realism.py relies on: the JSBSim part does not depend on the chain."""
+    real = load_scenario(write_scenario(tmp_path, "real", duration=4.0))
+    ideal = load_scenario(write_scenario(tmp_path, "ideal", duration=4.0, extra=IDEAL_CHAIN))
+    af = load_airframe(real.aircraft)
+    draw = draw_flight(real, af.regime(real.regime), "structure", 0)
+    flown_real = fly(real, af, draw, 4.0, "x0", keep_record=True)
+    assert flown_real.ok and flown_real.record is not None
+    frame, meta = measure_flight(ideal, af, draw, "x0", flown_real.record)
+    direct = fly(ideal, af, draw, 4.0, "x0")
+    assert direct.record is None
+    pd.testing.assert_frame_equal(frame, direct.frame, check_exact=True)
+    assert meta == direct.meta
