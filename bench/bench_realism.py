@@ -266,8 +266,10 @@ def markdown(table: dict, seeds: dict[str, list[int]], host: str, minutes: float
     def cells(c: dict | None, suffix: str) -> str:
         if c is None:
             return "- | -"
+        few = "" if c["seeds"] == len(SEED_STEPS) else f" ({c['seeds']:.0f} seed)"
         return (f"{c[f'median_max_mse{suffix}_deg']:.3f} / {c[f'median_max_pse{suffix}_deg']:.3f}"
-                f" | {c[f'worst_max_mse{suffix}_deg']:.3f} / {c[f'worst_max_pse{suffix}_deg']:.3f}")
+                f" | {c[f'worst_max_mse{suffix}_deg']:.3f} / {c[f'worst_max_pse{suffix}_deg']:.3f}"
+                + few)
 
     head = ("| change (one at a time on the ideal baseline) | "
             + " | ".join(f"{r} median | {r} worst" for r in REGIMES) + " |")
@@ -311,7 +313,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default="", help="comma-separated row numbers (0-based)")
     ap.add_argument("--regimes", default=",".join(REGIMES))
     ap.add_argument("--seeds", default=",".join(map(str, SEED_STEPS)), help="k of seed+1000k")
+    ap.add_argument("--report-only", action="store_true",
+                    help="write the tables from the runs cached so far (no flying, no fitting)")
     a = ap.parse_args(argv)
+    if a.report_only:
+        return report(cached_results(), time.perf_counter())
     rows = [VARIANTS[int(i)] for i in a.variants.split(",")] if a.variants else list(VARIANTS)
     regimes = [r for r in a.regimes.split(",") if r]
     steps = [int(s) for s in a.seeds.split(",") if s]
@@ -331,19 +337,41 @@ def main(argv: list[str] | None = None) -> int:
                     results.append(r)
     order = {v.name: i for i, v in enumerate(VARIANTS)}
     results.sort(key=lambda r: (order[r["variant"]], REGIMES.index(r["regime"]), r["seed"]))
-    complete = (len(rows) == len(VARIANTS) and tuple(regimes) == REGIMES
-                and tuple(steps) == SEED_STEPS)
     if len(rows) != len(VARIANTS):
         print("partial run (a subset of the variants): bench/results/realism.* not written")
         return 0
+    return report(results, t0)
+
+
+def cached_results() -> list[dict]:
+    """Every cached run of the current variants whose scenario is still the same."""
+    out = []
+    for v in VARIANTS:
+        for reg in REGIMES:
+            for k in SEED_STEPS:
+                cache = OUT / slug(v.name) / f"{reg}-{k}" / "result.json"
+                if not cache.is_file():
+                    continue
+                sc = parse_scenario(scenario_data(v, reg, k), source=v.name)
+                got = json.loads(cache.read_text())
+                if got.get("scenario_hash") == sc.digest:
+                    out.append(got)
+    return out
+
+
+def report(results: list[dict], t0: float) -> int:
+    """Write bench/results/realism.md and .json (marked incomplete if runs are missing)."""
+    n_all = len(VARIANTS) * len(REGIMES) * len(SEED_STEPS)
+    complete = len(results) == n_all
     table = aggregate(results)
     seeds = {reg: sorted({r["seed"] for r in results if r["regime"] == reg}) for reg in REGIMES}
     minutes = sum(r["generate_s"] + r["fit_validate_s"] for r in results) / 60.0
     RESULTS.mkdir(parents=True, exist_ok=True)
     text = markdown(table, seeds, host(), minutes)
     if not complete:
-        text = text.replace("\n", f"\n\n**Incomplete run: {len(results)} of "
-                            f"{len(VARIANTS) * len(REGIMES) * len(SEED_STEPS)} campaigns.**\n", 1)
+        text = text.replace("\n", f"\n\n**Incomplete: {len(results)} of {n_all} campaigns "
+                            "have run; a cell gives the median and worst of the seeds that ran "
+                            "(seeds per cell in realism.json).**\n", 1)
     write_text_atomic(RESULTS / "realism.md", text)
     write_text_atomic(RESULTS / "realism.json", json.dumps(
         {"table": table, "runs": results, "seeds": seeds, "fit_config": "scenarios/fit-paper.toml",

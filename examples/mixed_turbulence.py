@@ -26,6 +26,7 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,12 @@ from aoa_vs.assess.paper import (  # noqa: E402
     scenario_files,
 )
 from aoa_vs.dataset import Flight, load_flights  # noqa: E402
-from aoa_vs.errors import AoaVsError, ConfigError, DataError  # noqa: E402
+from aoa_vs.errors import (  # noqa: E402
+    AoaVsError,
+    ConfigError,
+    DataError,
+    SimulationDivergedError,
+)
 from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
 from aoa_vs.ident import FPNARX, FitConfig, fit_dataset  # noqa: E402
 from aoa_vs.ident.candidates import signal_arrays  # noqa: E402
@@ -183,7 +189,13 @@ def cross_validate(cfg: FitConfig, structure: Sequence[Flight], estimation: Sequ
         for f, kk in zip(estimation, k_of, strict=True):
             if kk == k:
                 y = f.data[cfg.target].to_numpy(dtype=float)[model.max_lag_:]
-                out[f.flight_id] = flight_metrics(y, model.simulate(f))
+                try:
+                    out[f.flight_id] = flight_metrics(y, model.simulate(f))
+                except SimulationDivergedError:
+                    # A candidate that leaves the physical range on a held-out flight loses.
+                    inf = float("inf")
+                    out[f.flight_id] = replace(flight_metrics(y, y), mean_abs_error_deg=inf,
+                                               peak_abs_error_deg=inf, rms_error_deg=inf)
     return dict(sorted(out.items()))
 
 

@@ -29,6 +29,8 @@ A scenario file describes one campaign for one aircraft and one regime::
 
     [turbulence]
     level = "light"                 # none | light | moderate | severe (MIL-F-8785C)
+    model = "tustin"                # tustin (Dryden forms) | milspec (JSBSim turb-type 3)
+    axes = "flight-path"            # flight-path | wind (JSBSim's own, along the mean wind)
 
     [pilot]
     manoeuvres = ["doublet", "3211", "multisine", "random"]

@@ -1,5 +1,9 @@
 """The optional scenario tables the generator knows, registered with the scenario parser.
 
+Imported by the package (``aoa_vs/flightgen/__init__.py``), so every scenario read through
+``aoa_vs.flightgen.scenario`` knows them, while scenario.py itself imports none of the modules
+that extend it.
+
 ``[faults]`` (see :mod:`aoa_vs.flightgen.faults`): on the splits it names, a flight draws a
 vane fault from its own stream; the fault-free vane signal is kept as
 ``alpha_vane_nofault_deg`` and ``alpha_vane_deg`` carries the fault. Every flight of a scenario

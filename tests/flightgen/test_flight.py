@@ -123,22 +123,6 @@ mode = "noise-free"
     assert np.allclose(ax, -(q**2 + r**2) * 20.0 / 32.174049, atol=2e-4)
 
 
-def test_angular_accelerations_belong_to_the_logged_instant(setup):
-    """qidot read after run() is what takes qi to the next step (the same state as forces)."""
-    _, af, _ = setup
-    tr = trim_flight(af, "takeoff", Condition(72000, 25, 3000, 170), 100)
-    fdm = tr.fdm
-    fdm["fcs/elevator-cmd-norm"] = 0.2
-    q, qd = [], []
-    for _ in range(50):
-        fdm.run()
-        q.append(fdm["velocities/qi-rad_sec"])
-        qd.append(fdm["accelerations/qidot-rad_sec2"])
-    q, qd = np.array(q), np.array(qd)
-    assert np.abs(np.diff(q) / 0.01 - qd[:-1]).max() < 1e-9 * np.abs(qd).max() + 1e-12
-    assert np.abs(np.diff(q) / 0.01 - qd[1:]).max() > 1e-4
-
-
 def test_metadata_records_conditions_seeds_and_settings(flown, setup):
     sc, af, _ = setup
     m = flown.meta
@@ -168,19 +152,24 @@ def test_same_draw_same_flight_other_turbulence_seed_differs(setup, flown):
     assert other.meta.conditions == flown.meta.conditions
 
 
-def test_specific_force_belongs_to_the_same_instant(setup):
-    """JSBSim's Nz lags one step; -fbz/W does not (what the log uses)."""
+def test_specific_force_and_angular_acceleration_belong_to_the_same_instant(setup):
+    """JSBSim's Nz lags one step; -fbz/W does not (what the log uses). qidot read after run()
+    is what takes qi to the next step: the same state as the forces (the IMU lever arm)."""
     _, af, _ = setup
     tr = trim_flight(af, "takeoff", Condition(72000, 25, 3000, 170), 100)
     fdm = tr.fdm
     fdm["fcs/elevator-cmd-norm"] = 0.2
-    nz, fz = [], []
+    nz, fz, q, qd = [], [], [], []
     for _ in range(50):
         fdm.run()
         nz.append(fdm["accelerations/Nz"])
         fz.append(-fdm["forces/fbz-total-lbs"] / fdm["inertia/weight-lbs"])
-    nz, fz = np.array(nz), np.array(fz)
+        q.append(fdm["velocities/qi-rad_sec"])
+        qd.append(fdm["accelerations/qidot-rad_sec2"])
+    nz, fz, q, qd = np.array(nz), np.array(fz), np.array(q), np.array(qd)
     assert np.abs(nz[1:] - fz[:-1]).max() < 1e-6 < np.abs(nz - fz).max()
+    assert np.abs(np.diff(q) / 0.01 - qd[:-1]).max() < 1e-9 * np.abs(qd).max() + 1e-12
+    assert np.abs(np.diff(q) / 0.01 - qd[1:]).max() > 1e-4
 
 
 @pytest.mark.parametrize("regime, flap, slat, gear, extra", [

@@ -149,6 +149,10 @@ def _vane_station(rec: Record, spec: ChainSpec) -> tuple[np.ndarray, dict[str, A
         raise ValueError("the vane's gust lead needs the turbulence record")
     t = np.arange(len(s["alpha"])) / rec.rate_hz
     lead = arm / np.maximum(s["vt_fps"], 1.0)
+    room = (len(rec.turbulence_ned) - 1) / rec.fine_rate_hz - t[-1]
+    if lead.max() > room:
+        raise ConfigError(f"vane gust lead l/V up to {lead.max():.2f} s ({arm:.0f} ft ahead "
+                          f"of the CG) exceeds the {room:.2f} s flown past the log")
     ahead = vane.frozen_field_lead(rec.turbulence_ned, rec.fine_rate_hz, t, lead)
     here = vane.frozen_field_lead(rec.turbulence_ned, rec.fine_rate_hz, t, np.zeros_like(t))
     diff = vane.ned_to_body(ahead - here, s["phi"], s["theta"], s["psi"])
