@@ -27,7 +27,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Protocol
+from typing import Any
+
+from ...tomlfile import Table
 
 #: Which bus carries each sensor channel (the sensors.py channel names; weight is not bussed:
 #: the FMS gross weight changes by a few lbs per second, far below any hold's effect).
@@ -115,25 +117,6 @@ def preset(name: str) -> ChainSpec:
     return IDEAL if name == "ideal" else REALISTIC
 
 
-class TableReader(Protocol):
-    """What :func:`parse_chain` needs of the scenario parser's table reader."""
-
-    data: dict[str, Any]
-
-    def string(self, name: str, default: str | None = None,
-               choices: tuple[str, ...] | None = None) -> str: ...
-    def number(self, name: str, default: float | None = None, *, lo: float | None = None,
-               hi: float | None = None, lo_open: bool = False) -> float: ...
-    def integer(self, name: str, default: int | None = None, *, lo: int | None = None,
-                hi: int | None = None) -> int: ...
-    def boolean(self, name: str) -> bool: ...
-    def has(self, name: str) -> bool: ...
-    def raw(self, name: str) -> Any: ...
-    def error(self, name: str, message: str) -> Exception: ...
-    def table(self, name: str) -> TableReader: ...
-    def done(self) -> None: ...
-
-
 _NUMBERS: dict[str, tuple[float, float]] = {
     "imu_misalignment_std_deg": (0.0, 5.0),
     "vane_natural_hz": (0.1, 200.0),
@@ -145,8 +128,12 @@ _NUMBERS: dict[str, tuple[float, float]] = {
 }
 
 
-def parse_chain(t: TableReader) -> ChainSpec:
-    """The ``[chain]`` table: a preset, then the keys given (errors name the file and key)."""
+def parse_chain(t: Table) -> ChainSpec:
+    """The ``[chain]`` table: a preset, then the keys given (errors name the file and key).
+
+    ``t`` is a :class:`aoa_vs.tomlfile.Table` (or the scenario parser's reader, which has the
+    same getters).
+    """
     base = preset(t.string("preset", "realistic", choices=PRESETS))
     kw: dict[str, Any] = {}
     for key, (lo, hi) in _NUMBERS.items():
@@ -174,7 +161,7 @@ def parse_chain(t: TableReader) -> ChainSpec:
     return replace(base, **kw)
 
 
-def _buses(t: TableReader, base: Mapping[str, BusSpec]) -> dict[str, BusSpec]:
+def _buses(t: Table, base: Mapping[str, BusSpec]) -> dict[str, BusSpec]:
     out = dict(base)
     for name in list(t.data):
         if name not in BUSES:
