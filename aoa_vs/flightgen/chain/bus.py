@@ -8,14 +8,14 @@ sample at or before ``s_k`` (the signals exist at the log rate), so the result i
 sample and testable as such. Before the first word of the record arrives the recorder holds
 the first sample (the flight starts trimmed after the settling time).
 
-Defaults (class figures, see ``docs/simulation.md``): ARINC 429 air-data words (AoA label 221,
-CAS 206, Mach 205, TAS 210, altitude 203, impact pressure 215) are refreshed at about 16 Hz
-(62.5 ms; ARINC 429 Part 1 lists transmit intervals of 31-125 ms for them, ARINC 706 air-data
-systems refresh most at 62.5 ms) and arrive ~60 ms after the pressures were sampled (ADC
-frame, filtering and transmission); inertial words (body rates and accelerations, labels
-326-333, attitude 324/325) at 50 Hz with ~20 ms latency (ARINC 704/738 inertial outputs);
-surface positions from the flight-control computers likewise at 50 Hz, 20 ms. The phase of
-each bus against the recorder is drawn per flight: avionics buses are asynchronous.
+Defaults (class figures, see ``docs/simulation.md``): ARINC 429 practice for air-data words
+(AoA label 221, CAS 206, Mach 205, TAS 210, altitude 203) is a refresh of about 16 Hz
+(62.5 ms) and a latency of about 60 ms from the pressure sample to the recorder (ADC frame,
+filtering, transmission); inertial words (body rates and accelerations, attitude; ARINC 704
+and 738 inertial systems) are refreshed faster, here 50 Hz with 20 ms latency; surface
+positions from the flight-control computers likewise. These are representative figures, not
+one installation's interface control document. The phase of each bus against the recorder is
+drawn per flight: avionics buses are asynchronous.
 """
 
 from __future__ import annotations

@@ -14,10 +14,10 @@ the normal load factor (+1 in level flight, positive UP, i.e. minus the body-z s
 
 Station default (realistic chain): 20 ft ahead of and 3 ft below the CG. Transport aircraft
 carry their inertial reference units in the main electronics bay under the cockpit or the
-forward cabin floor (A320 family, 737, E-Jets, CRJ), 6-12 m ahead of the CG; 20 ft (6 m) is
-the near end of that range. The pitch boresight residual after installation alignment is
-drawn once per airframe (default 0.1 deg std, the order of the alignment tolerance of an
-IRU mounting tray); it rotates (ax, az) and offsets the pitch attitude.
+forward cabin floor (A320 family, 737, E-Jets, CRJ), by general-arrangement geometry 6-12 m
+ahead of the CG; 20 ft (6 m) is the near end of that range. The pitch boresight residual after
+installation alignment is drawn once per airframe (default 0.1 deg std, the order of the
+alignment tolerance of an IRU mounting tray); it rotates (ax, az) and offsets the pitch attitude.
 """
 
 from __future__ import annotations

@@ -24,13 +24,14 @@ the +-0.25-0.5 deg accuracy to which transport AoA systems are calibrated in fli
 The per-flight bias, noise and quantisation of the vane channel (sensors.py) come on top.
 
 Dynamics. A vane is a pendulum in the flow: aerodynamic spring ~ qbar, so its natural
-frequency scales with equivalent airspeed, with a damping ratio set by its viscous damper
-and the aerodynamic damping (e.g. Haering, *Airdata Measurement and Calibration*, NASA TM
-104316, 1995, on flow-direction vanes). Published wind-tunnel and flight measurements of
-flight-test and production vanes give natural frequencies of 5-20 Hz at approach to cruise
-speeds and damping ratios of 0.1-0.7; the defaults (8 Hz at 150 KEAS, damping 0.3) are class
-figures inside that range, not one part's datasheet. The channel's first-order lag (sensors
-DEFAULTS, the transducer's output filter) follows the mechanics.
+frequency scales with equivalent airspeed, with a damping ratio set by its viscous damper and
+the aerodynamic damping (the second-order model of flow-direction vanes, e.g. Haering,
+*Airdata Measurement and Calibration*, NASA TM-104316, 1995). No public datasheet of a
+production transmitter's response was at hand: the defaults (8 Hz at 150 KEAS, damping 0.3)
+are engineering estimates of the order usually quoted for flow-direction vanes (natural
+frequency of order 10 Hz at approach speeds, light damping), placeholders for a transducer's
+qualification data. The channel's first-order lag (sensors DEFAULTS, the transducer's output
+filter) follows the mechanics.
 """
 
 from __future__ import annotations
