@@ -266,7 +266,8 @@ def markdown(table: dict, seeds: dict[str, list[int]], host: str, minutes: float
     def cells(c: dict | None, suffix: str) -> str:
         if c is None:
             return "- | -"
-        few = "" if c["seeds"] == len(SEED_STEPS) else f" ({c['seeds']:.0f} seed)"
+        n = len(SEED_STEPS)
+        few = "" if c["seeds"] == n else f" ({c['seeds']:.0f} of {n} seeds)"
         return (f"{c[f'median_max_mse{suffix}_deg']:.3f} / {c[f'median_max_pse{suffix}_deg']:.3f}"
                 f" | {c[f'worst_max_mse{suffix}_deg']:.3f} / {c[f'worst_max_pse{suffix}_deg']:.3f}"
                 + few)
