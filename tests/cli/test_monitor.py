@@ -37,6 +37,12 @@ duration_s = 30.0
 [turbulence]
 level = "light"
 
+# The ideal measurement chain (docs/simulation.md): this campaign checks the tool, not the
+# realism of the chain; with the realistic chain's vane (gust lead, dynamics, 16 Hz / 60 ms bus)
+# a monitor calibrated on these few flights also alarms on fault-free ones.
+[chain]
+preset = "ideal"
+
 [faults]
 probability = 1.0
 splits = ["validation"]

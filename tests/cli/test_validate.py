@@ -34,6 +34,11 @@ duration_s = 25.0
 
 [turbulence]
 level = "light"
+
+# The ideal measurement chain (docs/simulation.md): the timing check below holds the sensor to
+# zero lag within a sample; the realistic chain's bus latency lags its inputs by 2-4 samples.
+[chain]
+preset = "ideal"
 """
 
 
