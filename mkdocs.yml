@@ -29,6 +29,7 @@ nav:
   - Method: method.md
   - Flight generation: generation.md
   - The aircraft: aircraft.md
+  - The measurement chain: simulation.md
   - Identification: identification.md
   - Validation and results: validation.md
   - Flight-test data: flight-test.md
