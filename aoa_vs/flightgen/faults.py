@@ -31,7 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..dataset import SPLITS
+from ..fields import Fields
+from ..tomlfile import Table
 from .sensors import first_order_lag
 
 FAULT_KINDS = ("stuck", "bias", "drift", "noise", "oscillation", "lag")
@@ -75,20 +77,20 @@ class FaultSpec:
     seed: int | None = None
 
     def __post_init__(self) -> None:
-        if self.kind not in FAULT_KINDS:
-            raise ConfigError(f"fault kind {self.kind!r} unknown (one of {', '.join(FAULT_KINDS)})")
-        if not math.isfinite(self.onset_s) or self.onset_s < 0:
-            raise ConfigError(f"fault onset_s must be a finite time >= 0, got {self.onset_s!r}")
-        if self.duration_s is not None and not self.duration_s > 0:
-            raise ConfigError(f"fault duration_s must be > 0, got {self.duration_s!r}")
-        if self.kind == "noise" and self.size < 0:
-            raise ConfigError(f"noise fault std_deg must be >= 0, got {self.size!r}")
-        if self.kind == "lag" and self.size < 0:
-            raise ConfigError(f"lag fault tau_s must be >= 0, got {self.size!r}")
-        if self.kind == "oscillation" and not (self.frequency_hz and self.frequency_hz > 0):
-            raise ConfigError("oscillation fault needs frequency_hz > 0")
-        if self.value_deg is not None and self.kind != "stuck":
-            raise ConfigError(f"value_deg applies to stuck faults only, not {self.kind!r}")
+        f = Fields(self)
+        kind = f.string("kind", FAULT_KINDS)
+        f.number("onset_s", 0.0)
+        size = f.number("size")
+        f.number("duration_s", 0.0, lo_open=True, optional=True)
+        f.that(kind not in ("noise", "lag") or size >= 0, "size",
+               f"a {kind} fault's size ({SIZE_KEYS[kind]}) must be >= 0, got {size:g}")
+        f.number("frequency_hz", 0.0, lo_open=True, optional=True)
+        f.that(kind != "oscillation" or self.frequency_hz is not None, "frequency_hz",
+               "an oscillation fault needs a frequency > 0")
+        f.number("value_deg", optional=True)
+        f.that(self.value_deg is None or kind == "stuck", "value_deg",
+               f"applies to stuck faults only, not {kind!r}")
+        f.integer("seed", optional=True)
 
     @property
     def size_unit(self) -> str:
@@ -164,7 +166,9 @@ def _extra_lag(t: np.ndarray, x: np.ndarray, tau_s: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class KindDraw:
-    """How one fault kind is drawn: its weight among the kinds and its parameter ranges."""
+    """How one fault kind is drawn: its weight among the kinds and its parameter ranges
+    (``size_range`` in :data:`SIZE_UNITS` ``[kind]``; ``frequency_range_hz`` for oscillations,
+    ``value_range_deg`` for faults stuck at an absolute angle)."""
 
     kind: str
     weight: float
@@ -172,6 +176,20 @@ class KindDraw:
     duration_range_s: tuple[float, float] | None = None
     frequency_range_hz: tuple[float, float] | None = None
     value_range_deg: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        kind = f.string("kind", FAULT_KINDS)
+        f.number("weight", 0.0)
+        f.range("size_range", None if kind in SIGNED_KINDS else 0.0)
+        f.range("duration_range_s", 0.0, lo_open=True, optional=True)
+        f.range("frequency_range_hz", 0.0, lo_open=True, optional=True)
+        f.that((self.frequency_range_hz is not None) == (kind == "oscillation"),
+               "frequency_range_hz", "an oscillation fault needs a [min, max] frequency range"
+               if kind == "oscillation" else "applies to oscillation faults only")
+        f.range("value_range_deg", optional=True)
+        f.that(self.value_range_deg is None or kind == "stuck", "value_range_deg",
+               "applies to stuck faults only")
 
 
 @dataclass(frozen=True)
@@ -188,21 +206,28 @@ class FaultCampaign:
     kinds: tuple[KindDraw, ...]
     splits: tuple[str, ...] = ("validation",)
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.number("probability", 0.0, 1.0)
+        f.range("onset_range_s", 0.0)
+        kinds = tuple(self.kinds)
+        object.__setattr__(self, "kinds", kinds)
+        f.that(bool(kinds), "kinds", f"names no fault kind (sub-tables of "
+                                     f"{', '.join(FAULT_KINDS)})")
+        for k in kinds:
+            f.that(isinstance(k, KindDraw), "kinds", f"expected KindDraw entries, got {k!r}")
+        names = [k.kind for k in kinds]
+        f.that(len(set(names)) == len(names), "kinds", "lists a kind twice")
+        f.that(sum(k.weight for k in kinds) > 0, "kinds", "the kinds' weights sum to 0")
+        f.strings("splits", choices=SPLITS, nonempty=True)
+
     def applies_to(self, split: str) -> bool:
         return split in self.splits
 
 
-_TOP_KEYS = {"probability", "onset_s", "splits", "kinds"}
-_KIND_KEYS = {
-    kind: {"weight", SIZE_KEYS[kind], "duration_s"}
-    | ({"frequency_hz"} if kind == "oscillation" else set())
-    | ({"value_deg"} if kind == "stuck" else set())
-    for kind in FAULT_KINDS
-}
-
-
-def parse_fault_config(table: Mapping[str, Any], source: str) -> FaultCampaign:
-    """Validate a scenario's ``[faults]`` table; raise :class:`ConfigError` naming the key.
+def parse_fault_config(t: Table) -> FaultCampaign:
+    """A scenario's ``[faults]`` table (a :class:`~aoa_vs.tomlfile.Table`); errors name the
+    file and the key.
 
     Example (TOML)::
 
@@ -216,117 +241,34 @@ def parse_fault_config(table: Mapping[str, Any], source: str) -> FaultCampaign:
         [faults.drift]
         rate_dps = [0.5, 2.0]
         duration_s = [5.0, 30.0]     # optional: default lasts to the end of the flight
+
+    Every range may be a single number (``onset_s = 5.0`` is ``[5.0, 5.0]``).
     """
-    from ..dataset import SPLITS
-
-    where = f"{source}: [faults]"
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"{where} must be a table")
-    unknown = sorted(set(table) - _TOP_KEYS - set(FAULT_KINDS))
-    if unknown:
-        raise ConfigError(f"{where} unknown key(s) {', '.join(unknown)}")
-    probability = _number(table, "probability", where, default=1.0)
-    if not 0.0 <= probability <= 1.0:
-        raise ConfigError(f"{where}.probability must be in [0, 1], got {probability!r}")
-    if "onset_s" not in table:
-        raise ConfigError(f"{where}.onset_s missing (a [min, max] range in seconds)")
-    onset = _range(table["onset_s"], f"{where}.onset_s", lower=0.0)
-    splits = table.get("splits", ["validation"])
-    if (
-        not isinstance(splits, list)
-        or not splits
-        or any(not isinstance(s, str) or s not in SPLITS for s in splits)
-    ):
-        raise ConfigError(f"{where}.splits must be a non-empty list of {', '.join(SPLITS)}")
-    kinds_given = [k for k in FAULT_KINDS if k in table]
-    if "kinds" in table:
-        names = table["kinds"]
-        if not isinstance(names, list) or not names:
-            raise ConfigError(f"{where}.kinds must be a non-empty list of fault kinds")
-        for n in names:
-            if n not in FAULT_KINDS:
-                raise ConfigError(
-                    f"{where}.kinds: unknown fault kind {n!r} (one of {', '.join(FAULT_KINDS)})"
-                )
-        missing = [n for n in names if n not in table]
-        if missing:
-            raise ConfigError(f"{where}.{missing[0]} missing (kind listed in kinds)")
-        kinds_given = list(dict.fromkeys(names))
-    if not kinds_given:
-        raise ConfigError(f"{where} names no fault kind (sub-tables of {', '.join(FAULT_KINDS)})")
-    draws = tuple(_parse_kind(table[k], k, f"{where}.{k}") for k in kinds_given)
-    if sum(d.weight for d in draws) <= 0:
-        raise ConfigError(f"{where}: the kinds' weights sum to 0")
-    return FaultCampaign(
-        probability=probability,
-        onset_range_s=onset,
-        kinds=draws,
-        splits=tuple(splits),
-    )
-
-
-def _parse_kind(sub: Any, kind: str, where: str) -> KindDraw:
-    if not isinstance(sub, Mapping):
-        raise ConfigError(f"{where} must be a table")
-    unknown = sorted(set(sub) - _KIND_KEYS[kind])
-    if unknown:
-        raise ConfigError(
-            f"{where} unknown key(s) {', '.join(unknown)} (allowed: "
-            f"{', '.join(sorted(_KIND_KEYS[kind]))})"
-        )
-    weight = _number(sub, "weight", where, default=1.0)
-    if weight < 0:
-        raise ConfigError(f"{where}.weight must be >= 0, got {weight!r}")
-    size_key = SIZE_KEYS[kind]
-    if kind == "stuck" and "value_deg" in sub:
-        size = (0.0, 0.0) if size_key not in sub else _range(sub[size_key], f"{where}.{size_key}")
-        value = _range(sub["value_deg"], f"{where}.value_deg")
+    if t.has("kinds"):
+        names = list(dict.fromkeys(t.strings("kinds", unique=False, choices=FAULT_KINDS)))
     else:
-        if size_key not in sub:
-            raise ConfigError(f"{where}.{size_key} missing (a [min, max] range)")
-        lower = None if kind in SIGNED_KINDS else 0.0
-        size = _range(sub[size_key], f"{where}.{size_key}", lower=lower)
-        value = None
-    duration = (
-        _range(sub["duration_s"], f"{where}.duration_s", lower=0.0, positive=True)
-        if "duration_s" in sub
-        else None
-    )
-    freq = None
-    if kind == "oscillation":
-        if "frequency_hz" not in sub:
-            raise ConfigError(f"{where}.frequency_hz missing (a [min, max] range)")
-        freq = _range(sub["frequency_hz"], f"{where}.frequency_hz", lower=0.0, positive=True)
-    return KindDraw(kind, weight, size, duration, freq, value)
+        names = [k for k in FAULT_KINDS if t.has(k)]
+    return t.make(FaultCampaign, keys={"onset_range_s": "onset_s"},
+                  probability=t.number("probability", 1.0),
+                  onset_range_s=t.range("onset_s", scalar=True),
+                  kinds=tuple(_kind(t.table(k, required=True), k) for k in names),
+                  splits=t.strings("splits", ("validation",)))
 
 
-def _number(table: Mapping[str, Any], key: str, where: str, *, default: float) -> float:
-    v = table.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ConfigError(f"{where}.{key} must be a number, got {v!r}")
-    return float(v)
-
-
-def _range(
-    v: Any, where: str, *, lower: float | None = None, positive: bool = False
-) -> tuple[float, float]:
-    if isinstance(v, int | float) and not isinstance(v, bool):
-        v = [v, v]
-    if (
-        not isinstance(v, list | tuple)
-        or len(v) != 2
-        or any(isinstance(x, bool) or not isinstance(x, int | float) for x in v)
-        or not all(math.isfinite(x) for x in v)
-    ):
-        raise ConfigError(f"{where} must be a number or a [min, max] pair of numbers, got {v!r}")
-    lo, hi = float(v[0]), float(v[1])
-    if lo > hi:
-        raise ConfigError(f"{where}: min {lo:g} > max {hi:g}")
-    if lower is not None and lo < lower:
-        raise ConfigError(f"{where}: values must be >= {lower:g}, got {lo:g}")
-    if positive and lo <= 0:
-        raise ConfigError(f"{where}: values must be > 0, got {lo:g}")
-    return lo, hi
+def _kind(t: Table, kind: str) -> KindDraw:
+    size_key = SIZE_KEYS[kind]
+    # A stuck vane frozen at an absolute angle needs no offset.
+    no_size = (0.0, 0.0) if kind == "stuck" and t.has("value_deg") else None
+    size = (t.range(size_key, scalar=True) if no_size is None
+            else t.range(size_key, no_size, scalar=True))
+    keys = {"size_range": size_key, "duration_range_s": "duration_s",
+            "frequency_range_hz": "frequency_hz", "value_range_deg": "value_deg"}
+    return t.make(
+        KindDraw, keys=keys, kind=kind, weight=t.number("weight", 1.0), size_range=size,
+        duration_range_s=t.range("duration_s", None, scalar=True),
+        frequency_range_hz=(t.range("frequency_hz", None, scalar=True)
+                            if kind == "oscillation" else None),
+        value_range_deg=t.range("value_deg", None, scalar=True) if kind == "stuck" else None)
 
 
 def draw_fault(campaign: FaultCampaign | None, rng: np.random.Generator) -> FaultSpec | None:

@@ -1,4 +1,4 @@
-"""Campaign scenarios: the TOML schema as frozen dataclasses, validated at load time.
+"""Campaign scenarios: the TOML schema as frozen dataclasses that validate on construction.
 
 A scenario file describes one campaign for one aircraft and one regime::
 
@@ -44,27 +44,30 @@ A scenario file describes one campaign for one aircraft and one regime::
     [chain]                         # the measurement chain (aoa_vs.flightgen.chain.spec)
     preset = "realistic"            # realistic | ideal; single keys override the preset
 
-Every table rejects unknown keys, wrong types and out-of-range values with a
-:class:`~aoa_vs.errors.ConfigError` naming the file and the key. Optional tables added by
-later stages (e.g. ``[faults]``) plug in through :func:`register_section`; the generator's
-own ones are registered by :mod:`aoa_vs.flightgen.sections` (imported with the package).
+The dataclasses check their own values (:mod:`aoa_vs.fields`), so a scenario built in Python
+with a negative duration or an inverted range fails where it is made; read from a file
+(:mod:`aoa_vs.tomlfile`) every table also rejects unknown keys and wrong types, and every
+error is a :class:`~aoa_vs.errors.ConfigError` naming the file and the dotted key. Optional
+tables added by later stages (e.g. ``[faults]``) plug in through :func:`register_section`;
+the generator's own ones are registered by :mod:`aoa_vs.flightgen.sections` (imported with
+the package).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..dataset import REGIMES, SPLITS
-from ..errors import ConfigError
+from ..fields import Fields, as_boolean, as_number
+from ..tomlfile import Table, read_toml
 from .chain import ChainSpec, check_overrides, parse_chain
-from .sensors import SENSOR_CHANNELS, SENSOR_MODES, ChannelSpec, SensorSpec
+from .sensors import CHANNEL_FIGURES, SensorSpec
+from .sensors import ChannelSpec as ChannelSpec  # re-exported (the scenario's vocabulary)
 
 TURBULENCE_LEVELS: dict[str, tuple[float, int]] = {
     # level: (windspeed at 20 ft AGL [ft/s], probability-of-exceedance severity index)
@@ -79,6 +82,9 @@ TURBULENCE_MODELS = ("milspec", "tustin")
 #: Gust axes: along the flight path, or JSBSim's own (along the mean wind).
 TURBULENCE_AXES = ("flight-path", "wind")
 CONFIGURATION_KEYS = ("flap_deg", "slat_deg", "gear_down", "gamma_deg")
+#: Bounds of the numeric ``[configuration]`` overrides (``gear_down`` is true or false).
+CONFIGURATION_BOUNDS: dict[str, tuple[float, float]] = {
+    "flap_deg": (0.0, 60.0), "slat_deg": (0.0, 40.0), "gamma_deg": (-10.0, 20.0)}
 #: Speed programmes of ``[conditions] speed`` (crew: Vref/V2 of the drawn weight).
 SPEED_PROGRAMMES = ("crew", "uniform")
 #: Regimes whose crew speed follows the weight (so a ``kcas`` range has no meaning there).
@@ -94,12 +100,36 @@ class SplitSpec:
     flights: int
     duration_s: float
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.integer("flights", 0, 100_000)
+        f.number("duration_s", 1.0, 36_000.0)
+
 
 @dataclass(frozen=True)
 class SimulationSpec:
+    """JSBSim integration rate, the time flown after trim before logging, draws per flight."""
+
     rate_hz: int = 100
     settle_s: float = 5.0
     max_attempts: int = 10
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        rate = f.integer("rate_hz", 50, 1000)
+        f.that(rate % 50 == 0, "rate_hz", f"{rate} is not a multiple of 50 Hz (the log rate)")
+        f.number("settle_s", 0.0, 600.0)
+        f.integer("max_attempts", 1, 1000)
+
+
+#: ConditionRanges field -> (lowest, highest) value its [min, max] may take.
+CONDITION_BOUNDS: dict[str, tuple[float | None, float | None]] = {
+    "gross_weight_lbs": (1.0, None), "cg_pct_mac": (-50.0, 150.0),
+    "altitude_ft": (0.0, 60_000.0), "kcas": (30.0, 600.0), "isa_dev_degc": (-60.0, 60.0),
+    "wind_speed_kt": (0.0, 100.0), "wind_from_deg": (0.0, 360.0),
+    "wind_additive_kt": (0.0, 50.0), "gust_kt": (0.0, 50.0), "climb_additive_kt": (0.0, 100.0),
+    "cruise_altitude_ft": (0.0, 60_000.0), "cruise_mach": (0.05, 0.95),
+}
 
 
 @dataclass(frozen=True)
@@ -132,16 +162,42 @@ class ConditionRanges:
     cruise_altitude_ft: Range | None = None
     cruise_mach: Range | None = None
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        for name, (lo, hi) in CONDITION_BOUNDS.items():
+            f.range(name, lo, hi, optional=True)
+        f.string("speed", SPEED_PROGRAMMES, optional=True)
+        fraction = f.number("cruise_fraction", 0.0, 1.0)
+        for name in ("cruise_altitude_ft", "cruise_mach"):
+            f.that(getattr(self, name) is None or fraction > 0.0, name,
+                   "has no effect with cruise_fraction = 0")
+
 
 @dataclass(frozen=True)
 class TurbulenceSpec:
-    """JSBSim Dryden turbulence: intensity, form and axes (see ``turbulence.py``)."""
+    """JSBSim Dryden turbulence: intensity, form and axes (see ``turbulence.py``).
+
+    ``windspeed_at_20ft_fps`` and ``severity`` left ``None`` are the ``level``'s
+    (:data:`TURBULENCE_LEVELS`).
+    """
 
     level: str = "light"
-    windspeed_at_20ft_fps: float = 25.0
-    severity: int = 3
+    windspeed_at_20ft_fps: float | None = None
+    severity: int | None = None
     model: str = "tustin"
     axes: str = "flight-path"
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        w20, sev = TURBULENCE_LEVELS[f.string("level", tuple(TURBULENCE_LEVELS))]
+        if self.windspeed_at_20ft_fps is None:
+            object.__setattr__(self, "windspeed_at_20ft_fps", w20)
+        if self.severity is None:
+            object.__setattr__(self, "severity", sev)
+        f.number("windspeed_at_20ft_fps", 0.0, 200.0)
+        f.integer("severity", 0, 7)
+        f.string("model", TURBULENCE_MODELS)
+        f.string("axes", TURBULENCE_AXES)
 
     @property
     def enabled(self) -> bool:
@@ -164,6 +220,20 @@ class LoopGains:
     #: The speed hold sees CAS through this first-order filter (a pilot does not chase gusts).
     speed_filter_s: float = 2.0
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        for name in self.__dataclass_fields__:
+            f.number(name, 0.0, 60.0 if name.endswith("_s") else 10.0)
+
+
+#: PilotSpec field -> (lowest, highest) value its [min, max] may take.
+PILOT_BOUNDS: dict[str, tuple[float, float]] = {
+    "stick_norm": (0.0, 1.0), "wheel_norm": (0.0, 1.0), "pedal_norm": (0.0, 1.0),
+    "pulse_s": (0.1, 30.0), "gap_s": (0.0, 60.0), "multisine_s": (1.0, 300.0),
+    "multisine_band_hz": (0.01, 10.0), "random_s": (1.0, 300.0),
+    "random_cutoff_hz": (0.01, 10.0),
+}
+
 
 @dataclass(frozen=True)
 class PilotSpec:
@@ -180,6 +250,14 @@ class PilotSpec:
     random_s: Range = (8.0, 16.0)
     random_cutoff_hz: Range = (0.3, 1.0)
     loop: LoopGains = field(default_factory=LoopGains)
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        # A name listed twice is flown twice as often (the draw picks from the list).
+        f.strings("manoeuvres", unique=False, choices=MANOEUVRES, nonempty=True)
+        for name, (lo, hi) in PILOT_BOUNDS.items():
+            f.range(name, lo, hi)
+        f.instance("loop", LoopGains)
 
 
 @dataclass(frozen=True)
@@ -201,6 +279,40 @@ class Scenario:
     sections: Mapping[str, Any] = field(default_factory=dict)
     description: str = ""
     source: str = field(default="<memory>", compare=False)
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        name = f.string("name")
+        f.that(bool(name) and not any(c in name for c in "/\\=") and not name.startswith("."),
+               "name", f"{name!r} cannot be used in file names")
+        f.string("aircraft", nonempty=True)
+        regime = f.string("regime", REGIMES)
+        f.integer("seed", 0, 2**63 - 1)
+        f.string("description")
+        splits = f.mapping("splits")
+        f.keys("splits", SPLITS, "split")
+        f.that(bool(splits), "splits", f"names no split (one of {', '.join(SPLITS)})")
+        for k, v in splits.items():
+            f.that(isinstance(v, SplitSpec), f"splits.{k}", f"expected a SplitSpec, got {v!r}")
+        object.__setattr__(self, "splits", {k: splits[k] for k in SPLITS if k in splits})
+        configuration = f.mapping("configuration")
+        f.keys("configuration", CONFIGURATION_KEYS)
+        for k in configuration:
+            if k in CONFIGURATION_BOUNDS:
+                f.item("configuration", k, as_number, *CONFIGURATION_BOUNDS[k])
+            else:
+                f.item("configuration", k, as_boolean)
+        for k, cls in (("simulation", SimulationSpec), ("conditions", ConditionRanges),
+                       ("turbulence", TurbulenceSpec), ("pilot", PilotSpec),
+                       ("sensors", SensorSpec), ("chain", ChainSpec)):
+            f.instance(k, cls)
+        f.mapping("sections")
+        c = self.conditions
+        f.that(not (c.speed == "crew" and regime in WEIGHT_SCHEDULED_REGIMES
+                    and c.kcas is not None), "conditions.kcas",
+               f"crew speeds follow the weight in the {regime} regime; a [min, max] speed "
+               "range needs speed = \"uniform\"")
+        check_overrides(self.chain, self.sensors, self.source)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form (what the hash covers and the flight metadata records)."""
@@ -235,21 +347,24 @@ def _plain(obj: Any) -> Any:
 
 # --- optional sections --------------------------------------------------------------------
 
-#: name -> parser(table, source) for optional top-level tables added by other stages.
-_SECTIONS: dict[str, Callable[[Mapping[str, Any], str], Any]] = {}
+#: name -> parser(table) for optional top-level tables added by other stages.
+_SECTIONS: dict[str, Callable[[Table], Any]] = {}
 #: name -> apply(columns, config, rng, split) -> JSON-ready metadata, run on every flight.
 _APPLIERS: dict[str, Callable[..., Any]] = {}
 
 
-def register_section(name: str, parser: Callable[[Mapping[str, Any], str], Any],
+def register_section(name: str, parser: Callable[[Table], Any],
                      apply: Callable[..., Any] | None = None) -> None:
     """Let another stage add an optional ``[name]`` table (e.g. ``faults``).
 
-    ``parser(table, source)`` validates the table (raising :class:`ConfigError` that names
-    ``source`` and the key) and returns a frozen object kept in ``Scenario.sections[name]``.
-    ``apply(columns, config, rng, split)``, if given, runs after the sensor models on every
-    flight of a scenario that has the table: it may change or add columns in the dict
-    ``columns`` (name -> array) and returns what the flight's metadata records under ``name``.
+    ``parser(table)`` reads the :class:`~aoa_vs.tomlfile.Table` ``[name]`` and returns a
+    frozen dataclass that validates itself, kept in ``Scenario.sections[name]``: the one way
+    is ``return table.make(Spec, key=table.number("key", default), ...)`` (see
+    :mod:`aoa_vs.tomlfile`), which refuses unknown keys and names the file and the key in
+    every error. ``apply(columns, config, rng, split)``, if given, runs after the sensor
+    models on every flight of a scenario that has the table: it may change or add columns in
+    the dict ``columns`` (name -> array) and returns what the flight's metadata records under
+    ``name``.
     """
     _SECTIONS[name] = parser
     if apply is not None:
@@ -261,298 +376,98 @@ def section_appliers(scenario: Scenario) -> list[tuple[str, Callable[..., Any]]]
     return [(n, _APPLIERS[n]) for n in sorted(scenario.sections) if n in _APPLIERS]
 
 
-# --- parsing ------------------------------------------------------------------------------
-
-
-class _Ctx:
-    """Reads one TOML table, naming the file and dotted key in every error."""
-
-    def __init__(self, data: Mapping[str, Any], source: str, prefix: str = "") -> None:
-        self.data = dict(data)
-        self.source = source
-        self.prefix = prefix
-        self._seen: set[str] = set()
-
-    def key(self, name: str) -> str:
-        return f"{self.prefix}{name}"
-
-    def error(self, name: str, message: str) -> ConfigError:
-        return ConfigError(f"{self.source}: key '{self.key(name)}': {message}")
-
-    def has(self, name: str) -> bool:
-        return name in self.data
-
-    def raw(self, name: str) -> Any:
-        self._seen.add(name)
-        return self.data[name]
-
-    def number(self, name: str, default: float | None = None, *, lo: float | None = None,
-               hi: float | None = None, lo_open: bool = False) -> float:
-        if name not in self.data:
-            if default is None:
-                raise ConfigError(f"{self.source}: missing key '{self.key(name)}'")
-            return default
-        v = self.raw(name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise self.error(name, f"expected a number, got {v!r}")
-        self._check_range(name, float(v), lo, hi, lo_open)
-        return float(v)
-
-    def integer(self, name: str, default: int | None = None, *, lo: int | None = None,
-                hi: int | None = None) -> int:
-        if name not in self.data:
-            if default is None:
-                raise ConfigError(f"{self.source}: missing key '{self.key(name)}'")
-            return default
-        v = self.raw(name)
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise self.error(name, f"expected an integer, got {v!r}")
-        self._check_range(name, v, lo, hi, False)
-        return v
-
-    def string(self, name: str, default: str | None = None,
-               choices: tuple[str, ...] | None = None) -> str:
-        if name not in self.data:
-            if default is None:
-                raise ConfigError(f"{self.source}: missing key '{self.key(name)}'")
-            return default
-        v = self.raw(name)
-        if not isinstance(v, str):
-            raise self.error(name, f"expected a string, got {v!r}")
-        if choices is not None and v not in choices:
-            raise self.error(name, f"{v!r} is not one of {', '.join(choices)}")
-        return v
-
-    def boolean(self, name: str) -> bool:
-        v = self.raw(name)
-        if not isinstance(v, bool):
-            raise self.error(name, f"expected true or false, got {v!r}")
-        return v
-
-    def range(self, name: str, default: Range | None, *, lo: float | None = None,
-              hi: float | None = None) -> Range | None:
-        if name not in self.data:
-            return default
-        v = self.raw(name)
-        if (not isinstance(v, list) or len(v) != 2
-                or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v)):
-            raise self.error(name, f"expected [min, max], got {v!r}")
-        a, b = float(v[0]), float(v[1])
-        if not (math.isfinite(a) and math.isfinite(b)):
-            raise self.error(name, f"expected finite numbers, got {v!r}")
-        if a > b:
-            raise self.error(name, f"min {a:g} is larger than max {b:g}")
-        self._check_range(name, a, lo, hi, False)
-        self._check_range(name, b, lo, hi, False)
-        return (a, b)
-
-    def table(self, name: str) -> _Ctx:
-        if name not in self.data:
-            return _Ctx({}, self.source, f"{self.prefix}{name}.")
-        v = self.raw(name)
-        if not isinstance(v, Mapping):
-            raise self.error(name, f"expected a table, got {v!r}")
-        return _Ctx(v, self.source, f"{self.prefix}{name}.")
-
-    def done(self) -> None:
-        unknown = sorted(set(self.data) - self._seen)
-        if unknown:
-            where = f"[{self.prefix[:-1]}]" if self.prefix else "top level"
-            raise ConfigError(
-                f"{self.source}: unknown key '{self.key(unknown[0])}' in {where}"
-            )
-
-    def _check_range(self, name: str, v: float, lo: float | None, hi: float | None,
-                     lo_open: bool) -> None:
-        if lo is not None and (v < lo or (lo_open and v == lo)):
-            raise self.error(name, f"{v:g} is out of range (must be {'>' if lo_open else '>='}"
-                                   f" {lo:g})")
-        if hi is not None and v > hi:
-            raise self.error(name, f"{v:g} is out of range (must be <= {hi:g})")
+# --- parsing: TOML values into the dataclasses, which check them ----------------------------
 
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such scenario file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    return parse_scenario(data, source=str(path), default_name=path.stem)
+    return read_scenario(read_toml(path, "scenario file"), default_name=path.stem)
 
 
 def parse_scenario(data: Mapping[str, Any], source: str = "<memory>",
                    default_name: str = "scenario") -> Scenario:
     """Validate a scenario given as a parsed TOML mapping."""
-    top = _Ctx(data, source)
-    regime = top.string("regime", choices=REGIMES)
-    name = top.string("name", default_name)
-    if not name or any(c in name for c in "/\\=") or name.startswith("."):
-        raise top.error("name", f"{name!r} cannot be used in file names")
-    scenario = Scenario(
-        name=name,
+    return read_scenario(Table(data, source), default_name)
+
+
+def read_scenario(top: Table, default_name: str = "scenario") -> Scenario:
+    """The scenario of a TOML :class:`~aoa_vs.tomlfile.Table` (its top level)."""
+    return top.make(
+        Scenario,
+        name=top.string("name", default_name),
         description=top.string("description", ""),
         aircraft=top.string("aircraft"),
-        regime=regime,
-        seed=top.integer("seed", lo=0, hi=2**63 - 1),
-        splits=_splits(top.table("splits")),
+        regime=top.string("regime"),
+        seed=top.integer("seed"),
+        splits=_splits(top.table("splits", required=True)),
         configuration=_configuration(top.table("configuration")),
         simulation=_simulation(top.table("simulation")),
-        conditions=_conditions(top.table("conditions"), regime),
+        conditions=_conditions(top.table("conditions")),
         turbulence=_turbulence(top.table("turbulence")),
         pilot=_pilot(top.table("pilot")),
         sensors=_sensors(top.table("sensors")),
         chain=parse_chain(top.table("chain")),
-        sections=_sections(top),
-        source=source,
+        sections={name: parser(top.table(name)) for name, parser in sorted(_SECTIONS.items())
+                  if top.has(name)},
+        source=top.source,
     )
-    top.done()
-    check_overrides(scenario.chain, scenario.sensors, source)
-    return scenario
 
 
-def _sections(top: _Ctx) -> dict[str, Any]:
+def _splits(t: Table) -> dict[str, SplitSpec]:
     out = {}
-    for name, parser in sorted(_SECTIONS.items()):
-        if top.has(name):
-            out[name] = parser(top.table(name).data, top.source)
-    return out
-
-
-def _splits(t: _Ctx) -> dict[str, SplitSpec]:
-    out: dict[str, SplitSpec] = {}
-    for name in list(t.data):
-        if name not in SPLITS:
-            raise t.error(name, f"unknown split (one of {', '.join(SPLITS)})")
+    for name in t.keys():
         s = t.table(name)
-        out[name] = SplitSpec(flights=s.integer("flights", lo=0, hi=100_000),
-                              duration_s=s.number("duration_s", lo=1.0, hi=36_000.0))
-        s.done()
-    if not out:
-        raise ConfigError(f"{t.source}: missing table [splits] (structure, estimation, "
-                          "validation)")
-    t.done()
-    return {k: out[k] for k in SPLITS if k in out}
-
-
-def _configuration(t: _Ctx) -> dict[str, float | bool]:
-    out: dict[str, float | bool] = {}
-    if t.has("flap_deg"):
-        out["flap_deg"] = t.number("flap_deg", lo=0.0, hi=60.0)
-    if t.has("slat_deg"):
-        out["slat_deg"] = t.number("slat_deg", lo=0.0, hi=40.0)
-    if t.has("gear_down"):
-        out["gear_down"] = t.boolean("gear_down")
-    if t.has("gamma_deg"):
-        out["gamma_deg"] = t.number("gamma_deg", lo=-10.0, hi=20.0)
+        out[name] = s.make(SplitSpec, flights=s.integer("flights"),
+                           duration_s=s.number("duration_s"))
     t.done()
     return out
 
 
-def _simulation(t: _Ctx) -> SimulationSpec:
+def _configuration(t: Table) -> dict[str, float | bool]:
+    out = {k: t.boolean(k) if k == "gear_down" else t.number(k)
+           for k in CONFIGURATION_KEYS if t.has(k)}
+    t.done()
+    return out
+
+
+def _simulation(t: Table) -> SimulationSpec:
     d = SimulationSpec()
-    rate = t.integer("rate_hz", d.rate_hz, lo=50, hi=1000)
-    if rate % 50:
-        raise t.error("rate_hz", f"{rate} is not a multiple of 50 Hz (the log rate)")
-    s = SimulationSpec(rate_hz=rate, settle_s=t.number("settle_s", d.settle_s, lo=0.0, hi=600.0),
-                       max_attempts=t.integer("max_attempts", d.max_attempts, lo=1, hi=1000))
-    t.done()
-    return s
+    return t.make(SimulationSpec, rate_hz=t.integer("rate_hz", d.rate_hz),
+                  settle_s=t.number("settle_s", d.settle_s),
+                  max_attempts=t.integer("max_attempts", d.max_attempts))
 
 
-def _conditions(t: _Ctx, regime: str) -> ConditionRanges:
+def _conditions(t: Table) -> ConditionRanges:
     d = ConditionRanges()
-    speed = t.string("speed", choices=SPEED_PROGRAMMES) if t.has("speed") else None
-    if speed == "crew" and regime in WEIGHT_SCHEDULED_REGIMES and t.has("kcas"):
-        raise t.error("kcas", f"crew speeds follow the weight in the {regime} regime; a "
-                              "[min, max] speed range needs speed = \"uniform\"")
-    fraction = t.number("cruise_fraction", d.cruise_fraction, lo=0.0, hi=1.0)
-    for key in ("cruise_altitude_ft", "cruise_mach"):
-        if t.has(key) and fraction == 0.0:
-            raise t.error(key, "has no effect with cruise_fraction = 0")
-    c = ConditionRanges(
-        gross_weight_lbs=t.range("gross_weight_lbs", d.gross_weight_lbs, lo=1.0),
-        cg_pct_mac=t.range("cg_pct_mac", d.cg_pct_mac, lo=-50.0, hi=150.0),
-        altitude_ft=t.range("altitude_ft", d.altitude_ft, lo=0.0, hi=60_000.0),
-        kcas=t.range("kcas", d.kcas, lo=30.0, hi=600.0),
-        isa_dev_degc=t.range("isa_dev_degc", d.isa_dev_degc, lo=-60.0, hi=60.0),
-        wind_speed_kt=t.range("wind_speed_kt", d.wind_speed_kt, lo=0.0, hi=100.0),
-        wind_from_deg=t.range("wind_from_deg", d.wind_from_deg, lo=0.0, hi=360.0),
-        speed=speed,
-        wind_additive_kt=t.range("wind_additive_kt", d.wind_additive_kt, lo=0.0, hi=50.0),
-        gust_kt=t.range("gust_kt", d.gust_kt, lo=0.0, hi=50.0),
-        climb_additive_kt=t.range("climb_additive_kt", d.climb_additive_kt, lo=0.0, hi=100.0),
-        cruise_fraction=fraction,
-        cruise_altitude_ft=t.range("cruise_altitude_ft", None, lo=0.0, hi=60_000.0),
-        cruise_mach=t.range("cruise_mach", None, lo=0.05, hi=0.95),
-    )
-    t.done()
-    return c
+    return t.make(ConditionRanges, speed=t.string("speed", None),
+                  cruise_fraction=t.number("cruise_fraction", d.cruise_fraction),
+                  **{k: t.range(k, getattr(d, k)) for k in CONDITION_BOUNDS})
 
 
-def _turbulence(t: _Ctx) -> TurbulenceSpec:
-    level = t.string("level", "light", choices=tuple(TURBULENCE_LEVELS))
-    w20, sev = TURBULENCE_LEVELS[level]
-    spec = TurbulenceSpec(
-        level=level,
-        windspeed_at_20ft_fps=t.number("windspeed_at_20ft_fps", w20, lo=0.0, hi=200.0),
-        severity=t.integer("severity", sev, lo=0, hi=7),
-        model=t.string("model", "tustin", choices=TURBULENCE_MODELS),
-        axes=t.string("axes", "flight-path", choices=TURBULENCE_AXES),
-    )
-    t.done()
-    return spec
+def _turbulence(t: Table) -> TurbulenceSpec:
+    d = TurbulenceSpec()
+    return t.make(TurbulenceSpec, level=t.string("level", d.level),
+                  windspeed_at_20ft_fps=t.number("windspeed_at_20ft_fps", None),
+                  severity=t.integer("severity", None), model=t.string("model", d.model),
+                  axes=t.string("axes", d.axes))
 
 
-def _pilot(t: _Ctx) -> PilotSpec:
+def _pilot(t: Table) -> PilotSpec:
     d = PilotSpec()
-    kinds = d.manoeuvres
-    if t.has("manoeuvres"):
-        v = t.raw("manoeuvres")
-        if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
-            raise t.error("manoeuvres", f"expected a non-empty list of names, got {v!r}")
-        bad = [x for x in v if x not in MANOEUVRES]
-        if bad:
-            raise t.error("manoeuvres", f"unknown manoeuvre {bad[0]!r} (one of "
-                                        f"{', '.join(MANOEUVRES)})")
-        kinds = tuple(v)
     g = t.table("loop")
-    dg = LoopGains()
-    loop = LoopGains(**{k: g.number(k, getattr(dg, k), lo=0.0, hi=60.0 if k.endswith("_s")
-                                    else 10.0)
-                        for k in dg.__dataclass_fields__})
-    g.done()
-    spec = PilotSpec(
-        manoeuvres=kinds,
-        stick_norm=t.range("stick_norm", d.stick_norm, lo=0.0, hi=1.0),
-        wheel_norm=t.range("wheel_norm", d.wheel_norm, lo=0.0, hi=1.0),
-        pedal_norm=t.range("pedal_norm", d.pedal_norm, lo=0.0, hi=1.0),
-        pulse_s=t.range("pulse_s", d.pulse_s, lo=0.1, hi=30.0),
-        gap_s=t.range("gap_s", d.gap_s, lo=0.0, hi=60.0),
-        multisine_s=t.range("multisine_s", d.multisine_s, lo=1.0, hi=300.0),
-        multisine_band_hz=t.range("multisine_band_hz", d.multisine_band_hz, lo=0.01, hi=10.0),
-        random_s=t.range("random_s", d.random_s, lo=1.0, hi=300.0),
-        random_cutoff_hz=t.range("random_cutoff_hz", d.random_cutoff_hz, lo=0.01, hi=10.0),
-        loop=loop,
-    )
-    t.done()
-    return spec
+    loop = g.make(LoopGains, **{k: g.number(k, getattr(d.loop, k))
+                                for k in LoopGains.__dataclass_fields__})
+    return t.make(PilotSpec, manoeuvres=t.strings("manoeuvres", d.manoeuvres, unique=False),
+                  loop=loop, **{k: t.range(k, getattr(d, k)) for k in PILOT_BOUNDS})
 
 
-def _sensors(t: _Ctx) -> SensorSpec:
-    mode = t.string("mode", "default", choices=SENSOR_MODES)
-    overrides: dict[str, dict[str, float]] = {}
-    for name in list(t.data):
-        if name == "mode":
-            continue
-        if name not in SENSOR_CHANNELS:
-            raise t.error(name, f"unknown sensor channel (one of {', '.join(SENSOR_CHANNELS)})")
-        c = t.table(name)
-        vals = {k: c.number(k, lo=0.0, hi=1e3) for k in ChannelSpec.__dataclass_fields__
-                if c.has(k)}
-        c.done()
-        overrides[name] = vals
-    t.done()
-    return SensorSpec(mode=mode, overrides=overrides)
+def _sensors(t: Table) -> SensorSpec:
+    overrides = {}
+    for name in t.keys():
+        if name != "mode":
+            c = t.table(name)
+            overrides[name] = {k: c.number(k) for k in CHANNEL_FIGURES if c.has(k)}
+            c.done()
+    return t.make(SensorSpec, keys={"overrides": ""}, mode=t.string("mode", "default"),
+                  overrides=overrides)

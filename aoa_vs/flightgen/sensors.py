@@ -71,6 +71,7 @@ import numpy as np
 from scipy import signal
 
 from ..errors import ConfigError
+from ..fields import Fields, Invalid, as_number
 
 SENSOR_CHANNELS = ("accel", "rate", "attitude", "heading", "qbar", "airspeed", "mach",
                    "altitude", "vane", "surface", "weight", "static", "pitot", "tat")
@@ -89,13 +90,42 @@ class ChannelSpec:
     resolution: float
     lag_s: float
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        for name in CHANNEL_FIGURES:
+            f.number(name, *FIGURE_BOUNDS)
+
+
+#: The figures of a channel, and the bounds every one of them lies in.
+CHANNEL_FIGURES = ("bias_std", "noise_std", "resolution", "lag_s")
+FIGURE_BOUNDS = (0.0, 1e3)
+
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """The scenario's ``[sensors]`` table: a mode and per-channel overrides."""
+    """The scenario's ``[sensors]`` table: a mode and per-channel overrides
+    (channel -> figure -> value, in the channel's unit)."""
 
     mode: str = "default"
     overrides: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.string("mode", SENSOR_MODES)
+        overrides = f.mapping("overrides")
+        f.keys("overrides", SENSOR_CHANNELS, "sensor channel")
+        for channel, figures in overrides.items():
+            key = f"overrides.{channel}"
+            f.that(isinstance(figures, Mapping), key, f"expected a table, got {figures!r}")
+            out = {}
+            for name, value in figures.items():
+                f.that(name in CHANNEL_FIGURES, f"{key}.{name}",
+                       f"unknown key (one of {', '.join(CHANNEL_FIGURES)})")
+                try:
+                    out[name] = as_number(value, *FIGURE_BOUNDS)
+                except Invalid as exc:
+                    raise f.error(f"{key}.{name}", str(exc)) from None
+            overrides[channel] = out
 
 
 DEFAULTS: dict[str, ChannelSpec] = {

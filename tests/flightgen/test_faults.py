@@ -3,19 +3,30 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
 from aoa_vs.errors import ConfigError
+from aoa_vs.fields import FieldError
 from aoa_vs.flightgen.faults import (
     FAULT_KINDS,
+    SIGNED_KINDS,
+    FaultCampaign,
     FaultSpec,
+    KindDraw,
     apply_vane_fault,
     draw_fault,
     fault_active,
     parse_fault_config,
 )
+from aoa_vs.tomlfile import Table
+
+
+def parse(table, source="s.toml"):
+    """The [faults] table of a scenario file ``source``, as the scenario reader gives it."""
+    return parse_fault_config(Table({"faults": table}, source).table("faults"))
 
 RATE = 50.0
 T = np.arange(0, 20.0, 1 / RATE)
@@ -83,17 +94,22 @@ def test_lag_matches_first_order_step_response():
 
 
 @pytest.mark.parametrize(
-    "kw, key",
+    "kw, message",
     [
-        ({"kind": "icing", "onset_s": 1.0}, "kind"),
-        ({"kind": "bias", "onset_s": -1.0}, "onset_s"),
-        ({"kind": "oscillation", "onset_s": 1.0, "size": 1.0}, "frequency_hz"),
-        ({"kind": "noise", "onset_s": 1.0, "size": -1.0}, "std_deg"),
-        ({"kind": "bias", "onset_s": 1.0, "duration_s": 0.0}, "duration_s"),
+        ({"kind": "icing", "onset_s": 1.0}, r"key 'kind': 'icing' is not one of stuck"),
+        ({"kind": "bias", "onset_s": -1.0}, r"key 'onset_s': -1 is out of range \(must be >= 0"),
+        ({"kind": "oscillation", "onset_s": 1.0, "size": 1.0},
+         r"key 'frequency_hz': an oscillation fault needs a frequency"),
+        ({"kind": "noise", "onset_s": 1.0, "size": -1.0},
+         r"key 'size': a noise fault's size \(std_deg\) must be >= 0, got -1"),
+        ({"kind": "bias", "onset_s": 1.0, "duration_s": 0.0},
+         r"key 'duration_s': 0 is out of range \(must be > 0\)"),
+        ({"kind": "bias", "onset_s": 1.0, "value_deg": 3.0},
+         r"key 'value_deg': applies to stuck faults only"),
     ],
 )
-def test_bad_spec(kw, key):
-    with pytest.raises(ConfigError, match=key):
+def test_bad_spec(kw, message):
+    with pytest.raises(FieldError, match=r"^FaultSpec: " + message):
         FaultSpec(**kw)
 
 
@@ -117,34 +133,43 @@ GOOD = {
 }
 
 
+#: Each kind's draw range in GOOD (the size's magnitude for the signed kinds).
+SIZE_RANGES = {"stuck": (2.0, 5.0), "bias": (0.5, 3.0), "drift": (0.2, 2.0), "noise": (0.5, 2.0),
+               "oscillation": (0.5, 2.0), "lag": (0.2, 1.0)}
+
+
 def test_parse_and_draw_statistics():
-    camp = parse_fault_config(GOOD, "s.toml")
+    camp = parse(GOOD)
     assert camp.applies_to("validation") and not camp.applies_to("estimation")
+    assert [k.kind for k in camp.kinds] == list(FAULT_KINDS)  # GOOD lists every kind
     rng = np.random.default_rng(3)
     specs = [draw_fault(camp, rng) for _ in range(4000)]
     faulty = [s for s in specs if s is not None]
     assert abs(len(faulty) / 4000 - 0.6) < 0.03
-    kinds = {k: sum(s.kind == k for s in faulty) for k in FAULT_KINDS}
-    assert abs(kinds["stuck"] / len(faulty) - 2 / 7) < 0.03  # weight 2 of 7
-    for s in faulty:
-        assert 10.0 <= s.onset_s <= 50.0
-        if s.kind == "stuck":
-            assert 2.0 <= abs(s.size) <= 5.0
-        if s.kind == "noise":
-            assert 2.0 <= s.duration_s <= 8.0 and s.seed is not None
-        if s.kind == "oscillation":
-            assert 0.5 <= s.frequency_hz <= 3.0
-    signs = [np.sign(s.size) for s in faulty if s.kind == "bias"]
-    assert 0.35 < np.mean(np.array(signs) > 0) < 0.65
+    by_kind = {k: [s for s in faulty if s.kind == k] for k in FAULT_KINDS}
+    for kind, drawn in by_kind.items():
+        share = (2 if kind == "stuck" else 1) / 7  # stuck has weight 2, the others 1
+        assert abs(len(drawn) / len(faulty) - share) < 0.03, kind
+        lo, hi = SIZE_RANGES[kind]
+        assert all(lo <= abs(s.size) <= hi for s in drawn), kind
+        positive = np.mean([s.size > 0 for s in drawn])
+        assert (0.4 < positive < 0.6) if kind in SIGNED_KINDS else positive == 1.0, kind
+        assert all(10.0 <= s.onset_s <= 50.0 for s in drawn)
+        # only the noise kind has a duration range; the others last to the end of the flight
+        assert all((2.0 <= s.duration_s <= 8.0) if kind == "noise" else s.duration_s is None
+                   for s in drawn), kind
+        assert all((s.seed is not None) == (kind == "noise") for s in drawn), kind
+        assert all((0.5 <= s.frequency_hz <= 3.0) if kind == "oscillation"
+                   else s.frequency_hz is None for s in drawn), kind
 
 
 def test_draw_is_reproducible_and_consumes_fixed_randoms():
-    camp = parse_fault_config(GOOD, "s.toml")
+    camp = parse(GOOD)
     a = [draw_fault(camp, np.random.default_rng(i)) for i in range(50)]
     b = [draw_fault(camp, np.random.default_rng(i)) for i in range(50)]
     assert a == b
     # whatever the outcome, the generator advances by the same amount
-    never = parse_fault_config({**GOOD, "probability": 0.0}, "s.toml")
+    never = parse({**GOOD, "probability": 0.0})
     r1, r2 = np.random.default_rng(9), np.random.default_rng(9)
     draw_fault(camp, r1), draw_fault(never, r2)
     assert r1.random() == r2.random()
@@ -152,45 +177,80 @@ def test_draw_is_reproducible_and_consumes_fixed_randoms():
 
 
 def test_stuck_at_absolute_value_range():
-    camp = parse_fault_config(
-        {"onset_s": 5.0, "stuck": {"value_deg": [10.0, 12.0]}}, "s.toml"
-    )
+    camp = parse({"onset_s": 5.0, "stuck": {"value_deg": [10.0, 12.0]}})
     s = draw_fault(camp, np.random.default_rng(0))
     assert s.kind == "stuck" and 10.0 <= s.value_deg <= 12.0 and s.onset_s == 5.0
 
 
 @pytest.mark.parametrize(
-    "change, key",
+    "change, key, problem",
     [
-        ({"probability": 1.5}, "probability"),
-        ({"probability": "high"}, "probability"),
-        ({"onset_s": [50.0, 10.0]}, "onset_s"),
-        ({"onset_s": "soon"}, "onset_s"),
-        ({"splits": ["training"]}, "splits"),
-        ({"icing": {}}, "icing"),
-        ({"kinds": ["icing"]}, "kinds"),
-        ({"stuck": {"offset": [1, 2]}}, "offset"),
-        ({"drift": {}}, "rate_dps"),
-        ({"oscillation": {"amplitude_deg": [1, 2]}}, "frequency_hz"),
-        ({"noise": {"std_deg": [-1, 2]}}, "std_deg"),
-        ({"lag": {"tau_s": [0.1, 0.2], "weight": -1}}, "weight"),
-        ({"bias": 3}, "bias"),
+        ({"probability": 1.5}, "faults.probability", r"1.5 is out of range \(must be <= 1\)"),
+        ({"probability": "high"}, "faults.probability", "expected a finite number, got 'high'"),
+        ({"onset_s": [50.0, 10.0]}, "faults.onset_s", "min 50 is larger than max 10"),
+        ({"onset_s": [-5.0, 10.0]}, "faults.onset_s", r"-5 is out of range \(must be >= 0\)"),
+        ({"onset_s": "soon"}, "faults.onset_s", r"expected a number or \[min, max\]"),
+        ({"splits": ["training"]}, "faults.splits", "'training' is not one of structure"),
+        ({"splits": []}, "faults.splits", "expected at least one name"),
+        ({"icing": {}}, "faults.icing", r"in \[faults\] \(known: .*stuck"),
+        ({"kinds": ["icing"]}, "faults.kinds", "'icing' is not one of stuck"),
+        ({"stuck": {"offset": [1, 2]}}, "faults.stuck.offset_deg", None),  # missing
+        ({"stuck": {"offset_deg": [1, 2], "wieght": 2}}, "faults.stuck.wieght",
+         r"in \[faults.stuck\] \(known: duration_s, offset_deg, value_deg, weight\)"),
+        ({"bias": {"size_deg": [1, 2], "frequency_hz": 1.0}}, "faults.bias.frequency_hz",
+         r"in \[faults.bias\]"),
+        ({"drift": {}}, "faults.drift.rate_dps", None),
+        ({"oscillation": {"amplitude_deg": [1, 2]}}, "faults.oscillation.frequency_hz",
+         "an oscillation fault needs a"),
+        ({"oscillation": {"amplitude_deg": [1, 2], "frequency_hz": [0, 1]}},
+         "faults.oscillation.frequency_hz", r"0 is out of range \(must be > 0\)"),
+        ({"noise": {"std_deg": [-1, 2]}}, "faults.noise.std_deg",
+         r"-1 is out of range \(must be >= 0\)"),
+        ({"noise": {"std_deg": [1, 2], "duration_s": [0, 2]}}, "faults.noise.duration_s",
+         r"must be > 0"),
+        ({"lag": {"tau_s": [0.1, 0.2], "weight": -1}}, "faults.lag.weight",
+         r"-1 is out of range \(must be >= 0\)"),
+        ({"bias": 3}, "faults.bias", "expected a table, got 3"),
     ],
 )
-def test_bad_config_names_key(change, key):
-    table = {**GOOD, **change}
-    with pytest.raises(ConfigError, match=key) as exc:
-        parse_fault_config(table, "faults-x.toml")
-    assert "faults-x.toml" in str(exc.value)
+def test_bad_config_names_key(change, key, problem):
+    with pytest.raises(ConfigError) as exc:
+        parse({**GOOD, **change}, "faults-x.toml")
+    msg = str(exc.value)
+    k = key.replace(".", r"\.")
+    assert re.match(rf"^faults-x\.toml: (key '{k}': |unknown key '{k}' |missing key '{k}'$)",
+                    msg), msg
+    assert problem is None or re.search(problem, msg), msg
 
 
 def test_missing_onset_and_no_kinds():
-    with pytest.raises(ConfigError, match="onset_s"):
-        parse_fault_config({"bias": {"size_deg": 1.0}}, "s")
-    with pytest.raises(ConfigError, match="no fault kind"):
-        parse_fault_config({"onset_s": 1.0}, "s")
-    with pytest.raises(ConfigError, match="drift"):
-        parse_fault_config({"onset_s": 1.0, "kinds": ["drift"]}, "s")
+    with pytest.raises(ConfigError, match=r"^s: missing key 'faults.onset_s'$"):
+        parse({"bias": {"size_deg": 1.0}}, "s")
+    with pytest.raises(ConfigError, match=r"^s: key 'faults.kinds': names no fault kind"):
+        parse({"onset_s": 1.0}, "s")
+    with pytest.raises(ConfigError, match=r"^s: missing table \[faults.drift\]$"):
+        parse({"onset_s": 1.0, "kinds": ["drift"]}, "s")
+    with pytest.raises(ConfigError, match=r"^s: key 'faults.kinds': the kinds' weights sum to 0"):
+        parse({"onset_s": 1.0, "bias": {"size_deg": 1.0, "weight": 0}}, "s")
+
+
+def test_campaign_dataclasses_validate_on_construction():
+    bias = KindDraw("bias", 1.0, (0.5, 2.0))
+    assert FaultCampaign(0.5, [10, 20], [bias]) == FaultCampaign(0.5, (10.0, 20.0), (bias,))
+    with pytest.raises(FieldError, match=r"^KindDraw: key 'size_range': min 2 is larger"):
+        KindDraw("bias", 1.0, (2.0, 0.5))
+    with pytest.raises(FieldError, match=r"^KindDraw: key 'size_range': -1 is out of range"):
+        KindDraw("lag", 1.0, (-1.0, 0.5))  # a negative time constant
+    with pytest.raises(FieldError, match=r"^KindDraw: key 'frequency_range_hz': an oscillation"):
+        KindDraw("oscillation", 1.0, (0.5, 1.0))
+    with pytest.raises(FieldError, match=r"^FaultCampaign: key 'onset_range_s': min 20 is"):
+        FaultCampaign(0.5, (20.0, 10.0), (bias,))
+    with pytest.raises(FieldError, match=r"^FaultCampaign: key 'probability': 2 is out of"):
+        FaultCampaign(2.0, (10.0, 20.0), (bias,))
+    with pytest.raises(FieldError, match=r"^FaultCampaign: key 'kinds': lists a kind twice"):
+        FaultCampaign(0.5, (10.0, 20.0), (bias, bias))
+    with pytest.raises(FieldError, match=r"^FaultCampaign: key 'splits': 'training' is not"):
+        FaultCampaign(0.5, (10.0, 20.0), (bias,), ("training",))
 
 
 def test_manifest_columns():

@@ -28,8 +28,8 @@ def test_noise_free_mode_is_identity():
 def test_overrides_and_unknown_channel():
     ch = s.resolve(SensorSpec(overrides={"vane": {"noise_std": 0.3}}))
     assert ch["vane"].noise_std == 0.3 and ch["vane"].lag_s == s.DEFAULTS["vane"].lag_s
-    with pytest.raises(ConfigError, match="sensors.radar"):
-        s.resolve(SensorSpec(overrides={"radar": {}}))
+    with pytest.raises(ConfigError, match="'overrides.radar': unknown sensor channel"):
+        SensorSpec(overrides={"radar": {}})  # refused on construction
 
 
 def test_noise_bias_and_quantisation_statistics():
