@@ -24,6 +24,7 @@ and ``register_section("calibration", parse_calibration)`` plugs it into the sce
 
 from __future__ import annotations
 
+import difflib
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -115,7 +116,10 @@ class Table:
     def _absent(self, name: str, default: Any) -> Any:
         self._asked.add(name)
         if default is _MISSING:
-            raise ConfigError(f"{self.source}: missing key '{self.key(name)}'")
+            unread = [k for k in self.data if k not in self._seen]
+            close = difflib.get_close_matches(name, unread, n=1, cutoff=0.8)  # a typo
+            hint = f" (the file has '{self.key(close[0])}')" if close else ""
+            raise ConfigError(f"{self.source}: missing key '{self.key(name)}'{hint}")
         return default
 
     # -- building the configuration object ----------------------------------------------------

@@ -6,23 +6,24 @@ It maps the project's vocabulary (elevator, stabilizer, flap, slat, ...) onto on
 properties and defines the ``landing``, ``takeoff`` and ``clean`` regimes for that aircraft, so a
 scenario that only changes the aircraft name flies the same regime on another aircraft.
 
-:func:`load_airframe` returns a frozen :class:`Airframe`; every problem in the file raises
-:class:`~aoa_vs.errors.ConfigError` naming the file and the key.
+:func:`load_airframe` returns a frozen :class:`Airframe`. The dataclasses check their own values
+on construction (:mod:`aoa_vs.fields`), so a description built in Python fails where it is made;
+read from a file (:mod:`aoa_vs.tomlfile`) every problem raises
+:class:`~aoa_vs.errors.ConfigError` naming the file and the dotted key.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
-import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from ..dataset import REGIMES
 from ..errors import ConfigError
+from ..fields import Fields
 from ..resources import aircraft_dirs
+from ..tomlfile import Table, read_toml
 
 SOURCES = ("project", "jsbsim")
 
@@ -33,6 +34,11 @@ class Range:
 
     lo: float
     hi: float
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        lo, hi = f.number("lo"), f.number("hi")
+        f.that(lo <= hi, "hi", f"{hi:g} is below lo {lo:g}")
 
     def contains(self, value: float) -> bool:
         return self.lo <= value <= self.hi
@@ -45,6 +51,14 @@ class Point:
     x_in: float
     y_in: float
     z_in: float
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        for name in POINT_AXES:
+            f.number(name)
+
+
+POINT_AXES = ("x_in", "y_in", "z_in")
 
 
 @dataclass(frozen=True)
@@ -70,6 +84,12 @@ class Properties:
     slat_pos_deg: str = ""
     stabilizer_pos_deg: str = ""
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        for field in dataclasses.fields(self):
+            # The slat and stabilizer names are needed only if the aircraft has them (Airframe).
+            f.string(field.name, nonempty=field.default is dataclasses.MISSING)
+
 
 @dataclass(frozen=True)
 class Scaling:
@@ -82,6 +102,14 @@ class Scaling:
     #: equivalent surface deflection per unit of ``pitch_trim_cmd``.
     pitch_trim_deg_per_norm: float = 0.0
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.number("flap_cmd_per_deg", 0.0, lo_open=True)
+        f.number("flap_pos_per_deg", 0.0, lo_open=True)
+        # > 0 where the aircraft has slats / has no stabilizer (checked by Airframe)
+        f.number("slat_cmd_per_deg")
+        f.number("pitch_trim_deg_per_norm")
+
 
 @dataclass(frozen=True)
 class Mass:
@@ -92,6 +120,13 @@ class Mass:
     fuel_lbs: float
     fuel_tanks: tuple[int, ...]
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.integer("payload_pointmass", 0)
+        f.instance("payload_x_range_in", Range)
+        f.number("fuel_lbs", 0.0, lo_open=True)
+        f.integers("fuel_tanks", 0, nonempty=True)
+
 
 @dataclass(frozen=True)
 class Derive:
@@ -100,6 +135,11 @@ class Derive:
     strip_io: bool = False
     #: Add a payload point mass at this location (for models without one).
     payload_pointmass_at: Point | None = None
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.boolean("strip_io")
+        f.instance("payload_pointmass_at", Point, optional=True)
 
 
 @dataclass(frozen=True)
@@ -111,6 +151,13 @@ class Limits:
     max_bank_deg: float
     min_alpha_deg: float = -10.0
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        top, bottom = f.number("max_alpha_deg"), f.number("min_alpha_deg")
+        f.that(bottom < top, "min_alpha_deg", f"{bottom:g} is not below max_alpha_deg {top:g}")
+        f.number("max_kcas", 0.0, lo_open=True)
+        f.number("max_bank_deg", 0.0, lo_open=True)
+
 
 @dataclass(frozen=True)
 class CruiseBand:
@@ -121,6 +168,14 @@ class CruiseBand:
     altitude_ft: Range
     mach: Range
     max_cl: float
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        alt, mach = f.instance("altitude_ft", Range), f.instance("mach", Range)
+        f.that(alt.lo >= 0.0, "altitude_ft", f"{alt.lo:g} is out of range (must be >= 0)")
+        f.that(0.0 < mach.lo and mach.hi < 1.0, "mach",
+               f"expected 0 < min <= max < 1, got [{mach.lo:g}, {mach.hi:g}]")
+        f.number("max_cl", 0.0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -148,6 +203,24 @@ class Regime:
     #: regime alone defines its speed programme.
     wing_area_ft2: float | None = None
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.string("name", REGIMES)
+        for name in ("flap_deg", "slat_deg", "gamma_deg"):
+            f.number(name)
+        f.boolean("gear_down")
+        for name in ("kcas", "gross_weight_lbs", "cg_pct_mac", "altitude_ft"):
+            f.instance(name, Range)
+        limits = f.instance("limits", Limits)
+        f.that(self.kcas.hi <= limits.max_kcas, "kcas",
+               f"upper speed {self.kcas.hi:g} exceeds limits.max_kcas {limits.max_kcas:g}")
+        f.that(self.kcas.lo > 0, "kcas", f"speeds must be > 0, got {self.kcas.lo:g}")
+        f.that(self.gross_weight_lbs.lo > 0, "gross_weight_lbs",
+               f"weights must be > 0, got {self.gross_weight_lbs.lo:g}")
+        f.number("cl_max", 0.0, lo_open=True, optional=True)
+        f.instance("cruise", CruiseBand, optional=True)
+        f.number("wing_area_ft2", 0.0, lo_open=True, optional=True)
+
 
 @dataclass(frozen=True)
 class Airframe:
@@ -173,6 +246,47 @@ class Airframe:
     #: Reference wing area (the model's ``metrics/Sw-sqft``), for stall speeds and lift
     #: coefficients of the speed programmes.
     wing_area_ft2: float | None = None
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.string("name", nonempty=True)
+        f.string("model", nonempty=True)
+        f.string("source", SOURCES)
+        f.instance("path", Path)
+        f.string("description")
+        f.integer("n_engines", 1)
+        slats, stab = f.boolean("has_slats"), f.boolean("has_stabilizer")
+        f.number("mac_in", 0.0, lo_open=True)
+        f.number("lemac_in")
+        f.instance("vane", Point)
+        props, scaling = f.instance("properties", Properties), f.instance("scaling", Scaling)
+        f.instance("mass", Mass)
+        f.instance("derive", Derive)
+        presets = tuple((str(k), float(v)) for k, v in self.presets)
+        object.__setattr__(self, "presets", presets)
+        for name, flag, has in (("slat_cmd", "has_slats", slats),
+                                ("slat_pos_deg", "has_slats", slats),
+                                ("stabilizer_pos_deg", "has_stabilizer", stab)):
+            f.that(not has or bool(getattr(props, name)), f"properties.{name}",
+                   f"a property name is needed with {flag} = true")
+        f.that(not slats or scaling.slat_cmd_per_deg > 0, "scaling.slat_cmd_per_deg",
+               f"must be > 0 with has_slats = true, got {scaling.slat_cmd_per_deg:g}")
+        f.that(stab or scaling.pitch_trim_deg_per_norm > 0, "scaling.pitch_trim_deg_per_norm",
+               "must be > 0 without a stabilizer (has_stabilizer = false), got "
+               f"{scaling.pitch_trim_deg_per_norm:g}")
+        area = f.number("wing_area_ft2", 0.0, lo_open=True, optional=True)
+        regimes = tuple(self.regimes)
+        for r in regimes:
+            f.that(isinstance(r, Regime), "regimes", f"expected Regime entries, got {r!r}")
+        f.that(tuple(r.name for r in regimes) == REGIMES, "regimes",
+               f"expected the regimes {', '.join(REGIMES)} in this order, got "
+               f"{', '.join(r.name for r in regimes)}")
+        for r in regimes:
+            f.that(slats or r.slat_deg == 0.0, f"regimes.{r.name}.slat_deg",
+                   "aircraft has no slats (has_slats = false)")
+        object.__setattr__(self, "regimes", tuple(
+            r if r.wing_area_ft2 == area else dataclasses.replace(r, wing_area_ft2=area)
+            for r in regimes))
 
     def regime(self, name: str) -> Regime:
         """Return the named regime; unknown names raise :class:`ConfigError`."""
@@ -224,214 +338,77 @@ def load_airframe(name: str | Path, directories: Sequence[Path] | None = None) -
     path = Path(name)
     if path.suffix != ".toml":
         path = find_airframe(str(name), directories)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{path}: aircraft description not found") from exc
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from exc
-    return _parse(raw, path)
+    return read_airframe(read_toml(path, "aircraft description"), path)
 
 
-# --- parsing -------------------------------------------------------------------------------
-
-_TOP_KEYS = {
-    "name", "model", "source", "description", "n_engines", "has_slats", "has_stabilizer",
-    "mac_in", "lemac_in", "vane", "properties", "scaling", "mass", "presets", "derive",
-    "regimes", "wing_area_ft2",
-}
+# --- parsing: TOML values into the dataclasses, which check them ----------------------------
 
 
-class _Reader:
-    """Typed access to one TOML table that names ``file: key`` in every error."""
-
-    def __init__(self, table: Mapping[str, Any], path: Path, prefix: str = "") -> None:
-        self.table, self.path, self.prefix = table, path, prefix
-
-    def where(self, key: str) -> str:
-        return f"{self.path}: {self.prefix}{key}"
-
-    def check_keys(self, allowed: set[str]) -> None:
-        extra = sorted(set(self.table) - allowed)
-        if extra:
-            raise ConfigError(f"{self.where(extra[0])}: unknown key (allowed: "
-                              f"{', '.join(sorted(allowed))})")
-
-    def _get(self, key: str, default: Any) -> Any:
-        if key in self.table:
-            return self.table[key]
-        if default is _REQUIRED:
-            raise ConfigError(f"{self.where(key)}: missing")
-        return default
-
-    def text(self, key: str, default: Any = None) -> str:
-        val = self._get(key, _REQUIRED if default is None else default)
-        if not isinstance(val, str):
-            raise ConfigError(f"{self.where(key)}: expected a string, got {val!r}")
-        return val
-
-    def flag(self, key: str, default: Any = None) -> bool:
-        val = self._get(key, _REQUIRED if default is None else default)
-        if not isinstance(val, bool):
-            raise ConfigError(f"{self.where(key)}: expected true/false, got {val!r}")
-        return val
-
-    def number(self, key: str, default: Any = None, positive: bool = False) -> float:
-        val = self._get(key, _REQUIRED if default is None else default)
-        if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
-            raise ConfigError(f"{self.where(key)}: expected a finite number, got {val!r}")
-        if positive and val <= 0:
-            raise ConfigError(f"{self.where(key)}: must be > 0, got {val!r}")
-        return float(val)
-
-    def index(self, key: str, default: Any = None) -> int:
-        val = self._get(key, _REQUIRED if default is None else default)
-        if isinstance(val, bool) or not isinstance(val, int) or val < 0:
-            raise ConfigError(f"{self.where(key)}: expected a non-negative integer, got {val!r}")
-        return val
-
-    def interval(self, key: str) -> Range:
-        val = self._get(key, _REQUIRED)
-        ok = (isinstance(val, list) and len(val) == 2
-              and all(isinstance(v, int | float) and not isinstance(v, bool) for v in val))
-        if not ok or not val[0] <= val[1]:
-            raise ConfigError(f"{self.where(key)}: expected [lo, hi] with lo <= hi, got {val!r}")
-        return Range(float(val[0]), float(val[1]))
-
-    def sub(self, key: str, required: bool = True) -> _Reader:
-        val = self._get(key, _REQUIRED if required else {})
-        if not isinstance(val, dict):
-            raise ConfigError(f"{self.where(key)}: expected a table")
-        return _Reader(val, self.path, f"{self.prefix}{key}.")
-
-    def point(self, key: str) -> Point:
-        sub = self.sub(key)
-        sub.check_keys({"x_in", "y_in", "z_in"})
-        return Point(sub.number("x_in"), sub.number("y_in"), sub.number("z_in"))
-
-
-_REQUIRED = object()
-
-
-def _parse(raw: Mapping[str, Any], path: Path) -> Airframe:
-    top = _Reader(raw, path)
-    top.check_keys(_TOP_KEYS)
-    source = top.text("source")
-    if source not in SOURCES:
-        raise ConfigError(f"{top.where('source')}: must be one of {SOURCES}, got {source!r}")
-    has_slats, has_stab = top.flag("has_slats"), top.flag("has_stabilizer")
-
-    props = _parse_properties(top.sub("properties"), has_slats, has_stab)
-    scaling = _parse_scaling(top.sub("scaling"), has_slats, has_stab)
-    mass = _parse_mass(top.sub("mass"))
-    derive = _parse_derive(top.sub("derive", required=False))
-
-    presets_r = top.sub("presets", required=False)
-    presets = tuple((k, presets_r.number(k)) for k in presets_r.table)
-
-    regimes_r = top.sub("regimes")
-    regimes_r.check_keys(set(REGIMES))
-    area = top.number("wing_area_ft2", positive=True) if "wing_area_ft2" in raw else None
-    regimes = tuple(dataclasses.replace(_parse_regime(regimes_r.sub(name), name, has_slats),
-                                        wing_area_ft2=area) for name in REGIMES)
-
-    n_engines = top.index("n_engines")
-    if n_engines < 1:
-        raise ConfigError(f"{top.where('n_engines')}: must be >= 1, got {n_engines}")
-    return Airframe(
-        name=top.text("name"), model=top.text("model"), source=source, path=path,
-        description=top.text("description", ""), n_engines=n_engines,
-        has_slats=has_slats, has_stabilizer=has_stab,
-        mac_in=top.number("mac_in", positive=True), lemac_in=top.number("lemac_in"),
-        vane=top.point("vane"), properties=props, scaling=scaling, mass=mass,
-        presets=presets, derive=derive, regimes=regimes,
-        wing_area_ft2=area,
+def read_airframe(top: Table, path: Path) -> Airframe:
+    """The aircraft description of a TOML :class:`~aoa_vs.tomlfile.Table` read from ``path``."""
+    presets = top.table("presets")
+    regimes = top.table("regimes", required=True)
+    return top.make(
+        Airframe,
+        name=top.string("name"), model=top.string("model"), source=top.string("source"),
+        path=path, description=top.string("description", ""),
+        n_engines=top.integer("n_engines"), has_slats=top.boolean("has_slats"),
+        has_stabilizer=top.boolean("has_stabilizer"), mac_in=top.number("mac_in"),
+        lemac_in=top.number("lemac_in"), vane=Point(*top.point("vane", POINT_AXES)),
+        properties=_properties(top.table("properties", required=True)),
+        scaling=_scaling(top.table("scaling", required=True)),
+        mass=_mass(top.table("mass", required=True)),
+        presets=tuple((k, presets.number(k)) for k in presets.keys()),
+        derive=_derive(top.table("derive")),
+        regimes=_regimes(regimes),
+        wing_area_ft2=top.number("wing_area_ft2", None),
     )
 
 
-def _parse_properties(r: _Reader, has_slats: bool, has_stab: bool) -> Properties:
-    required = ["elevator_cmd", "aileron_cmd", "rudder_cmd", "throttle_cmd", "pitch_trim_cmd",
-                "flap_cmd", "gear_cmd", "elevator_pos_deg", "aileron_pos_deg",
-                "rudder_pos_deg", "flap_pos", "gear_pos_norm"]
-    optional = ["slat_cmd", "slat_pos_deg", "stabilizer_pos_deg"]
-    r.check_keys(set(required) | set(optional))
-    if has_slats:
-        required += ["slat_cmd", "slat_pos_deg"]
-    if has_stab:
-        required.append("stabilizer_pos_deg")
-    vals = {k: r.text(k) for k in required}
-    vals.update({k: r.text(k, "") for k in optional if k not in vals})
-    for k, v in vals.items():
-        if k in required and not v:
-            raise ConfigError(f"{r.where(k)}: empty property name")
-    return Properties(**vals)
+def _properties(t: Table) -> Properties:
+    return t.make(Properties, **{
+        f.name: t.string(f.name) if f.default is dataclasses.MISSING else t.string(f.name, "")
+        for f in dataclasses.fields(Properties)})
 
 
-def _parse_scaling(r: _Reader, has_slats: bool, has_stab: bool) -> Scaling:
-    r.check_keys({"flap_cmd_per_deg", "flap_pos_per_deg", "slat_cmd_per_deg",
-                  "pitch_trim_deg_per_norm"})
-    return Scaling(
-        flap_cmd_per_deg=r.number("flap_cmd_per_deg", positive=True),
-        flap_pos_per_deg=r.number("flap_pos_per_deg", 1.0, positive=True),
-        slat_cmd_per_deg=(r.number("slat_cmd_per_deg", positive=True) if has_slats
-                          else r.number("slat_cmd_per_deg", 0.0)),
-        pitch_trim_deg_per_norm=(r.number("pitch_trim_deg_per_norm", 0.0) if has_stab
-                                 else r.number("pitch_trim_deg_per_norm", positive=True)),
-    )
+def _scaling(t: Table) -> Scaling:
+    return t.make(Scaling, flap_cmd_per_deg=t.number("flap_cmd_per_deg"),
+                  flap_pos_per_deg=t.number("flap_pos_per_deg", 1.0),
+                  slat_cmd_per_deg=t.number("slat_cmd_per_deg", 0.0),
+                  pitch_trim_deg_per_norm=t.number("pitch_trim_deg_per_norm", 0.0))
 
 
-def _parse_mass(r: _Reader) -> Mass:
-    r.check_keys({"payload_pointmass", "payload_x_range_in", "fuel_lbs", "fuel_tanks"})
-    tanks = r._get("fuel_tanks", _REQUIRED)
-    if (not isinstance(tanks, list) or not tanks
-            or not all(isinstance(t, int) and not isinstance(t, bool) and t >= 0
-                       for t in tanks)):
-        raise ConfigError(f"{r.where('fuel_tanks')}: expected a list of tank indices")
-    return Mass(payload_pointmass=r.index("payload_pointmass"),
-                payload_x_range_in=r.interval("payload_x_range_in"),
-                fuel_lbs=r.number("fuel_lbs", positive=True), fuel_tanks=tuple(tanks))
+def _mass(t: Table) -> Mass:
+    return t.make(Mass, payload_pointmass=t.integer("payload_pointmass"),
+                  payload_x_range_in=Range(*t.range("payload_x_range_in")),
+                  fuel_lbs=t.number("fuel_lbs"), fuel_tanks=t.integers("fuel_tanks"))
 
 
-def _parse_derive(r: _Reader) -> Derive:
-    r.check_keys({"strip_io", "payload_pointmass_at"})
-    at = r.point("payload_pointmass_at") if "payload_pointmass_at" in r.table else None
-    return Derive(strip_io=r.flag("strip_io", False), payload_pointmass_at=at)
+def _derive(t: Table) -> Derive:
+    at = t.point("payload_pointmass_at", POINT_AXES, None)
+    return t.make(Derive, strip_io=t.boolean("strip_io", False),
+                  payload_pointmass_at=None if at is None else Point(*at))
 
 
-def _parse_regime(r: _Reader, name: str, has_slats: bool) -> Regime:
-    r.check_keys({"flap_deg", "slat_deg", "gear_down", "gamma_deg", "kcas", "gross_weight_lbs",
-                  "cg_pct_mac", "altitude_ft", "limits", "cl_max", "cruise"})
-    slat = r.number("slat_deg", 0.0)
-    if slat and not has_slats:
-        raise ConfigError(f"{r.where('slat_deg')}: aircraft has no slats (has_slats = false)")
-    lim = r.sub("limits")
-    lim.check_keys({"max_alpha_deg", "min_alpha_deg", "max_kcas", "max_bank_deg"})
-    limits = Limits(max_alpha_deg=lim.number("max_alpha_deg"),
-                    min_alpha_deg=lim.number("min_alpha_deg", -10.0),
-                    max_kcas=lim.number("max_kcas", positive=True),
-                    max_bank_deg=lim.number("max_bank_deg", positive=True))
-    reg = Regime(name=name, flap_deg=r.number("flap_deg"), slat_deg=slat,
-                 gear_down=r.flag("gear_down"), gamma_deg=r.number("gamma_deg"),
-                 kcas=r.interval("kcas"), gross_weight_lbs=r.interval("gross_weight_lbs"),
-                 cg_pct_mac=r.interval("cg_pct_mac"), altitude_ft=r.interval("altitude_ft"),
-                 limits=limits,
-                 cl_max=r.number("cl_max", positive=True) if "cl_max" in r.table else None,
-                 cruise=_parse_cruise(r.sub("cruise")) if "cruise" in r.table else None)
-    if reg.kcas.hi > limits.max_kcas:
-        raise ConfigError(f"{r.where('kcas')}: upper speed {reg.kcas.hi} exceeds "
-                          f"limits.max_kcas {limits.max_kcas}")
-    if reg.kcas.lo <= 0 or reg.gross_weight_lbs.lo <= 0:
-        raise ConfigError(f"{r.where('kcas')}: speeds and weights must be > 0")
-    return reg
+def _regimes(t: Table) -> tuple[Regime, ...]:
+    out = tuple(_regime(t.table(name, required=True), name) for name in REGIMES)
+    t.done()
+    return out
 
 
-def _parse_cruise(r: _Reader) -> CruiseBand:
-    r.check_keys({"altitude_ft", "mach", "max_cl"})
-    band = CruiseBand(altitude_ft=r.interval("altitude_ft"), mach=r.interval("mach"),
-                      max_cl=r.number("max_cl", positive=True))
-    if not 0.0 < band.mach.lo <= band.mach.hi < 1.0:
-        raise ConfigError(f"{r.where('mach')}: expected 0 < lo <= hi < 1, got "
-                          f"[{band.mach.lo:g}, {band.mach.hi:g}]")
-    if band.altitude_ft.lo < 0.0:
-        raise ConfigError(f"{r.where('altitude_ft')}: must be >= 0")
-    return band
+def _regime(t: Table, name: str) -> Regime:
+    lim = t.table("limits", required=True)
+    limits = lim.make(Limits, max_alpha_deg=lim.number("max_alpha_deg"),
+                      min_alpha_deg=lim.number("min_alpha_deg", -10.0),
+                      max_kcas=lim.number("max_kcas"), max_bank_deg=lim.number("max_bank_deg"))
+    cruise = None
+    if t.has("cruise"):
+        c = t.table("cruise")
+        cruise = c.make(CruiseBand, altitude_ft=Range(*c.range("altitude_ft")),
+                        mach=Range(*c.range("mach")), max_cl=c.number("max_cl"))
+    return t.make(
+        Regime, name=name, flap_deg=t.number("flap_deg"), slat_deg=t.number("slat_deg", 0.0),
+        gear_down=t.boolean("gear_down"), gamma_deg=t.number("gamma_deg"),
+        kcas=Range(*t.range("kcas")), gross_weight_lbs=Range(*t.range("gross_weight_lbs")),
+        cg_pct_mac=Range(*t.range("cg_pct_mac")), altitude_ft=Range(*t.range("altitude_ft")),
+        limits=limits, cl_max=t.number("cl_max", None), cruise=cruise)

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import re
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from aoa_vs.dataset import REGIMES
 from aoa_vs.errors import ConfigError
-from aoa_vs.flightgen.airframe import known_airframes, load_airframe
+from aoa_vs.fields import FieldError
+from aoa_vs.flightgen.airframe import Range, known_airframes, load_airframe
 from aoa_vs.resources import shipped_dir
 
 SHIPPED = known_airframes()
@@ -59,39 +62,60 @@ def _variant(tmp_path: Path, old: str, new: str, name: str = "fokker100") -> Pat
 @pytest.mark.parametrize(
     ("name", "old", "new", "message"),
     [
-        ("fokker100", "mac_in = 149.605", "mac_in = -1.0", r"mac_in: must be > 0"),
-        ("fokker100", "mac_in = 149.605", "mac_inch = 149.605", r"mac_inch: unknown key"),
-        ("fokker100", 'source = "jsbsim"', 'source = "x-plane"', r"source: must be one of"),
-        ("fokker100",
-         "kcas = [122.0, 132.0]", "kcas = [132.0, 122.0]", r"regimes.landing.kcas: expected"),
-        ("fokker100",
-         "kcas = [122.0, 132.0]", "kcas = [122.0, 190.0]", r"regimes.landing.kcas: upper speed"),
-        ("fokker100",
-         "slat_deg = 0.0", "slat_deg = 25.0", r"regimes.landing.slat_deg: aircraft has no"),
-        ("fokker100",
-         'elevator_cmd = "fcs/elevator-cmd-norm"', "", r"properties.elevator_cmd: missing"),
-        ("fokker100", "gear_down = true", 'gear_down = "yes"', r"gear_down: expected true/false"),
-        ("fokker100",
-         "fuel_tanks = [0, 1]", "fuel_tanks = []", r"mass.fuel_tanks: expected a list"),
-        ("fokker100", "n_engines = 2", "n_engines = 0", r"n_engines: must be >= 1"),
-        ("fokker100", "[presets]", "[presetz]", r"presetz: unknown key"),
-        # the rj90's speed-programme data (crew stall speeds, cruise band)
-        ("rj90", "max_cl = 0.60", "max_cl = -0.6", r"regimes.clean.cruise.max_cl: must be > 0"),
-        ("rj90",
-         "mach = [0.60, 0.80]", "mach = [0.60, 1.20]", r"regimes.clean.cruise.mach: expected"),
-        ("rj90",
-         "max_cl = 0.60 }", "max_cl = 0.60, fl = 1 }", r"regimes.clean.cruise.fl: unknown key"),
-        ("rj90", "cl_max = 2.55", "cl_max = 0", r"regimes.landing.cl_max: must be > 0"),
-        ("rj90",
-         "wing_area_ft2 = 783.0", "wing_area_ft2 = 'big'", r"wing_area_ft2: expected a finite"),
+        ("fokker100", "mac_in = 149.605", "mac_in = -1.0",
+         r"key 'mac_in': -1 is out of range \(must be > 0\)$"),
+        ("fokker100", "mac_in = 149.605", "mac_inch = 149.605",
+         r"missing key 'mac_in' \(the file has 'mac_inch'\)$"),
+        ("fokker100", "lemac_in = 662.08", "lemac_in = 662.08\nlemac = 1",
+         r"unknown key 'lemac' in the top level \(known: derive, description, "),
+        ("fokker100", 'source = "jsbsim"', 'source = "x-plane"',
+         r"key 'source': 'x-plane' is not one of project, jsbsim$"),
+        ("fokker100", "kcas = [122.0, 132.0]", "kcas = [132.0, 122.0]",
+         r"key 'regimes.landing.kcas': min 132 is larger than max 122$"),
+        ("fokker100", "kcas = [122.0, 132.0]", "kcas = [122.0, 190.0]",
+         r"key 'regimes.landing.kcas': upper speed 190 exceeds limits.max_kcas 180$"),
+        ("fokker100", "kcas = [122.0, 132.0]", "kcas = [0.0, 132.0]",
+         r"key 'regimes.landing.kcas': speeds must be > 0, got 0$"),
+        ("fokker100", "slat_deg = 0.0", "slat_deg = 25.0",
+         r"key 'regimes.landing.slat_deg': aircraft has no slats \(has_slats = false\)$"),
+        ("fokker100", 'elevator_cmd = "fcs/elevator-cmd-norm"', "",
+         r"missing key 'properties.elevator_cmd'$"),
+        ("fokker100", 'elevator_cmd = "fcs/elevator-cmd-norm"', 'elevator_cmd = ""',
+         r"key 'properties.elevator_cmd': must not be empty$"),
+        ("fokker100", "gear_down = true", 'gear_down = "yes"',
+         r"key 'regimes.landing.gear_down': expected true or false, got 'yes'$"),
+        ("fokker100", "fuel_tanks = [0, 1]", "fuel_tanks = []",
+         r"key 'mass.fuel_tanks': expected at least one integer, got \[\]$"),
+        ("fokker100", "fuel_tanks = [0, 1]", "fuel_tanks = [0, -1]",
+         r"key 'mass.fuel_tanks': -1 is out of range \(must be >= 0\)$"),
+        ("fokker100", "n_engines = 2", "n_engines = 0",
+         r"key 'n_engines': 0 is out of range \(must be >= 1\)$"),
+        ("fokker100", "[presets]", "[presetz]", r"unknown key 'presetz' in the top level"),
+        ("fokker100", "pitch_trim_deg_per_norm = 20.0535", "",
+         r"key 'scaling.pitch_trim_deg_per_norm': must be > 0 without a stabilizer"),
+        ("fokker100", "max_bank_deg = 45.0 }", "max_bank_deg = 45.0, min_alpha_deg = 20.0 }",
+         r"key 'regimes.landing.limits.min_alpha_deg': 20 is not below max_alpha_deg 14$"),
+        # the rj90's speed-programme data (crew stall speeds, cruise band), slats, stabilizer
+        ("rj90", "max_cl = 0.60", "max_cl = -0.6",
+         r"key 'regimes.clean.cruise.max_cl': -0.6 is out of range \(must be > 0\)$"),
+        ("rj90", "mach = [0.60, 0.80]", "mach = [0.60, 1.20]",
+         r"key 'regimes.clean.cruise.mach': expected 0 < min <= max < 1, got \[0.6, 1.2\]$"),
+        ("rj90", "max_cl = 0.60 }", "max_cl = 0.60, fl = 1 }",
+         r"unknown key 'regimes.clean.cruise.fl' in \[regimes.clean.cruise\] \(known: "
+         r"altitude_ft, mach, max_cl\)$"),
+        ("rj90", "cl_max = 2.55", "cl_max = 0",
+         r"key 'regimes.landing.cl_max': 0 is out of range \(must be > 0\)$"),
+        ("rj90", "wing_area_ft2 = 783.0", "wing_area_ft2 = 'big'",
+         r"key 'wing_area_ft2': expected a finite number, got 'big'$"),
+        ("rj90", "slat_cmd_per_deg = 0.04", "",
+         r"key 'scaling.slat_cmd_per_deg': must be > 0 with has_slats = true, got 0$"),
     ],
 )
 def test_bad_description_names_file_and_key(tmp_path: Path, name: str, old: str, new: str,
                                             message: str) -> None:
     path = _variant(tmp_path, old, new, name)
-    with pytest.raises(ConfigError, match=message) as info:
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(path))}: {message}"):
         load_airframe(path)
-    assert str(path) in str(info.value)
 
 
 def test_invalid_toml_is_a_config_error(tmp_path: Path) -> None:
@@ -109,3 +133,30 @@ def test_rj90_regimes_carry_the_speed_programme_data() -> None:
     assert (cruise.altitude_ft.lo, cruise.altitude_ft.hi) == (25000.0, 39000.0)
     assert (cruise.mach.lo, cruise.mach.hi) == (0.60, 0.80)
     assert af.regime("landing").cruise is None
+
+
+def test_description_dataclasses_validate_on_construction() -> None:
+    """Built in Python, a bad description fails where it is made, naming the class and field."""
+    af = load_airframe("rj90")
+    reg = af.regime("landing")
+    with pytest.raises(FieldError, match=r"^Range: key 'hi': 1 is below lo 2$"):
+        Range(2.0, 1.0)
+    with pytest.raises(FieldError, match=r"^Regime: key 'kcas': upper speed 1000 exceeds"):
+        replace(reg, kcas=Range(100.0, 1000.0))
+    with pytest.raises(FieldError, match=r"^Limits: key 'max_kcas': -1 is out of range"):
+        replace(reg.limits, max_kcas=-1.0)
+    with pytest.raises(FieldError, match=r"^CruiseBand: key 'mach': expected 0 < min"):
+        replace(af.regime("clean").cruise, mach=Range(0.5, 1.2))
+    with pytest.raises(FieldError, match=r"^Mass: key 'fuel_tanks': expected at least one"):
+        replace(af.mass, fuel_tanks=())
+    with pytest.raises(FieldError, match=r"^Airframe: key 'regimes.landing.slat_deg': aircraft "
+                                         r"has no slats"):
+        replace(af, has_slats=False)
+    with pytest.raises(FieldError, match=r"^Airframe: key 'regimes': expected the regimes "
+                                         r"landing, takeoff, clean"):
+        replace(af, regimes=af.regimes[:2])
+    with pytest.raises(FieldError, match=r"^Airframe: key 'properties.stabilizer_pos_deg': a "
+                                         r"property name is needed with has_stabilizer"):
+        replace(af, properties=replace(af.properties, stabilizer_pos_deg=""))
+    bigger = replace(af, wing_area_ft2=800.0)  # the aircraft's area is every regime's
+    assert all(r.wing_area_ft2 == 800.0 for r in bigger.regimes)
