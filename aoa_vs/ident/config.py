@@ -13,14 +13,15 @@ tell a heavy slow flight from a light fast one, and scores 4-5x worse on the rj9
 from __future__ import annotations
 
 import dataclasses
-import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..dataset import PAPER_INPUTS, unit_of
 from ..errors import ConfigError, DataError
+from ..fields import FieldError, Fields, as_integer, as_string
+from ..tomlfile import Table, read_toml
 
 SELECTIONS = ("sdc", "err", "all", "fp-sdc", "fp-err")
 STOPS = ("max_terms", "threshold", "aic", "bic")
@@ -120,16 +121,7 @@ class FitConfig:
         return cls(**{**PAPER_TABLE1, **changes})
 
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        set_(self, "inputs", tuple(self.inputs))
-        set_(self, "terms", tuple(self.terms))
-        if isinstance(self.nu, Mapping):
-            set_(self, "nu", dict(self.nu))
-        if isinstance(self.delay, Mapping):
-            set_(self, "delay", dict(self.delay))
-        set_(self, "scheduling", dict(self.scheduling))
-        set_(self, "derived", dict(self.derived))
-        _validate(self)
+        _validate(self)  # also normalises: lists to tuples, mappings to dicts, ints to floats
 
     # -- derived quantities -------------------------------------------------------------
     def nu_of(self, name: str) -> int:
@@ -154,9 +146,11 @@ class FitConfig:
 
     def replace(self, **changes: Any) -> FitConfig:
         """A copy with some fields changed (validated like a new config)."""
-        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
+        known = [f.name for f in dataclasses.fields(self)]
+        unknown = sorted(set(changes) - set(known))
         if unknown:
-            raise ConfigError(f"unknown fit configuration key(s): {', '.join(unknown)}")
+            raise ConfigError(f"FitConfig: unknown key '{unknown[0]}' (known: "
+                              f"{', '.join(sorted(known))})")
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -169,104 +163,59 @@ class FitConfig:
     # -- loading --------------------------------------------------------------------------
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], source: str = "fit configuration") -> FitConfig:
-        """Build from a mapping (a parsed TOML file); errors name ``source`` and the key."""
-        if "fit" in d and isinstance(d["fit"], Mapping) and len(d) == 1:
-            d = d["fit"]
-        names = {f.name: f for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - set(names))
-        if unknown:
-            raise ConfigError(
-                f"{source}: unknown key(s) {', '.join(unknown)} (known: {', '.join(names)})"
-            )
-        kwargs: dict[str, Any] = {}
-        for key, value in d.items():
-            kwargs[key] = _coerce(key, value, source)
-        try:
-            return cls(**kwargs)
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
+        """Build from a mapping (a parsed TOML file, a model's JSON); errors name ``source``
+        and the key."""
+        return cls.from_table(Table(d, source))
 
     @classmethod
     def from_toml(cls, path: str | Path) -> FitConfig:
         """Read a fit configuration file (see ``aoa_vs/ident/default_fit.toml``)."""
-        path = Path(path)
-        try:
-            raw = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"{path}: no such fit configuration file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read ({exc})") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-        return cls.from_dict(raw, str(path))
+        return cls.from_table(read_toml(path, "fit configuration file"))
+
+    @classmethod
+    def from_table(cls, t: Table) -> FitConfig:
+        """The configuration of a TOML :class:`~aoa_vs.tomlfile.Table`: its keys, or those of
+        its only table ``[fit]``."""
+        if t.keys() == ["fit"] and isinstance(t.data["fit"], Mapping):
+            t = t.table("fit")
+        return t.make(cls, **{k: get(t, k) for k, get in _GETTERS.items() if t.has(k)})
 
 
-_INT_KEYS = ("ny", "degree", "max_terms", "cv_folds")
-_FLOAT_KEYS = ("alpha", "beta", "threshold", "rank_tol")
-_STR_KEYS = ("target", "selection", "stop", "scheduling_orders", "estimator", "sdc_parameters",
-            "flight_offsets")
+def _strings(t: Table, key: str) -> tuple[str, ...]:
+    return t.strings(key, unique=False)  # a repeat is the configuration's error (named there)
 
 
-def _coerce(key: str, value: Any, source: str) -> Any:
-    def bad(expected: str) -> ConfigError:
-        return ConfigError(f"{source}: key {key!r} must be {expected}, got {value!r}")
-
-    if key in _INT_KEYS:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise bad("an integer")
-        return value
-    if key in _FLOAT_KEYS:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise bad("a number")
-        return float(value)
-    if key in _STR_KEYS:
-        if not isinstance(value, str):
-            raise bad("a string")
-        return value
-    if key == "constant":
-        if not isinstance(value, bool):
-            raise bad("true or false")
-        return value
-    if key in ("inputs", "terms"):
-        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise bad("a list of strings")
-        return tuple(value)
-    if key in ("nu", "delay"):
-        if isinstance(value, Mapping):
-            for k, v in value.items():
-                if isinstance(v, bool) or not isinstance(v, int):
-                    raise ConfigError(f"{source}: key '{key}.{k}' must be an integer, got {v!r}")
-            return dict(value)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise bad("an integer or a table input -> integer")
-        return value
-    if key == "derived":
-        if not isinstance(value, Mapping) or not all(isinstance(v, str) for v in value.values()):
-            raise bad("a table name -> expression string")
-        return dict(value)
-    if key == "scheduling":
-        if not isinstance(value, Mapping):
-            raise bad("a table signal -> order")
-        for k, v in value.items():
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ConfigError(f"{source}: key 'scheduling.{k}' must be an integer, got {v!r}")
-        return dict(value)
-    return value  # pragma: no cover - every field is handled above
+#: How each field is read from TOML (the values are checked by FitConfig itself).
+_GETTERS: dict[str, Callable[[Table, str], Any]] = {
+    **dict.fromkeys(("ny", "degree", "max_terms", "cv_folds"), Table.integer),
+    **dict.fromkeys(("alpha", "beta", "threshold", "rank_tol"), Table.number),
+    **dict.fromkeys(("target", "selection", "stop", "scheduling_orders", "estimator",
+                     "sdc_parameters", "flight_offsets"), Table.string),
+    "constant": Table.boolean, "inputs": _strings, "terms": _strings,
+    "nu": Table.integer_or_table, "delay": Table.integer_or_table,
+    "scheduling": Table.integer_table, "derived": Table.string_table,
+}
+assert set(_GETTERS) == {f.name for f in dataclasses.fields(FitConfig)}
 
 
 def parsed_derived(derived: Mapping[str, str]) -> dict[str, Any]:
-    """Parsed expressions of the derived signals (:class:`ConfigError` naming the key)."""
+    """Parsed expressions of the derived signals (a :class:`~aoa_vs.fields.FieldError` naming
+    ``derived.<name>``)."""
     if not derived:
         return {}
     from ..ingest.expr import parse_expression
 
     out = {}
     for name, text in derived.items():
-        expr = parse_expression(text, f"key 'derived.{name}'")
+        key = f"derived.{name}"
+        try:
+            expr = parse_expression(text, key)
+        except ConfigError as exc:
+            raise FieldError(key, str(exc).removeprefix(f"{key}: "), "FitConfig") from None
         bad = [c for c in expr.channels if not isinstance(c, str) or c in derived]
         if bad:
-            raise ConfigError(f"key 'derived.{name}': refers to {bad[0]!r} (use data column "
-                              "names; derived signals cannot use each other)")
+            raise FieldError(key, f"refers to {bad[0]!r} (use data column names; derived "
+                                  "signals cannot use each other)", "FitConfig")
         out[name] = expr
     return out
 
@@ -283,51 +232,53 @@ def expand_derived(names: Sequence[str], derived: Mapping[str, str]) -> tuple[st
 
 
 def _validate(c: FitConfig) -> None:
-    def need(ok: bool, key: str, what: str) -> None:
-        if not ok:
-            raise ConfigError(f"key {key!r} {what}, got {getattr(c, key.split('.')[0])!r}")
-
-    for col in (c.target, *c.inputs, *c.scheduling, *c.derived):
-        try:
-            unit_of(col)
-        except DataError:
-            raise ConfigError(f"column {col!r} has no unit suffix (key 'target', 'inputs' "
-                              "or 'scheduling')") from None
-    need(len(c.inputs) > 0, "inputs", "must name at least one column")
-    need(len(set(c.inputs)) == len(c.inputs), "inputs", "must not repeat a column")
-    need(c.target not in c.inputs, "inputs", "must not contain the target")
-    need(c.target not in c.scheduling, "scheduling", "must not contain the target")
-    need(0 <= c.ny <= 10, "ny", "must be in 0..10")
+    f = Fields(c)
+    target = f.string("target")
+    inputs = f.strings("inputs", nonempty=True)
+    scheduling = f.mapping("scheduling")
+    derived = f.mapping("derived")
+    for key, names in (("target", [target]), ("inputs", inputs), ("scheduling", scheduling),
+                       ("derived", derived)):
+        for col in names:
+            try:
+                unit_of(col)
+            except DataError:
+                raise f.error(key, f"column {col!r} has no unit suffix (a column name ends in "
+                                   "its unit, e.g. tas_kt)") from None
+    f.that(target not in inputs, "inputs", f"must not contain the target {target!r}")
     for key in ("nu", "delay"):
-        v = getattr(c, key)
-        vals = [v] if isinstance(v, int) else list(v.values())
-        need(all(0 <= x <= 50 for x in vals), key, "must be in 0..50")
-        if isinstance(v, dict):
-            extra = sorted(set(v) - set(c.inputs))
-            if extra:
-                raise ConfigError(f"key {key!r} names column(s) not in 'inputs': "
-                                  f"{', '.join(extra)}")
-    need(1 <= c.degree <= 4, "degree", "must be in 1..4")
-    need(c.selection in SELECTIONS, "selection", f"must be one of {', '.join(SELECTIONS)}")
-    need(c.stop in STOPS, "stop", f"must be one of {', '.join(STOPS)}")
-    need(c.selection != "fp-sdc" or c.ny == 0, "selection",
-         "= 'fp-sdc' needs ny = 0 (its simulation error is the one-step error; with output "
-         "lags use 'fp-err')")
-    need(c.sdc_parameters in ("flight", "pooled"), "sdc_parameters",
-         "must be 'flight' or 'pooled'")
-    need(c.estimator in ESTIMATORS, "estimator", f"must be one of {', '.join(ESTIMATORS)}")
-    need(c.flight_offsets in OFFSETS, "flight_offsets", f"must be one of {', '.join(OFFSETS)}")
-    need(c.flight_offsets == "shared" or c.constant, "flight_offsets",
-         "= 'median' needs the constant regressor (constant = true)")
-    need(c.scheduling_orders in ORDER_CHOICES, "scheduling_orders",
-         f"must be one of {', '.join(ORDER_CHOICES)}")
-    need(c.alpha >= 0 and c.beta >= 0 and c.alpha + c.beta > 0, "alpha",
-         "and 'beta' must be >= 0 and not both 0")
-    need(c.max_terms >= 1, "max_terms", "must be >= 1")
-    need(c.threshold >= 0, "threshold", "must be >= 0")
-    need(all(0 <= r <= 6 for r in c.scheduling.values()), "scheduling", "orders must be in 0..6")
-    need(0 < c.rank_tol < 1, "rank_tol", "must be in (0, 1)")
-    need(c.cv_folds >= 2, "cv_folds", "must be >= 2")
-    need(len(set(c.terms)) == len(c.terms), "terms", "must not repeat a regressor")
-    need(c.target not in c.derived, "target", "must be a data column, not a derived signal")
-    parsed_derived(c.derived)
+        if isinstance(getattr(c, key), Mapping):
+            for name in f.mapping(key):
+                f.item(key, name, as_integer, 0, 50)
+                f.that(name in inputs, f"{key}.{name}", f"{name!r} is not one of the inputs")
+        else:
+            f.integer(key, 0, 50)
+    for name in scheduling:
+        f.item("scheduling", name, as_integer, 0, 6)
+    f.that(target not in scheduling, "scheduling", f"must not contain the target {target!r}")
+    for name in derived:
+        f.item("derived", name, as_string)
+    f.that(target not in derived, "target", "must be a data column, not a derived signal")
+    parsed_derived(derived)
+    ny = f.integer("ny", 0, 10)
+    f.integer("degree", 1, 4)
+    f.boolean("constant")
+    selection = f.string("selection", SELECTIONS)
+    f.that(selection != "fp-sdc" or ny == 0, "selection",
+           "'fp-sdc' needs ny = 0 (its simulation error is the one-step error; with output "
+           "lags use 'fp-err')")
+    f.string("stop", STOPS)
+    f.string("sdc_parameters", ("flight", "pooled"))
+    f.string("estimator", ESTIMATORS)
+    offsets = f.string("flight_offsets", OFFSETS)
+    f.that(offsets == "shared" or c.constant, "flight_offsets",
+           "'median' needs the constant regressor (constant = true)")
+    f.string("scheduling_orders", ORDER_CHOICES)
+    alpha, beta = f.number("alpha", 0.0), f.number("beta", 0.0)
+    f.that(alpha + beta > 0, "alpha", "and beta must not both be 0")
+    f.integer("max_terms", 1)
+    f.number("threshold", 0.0)
+    rank_tol = f.number("rank_tol", 0.0, lo_open=True)
+    f.that(rank_tol < 1, "rank_tol", f"{rank_tol:g} is out of range (must be < 1)")
+    f.integer("cv_folds", 2)
+    f.strings("terms")

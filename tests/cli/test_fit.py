@@ -75,7 +75,7 @@ def test_fit_one_regime_to_a_file(dataset, config, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["--config", "BADCFG"], "unknown key(s) colour"),
+    (["--config", "BADCFG"], "unknown key 'colour'"),
     (["--regime", "takeoff"], "no flights of regime 'takeoff'"),
     ([], "give a folder or --regime"),
 ])
