@@ -24,6 +24,7 @@ and ``register_section("calibration", parse_calibration)`` plugs it into the sce
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -259,6 +260,12 @@ def make_layered(cls: Callable[..., T], layers: Sequence[tuple[Table, Mapping[st
     for table, given in layers:
         values.update(given)
         origin.update(dict.fromkeys(given, table))
+    if dataclasses.is_dataclass(cls):
+        for f in dataclasses.fields(cls):
+            required = f.default is dataclasses.MISSING is f.default_factory
+            if required and f.init and f.name not in values:
+                raise ConfigError(f"{base.source}: missing key "
+                                  f"'{base.key(_rekey(f.name, keys))}'")
     try:
         return cls(**values)
     except FieldError as exc:

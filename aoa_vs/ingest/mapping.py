@@ -52,15 +52,17 @@ An override may also set ``flight_id``, ``split_at_gaps``, ``[source]`` keys, ``
 A top-level ``[checks]`` table can switch off the cross-checks between columns
 (``consistency = false``, e.g. for logs whose altitude is not a pressure or geometric height
 the climb rate can use); the per-column checks always run.
+
+The dataclasses below check their own values on construction (:mod:`aoa_vs.fields`); the file
+is read through :mod:`aoa_vs.tomlfile`, so every mistake names the file and the dotted key (an
+override's own key, ``overrides[1].columns.az_g.unit``, where the override gave the value).
 """
 
 from __future__ import annotations
 
 import fnmatch
 import hashlib
-import math
 import re
-import tomllib
 from collections.abc import Mapping as AbcMapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -68,21 +70,14 @@ from typing import Any
 
 from ..dataset import REQUIRED_COLUMNS, unit_of
 from ..errors import ConfigError, DataError
-from .expr import Expression, parse_expression
+from ..fields import Fields, Invalid, as_boolean, as_glob
+from ..tomlfile import Table, make_layered, read_toml
+from .expr import CONSTANTS, Expression, parse_expression
 from .units import dimension_of, get_unit
 
 FORMATS = ("auto", "csv", "ascii", "mat", "channels")
-_TOP_KEYS = {"name", "aircraft", "description", "source", "columns", "overrides", "conditions",
-             "split_at_gaps", "checks", "constants", "select"}
 #: Checks a mapping may switch off (``[checks] consistency = false``), each on by default.
 CHECK_KEYS = ("consistency",)
-_SOURCE_KEYS = {"format", "channel_names", "encoding", "delimiter", "variable", "sample_rate_hz",
-                "ignore"}
-_SELECT_KEYS = {"where", "min_duration_s"}
-_COLUMN_KEYS = {"channel", "expr", "unit", "note", "varies", "optional", "range", "lowpass_hz",
-                "lowpass_order", "zero_phase"}
-_OVERRIDE_KEYS = {"match", "columns", "source", "conditions", "flight_id", "split_at_gaps",
-                  "constants", "select"}
 #: Columns expected to move during a manoeuvre (a constant one means a dead channel).
 _VARYING_BY_DEFAULT = frozenset(REQUIRED_COLUMNS) - {"stabilizer_deg"}
 _FLIGHT_ID_RE = re.compile(r"[^A-Za-z0-9_.-]+")
@@ -101,6 +96,21 @@ class SourceOptions:
     sample_rate_hz: float | None = None
     ignore: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.string("format", FORMATS)
+        if self.channel_names is not None:
+            f.strings("channel_names")
+        f.string("encoding")
+        f.string("delimiter")
+        f.string("variable", optional=True)
+        f.number("sample_rate_hz", 0.0, lo_open=True, optional=True)
+        for glob in f.strings("ignore", unique=False):
+            try:
+                as_glob(glob)
+            except Invalid as exc:
+                raise f.error("ignore", str(exc)) from None
+
 
 @dataclass(frozen=True)
 class ColumnSpec:
@@ -117,6 +127,37 @@ class ColumnSpec:
     lowpass_hz: float | None = None
     lowpass_order: int = 2
     zero_phase: bool = False
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        name = f.string("name")
+        try:
+            target_unit = unit_of(name)
+        except DataError as exc:
+            raise f.error("name", str(exc)) from None
+        f.that((self.channel is None) != (self.expr is None), "channel",
+               "needs exactly one of 'channel' or 'expr'")
+        ch = self.channel
+        f.that(ch is None or isinstance(ch, str)
+               or (isinstance(ch, int) and not isinstance(ch, bool) and ch >= 1), "channel",
+               f"expected a channel name or a 1-based position, got {ch!r}")
+        f.instance("expr", Expression, optional=True)
+        unit = f.string("unit")
+        try:
+            have, need = dimension_of(unit), dimension_of(target_unit)
+        except ConfigError as exc:
+            raise f.error("unit", str(exc)) from None
+        f.that(have == need, "unit", f"{unit} is {_a(have)}, {name} needs {_a(need)}")
+        f.string("note", optional=True)
+        for key in ("varies", "optional", "zero_phase"):
+            f.boolean(key)
+        f.that(not (self.optional and name in REQUIRED_COLUMNS), "optional",
+               f"{name} is a required contract column, cannot be optional")
+        lo_hi = f.range("range", optional=True)
+        f.that(lo_hi is None or lo_hi[0] < lo_hi[1], "range",
+               "expected [low, high] with low < high")
+        f.number("lowpass_hz", 0.0, lo_open=True, optional=True)
+        f.integer("lowpass_order", 1, 8)
 
     @property
     def source_text(self) -> str:
@@ -138,12 +179,22 @@ class ColumnSpec:
         return d
 
 
+def _a(word: str) -> str:
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
+
+
 @dataclass(frozen=True)
 class Selection:
     """Which samples of a log to import: ``where`` true, in runs of ``min_duration_s`` or more."""
 
     where: Expression
     min_duration_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        where = f.instance("where", Expression)
+        f.that(where.condition, "where", f"{where.text!r} is not a condition")
+        f.number("min_duration_s", 0.0)
 
 
 @dataclass(frozen=True)
@@ -155,6 +206,15 @@ class Constant:
     value: float | None
     origin: str
     description: str | None = None
+
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        name = f.string("name")
+        f.that(bool(_NAME_RE.fullmatch(name)), "name", "a constant's name must be an identifier")
+        f.that(name not in CONSTANTS, "name", f"{name!r} is a built-in constant")
+        f.number("value", optional=True)
+        f.string("origin")
+        f.string("description", optional=True)
 
 
 @dataclass(frozen=True)
@@ -171,6 +231,28 @@ class FileMapping:
     constants: dict[str, Constant] = field(default_factory=dict)
     select: Selection | None = None
 
+    def __post_init__(self) -> None:
+        f = Fields(self)
+        f.instance("source", SourceOptions)
+        columns = f.mapping("columns")
+        for name, spec in columns.items():
+            f.that(isinstance(spec, ColumnSpec) and spec.name == name, f"columns.{name}",
+                   f"expected the ColumnSpec of {name}, got {spec!r}")
+        missing = [c for c in REQUIRED_COLUMNS if c not in columns]
+        f.that(not missing, "columns", f"lacks contract column(s) {', '.join(missing)}")
+        f.string("flight_id", nonempty=True)
+        f.boolean("split_at_gaps")
+        f.mapping("conditions")
+        f.strings("overrides", unique=False)
+        f.mapping("checks")
+        f.keys("checks", CHECK_KEYS)
+        for key in self.checks:
+            f.item("checks", key, as_boolean)
+        for name, c in f.mapping("constants").items():
+            f.that(isinstance(c, Constant) and c.name == name, f"constants.{name}",
+                   f"expected the Constant {name}, got {c!r}")
+        f.instance("select", Selection, optional=True)
+
     def with_constants(self, values: AbcMapping[str, float], origin: str) -> FileMapping:
         """A copy with ``values`` set (they win over the mapping's), e.g. from ``--set``."""
         merged = dict(self.constants)
@@ -181,13 +263,32 @@ class FileMapping:
         return replace(self, constants=merged)
 
 
+# --- the file: one layer for the top level and one per [[overrides]] entry -----------------
+
+@dataclass(frozen=True)
+class _Layer:
+    """The keys one table of a mapping gives (the top level, or an override), typed, with the
+    tables they came from (so that an error names the key that gave the value)."""
+
+    table: Table
+    match: str | None  # None: the top level, which applies to every file
+    source: tuple[Table, dict[str, Any]]
+    columns: dict[str, tuple[Table, dict[str, Any]]]
+    constants: dict[str, Constant]
+    select: tuple[Table, dict[str, Any]]
+    conditions: dict[str, Any]
+    flight_id: str | None
+    split_at_gaps: bool | None
+
+
 @dataclass(frozen=True)
 class Mapping:
     """A parsed mapping file. Use :func:`load_mapping` or :meth:`from_dict`."""
 
     name: str
     aircraft: str
-    raw: dict[str, Any]
+    layers: tuple[_Layer, ...] = field(repr=False)
+    checks: dict[str, bool] = field(default_factory=dict)
     path: str | None = None
     sha256: str | None = None
     description: str | None = None
@@ -196,30 +297,7 @@ class Mapping:
     def from_dict(cls, d: AbcMapping[str, Any], source: str = "<mapping>",
                   sha256: str | None = None) -> Mapping:
         """Validate a mapping given as a dict (the parsed TOML); errors name the key."""
-        d = dict(d)
-        _unknown(d, _TOP_KEYS, source, "")
-        if "columns" not in d or not isinstance(d["columns"], dict):
-            raise ConfigError(f"{source}: missing table [columns]")
-        overrides = d.get("overrides", [])
-        if not isinstance(overrides, list):
-            raise ConfigError(f"{source}: 'overrides' must be an array of tables [[overrides]]")
-        for i, ov in enumerate(overrides):
-            where = f"overrides[{i}]"
-            if not isinstance(ov, dict):
-                raise ConfigError(f"{source}: {where} must be a table")
-            _unknown(ov, _OVERRIDE_KEYS, source, where + ".")
-            if not isinstance(ov.get("match"), str):
-                raise ConfigError(f"{source}: {where}.match must be a glob string")
-        name = str(d.get("name", Path(source).stem))
-        m = cls(name=name, aircraft=str(d.get("aircraft", name)), raw=d,
-                path=None if source.startswith("<") else source, sha256=sha256,
-                description=d.get("description"))
-        # Resolve once for a file no override matches, and once per override, so every
-        # mistake surfaces at load time with its key.
-        m.resolve("")
-        for ov in overrides:
-            m.resolve(ov["match"].replace("*", "x").replace("?", "x"))
-        return m
+        return read_mapping(Table(d, source), sha256)
 
     @property
     def source(self) -> str:
@@ -228,237 +306,166 @@ class Mapping:
     def resolve(self, filename: str) -> FileMapping:
         """The mapping for file ``filename`` (a name or path): base plus matching overrides."""
         base_name = Path(filename).name
-        src = dict(self.raw.get("source", {}))
-        cols = {k: dict(v) if isinstance(v, dict) else v
-                for k, v in self.raw["columns"].items()}
-        conditions = dict(self.raw.get("conditions", {}))
-        flight_id = _FLIGHT_ID_RE.sub("_", Path(base_name).stem) or "flight"
-        split_at_gaps = self.raw.get("split_at_gaps", False)
-        constants = _constants(self.raw.get("constants", {}), "mapping", self.source,
-                               "constants", {})
-        select = _table(self.raw.get("select", {}), self.source, "select")
-        matched: list[str] = []
-        for i, ov in enumerate(self.raw.get("overrides", [])):
-            if not fnmatch.fnmatchcase(base_name, ov["match"]):
-                continue
-            matched.append(ov["match"])
-            src.update(ov.get("source", {}))
-            conditions.update(ov.get("conditions", {}))
-            constants = _constants(ov.get("constants", {}), f"override {ov['match']!r}",
-                                   self.source, f"overrides[{i}].constants", constants)
-            select.update(_table(ov.get("select", {}), self.source, f"overrides[{i}].select"))
-            if "flight_id" in ov:
-                flight_id = str(ov["flight_id"])
-            split_at_gaps = ov.get("split_at_gaps", split_at_gaps)
-            ov_cols = ov.get("columns", {})
-            if not isinstance(ov_cols, dict):
-                raise ConfigError(f"{self.source}: overrides[{i}].columns must be a table")
-            for col, entry in ov_cols.items():
-                if not isinstance(entry, dict):
-                    raise ConfigError(f"{self.source}: overrides[{i}].columns.{col} must be a "
-                                      "table")
-                merged = dict(cols.get(col, {}))
-                if "channel" in entry:
-                    merged.pop("expr", None)
-                if "expr" in entry:
-                    merged.pop("channel", None)
-                merged.update(entry)
-                cols[col] = merged
-        if not isinstance(split_at_gaps, bool):
-            raise ConfigError(f"{self.source}: split_at_gaps must be true or false")
-        checks = self.raw.get("checks", {})
-        if not isinstance(checks, dict):
-            raise ConfigError(f"{self.source}: [checks] must be a table")
-        _unknown(checks, set(CHECK_KEYS), self.source, "checks.")
-        for key, value in checks.items():
-            if not isinstance(value, bool):
-                raise ConfigError(f"{self.source}: checks.{key} must be true or false")
-        missing = [c for c in REQUIRED_COLUMNS if c not in cols]
-        if missing:
-            raise ConfigError(f"{self.source}: [columns] lacks contract column(s) "
-                              f"{', '.join(missing)}")
-        return FileMapping(
-            source=_source_options(src, self.source),
-            columns={c: _column_spec(c, e, self.source) for c, e in cols.items()},
-            flight_id=flight_id,
-            split_at_gaps=split_at_gaps,
-            conditions=conditions,
-            overrides=tuple(matched),
-            checks={**dict.fromkeys(CHECK_KEYS, True), **checks},
-            constants=constants,
-            select=_selection(select, self.source),
-        )
+        layers = [x for x in self.layers
+                  if x.match is None or fnmatch.fnmatchcase(base_name, x.match)]
+        top = self.layers[0]
+        constants: dict[str, Constant] = {}
+        conditions: dict[str, Any] = {}
+        for x in layers:
+            conditions.update(x.conditions)
+            for name, c in x.constants.items():
+                old = constants.get(name)
+                keep = c.description is None and old is not None
+                constants[name] = replace(c, description=old.description) if keep else c
+        given = [(x.table, {k: v for k, v in (("flight_id", x.flight_id),
+                                              ("split_at_gaps", x.split_at_gaps))
+                            if v is not None}) for x in layers]
+        selects = [x.select for x in layers if x.select[1]]
+        return make_layered(FileMapping, [(top.table, {
+            "source": make_layered(SourceOptions, [x.source for x in layers], top.source[0]),
+            "columns": _columns(layers),
+            "flight_id": _FLIGHT_ID_RE.sub("_", Path(base_name).stem) or "flight",
+            "conditions": conditions,
+            "overrides": tuple(x.match for x in layers[1:]),
+            "checks": {**dict.fromkeys(CHECK_KEYS, True), **self.checks},
+            "constants": constants,
+            "select": make_layered(Selection, selects, selects[0][0]) if selects else None,
+        }), *given], top.table)
 
     def constant_names(self, declared_only: bool = False) -> set[str]:
         """Every name ``--set`` may give: the declared constants (``[constants]`` and the
         overrides') and, unless ``declared_only``, the bare names the expressions read (a name
         no log has as a channel must be a constant)."""
         names: set[str] = set()
-        for t in [self.raw, *self.raw.get("overrides", [])]:
-            names.update(t.get("constants", {}))
+        for x in self.layers:
+            names.update(x.constants)
             if not declared_only:
-                names.update(_expression_names(t.get("columns", {}), t.get("select", {})))
+                exprs = [e["expr"] for _, e in x.columns.values() if "expr" in e]
+                if "where" in x.select[1]:
+                    exprs.append(x.select[1]["where"])
+                names.update(c for e in exprs for c in e.channels if isinstance(c, str))
         return names
 
 
-def _table(d: Any, source: str, where: str) -> dict[str, Any]:
-    if not isinstance(d, dict):
-        raise ConfigError(f"{source}: {where} must be a table")
-    return dict(d)
-
-
-def _constants(d: Any, origin: str, source: str, where: str,
-               base: dict[str, Constant]) -> dict[str, Constant]:
-    """``base`` updated by the ``[constants]`` table ``d``: name = number, or = "description"
-    (declared without a value, only at the top level)."""
-    from .expr import CONSTANTS
-
-    out = dict(base)
-    for name, value in _table(d, source, where).items():
-        key = f"{where}.{name}"
-        if not _NAME_RE.fullmatch(name):
-            raise ConfigError(f"{source}: {key}: a constant's name must be an identifier")
-        if name in CONSTANTS:
-            raise ConfigError(f"{source}: {key}: {name!r} is a built-in constant")
-        old = out.get(name)
-        if isinstance(value, str) and origin == "mapping":
-            out[name] = Constant(name, None, origin, value)
-        elif isinstance(value, int | float) and not isinstance(value, bool) \
-                and math.isfinite(value):
-            out[name] = Constant(name, float(value), origin,
-                                 old.description if old is not None else None)
-        else:
-            what = "a finite number or a description string" if origin == "mapping" else \
-                "a finite number"
-            raise ConfigError(f"{source}: {key} must be {what}, got {value!r}")
+def _columns(layers: list[_Layer]) -> dict[str, ColumnSpec]:
+    """Every column's spec: its entries in the layers merged in order (a later ``channel``
+    replaces an earlier ``expr`` and the other way round)."""
+    out: dict[str, ColumnSpec] = {}
+    names = list(dict.fromkeys(n for x in layers for n in x.columns))
+    for name in names:
+        parts: list[tuple[Table, dict[str, Any]]] = []
+        for x in layers:
+            if name not in x.columns:
+                continue
+            table, entry = x.columns[name]
+            for a, b in (("channel", "expr"), ("expr", "channel")):
+                if a in entry:
+                    parts = [(t, {k: v for k, v in e.items() if k != b}) for t, e in parts]
+            parts.append((table, entry))
+        base = parts[0][0]
+        defaults = {"name": name, "varies": name in _VARYING_BY_DEFAULT}
+        out[name] = make_layered(ColumnSpec, [(base, defaults), *parts], base,
+                                 keys={"name": ""})
     return out
-
-
-def _selection(d: dict[str, Any], source: str) -> Selection | None:
-    if not d:
-        return None
-    _unknown(d, _SELECT_KEYS, source, "select.")
-    if not isinstance(d.get("where"), str):
-        raise ConfigError(f"{source}: select.where must be a condition string, e.g. "
-                          "\"ALT > 3000 and TAS > 100\"")
-    minimum = d.get("min_duration_s", 0.0)
-    if isinstance(minimum, bool) or not isinstance(minimum, int | float) or minimum < 0:
-        raise ConfigError(f"{source}: select.min_duration_s must be a number of seconds >= 0")
-    where = parse_expression(d["where"], f"{source}: select.where", condition=True)
-    return Selection(where=where, min_duration_s=float(minimum))
-
-
-def _expression_names(columns: Any, select: Any) -> set[str]:
-    texts = [(e["expr"], False) for e in columns.values() if isinstance(e, dict) and "expr" in e
-             ] if isinstance(columns, dict) else []
-    if isinstance(select, dict) and isinstance(select.get("where"), str):
-        texts.append((select["where"], True))
-    names: set[str] = set()
-    for text, condition in texts:
-        expr = parse_expression(text, "", condition=condition)  # checked when resolved
-        names.update(c for c in expr.channels if isinstance(c, str))
-    return names
 
 
 def load_mapping(path: str | Path) -> Mapping:
     """Read and validate a mapping TOML file."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such mapping file")
-    raw = path.read_bytes()
-    try:
-        d = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    return Mapping.from_dict(d, str(path), sha256=hashlib.sha256(raw).hexdigest())
+    table = read_toml(path, "mapping file")
+    return read_mapping(table, hashlib.sha256(path.read_bytes()).hexdigest())
 
 
-def _unknown(d: AbcMapping[str, Any], allowed: set[str], source: str, prefix: str) -> None:
-    extra = sorted(set(d) - allowed)
-    if extra:
-        raise ConfigError(f"{source}: unknown key {prefix}{extra[0]} "
-                          f"(allowed: {', '.join(sorted(allowed))})")
+def read_mapping(top: Table, sha256: str | None = None) -> Mapping:
+    """The mapping of a TOML :class:`~aoa_vs.tomlfile.Table` (its top level)."""
+    source = top.source
+    name = top.string("name", Path(source).stem)
+    layers = [_layer(top, None)]
+    for ov in top.tables("overrides"):
+        layers.append(_layer(ov, ov.glob("match")))
+        ov.done()
+    t = top.table("checks")
+    checks = {k: t.boolean(k) for k in CHECK_KEYS if t.has(k)}
+    t.done()
+    m = Mapping(name=name, aircraft=top.string("aircraft", name), layers=tuple(layers),
+                checks=checks, path=None if source.startswith("<") else source, sha256=sha256,
+                description=top.string("description", None))
+    if not top.has("columns"):
+        raise ConfigError(f"{source}: missing table [columns]")
+    top.done()
+    # Resolve once for a file no override matches, and once per override, so every
+    # mistake surfaces at load time with its key.
+    m.resolve("")
+    for x in layers[1:]:
+        m.resolve(x.match.replace("*", "x").replace("?", "x"))
+    return m
 
 
-def _source_options(d: dict[str, Any], source: str) -> SourceOptions:
-    _unknown(d, _SOURCE_KEYS, source, "source.")
-    fmt = d.get("format", "auto")
-    if fmt not in FORMATS:
-        raise ConfigError(f"{source}: source.format {fmt!r} is not one of {', '.join(FORMATS)}")
-    names = d.get("channel_names")
-    if names is not None:
-        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-            raise ConfigError(f"{source}: source.channel_names must be a list of strings")
-        if len(set(names)) != len(names):
-            dup = next(n for n in names if names.count(n) > 1)
-            raise ConfigError(f"{source}: source.channel_names lists {dup!r} twice")
-        names = tuple(names)
-    for key in ("encoding", "delimiter", "variable"):
-        if key in d and not isinstance(d[key], str):
-            raise ConfigError(f"{source}: source.{key} must be a string")
-    rate = d.get("sample_rate_hz")
-    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, int | float)
-                             or not math.isfinite(rate) or rate <= 0):
-        raise ConfigError(f"{source}: source.sample_rate_hz must be a positive number of Hz")
-    ignore = d.get("ignore", [])
-    if not isinstance(ignore, list) or not all(isinstance(g, str) for g in ignore):
-        raise ConfigError(f"{source}: source.ignore must be a list of file-name globs")
-    return replace(SourceOptions(), **{**d, "channel_names": names, "ignore": tuple(ignore),
-                                       "sample_rate_hz": None if rate is None else float(rate)})
+#: How each [source] key is read (the values are checked by SourceOptions itself).
+_SOURCE_GETTERS = {
+    "format": Table.string, "encoding": Table.string, "delimiter": Table.string,
+    "variable": Table.string, "sample_rate_hz": Table.number, "ignore": Table.globs,
+    "channel_names": lambda t, k: t.strings(k, unique=False),
+}
 
 
-def _column_spec(name: str, e: Any, source: str) -> ColumnSpec:
-    where = f"columns.{name}"
-    if not isinstance(e, dict):
-        raise ConfigError(f"{source}: {where} must be a table like {{ channel = ..., unit = ... }}")
-    _unknown(e, _COLUMN_KEYS, source, where + ".")
-    try:
-        target_unit = unit_of(name)
-    except DataError as exc:
-        raise ConfigError(f"{source}: {where}: {exc}") from None
-    if ("channel" in e) == ("expr" in e):
-        raise ConfigError(f"{source}: {where} needs exactly one of 'channel' or 'expr'")
-    channel = e.get("channel")
-    if channel is not None and (isinstance(channel, bool)
-                                or not isinstance(channel, str | int)
-                                or (isinstance(channel, int) and channel < 1)):
-        raise ConfigError(f"{source}: {where}.channel must be a name or a 1-based position")
-    expr = parse_expression(e["expr"], f"{source}: {where}.expr") if "expr" in e else None
-    if "unit" not in e:
-        raise ConfigError(f"{source}: {where}.unit is missing (the unit the source is in)")
-    try:
-        unit = get_unit(e["unit"]).name
-        if dimension_of(unit) != dimension_of(target_unit):
-            raise ConfigError(f"{unit} is a {dimension_of(unit)}, {name} needs a "
-                              f"{dimension_of(target_unit)}")
-    except ConfigError as exc:
-        raise ConfigError(f"{source}: {where}.unit: {exc}") from None
-    rng = e.get("range")
-    if rng is not None:
-        if (not isinstance(rng, list) or len(rng) != 2
-                or not all(isinstance(v, int | float) for v in rng) or rng[0] >= rng[1]):
-            raise ConfigError(f"{source}: {where}.range must be [low, high] with low < high")
-        rng = (float(rng[0]), float(rng[1]))
-    lowpass = e.get("lowpass_hz")
-    if lowpass is not None and (isinstance(lowpass, bool) or not isinstance(lowpass, int | float)
-                                or lowpass <= 0):
-        raise ConfigError(f"{source}: {where}.lowpass_hz must be a positive number of Hz")
-    order = e.get("lowpass_order", 2)
-    if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 8:
-        raise ConfigError(f"{source}: {where}.lowpass_order must be an integer 1..8")
-    for key in ("varies", "optional", "zero_phase"):
-        if key in e and not isinstance(e[key], bool):
-            raise ConfigError(f"{source}: {where}.{key} must be true or false")
-    if name in REQUIRED_COLUMNS and e.get("optional", False):
-        raise ConfigError(f"{source}: {where} is a required contract column, cannot be optional")
-    return ColumnSpec(
-        name=name, unit=unit, channel=channel, expr=expr,
-        note=str(e["note"]) if "note" in e else None,
-        varies=e.get("varies", name in _VARYING_BY_DEFAULT),
-        optional=e.get("optional", False),
-        range=rng,
-        lowpass_hz=float(lowpass) if lowpass is not None else None,
-        lowpass_order=order,
-        zero_phase=e.get("zero_phase", False),
-    )
+def _layer(t: Table, match: str | None) -> _Layer:
+    s = t.table("source")
+    source = {k: get(s, k) for k, get in _SOURCE_GETTERS.items() if s.has(k)}
+    s.done()
+    c = t.table("columns")
+    columns = {name: _column(c.table(name)) for name in c.keys()}
+    c.done()
+    sel = t.table("select")
+    select = {}
+    if sel.has("where"):
+        select["where"] = parse_expression(sel.string("where"), sel.where("where"),
+                                           condition=True)
+    if sel.has("min_duration_s"):
+        select["min_duration_s"] = sel.number("min_duration_s")
+    sel.done()
+    return _Layer(table=t, match=match, source=(s, source), columns=columns,
+                  constants=_constants(t.table("constants"), match), select=(sel, select),
+                  conditions=dict(t.table("conditions").data),
+                  flight_id=t.string("flight_id", None) if match is not None else None,
+                  split_at_gaps=t.boolean("split_at_gaps", None))
 
+
+def _column(e: Table) -> tuple[Table, dict[str, Any]]:
+    """The keys one ``columns.<name>`` entry gives, typed."""
+    out: dict[str, Any] = {}
+    if e.has("channel"):
+        out["channel"] = e.raw("channel")  # a name or a 1-based position: ColumnSpec checks
+    if e.has("expr"):
+        out["expr"] = parse_expression(e.string("expr"), e.where("expr"))
+    if e.has("unit"):
+        try:
+            out["unit"] = get_unit(e.string("unit")).name
+        except ConfigError as exc:
+            raise e.error("unit", str(exc)) from None
+    for key, get in (("note", e.string), ("range", e.range), ("lowpass_hz", e.number),
+                     ("lowpass_order", e.integer), ("varies", e.boolean),
+                     ("optional", e.boolean), ("zero_phase", e.boolean)):
+        if e.has(key):
+            out[key] = get(key)
+    e.done()
+    return e, out
+
+
+def _constants(t: Table, match: str | None) -> dict[str, Constant]:
+    """A ``[constants]`` table: name = number, or = "description" (declared without a value,
+    only at the top level)."""
+    origin = "mapping" if match is None else f"override {match!r}"
+    out = {}
+    for name in t.keys():
+        v = t.raw(name)
+        if isinstance(v, str) and match is None:
+            value, description = None, v
+        elif match is None and (isinstance(v, bool) or not isinstance(v, int | float)):
+            raise t.error(name, f"expected a finite number or a description string, got {v!r}")
+        else:
+            value, description = t.number(name), None
+        out[name] = t.checked(Constant, keys=dict.fromkeys(("name", "value"), name), name=name,
+                              value=value, origin=origin, description=description)
+    t.done()
+    return out

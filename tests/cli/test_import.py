@@ -42,7 +42,7 @@ def test_import_writes_the_dataset(tmp_path, capsys):
         (lambda log: log["AZ"].__setitem__(3, float("nan")), None,
          "a.csv: column 'az_g' (from -AZ in m/s^2) has 1 NaN/inf"),
         (None, lambda t: t.replace('unit = "deg" }', 'unit = "deg", colour = 1 }', 1),
-         "unknown key columns.alpha_true_deg.colour"),
+         "unknown key 'columns.alpha_true_deg.colour'"),
         (None, lambda t: t.replace('unit = "m/s^2" }', 'unit = "g" }', 1),
          "(m/s^2 declared as g?)"),
     ],

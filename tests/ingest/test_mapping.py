@@ -4,7 +4,15 @@ from pathlib import Path
 import pytest
 
 from aoa_vs.errors import ConfigError
-from aoa_vs.ingest.mapping import Mapping, load_mapping
+from aoa_vs.fields import FieldError
+from aoa_vs.ingest.mapping import (
+    ColumnSpec,
+    Constant,
+    FileMapping,
+    Mapping,
+    SourceOptions,
+    load_mapping,
+)
 from tests.ingest.synth import MAPPING_TOML, write_mapping
 
 
@@ -49,34 +57,67 @@ def test_overrides_merge_in_order():
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda d: d.update(colums={}), "unknown key colums"),
-        (lambda d: d["columns"]["az_g"].update(units="g"), r"unknown key columns\.az_g\.units"),
-        (lambda d: d["columns"]["az_g"].pop("unit"), r"columns\.az_g\.unit is missing"),
-        (lambda d: d["columns"]["az_g"].update(unit="kt"), r"columns\.az_g\.unit: kt is a speed"),
-        (lambda d: d["columns"]["az_g"].update(unit="parsec"), "unknown unit 'parsec'"),
-        (lambda d: d["columns"]["az_g"].update(channel="AZ"), "exactly one of 'channel' or 'expr'"),
-        (lambda d: d["columns"]["az_g"].update(expr="os.system(1)"), "not allowed in expression"),
-        (lambda d: d["columns"].update(speed={"channel": "V", "unit": "m/s"}), "no unit suffix"),
-        (lambda d: d["columns"].pop("theta_deg"), "lacks contract column.s. theta_deg"),
-        (lambda d: d["columns"]["tas_kt"].update(channel=0), "1-based position"),
-        (lambda d: d["columns"]["tas_kt"].update(range=[5, 1]), "low < high"),
-        (lambda d: d["columns"]["tas_kt"].update(optional=True), "cannot be optional"),
-        (lambda d: d["columns"]["tas_kt"].update(lowpass_hz=0), "lowpass_hz must be a positive"),
-        (lambda d: d["columns"]["tas_kt"].update(lowpass_order=9), "lowpass_order must be"),
-        (lambda d: d["columns"]["tas_kt"].update(zero_phase=1), "zero_phase must be true"),
-        (lambda d: d["source"].update(format="xlsx"), "source.format 'xlsx'"),
-        (lambda d: d.update(overrides=[{"columns": {}}]), r"overrides\[0\]\.match"),
-        (lambda d: d.update(checks={"ranges": False}), r"unknown key checks\.ranges"),
-        (lambda d: d.update(checks={"consistency": "no"}), "checks.consistency must be true"),
-        (lambda d: d.update(overrides=[{"match": "*", "colour": 1}]), r"overrides\[0\]\.colour"),
+        (lambda d: d.update(colums={}), r"unknown key 'colums' in the top level \(known: "),
+        (lambda d: d.pop("columns"), r"missing table \[columns\]$"),
+        (lambda d: d["columns"]["az_g"].update(units="g"),
+         r"unknown key 'columns.az_g.units' in \[columns.az_g\] \(known: channel, expr, "),
+        (lambda d: d["columns"]["az_g"].pop("unit"), r"missing key 'columns.az_g.unit'$"),
+        (lambda d: d["columns"]["az_g"].update(unit="kt"),
+         r"key 'columns.az_g.unit': kt is a speed, az_g needs an acceleration$"),
+        (lambda d: d["columns"]["az_g"].update(unit="parsec"),
+         r"key 'columns.az_g.unit': unknown unit 'parsec' \(known: "),
+        (lambda d: d["columns"]["az_g"].update(channel="AZ"),
+         r"key 'columns.az_g.channel': needs exactly one of 'channel' or 'expr'$"),
+        (lambda d: d["columns"]["az_g"].update(expr="os.system(1)"),
+         r"key 'columns.az_g.expr': .*not allowed in expression"),
+        (lambda d: d["columns"].update(speed={"channel": "V", "unit": "m/s"}),
+         r"key 'columns.speed': .*no unit suffix"),
+        (lambda d: d["columns"].update(tas_kt=3), r"key 'columns.tas_kt': expected a table"),
+        (lambda d: d["columns"].pop("theta_deg"),
+         r"key 'columns': lacks contract column\(s\) theta_deg$"),
+        (lambda d: d["columns"]["tas_kt"].update(channel=0),
+         r"key 'columns.tas_kt.channel': expected a channel name or a 1-based position, got 0$"),
+        (lambda d: d["columns"]["tas_kt"].update(range=[5, 1]),
+         r"key 'columns.tas_kt.range': min 5 is larger than max 1$"),
+        (lambda d: d["columns"]["tas_kt"].update(range=[5, 5]),
+         r"key 'columns.tas_kt.range': expected \[low, high\] with low < high$"),
+        (lambda d: d["columns"]["tas_kt"].update(optional=True),
+         r"key 'columns.tas_kt.optional': tas_kt is a required contract column"),
+        (lambda d: d["columns"]["tas_kt"].update(lowpass_hz=0),
+         r"key 'columns.tas_kt.lowpass_hz': 0 is out of range \(must be > 0\)$"),
+        (lambda d: d["columns"]["tas_kt"].update(lowpass_order=9),
+         r"key 'columns.tas_kt.lowpass_order': 9 is out of range \(must be <= 8\)$"),
+        (lambda d: d["columns"]["tas_kt"].update(zero_phase=1),
+         r"key 'columns.tas_kt.zero_phase': expected true or false, got 1$"),
+        (lambda d: d["source"].update(format="xlsx"),
+         r"key 'source.format': 'xlsx' is not one of auto, csv"),
+        (lambda d: d["source"].update(channel_names=["T", "T"]),
+         r"key 'source.channel_names': 'T' is listed twice$"),
+        (lambda d: d.update(overrides=[{"columns": {}}]), r"missing key 'overrides\[0\].match'$"),
+        (lambda d: d.update(overrides=[{"match": "data/*.mat"}]),
+         r"key 'overrides\[0\].match': 'data/\*.mat' is matched against file names"),
+        (lambda d: d.update(overrides={"match": "*"}),
+         r"key 'overrides': expected an array of tables"),
+        (lambda d: d.update(checks={"ranges": False}),
+         r"unknown key 'checks.ranges' in \[checks\] \(known: consistency\)$"),
+        (lambda d: d.update(checks={"consistency": "no"}),
+         r"key 'checks.consistency': expected true or false, got 'no'$"),
+        (lambda d: d.update(split_at_gaps="yes"), r"key 'split_at_gaps': expected true or"),
+        (lambda d: d.update(overrides=[{"match": "*", "colour": 1}]),
+         r"unknown key 'overrides\[0\].colour' in \[overrides\[0\]\]"),
+        (lambda d: d.update(overrides=[{"match": "*", "checks": {}}]),
+         r"unknown key 'overrides\[0\].checks'"),  # the checks are the mapping's, not a log's
         (lambda d: d.update(overrides=[{"match": "*.mat", "columns": {"az_g": {"unit": "s"}}}]),
-         r"columns\.az_g\.unit: s is a time"),
+         r"key 'overrides\[0\].columns.az_g.unit': s is a time, az_g needs an acceleration$"),
+        (lambda d: d.update(overrides=[{"match": "*.mat", "columns": {"az_g": {"channel": 0}}}]),
+         r"key 'overrides\[0\].columns.az_g.channel': expected a channel name or"),
     ],
 )
 def test_mistakes_name_the_key(edit, message):
+    """One wording, and the key is the one that gave the value (an override's own)."""
     d = base()
     edit(d)
-    with pytest.raises(ConfigError, match=message):
+    with pytest.raises(ConfigError, match=r"^m.toml: " + message):
         Mapping.from_dict(d, "m.toml")
 
 
@@ -114,28 +155,57 @@ def test_constants_and_selection_resolve_with_the_overrides():
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda d: d.update(constants={"m kg": 1.0}), "constants.m kg: a constant's name must"),
-        (lambda d: d.update(constants={"g0": 9.81}), "constants.g0: 'g0' is a built-in"),
-        (lambda d: d.update(constants={"m": True}), "constants.m must be a finite number or a "
-                                                    "description string"),
-        (lambda d: d.update(constants={"m": float("inf")}), "constants.m must be a finite"),
+        (lambda d: d.update(constants={"m kg": 1.0}),
+         r"key 'constants.m kg': a constant's name must be an identifier$"),
+        (lambda d: d.update(constants={"g0": 9.81}), r"key 'constants.g0': 'g0' is a built-in"),
+        (lambda d: d.update(constants={"m": True}),
+         r"key 'constants.m': expected a finite number or a description string, got True$"),
+        (lambda d: d.update(constants={"m": float("inf")}),
+         r"key 'constants.m': expected a finite number, got inf$"),
         (lambda d: d.update(overrides=[{"match": "x*", "constants": {"m": "heavy"}}]),
-         r"overrides\[0\].constants.m must be a finite number, got 'heavy'"),
-        (lambda d: d.update(select={"where": "H + 1"}), "select.where: 'H \\+ 1' is not a "
-                                                        "condition"),
+         r"key 'overrides\[0\].constants.m': expected a finite number, got 'heavy'$"),
+        (lambda d: d.update(select={"where": "H + 1"}),
+         r"key 'select.where': 'H \+ 1' is not a condition"),
         (lambda d: d.update(select={"where": "H > 1", "min_duration_s": -1}),
-         "select.min_duration_s must be a number of seconds >= 0"),
-        (lambda d: d.update(select={"when": "H > 1"}), "unknown key select.when"),
-        (lambda d: d["source"].update(sample_rate_hz=0), "source.sample_rate_hz must be a "
-                                                         "positive number"),
-        (lambda d: d["source"].update(ignore="*.md"), "source.ignore must be a list"),
+         r"key 'select.min_duration_s': -1 is out of range \(must be >= 0\)$"),
+        (lambda d: d.update(select={"min_duration_s": 1}), r"missing key 'select.where'$"),
+        (lambda d: d.update(overrides=[{"match": "x*", "select": {"min_duration_s": -2}}],
+                            select={"where": "H > 1"}),
+         r"key 'overrides\[0\].select.min_duration_s': -2 is out of range"),
+        (lambda d: d.update(select={"when": "H > 1"}),
+         r"unknown key 'select.when' in \[select\] \(known: min_duration_s, where\)$"),
+        (lambda d: d["source"].update(sample_rate_hz=0),
+         r"key 'source.sample_rate_hz': 0 is out of range \(must be > 0\)$"),
+        (lambda d: d["source"].update(ignore="*.md"),
+         r"key 'source.ignore': expected a list of file-name globs"),
+        (lambda d: d["source"].update(ignore=["notes/*.md"]),
+         r"key 'source.ignore': expected a list of file-name globs .*cannot contain a folder"),
     ],
 )
 def test_constant_and_selection_mistakes_name_the_key(edit, message):
     d = base()
     edit(d)
-    with pytest.raises(ConfigError, match=message):
+    with pytest.raises(ConfigError, match=r"^<mapping>: " + message):
         Mapping.from_dict(d)
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: ColumnSpec("tas_kt", "m/s", channel="V", range=(3.0, 1.0)),
+     r"^ColumnSpec: key 'range': min 3 is larger than max 1$"),
+    (lambda: ColumnSpec("tas_kt", "s", channel="V"),
+     r"^ColumnSpec: key 'unit': s is a time, tas_kt needs a speed$"),
+    (lambda: ColumnSpec("tas_kt", "m/s"), r"^ColumnSpec: key 'channel': needs exactly one"),
+    (lambda: ColumnSpec("tas_kt", "m/s", channel="V", lowpass_hz=-1.0),
+     r"^ColumnSpec: key 'lowpass_hz': -1 is out of range"),
+    (lambda: SourceOptions(sample_rate_hz=-10.0), r"^SourceOptions: key 'sample_rate_hz': -10"),
+    (lambda: SourceOptions(format="xlsx"), r"^SourceOptions: key 'format': 'xlsx' is not one"),
+    (lambda: Constant("1x", 2.0, "mapping"), r"^Constant: key 'name': a constant's name must"),
+    (lambda: FileMapping(SourceOptions(), {}, "f"),
+     r"^FileMapping: key 'columns': lacks contract column\(s\) time_s, "),
+])
+def test_mapping_dataclasses_validate_on_construction(build, message):
+    with pytest.raises(FieldError, match=message):
+        build()
 
 
 def test_attas_gap_override_takes_every_record_of_that_layout():
