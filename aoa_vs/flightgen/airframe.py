@@ -281,9 +281,6 @@ class Airframe:
         f.that(tuple(r.name for r in regimes) == REGIMES, "regimes",
                f"expected the regimes {', '.join(REGIMES)} in this order, got "
                f"{', '.join(r.name for r in regimes)}")
-        for r in regimes:
-            f.that(slats or r.slat_deg == 0.0, f"regimes.{r.name}.slat_deg",
-                   "aircraft has no slats (has_slats = false)")
         object.__setattr__(self, "regimes", tuple(
             r if r.wing_area_ft2 == area else dataclasses.replace(r, wing_area_ft2=area)
             for r in regimes))
@@ -360,7 +357,7 @@ def read_airframe(top: Table, path: Path) -> Airframe:
         mass=_mass(top.table("mass", required=True)),
         presets=tuple((k, presets.number(k)) for k in presets.keys()),
         derive=_derive(top.table("derive")),
-        regimes=_regimes(regimes),
+        regimes=_regimes(regimes, top.boolean("has_slats")),
         wing_area_ft2=top.number("wing_area_ft2", None),
     )
 
@@ -390,9 +387,14 @@ def _derive(t: Table) -> Derive:
                   payload_pointmass_at=None if at is None else Point(*at))
 
 
-def _regimes(t: Table) -> tuple[Regime, ...]:
+def _regimes(t: Table, has_slats: bool) -> tuple[Regime, ...]:
     out = tuple(_regime(t.table(name, required=True), name) for name in REGIMES)
     t.done()
+    for r in out:
+        # The description's own consistency; a scenario's [configuration] may still set slats
+        # on a copy (effective_airframe), as it always could.
+        if r.slat_deg and not has_slats:
+            raise t.table(r.name).error("slat_deg", "aircraft has no slats (has_slats = false)")
     return out
 
 

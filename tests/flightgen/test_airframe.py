@@ -149,9 +149,9 @@ def test_description_dataclasses_validate_on_construction() -> None:
         replace(af.regime("clean").cruise, mach=Range(0.5, 1.2))
     with pytest.raises(FieldError, match=r"^Mass: key 'fuel_tanks': expected at least one"):
         replace(af.mass, fuel_tanks=())
-    with pytest.raises(FieldError, match=r"^Airframe: key 'regimes.landing.slat_deg': aircraft "
-                                         r"has no slats"):
-        replace(af, has_slats=False)
+    with pytest.raises(FieldError, match=r"^Airframe: key 'scaling.pitch_trim_deg_per_norm': "
+                                         r"must be > 0 without a stabilizer"):
+        replace(af, has_stabilizer=False)
     with pytest.raises(FieldError, match=r"^Airframe: key 'regimes': expected the regimes "
                                          r"landing, takeoff, clean"):
         replace(af, regimes=af.regimes[:2])
