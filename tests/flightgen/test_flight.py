@@ -172,12 +172,12 @@ def test_specific_force_and_angular_acceleration_belong_to_the_same_instant(setu
     assert np.abs(np.diff(q) / 0.01 - qd[1:]).max() > 1e-4
 
 
-@pytest.mark.parametrize("regime, flap, slat, gear, extra", [
-    ("landing", 40.0, 25.0, 1.0, "kcas = [128, 135]\naltitude_ft = [3000, 3500]"),
-    ("takeoff", 20.0, 25.0, 0.0, "kcas = [165, 170]"),
-    ("clean", 0.0, 0.0, 0.0, "kcas = [240, 250]\naltitude_ft = [12000, 14000]"),
+@pytest.mark.parametrize("regime, flap, slat, gear, gamma, extra", [
+    ("landing", 40.0, 25.0, 1.0, -3.0, "kcas = [128, 135]\naltitude_ft = [3000, 3500]"),
+    ("takeoff", 20.0, 25.0, 0.0, 4.0, "kcas = [165, 170]"),
+    ("clean", 0.0, 0.0, 0.0, 0.0, "kcas = [240, 250]\naltitude_ft = [12000, 14000]"),
 ])
-def test_regime_configuration_in_the_log(tmp_path, regime, flap, slat, gear, extra):
+def test_regime_configuration_in_the_log(tmp_path, regime, flap, slat, gear, gamma, extra):
     p = tmp_path / f"{regime}.toml"
     p.write_text(f"""
 aircraft = "rj90"
@@ -201,9 +201,11 @@ gross_weight_lbs = [68000, 70000]
     assert np.allclose(f["slat_true_deg"], slat, atol=0.01)
     assert np.allclose(f["gear_norm"], gear)
     assert res.meta.conditions["flap_deg"] == flap and res.meta.conditions["slat_deg"] == slat
-    if regime == "landing":
-        # Descending approach: air-relative flight-path angle theta - alpha near -3 deg.
-        assert (f["theta_true_deg"] - f["alpha_true_deg"]).mean() == pytest.approx(-3.0, abs=1.0)
+    # The regime's flight path (approach descent, climb-out, level cruise): the air-relative
+    # flight-path angle theta - alpha of the trimmed flight, wings near level.
+    assert np.abs(f["phi_true_deg"]).max() < 10.0
+    path = (f["theta_true_deg"] - f["alpha_true_deg"]).to_numpy()
+    assert path.mean() == pytest.approx(gamma, abs=1.0)
 
 
 def test_envelope_exceedance_is_rejected_with_reason(setup):
