@@ -12,7 +12,6 @@ from aoa_vs.errors import ConfigError
 from aoa_vs.fields import FieldError
 from aoa_vs.flightgen.faults import (
     FAULT_KINDS,
-    SIGNED_KINDS,
     FaultCampaign,
     FaultSpec,
     KindDraw,
@@ -133,6 +132,8 @@ GOOD = {
 }
 
 
+#: The kinds that fail in either direction (a random sign); the others have a magnitude only.
+SIGNED = {"stuck", "bias", "drift"}
 #: Each kind's draw range in GOOD (the size's magnitude for the signed kinds).
 SIZE_RANGES = {"stuck": (2.0, 5.0), "bias": (0.5, 3.0), "drift": (0.2, 2.0), "noise": (0.5, 2.0),
                "oscillation": (0.5, 2.0), "lag": (0.2, 1.0)}
@@ -153,7 +154,7 @@ def test_parse_and_draw_statistics():
         lo, hi = SIZE_RANGES[kind]
         assert all(lo <= abs(s.size) <= hi for s in drawn), kind
         positive = np.mean([s.size > 0 for s in drawn])
-        assert (0.4 < positive < 0.6) if kind in SIGNED_KINDS else positive == 1.0, kind
+        assert (0.4 < positive < 0.6) if kind in SIGNED else positive == 1.0, kind
         assert all(10.0 <= s.onset_s <= 50.0 for s in drawn)
         # only the noise kind has a duration range; the others last to the end of the flight
         assert all((2.0 <= s.duration_s <= 8.0) if kind == "noise" else s.duration_s is None
