@@ -14,6 +14,9 @@ from .conftest import mid_condition
 
 CASES = [(name, regime) for name in known_airframes()
          for regime in ("landing", "takeoff", "clean")]
+#: Which shipped aircraft have slats: stated here, so that a description that loses (or gains)
+#: its slats fails this test instead of skipping its slat check.
+HAS_SLATS = {"rj90": True, "fokker100": False, "737": False}
 
 
 @pytest.mark.parametrize(("name", "regime"), CASES)
@@ -25,8 +28,12 @@ def test_every_description_trims_mid_envelope_in_its_configuration(name: str,
     f = tr.fdm
     assert f[af.properties.flap_pos] == pytest.approx(reg.flap_deg * af.scaling.flap_pos_per_deg,
                                                       abs=1e-6)
-    if af.has_slats:
+    assert af.has_slats is HAS_SLATS[name]
+    if HAS_SLATS[name]:
         assert f[af.properties.slat_pos_deg] == pytest.approx(reg.slat_deg)
+        assert (reg.slat_deg > 0) is (regime != "clean")  # slats out below the clean regime
+    else:
+        assert reg.slat_deg == 0.0 and af.properties.slat_pos_deg == ""
     assert f[af.properties.gear_pos_norm] == (1.0 if reg.gear_down else 0.0)
     assert reg.limits.min_alpha_deg < tr.alpha_deg < reg.limits.max_alpha_deg
     assert tr.gamma_deg == pytest.approx(reg.gamma_deg, abs=0.05)
