@@ -15,7 +15,7 @@ from aoa_vs.flightgen.chain.bus import hold_indices
 from aoa_vs.flightgen.conditions import draw_flight
 from aoa_vs.flightgen.flight import MEASURED, TAIL_S, fly, measure_flight
 from aoa_vs.flightgen.scenario import load_scenario
-from aoa_vs.flightgen.sensors import true_name
+from aoa_vs.flightgen.sensors import DEFAULTS, first_order_lag, true_name
 from aoa_vs.flightgen.trim import Condition, trim_flight
 
 from .scenarios import write_scenario
@@ -63,17 +63,34 @@ def flown_ideal(tmp_path_factory):
 IDEAL_CHAIN = '\n[chain]\npreset = "ideal"\n'
 
 
-def test_sensor_errors_present_at_default_levels(flown_ideal):
+@pytest.mark.parametrize(("column", "channel"), [
+    ("az_g", "accel"), ("q_dps", "rate"), ("theta_deg", "attitude"), ("alpha_vane_deg", "vane"),
+])
+def test_sensor_errors_present_at_default_levels(flown_ideal, column, channel):
+    """measured = lag(true) + per-flight bias + white noise, quantised: what is left after the
+    lag of the true signal is the bias and white noise of the default figures (501 samples:
+    the standard deviation is known to about 3 %)."""
     f = flown_ideal.frame
-    err = f["az_g"] - f["az_true_g"]
-    assert 0.0025 < np.std(err) < 0.01
+    spec = DEFAULTS[channel]
+    rest = f[column].to_numpy() - first_order_lag(f[true_name(column)].to_numpy(), spec.lag_s,
+                                                  50.0)
+    expected = np.hypot(spec.noise_std, spec.resolution / np.sqrt(12.0))
+    assert np.std(rest) == pytest.approx(expected, rel=0.15)
+    assert np.std(np.diff(rest)) == pytest.approx(np.sqrt(2.0) * expected, rel=0.15)  # white
+    assert abs(np.mean(rest)) < 5 * spec.bias_std  # a per-flight bias of that spread
+
+
+def test_weight_and_vane_geometry_of_the_ideal_chain(flown_ideal, setup):
+    _, af, _ = setup
+    f = flown_ideal.frame
     ratio = f["gross_weight_fms_lbs"] / f["gross_weight_lbs"]
     assert np.ptp(ratio) < 1e-9 and 1e-5 < abs(ratio.iloc[0] - 1.0) < 0.05  # FMS weight
-    vane_err = f["alpha_vane_deg"] - f["alpha_vane_true_deg"]
-    assert np.std(vane_err) > 0.08
-    # The local flow term: vane ahead of the CG reads alpha - q l / V.
+    # The vane's arm: its station ahead of the flight's CG (structural x aft, inches).
     arm = flown_ideal.meta.extra["vane_arm_ft"]
-    assert arm > 30
+    cg = flown_ideal.meta.conditions["cg_pct_mac"]
+    x_cg = af.lemac_in + cg / 100.0 * af.mac_in
+    assert arm == pytest.approx((x_cg - af.vane.x_in) / 12.0, abs=0.01)
+    # The local flow term: vane ahead of the CG reads alpha - q l / V.
     expected = f["alpha_true_deg"] - np.degrees(np.radians(f["q_true_dps"]) * arm
                                                 / (f["tas_true_kt"] * 1.6878098571))
     assert np.abs(f["alpha_vane_true_deg"] - expected).max() < 0.01
@@ -134,11 +151,17 @@ def test_metadata_records_conditions_seeds_and_settings(flown, setup):
     ex = m.extra
     assert ex["integration_rate_hz"] == 100 and ex["scenario_hash"] == sc.digest
     assert ex["turbulence"]["turb_type"] == 4 and ex["turbulence"]["seed"] >= 2
-    assert ex["sensors"]["vane"]["noise_std"] >= 0.1
+    assert ex["sensors"]["vane"] == dataclasses.asdict(DEFAULTS["vane"])  # no overrides
     assert ex["pilot"]["manoeuvres"] and "jsbsim_version" in ex
-    assert -5 < ex["trim"]["alpha_deg"] < 15 and 0 < ex["trim"]["throttle_norm"] < 1
-    burnt = m.conditions["gross_weight_lbs"] - flown.frame["gross_weight_lbs"].iloc[0]
-    assert 0 < burnt < 30  # fuel burnt while settling
+    # The trim record: the take-off climb gradient, and the AoA the logged flight flies at.
+    trim = ex["trim"]
+    assert trim["theta_deg"] - trim["alpha_deg"] == pytest.approx(4.0, abs=0.05)
+    assert abs(flown.frame["alpha_true_deg"].mean() - trim["alpha_deg"]) < 1.0
+    assert 0 < trim["throttle_norm"] < 1
+    # Fuel burnt while settling (2 s) at about the rate the logged 10 s burn.
+    w = flown.frame["gross_weight_lbs"].to_numpy()
+    burnt = m.conditions["gross_weight_lbs"] - w[0]
+    assert burnt == pytest.approx((w[0] - w[-1]) / 10.0 * sc.simulation.settle_s, rel=0.3)
 
 
 def test_same_draw_same_flight_other_turbulence_seed_differs(setup, flown):
