@@ -17,7 +17,7 @@ def test_presets_by_name():
     assert IDEAL.vane_order == 1 and IDEAL.airdata == "independent"
     assert all(b.synchronous for b in IDEAL.buses.values())
     assert REALISTIC.bus("vane") == BusSpec(16.0, 0.06) and REALISTIC.bus("weight") == BusSpec()
-    with pytest.raises(KeyError):
+    with pytest.raises(KeyError, match=r"unknown chain preset 'perfect' \(one of ideal, "):
         preset("perfect")
 
 
