@@ -5,21 +5,21 @@ configuration) validates itself on construction, so an object built in Python wi
 duration or an inverted range fails where it is made, not in the middle of a campaign::
 
     @dataclass(frozen=True)
-    class SplitSpec:
-        flights: int
-        duration_s: float
+    class Window:
+        start_s: float = 0.0
+        span_hz: tuple[float, float] = (0.1, 2.0)
 
         def __post_init__(self) -> None:
             f = Fields(self)
-            f.integer("flights", lo=0, hi=100_000)
-            f.number("duration_s", lo=1.0, hi=36_000.0)
+            f.number("start_s", 0.0)            # a finite number >= 0, stored as a float
+            f.range("span_hz", 0.0, 25.0)       # [min, max], min <= max, stored as a tuple
 
 A failed check raises :class:`FieldError`, which names the class and the field::
 
-    SplitSpec: key 'duration_s': -1 is out of range (must be >= 1)
+    Window: key 'start_s': -1 is out of range (must be >= 0)
 
 Read from a file (:meth:`aoa_vs.tomlfile.Table.make`), the same error names the file and the
-dotted key instead (``s.toml: key 'splits.structure.duration_s': ...``). The ``as_*``
+dotted key instead (``s.toml: key 'analysis.window.start_s': ...``). The ``as_*``
 functions are the value checks themselves; :class:`aoa_vs.tomlfile.Table`'s getters use them
 too, so a type or a range is worded and checked in one place.
 """
