@@ -55,7 +55,7 @@ def test_fault_and_turbulence_from_metadata():
     bad = Flight(data=f.data, meta=FlightMeta(**{**f.meta.__dict__,
                                                  "extra": {"faults": {"kind": "icing",
                                                                       "onset_s": 1.0}}}))
-    with pytest.raises(ConfigError, match="fault kind 'icing' unknown"):
+    with pytest.raises(ConfigError, match="FaultSpec: key 'kind': 'icing' is not one of stuck"):
         fault_of(bad)
 
 
