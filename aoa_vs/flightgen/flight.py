@@ -36,8 +36,10 @@ the regime's speed band by more than :data:`SPEED_MARGIN_KT`, descends below
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -158,12 +160,22 @@ def _condition(draw: FlightDraw) -> Condition:
                      wind_east_fps=draw.wind_east_fps)
 
 
+#: ``on_step(flown, recorded)``: called by the loop after every log-rate step from the first
+#: logged sample on (the tail included), with the number of steps flown since that sample and
+#: a function giving the raw record so far (:func:`measure_flight`'s ``record["raw"]``) at its
+#: full length, every sample and turbulence row not yet flown holding the last flown value.
+#: Live flights (:mod:`.live`) measure and send samples from it as the flight goes.
+StepHook = Callable[[int, Callable[[], dict[str, Any]]], None]
+
+
 def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: float,
-        flight_id: str, *, keep_record: bool = False) -> FlightResult:
+        flight_id: str, *, keep_record: bool = False,
+        on_step: StepHook | None = None) -> FlightResult:
     """Fly one attempt; a rejection is a result with a ``reason``, not an exception.
 
     ``keep_record`` keeps what JSBSim produced (``FlightResult.record``), from which
     :func:`measure_flight` makes the log through another chain or sensor set-up.
+    ``on_step``: see :data:`StepHook`.
     """
     t_wall = time.perf_counter()
     af = effective_airframe(airframe, scenario)
@@ -189,7 +201,7 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
                    "payload_lbs": trimmed.payload_lbs}
     try:
         raw, reason, frames = _loop(trimmed, af, reg, scenario, draw, n_settle, n_log,
-                                    speed_band)
+                                    speed_band, on_step)
     finally:
         del trimmed
     simulated = frames / LOG_RATE_HZ
@@ -204,17 +216,20 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
 
 
 def measure_flight(scenario: Scenario, airframe: Airframe, draw: FlightDraw, flight_id: str,
-                   record: dict[str, Any]) -> tuple[pd.DataFrame, FlightMeta]:
+                   record: dict[str, Any], *, vane_arm_ft: float | None = None,
+                   vane_natural_hz: float | None = None) -> tuple[pd.DataFrame, FlightMeta]:
     """The log and metadata of a flown ``record`` through ``scenario``'s chain and sensors.
 
     The JSBSim part of a flight does not depend on the chain or the sensor figures, so a
     record flown under another of them gives the log that flying ``scenario`` would give, as
     long as it has the tail the vane's gust lead needs (fly it with ``vane_gust_lead``).
+    ``vane_arm_ft`` and ``vane_natural_hz`` fix the two constants the chain otherwise takes
+    over the whole record (mean CG, mean EAS), for a record not flown to its end yet.
     """
     af = effective_airframe(airframe, scenario)
     reg = af.regime(scenario.regime)
     raw = record["raw"]
-    frame, extra_meta = _columns(raw, af, reg, scenario, draw)
+    frame, extra_meta = _columns(raw, af, reg, scenario, draw, vane_arm_ft, vane_natural_hz)
     extra_meta["trim"] = record["trim"]
     extra_meta["summary"] = summary(frame)
     # JSBSim's own clock at the first and last sample (trim leaves it at 0).
@@ -222,9 +237,14 @@ def measure_flight(scenario: Scenario, airframe: Airframe, draw: FlightDraw, fli
     return frame, _meta(scenario, af, reg, draw, flight_id, raw, extra_meta)
 
 
+def tail_steps(scenario: Scenario) -> int:
+    """Log-rate steps flown past the logged window (:data:`TAIL_S` for the vane's gust lead)."""
+    return round(TAIL_S * LOG_RATE_HZ) if scenario.chain.vane_gust_lead else 0
+
+
 def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: FlightDraw,
-          n_settle: int, n_log: int, speed_band: tuple[float, float]
-          ) -> tuple[dict[str, np.ndarray], str, int]:
+          n_settle: int, n_log: int, speed_band: tuple[float, float],
+          on_step: StepHook | None = None) -> tuple[dict[str, np.ndarray], str, int]:
     fdm = tr.fdm
     pm = fdm.get_property_manager()
     p = af.properties
@@ -254,7 +274,7 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
            for n in (p.elevator_cmd, p.aileron_cmd, p.rudder_cmd, f"{p.throttle_cmd}[0]")}
 
     n_total = n_settle + n_log
-    n_tail = round(TAIL_S * LOG_RATE_HZ) if scenario.chain.vane_gust_lead else 0
+    n_tail = tail_steps(scenario)
     programme = draw_programme(scenario.pilot, n_total, LOG_RATE_HZ, n_settle / LOG_RATE_HZ,
                                draw.pilot_seed)
     loop = PilotLoop(gains=scenario.pilot.loop, elevator_trim=get[p.elevator_cmd](),
@@ -310,19 +330,41 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
             run()
             if k >= n_settle and i < steps:
                 fine[m + i] = [g() for g in turb_get]
+        if on_step is not None and k >= n_settle:
+            flown = k - n_settle + 1
+            on_step(flown, functools.partial(_recorded, buf, fine, min(flown, n_log),
+                                             flown * steps, (ix, stab_scale, af, programme)))
     if not np.isfinite(buf).all():
         col = keys[int(np.argwhere(~np.isfinite(buf))[0][1])]
         return {}, f"diverged: non-finite {col}", n_total
     if not np.isfinite(fine).all():
         return {}, "diverged: non-finite turbulence after the logged window", n_total + n_tail
-    raw = {k: buf[:, i].copy() for k, i in ix.items()}
+    return _raw(buf, fine, ix, stab_scale, af, programme), "", n_total + n_tail
+
+
+def _recorded(buf: np.ndarray, fine: np.ndarray, n_rows: int, n_fine: int,
+              how: tuple[Any, ...]) -> dict[str, Any]:
+    """The raw record of the first ``n_rows`` samples and ``n_fine`` turbulence rows, at full
+    length: what is not flown yet holds the last flown value (see :data:`StepHook`)."""
+    f = fine.copy()
+    f[n_fine:] = fine[n_fine - 1]
+    raw = _raw(buf[:n_rows], f, *how)
+    for key in {*how[0], "slat"}:
+        raw[key] = np.concatenate([raw[key], np.full(len(buf) - n_rows, raw[key][-1])])
+    return raw
+
+
+def _raw(buf: np.ndarray, fine: np.ndarray, ix: dict[str, int], stab_scale: float,
+         af: Airframe, programme: Any) -> dict[str, Any]:
+    """The loop's buffers as the raw record (one array per key, in the log's units)."""
+    raw: dict[str, Any] = {k: buf[:, i].copy() for k, i in ix.items()}
     raw["stab"] = raw["stab"] * stab_scale
     raw["flap"] = raw["flap"] / af.scaling.flap_pos_per_deg
     if not af.has_slats:
-        raw["slat"] = np.zeros(n_log)
-    raw["_manoeuvres"] = programme.manoeuvres  # type: ignore[assignment]
-    raw["_turbulence_fine"] = fine  # type: ignore[assignment]
-    return raw, "", n_total + n_tail
+        raw["slat"] = np.zeros(len(buf))
+    raw["_manoeuvres"] = programme.manoeuvres
+    raw["_turbulence_fine"] = fine
+    return raw
 
 
 def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, lim: Any,
@@ -379,7 +421,8 @@ def installation(scenario: Scenario, reg: Regime) -> Installation:
 
 
 def _columns(raw: dict[str, np.ndarray], af: Airframe, reg: Regime, scenario: Scenario,
-             draw: FlightDraw) -> tuple[pd.DataFrame, dict[str, Any]]:
+             draw: FlightDraw, arm: float | None = None, natural_hz: float | None = None
+             ) -> tuple[pd.DataFrame, dict[str, Any]]:
     n = len(raw["alpha"])
     w = raw["weight"]
     true = {
@@ -405,10 +448,11 @@ def _columns(raw: dict[str, np.ndarray], af: Airframe, reg: Regime, scenario: Sc
         "slat_deg": raw["slat"],
     }
     channels = sens.resolve(scenario.sensors, scenario.source)
-    arm = vane_arm_ft(af, float(np.mean(raw["cg_x"])))
+    if arm is None:
+        arm = vane_arm_ft(af, float(np.mean(raw["cg_x"])))
     rec = Record(true_cg=true, signals=raw, vane_arm_ft=arm, rate_hz=LOG_RATE_HZ,
                  turbulence_ned=raw["_turbulence_fine"],
-                 fine_rate_hz=float(scenario.simulation.rate_hz))
+                 fine_rate_hz=float(scenario.simulation.rate_hz), vane_natural_hz=natural_hz)
     out = apply_chain(rec, scenario.chain, channels, installation(scenario, reg),
                       draw.sensor_seed)
     measured, true, vane, vane_true = out.measured, out.true, out.vane, out.vane_true

@@ -54,6 +54,9 @@ class Record:
     rate_hz: float
     turbulence_ned: np.ndarray | None = None
     fine_rate_hz: float = 0.0
+    #: The vane's natural frequency for the flight; ``None``: from the record's mean EAS (a
+    #: live flight, whose record is not complete yet, fixes it beforehand).
+    vane_natural_hz: float | None = None
 
 
 @dataclass(frozen=True)
@@ -138,7 +141,9 @@ def _vane_station(rec: Record, spec: ChainSpec) -> tuple[np.ndarray, dict[str, A
     s = rec.signals
     arm = rec.vane_arm_ft
     meta: dict[str, Any] = {"vane_gust_lead": spec.vane_gust_lead}
-    if spec.vane_order == 2:
+    if spec.vane_order == 2 and rec.vane_natural_hz is not None:
+        meta["natural_hz"] = rec.vane_natural_hz
+    elif spec.vane_order == 2:
         eas = s["vt_fps"] * np.sqrt((s["p_static"] / 2116.22) / (s["t_static"] / 518.67))
         keas = float(np.mean(eas)) * vane.KEAS_PER_FPS_SL
         meta["natural_hz"] = vane.natural_frequency_hz(spec.vane_natural_hz,
