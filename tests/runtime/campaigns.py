@@ -45,6 +45,7 @@ class Campaign:
     data: Path
     models: dict[str, Path]
     monitor: Path | None = None
+    scenario: Path | None = None
 
     def files(self, *splits: str) -> list[Path]:
         return [p for s in splits for p in list_flight_files(self.data, "landing", s)]
@@ -86,5 +87,6 @@ def faults(tmp_path_factory) -> Campaign:
         main(["monitor", str(model), str(data), "--out", str(root / "monitor"),
               "--calibration-split", "estimation", "--calibration-residuals", "in-sample",
               "--inflation", "1.5", "--no-figures"])
-        _CACHE["faults"] = Campaign(data, {"paper": model}, root / "monitor" / "monitor.json")
+        _CACHE["faults"] = Campaign(data, {"paper": model}, root / "monitor" / "monitor.json",
+                                    scen)
     return _CACHE["faults"]
