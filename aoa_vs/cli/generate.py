@@ -54,7 +54,8 @@ class _Speed(click.ParamType):
               help=f"A folder of your own aircraft (<name>.toml + JSBSim model folders), "
                    f"searched before the shipped ones; repeatable. Also: ${AIRCRAFT_PATH_ENV}.")
 @click.option("--quiet", is_flag=True,
-              help="No progress on stderr (the summary still goes to stdout).")
+              help="No progress on stderr (the summary still goes to stdout; with --live "
+                   "the summary and lag warnings go to stderr).")
 @click.option("--live", "live", default=None, metavar="SPLIT:INDEX",
               help="Fly this one flight of SCENARIO live instead of the campaign (e.g. "
                    "validation:3): its samples, those the campaign writes for it, go to --to "

@@ -31,19 +31,21 @@ measurement chain, the sensor errors and the vane fault included. How that holds
 
 Pipeline delay: sample ``j`` is final once the loop has flown :func:`delay_steps` steps past
 its own: 1 step (0.02 s) without the vane's gust lead (e.g. the ideal chain), ``TAIL_S * 50 +
-2`` = 52 steps (1.04 s) with it (the lead reaches at most ``TAIL_S`` plus the turbulence
-record's interpolation neighbour, one 50 Hz step).
+2`` = 52 steps (1.04 s) with it (the lead reaches at most ``TAIL_S`` ahead, plus the
+turbulence record's interpolation neighbour, one 50 Hz step). The record is measured
+:func:`batch_steps` samples at a time (:data:`MEASURE_EVERY_S` of wall clock; a measurement
+is the whole batch measurement of the full-length record, about 10 ms on an idle machine)
+and each sample is due two batches after it is final, so a measurement has one batch to
+finish before its first sample is due.
 
 Pacing: the clock starts at the first logged sample (trim and the settling time are flown
-at full speed first); simulated second ``s`` of the log is due at ``t0 + s / speed`` and the
-loop does not fly ahead of it; sample ``j`` is due when the loop reaches step ``j + D``. When
-the machine cannot keep up (JSBSim, the measurement or the reader slower than the pace),
-samples go out late and in order, never dropped: each one's lag (sent - due) is measured, a
-warning goes out when it passes :data:`WARN_LAG_S` (at most every :data:`WARN_EVERY_S`), and
-the summary gives the largest lag and the number of samples later than one sample period.
-A measurement costs about 10 ms (the whole batch measurement of the full-length record), so
-at high speeds several samples come from one: the loop measures when it is ahead of the
-schedule and, when behind, at most half the time (the other half lets JSBSim catch up).
+at full speed first); simulated second ``s`` is due at ``t0 + s / speed`` and the loop never
+flies ahead of it; a sender thread sends each sample at its due time while the loop flies
+and measures. When the machine cannot keep up (JSBSim, the measurement or the reader slower
+than the pace), samples go out late and in order, never dropped: each one's lag (sent -
+due) is measured, a warning goes out when it passes :data:`WARN_LAG_S` (at most every
+:data:`WARN_EVERY_S`), and the summary (:class:`LiveSummary`) gives the lags and the number
+of samples later than one sample period.
 """
 
 from __future__ import annotations

@@ -46,17 +46,13 @@ altitude_ft = [2500.0, 4000.0]
 [turbulence]
 level = "light"
 
-[faults]
+[faults]                        # every validation flight, from 2-3 s on
+onset_s = [2.0, 3.0]
 probability = 1.0
 splits = ["validation"]
-onset_s = [2.0, 3.0]
-[faults.stuck]
-offset_deg = [2.0, 4.0]
-[faults.lag]
-tau_s = [0.2, 0.5]
-[faults.noise]
-std_deg = [0.5, 1.0]
-duration_s = [1.0, 2.0]
+stuck = { offset_deg = [2.0, 4.0] }
+lag = { tau_s = [0.2, 0.5] }
+noise = { std_deg = [0.5, 1.0], duration_s = [1.0, 2.0] }
 """
 KINDS = {0: "lag", 1: "stuck", 2: "noise"}
 IDEAL = '\n[chain]\npreset = "ideal"\n'
