@@ -40,6 +40,7 @@ from ..dataset import (
     write_manifest,
 )
 from ..errors import ConfigError, DataError, TrimError
+from . import weight_entry
 from .airframe import Airframe, find_airframe, load_airframe
 from .conditions import check_conditions, draw_flight
 from .faults import manifest_columns
@@ -316,7 +317,8 @@ def _rows(meta: FlightMeta, rel: Path) -> list[dict[str, Any]]:
     rows.append({**base, "attempt": ex.get("attempt"), "status": "ok", "reason": "",
                  "path": rel.as_posix(), **meta.conditions,
                  "turbulence_seed": ex.get("seeds", {}).get("turbulence"),
-                 **ex.get("summary", {}), **manifest_columns(ex)})
+                 **ex.get("summary", {}), **manifest_columns(ex),
+                 **weight_entry.manifest_columns(ex)})
     return rows
 
 

@@ -8,6 +8,9 @@ that extend it.
 vane fault from its own stream; the fault-free vane signal is kept as
 ``alpha_vane_nofault_deg`` and ``alpha_vane_deg`` carries the fault. Every flight of a scenario
 with the table gets both columns, faulty or not, so the campaign has one schema.
+
+``[weight_entry]`` (see :mod:`aoa_vs.flightgen.weight_entry`): gross-weight entry errors on
+``gross_weight_fms_lbs``.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import numpy as np
 
 from .faults import FaultCampaign, apply_vane_fault, draw_fault, parse_fault_config
 from .scenario import register_section
+from .weight_entry import apply_weight_entry, parse_weight_entry
 
 
 def apply_faults(columns: dict[str, np.ndarray], campaign: FaultCampaign,
@@ -34,3 +38,4 @@ def apply_faults(columns: dict[str, np.ndarray], campaign: FaultCampaign,
 
 
 register_section("faults", parse_fault_config, apply_faults)
+register_section("weight_entry", parse_weight_entry, apply_weight_entry)

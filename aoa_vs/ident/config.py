@@ -89,6 +89,9 @@ class FitConfig:
         polynomial of the paper's inputs).
     terms : a fixed structure, e.g. Table 1's 22 regressors as strings (``"az_g[t-1]"``,
         ``"u[t]*v[t-1]"``, ``"ax_g[t]^2"``, ``"1"``); when given, phase (a) is skipped.
+    calibration : the ``[calibration]`` table: in-flight calibration design
+        (:class:`aoa_vs.runtime.calibration.CalibrationDesign`); when given, the fit also
+        learns the calibration's figures and the model file records them. ``{}``: none.
     """
 
     target: str = "alpha_true_deg"
@@ -113,6 +116,7 @@ class FitConfig:
     cv_folds: int = 5
     terms: tuple[str, ...] = ()
     derived: dict[str, str] = field(default_factory=lambda: dict(_CLS))
+    calibration: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def paper_table1(cls, **changes: Any) -> FitConfig:
@@ -129,6 +133,10 @@ class FitConfig:
             set_(self, "delay", dict(self.delay))
         set_(self, "scheduling", dict(self.scheduling))
         set_(self, "derived", dict(self.derived))
+        if self.calibration:
+            from ..runtime.calibration import parse_design
+
+            set_(self, "calibration", parse_design(self.calibration))
         _validate(self)
 
     # -- derived quantities -------------------------------------------------------------
@@ -164,6 +172,8 @@ class FitConfig:
         d = dataclasses.asdict(self)
         d["inputs"] = list(self.inputs)
         d["terms"] = list(self.terms)
+        if not d["calibration"]:
+            del d["calibration"]  # configurations without one keep their old form
         return d
 
     # -- loading --------------------------------------------------------------------------
@@ -240,6 +250,10 @@ def _coerce(key: str, value: Any, source: str) -> Any:
         if isinstance(value, bool) or not isinstance(value, int):
             raise bad("an integer or a table input -> integer")
         return value
+    if key == "calibration":
+        if not isinstance(value, Mapping):
+            raise bad("a table (see docs/calibration.md)")
+        return dict(value)
     if key == "derived":
         if not isinstance(value, Mapping) or not all(isinstance(v, str) for v in value.values()):
             raise bad("a table name -> expression string")

@@ -85,11 +85,14 @@ class FPNARX:
     flight_offsets_ : flight id -> that estimation flight's own offset minus the model's
         constant, target units (``flight_offsets = "median"``; empty otherwise).
     history_ : selection history rows (term, ERR, delta NMSE, criterion, cumulative, NMSE).
+    calibration_ : the in-flight calibration entry (:mod:`aoa_vs.runtime.calibration`) the fit
+        learned when the configuration has a ``calibration`` table; ``{}`` otherwise.
     required_columns_, regime_, target_, max_lag_, sample_rate_hz_, training_flights_.
     """
 
     def __init__(self, config: FitConfig | None = None):
         self.config = config if config is not None else FitConfig()
+        self.calibration_: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ fitting
     def fit(
@@ -433,7 +436,9 @@ class FPNARX:
         ``sigma2`` (unit, per estimation flight: eq. 14); ``selection_history`` (term,
         err_pct, delta_nmse_pct, criterion, cumulative_err_pct, nmse_pct); ``pooling``
         (estimator, rank, n_columns, dependent_columns, order_table); ``training_flights``
-        (structure, estimation ids); ``data_fingerprint``; ``config`` (every FitConfig key);
+        (structure, estimation ids); ``data_fingerprint``; ``calibration`` (only when the
+        fit learned one: :class:`aoa_vs.runtime.calibration.Calibration`); ``config`` (every
+        FitConfig key);
         ``software``. A model is evaluated as ``y = scale_y * sum_i (ell(z_sched) . a_i)
         * prod z_factors``.
         """
@@ -481,6 +486,7 @@ class FPNARX:
             "training_flights": {"structure": list(self.structure_flights_),
                                  "estimation": list(self.estimation_flights_)},
             "data_fingerprint": self.fingerprint_,
+            **({"calibration": self.calibration_} if self.calibration_ else {}),
             "config": cfg.to_dict(),
             "software": {"aoa_vs": __version__, "numpy": np.__version__,
                          "python": platform.python_version()},
@@ -531,6 +537,7 @@ class FPNARX:
             m.training_flights_ = list(dict.fromkeys(m.structure_flights_
                                                      + m.estimation_flights_))
             m.fingerprint_ = d["data_fingerprint"]
+            m.calibration_ = dict(d.get("calibration", {}))
         except KeyError as exc:
             raise ModelError(f"{source}: model file lacks key {exc.args[0]!r}") from None
         except (TypeError, ValueError) as exc:

@@ -40,5 +40,10 @@ def fit_dataset(
     if progress is not None:
         progress(f"{regime}: {len(struct)} structure and {len(est_paths)} estimation flight(s)"
                  + ("" if struct else "; estimation flights serve for structure"))
-    return FPNARX(cfg).fit(struct or est_paths, est_paths or struct, progress=progress,
-                           executor=executor, blas_threads=blas_threads, tick=tick)
+    model = FPNARX(cfg).fit(struct or est_paths, est_paths or struct, progress=progress,
+                            executor=executor, blas_threads=blas_threads, tick=tick)
+    if cfg.calibration:
+        from ..runtime.calibration import learn_for_model
+
+        model.calibration_ = learn_for_model(model, root, regime, progress=progress)
+    return model

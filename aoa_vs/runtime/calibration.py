@@ -1,0 +1,816 @@
+"""In-flight calibration of the virtual sensor against the vane, and the gross-weight check.
+
+The virtual sensor cannot know its flight's FMS weight error (1 %, or a gross entry error),
+its per-flight air-data errors or its own per-flight offset. While the vane is healthy it can
+learn them: over a calibration window after the sensor starts (default 30 s) it estimates
+them, then freezes them. docs/calibration.md gives the design and what it was chosen on.
+
+Sensor error model. With ``s = d y / d ln W`` the sensitivity of the estimate ``y`` to a
+relative scale of the weight column (the runtime gives it per sample), an entered weight
+``W (1 + eps)`` moves the estimate by ``kappa s`` with ``kappa = eps / (1 + eps)`` (exact for
+a model affine in the weight). Around the flight's operating point the estimate's error is::
+
+    y - alpha = kappa s + g (s - m) + b + noise,
+
+``g`` the flight's slope error (lift-curve non-linearity, air-data scale errors: what is not a
+weight error but also grows with ``s``), ``b`` its offset at the window's mean sensitivity
+``m``. The vane is the reference AoA through a first-order lag ``L`` (time constant
+``lag_s``) with a gain ``k`` and a pitch-rate term, plus its own per-flight offset ``beta``:
+``v = L[k alpha + c_q q / V] + beta + noise``. So the residual of the vane against the lagged
+uncalibrated sensor is linear in ``theta = (kappa, g, b, beta)``::
+
+    r_t = v_t - k L[y]_t - c_q L[q / V]_t = phi_t' theta + n_t,
+    phi_t = (-k L[s]_t, -k (L[s]_t - m), -k, 1),       m = mean of L[s] so far.
+
+The data fix the slope ``kappa + g`` (from how the residual follows the sensitivity within the
+window) and the level ``k (kappa m + b) - beta``; only the priors share them out: the weight
+error is a scale through zero (it moves level and slope together), the slope error leaves the
+level at ``m`` alone, the vane's offset moves the level only.
+
+Estimator. Bayesian linear regression in information form on six running sums (``n``,
+``sum Ls``, ``sum Ls^2``, ``sum r``, ``sum Ls r``, ``sum r^2``: recursive, and the centred
+regressor is orthogonal to the constant), with a Gaussian-mixture prior of three hypotheses,
+each ``N(mu, Sigma_j)`` (``mu``, ``Sigma_O`` and the noise variance ``sigma^2`` learned on the
+model's training flights, :func:`learn_calibration`):
+
+* O, ordinary flight: ``Sigma_O``;
+* E, gross weight-entry error: ``Sigma_O`` with the variance of ``kappa`` replaced by
+  ``entry_error_std^2`` (prior probability ``entry_error_prior``);
+* V, vane offset (a miscalibrated or faulty vane): ``Sigma_O`` with the variance of ``beta``
+  replaced by ``vane_offset_std_deg^2`` (prior probability ``vane_offset_prior``).
+
+Per hypothesis ``Lambda_j = Sigma_j^-1 + F / sigma^2``, ``eta_j = Sigma_j^-1 mu + g / sigma^2``
+(``F = sum phi phi'``, ``g = sum phi r``), ``theta_j = Lambda_j^-1 eta_j`` and the evidence
+``log Z_j = -1/2 (log|Sigma_j| + log|Lambda_j| + mu' Sigma_j^-1 mu - eta_j' theta_j)`` up to
+terms common to all three; ``w_j ~ pi_j Z_j``. The estimate is the mixture mean. ``sigma^2``
+is the long-run variance per sample of the residual (its samples are correlated), so that
+``F / sigma^2`` is the information the window holds.
+
+Decisions:
+
+* weight check: from ``min_window_s`` on, the flight is flagged at the first sample where
+  ``w_E >= flag_probability`` while the residual test passes and V is not preferred; the
+  flag carries E's estimate ``eps = kappa / (1 - kappa)``;
+* freeze: at the end of the window, earlier when the stop rule (posterior standard deviation of
+  ``kappa`` <= ``stop_weight_std``) holds after ``min_window_s``, or at once on a monitor alarm
+  (the alarm sample is not used). The calibrated estimate is then
+  ``y - (kappa + g) s - (b - g m)``;
+* refusal at the freeze, with the reason: the RMS of ``r - phi' theta`` above
+  ``residual_limit_deg`` (vane and sensor disagree in shape, e.g. a stuck vane), or
+  ``w_V >= refuse_probability`` (an offset beyond what the model's error allows), or fewer
+  than ``min_window_s`` of data. A refused calibration leaves the uncalibrated sensor.
+
+:class:`Calibrator` (one sample at a time, plain floats in, a :class:`CalibrationState` out)
+and :func:`calibrate_flight` (a whole flight, vectorised) share the numerics and the decision
+code, so they give the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from scipy.signal import lfilter
+
+from ..errors import ConfigError, ModelError
+
+CALIBRATION_SCHEMA = "aoa-vs/calibration"
+CALIBRATION_SCHEMA_VERSION = 1
+PARAMETERS = ("kappa", "slope", "offset_deg", "vane_offset_deg")
+
+#: Status of a calibration: collecting data, frozen and applied, frozen and refused.
+CALIBRATING, CALIBRATED, REFUSED = "calibrating", "calibrated", "refused"
+
+
+# ----------------------------------------------------------------------------- design
+
+
+@dataclass(frozen=True)
+class CalibrationDesign:
+    """The ``[calibration]`` table of a fit configuration: what is chosen, not learned.
+
+    Times in s; ``entry_error_std`` and ``stop_weight_std`` are fractions of the weight.
+    Columns: ``weight_column`` (whose relative scale is estimated), ``true_weight_column``
+    (the weighed mass of the training flights), ``vane_column``, ``pitch_rate_column`` and
+    ``airspeed_column`` (the vane model's ``q / V``); the reference AoA is the model's target.
+    ``folds >= 2`` learns on out-of-fold estimates (the model refitted without each fold).
+    """
+
+    window_s: float = 30.0
+    min_window_s: float = 5.0
+    stop_weight_std: float = 0.0
+    entry_error_std: float = 0.10
+    entry_error_prior: float = 0.01
+    vane_offset_std_deg: float = 2.0
+    vane_offset_prior: float = 0.001
+    flag_probability: float = 0.999
+    refuse_probability: float = 0.5
+    residual_margin: float = 1.5
+    noise_block_s: float = 1.0
+    vane_lag_max_s: float = 0.2
+    folds: int = 0
+    weight_column: str = "gross_weight_fms_lbs"
+    true_weight_column: str = "gross_weight_lbs"
+    vane_column: str = "alpha_vane_deg"
+    pitch_rate_column: str = "q_dps"
+    airspeed_column: str = "tas_kt"
+
+    def __post_init__(self) -> None:
+        checks = (
+            ("window_s", self.window_s > 0),
+            ("min_window_s", 0 < self.min_window_s <= self.window_s),
+            ("stop_weight_std", self.stop_weight_std >= 0),
+            ("entry_error_std", 0 < self.entry_error_std < 1),
+            ("entry_error_prior", 0 <= self.entry_error_prior < 1),
+            ("vane_offset_std_deg", self.vane_offset_std_deg > 0),
+            ("vane_offset_prior", 0 <= self.vane_offset_prior < 1
+             and self.entry_error_prior + self.vane_offset_prior < 1),
+            ("flag_probability", 0 < self.flag_probability <= 1),
+            ("refuse_probability", 0 < self.refuse_probability <= 1),
+            ("residual_margin", self.residual_margin >= 1),
+            ("noise_block_s", self.noise_block_s > 0),
+            ("vane_lag_max_s", 0 <= self.vane_lag_max_s <= 2),
+            ("folds", self.folds == 0 or self.folds >= 2),
+        )
+        for key, ok in checks:
+            if not ok:
+                raise ConfigError(f"key 'calibration.{key}': {getattr(self, key)!r} is out of "
+                                  "range (see docs/calibration.md)")
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], source: str | None = None) -> CalibrationDesign:
+        """Validate a ``[calibration]`` table; :class:`ConfigError` names the key (and
+        ``source``, if given)."""
+        where = f"{source}: " if source else ""
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"{where}key 'calibration' must be a table")
+        kinds = {f.name: f.type for f in fields(cls)}
+        unknown = sorted(set(d) - set(kinds))
+        if unknown:
+            raise ConfigError(f"{where}key 'calibration.{unknown[0]}': unknown (known: "
+                              f"{', '.join(kinds)})")
+        kw: dict[str, Any] = {}
+        for key, value in d.items():
+            want = kinds[key]
+            if want == "str":
+                ok = isinstance(value, str)
+            elif want == "int":
+                ok = isinstance(value, int) and not isinstance(value, bool)
+            else:
+                ok = isinstance(value, int | float) and not isinstance(value, bool) \
+                    and math.isfinite(value)
+            if not ok:
+                expected = {"str": "a string", "int": "an integer"}.get(want, "a number")
+                raise ConfigError(f"{where}key 'calibration.{key}' must be {expected}, "
+                                  f"got {value!r}")
+            kw[key] = float(value) if want == "float" else value
+        try:
+            return cls(**kw)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}{exc}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def parse_design(table: Mapping[str, Any], source: str | None = None) -> dict[str, Any]:
+    """The validated ``[calibration]`` table as a plain dict (what a fit configuration keeps)."""
+    return CalibrationDesign.from_dict(table, source).to_dict()
+
+
+# ----------------------------------------------------------------------------- learned figures
+
+
+@dataclass(frozen=True)
+class VaneModel:
+    """``v = L[k alpha + c_q q / V] + beta``: lag (s), gain ``k``, pitch-rate coefficient
+    ``c_q`` (deg per (deg/s / kt)); learned on training flights against the reference AoA."""
+
+    lag_s: float = 0.0
+    gain: float = 1.0
+    q_coef: float = 0.0
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The model file's ``calibration`` entry: the design and what was learned at fit time.
+
+    ``mean`` and ``cov`` are the prior of ``theta = (kappa, g, b, beta)`` on ordinary flights;
+    ``noise_var_deg2`` the residual's long-run variance per sample; ``residual_limit_deg`` the
+    refusal limit on the window's residual RMS; ``rate_hz`` the sample rate; ``training`` a
+    record of what the figures were learned on.
+    """
+
+    design: CalibrationDesign
+    vane: VaneModel
+    mean: tuple[float, ...]
+    cov: tuple[tuple[float, ...], ...]
+    noise_var_deg2: float
+    residual_limit_deg: float
+    rate_hz: float
+    training: Mapping[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"schema": CALIBRATION_SCHEMA, "schema_version": CALIBRATION_SCHEMA_VERSION,
+                "design": self.design.to_dict(), "vane": asdict(self.vane),
+                "parameters": list(PARAMETERS), "mean": list(self.mean),
+                "cov": [list(r) for r in self.cov], "noise_var_deg2": self.noise_var_deg2,
+                "residual_limit_deg": self.residual_limit_deg, "rate_hz": self.rate_hz,
+                "training": dict(self.training)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], source: str = "model") -> Calibration:
+        if not isinstance(d, Mapping) or d.get("schema") != CALIBRATION_SCHEMA:
+            raise ModelError(f"{source}: 'calibration' is not an aoa-vs calibration entry")
+        if d.get("schema_version") != CALIBRATION_SCHEMA_VERSION:
+            raise ModelError(f"{source}: calibration schema version "
+                             f"{d.get('schema_version')!r}, this aoa-vs reads "
+                             f"{CALIBRATION_SCHEMA_VERSION}")
+        try:
+            out = cls(design=CalibrationDesign(**d["design"]), vane=VaneModel(**d["vane"]),
+                      mean=tuple(float(x) for x in d["mean"]),
+                      cov=tuple(tuple(float(x) for x in row) for row in d["cov"]),
+                      noise_var_deg2=float(d["noise_var_deg2"]),
+                      residual_limit_deg=float(d["residual_limit_deg"]),
+                      rate_hz=float(d["rate_hz"]), training=dict(d.get("training", {})))
+        except (KeyError, TypeError, ValueError, ConfigError) as exc:
+            raise ModelError(f"{source}: malformed calibration entry ({exc})") from None
+        n = len(PARAMETERS)
+        if len(out.mean) != n or np.shape(out.cov) != (n, n):
+            raise ModelError(f"{source}: calibration prior must be {n}-dimensional")
+        return out
+
+
+def calibration_of(model: Any) -> Calibration:
+    """The :class:`Calibration` a fitted model carries (``ModelError`` if it has none)."""
+    entry = getattr(model, "calibration_", None)
+    if not entry:
+        raise ModelError("the model has no calibration entry (fit it with a [calibration] "
+                         "table in the fit configuration)")
+    return Calibration.from_dict(entry)
+
+
+def _as_calibration(calibration: Calibration | Mapping[str, Any]) -> Calibration:
+    return calibration if isinstance(calibration, Calibration) else \
+        Calibration.from_dict(calibration)
+
+
+# ----------------------------------------------------------------------------- numerics
+
+
+def _lag_coef(tau_s: float, rate_hz: float) -> float:
+    return math.exp(-1.0 / (rate_hz * tau_s)) if tau_s > 0 else 0.0
+
+
+def lagged(x: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
+    """First-order lag ``y_k = a y_(k-1) + (1 - a) x_k``, at rest at ``x[0]`` (the vane's)."""
+    x = np.asarray(x, dtype=float)
+    a = _lag_coef(tau_s, rate_hz)
+    if a == 0.0 or len(x) == 0:
+        return x.copy()
+    return lfilter([1.0 - a], [1.0, -a], x, zi=[a * x[0]])[0]
+
+
+@dataclass(frozen=True)
+class _Prior:
+    """The mixture prior, precomputed per hypothesis (O, E, V): Sigma^-1, Sigma^-1 mu,
+    log|Sigma|, mu' Sigma^-1 mu and log pi; the vane gain and 1 / sigma^2."""
+
+    prec: np.ndarray
+    prec_mu: np.ndarray
+    logdet: np.ndarray
+    quad: np.ndarray
+    log_pi: np.ndarray
+    gain: float
+    inv_var: float
+
+
+def _prior(cal: Calibration) -> _Prior:
+    d = cal.design
+    mu = np.asarray(cal.mean, dtype=float)
+    base = np.asarray(cal.cov, dtype=float)
+    covs = np.stack([base, base, base])
+    for h, (i, var) in ((1, (0, d.entry_error_std ** 2)), (2, (3, d.vane_offset_std_deg ** 2))):
+        covs[h, i, :] = covs[h, :, i] = 0.0
+        covs[h, i, i] = var
+    prec = np.linalg.inv(covs)
+    prec_mu = prec @ mu
+    pis = np.array([1.0 - d.entry_error_prior - d.vane_offset_prior, d.entry_error_prior,
+                    d.vane_offset_prior])
+    with np.errstate(divide="ignore"):
+        log_pi = np.log(pis)
+    return _Prior(prec=prec, prec_mu=prec_mu, logdet=np.linalg.slogdet(covs)[1],
+                  quad=prec_mu @ mu, log_pi=log_pi, gain=cal.vane.gain,
+                  inv_var=1.0 / cal.noise_var_deg2)
+
+
+#: Columns of the running sums: n, sum Ls, sum Ls^2, sum r, sum Ls r, sum r^2.
+_N, _S, _SS, _R, _SR, _RR = range(6)
+
+
+def _information(stats: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``F = sum phi phi'`` (T, 4, 4), ``g = sum phi r`` (T, 4) and the centre ``m`` (T,)
+    from rows of running sums (:data:`_N` ...)."""
+    n, s, ss, r, sr = (stats[:, i] for i in (_N, _S, _SS, _R, _SR))
+    m = s / np.maximum(n, 1.0)
+    css = ss - m * s  # sum (Ls - m)^2 = sum Ls (Ls - m); sum (Ls - m) = 0
+    F = np.zeros((len(stats), 4, 4))
+    F[:, 0, 0], F[:, 0, 1], F[:, 0, 2], F[:, 0, 3] = k * k * ss, k * k * css, k * k * s, -k * s
+    F[:, 1, 1], F[:, 2, 2], F[:, 2, 3], F[:, 3, 3] = k * k * css, k * k * n, -k * n, n
+    F[:, 1, 0], F[:, 2, 0], F[:, 3, 0], F[:, 3, 2] = (F[:, 0, 1], F[:, 0, 2], F[:, 0, 3],
+                                                      F[:, 2, 3])
+    g = np.stack([-k * sr, -k * (sr - m * r), -k * r, r], axis=1)
+    return F, g, m
+
+
+@dataclass(frozen=True)
+class _Posterior:
+    """The mixture posterior after each row of running sums."""
+
+    theta: np.ndarray         # (T, 4) mixture mean
+    kappa_entry: np.ndarray   # (T,) kappa under E
+    kappa_std: np.ndarray     # (T,) mixture standard deviation of kappa
+    weights: np.ndarray       # (T, 3) posterior probabilities of O, E, V
+    residual_rms: np.ndarray  # (T,) RMS of r - phi' theta over the samples so far
+    centre: np.ndarray        # (T,) m
+    n: np.ndarray             # (T,) samples used
+
+
+def _posterior(stats: np.ndarray, pr: _Prior) -> _Posterior:
+    """The mixture posterior (module docstring), vectorised over rows of running sums."""
+    F, g, m = _information(stats, pr.gain)
+    lam = pr.prec[None] + F[:, None] * pr.inv_var          # (T, 3, 4, 4)
+    eta = pr.prec_mu[None] + g[:, None] * pr.inv_var       # (T, 3, 4)
+    thetas = np.linalg.solve(lam, eta[..., None])[..., 0]  # (T, 3, 4)
+    var_k = np.linalg.inv(lam)[..., 0, 0]                  # (T, 3)
+    logz = -0.5 * (pr.logdet + np.linalg.slogdet(lam)[1] + pr.quad
+                   - np.einsum("thi,thi->th", eta, thetas)) + pr.log_pi
+    w = np.exp(logz - logz.max(axis=1, keepdims=True))
+    w /= w.sum(axis=1, keepdims=True)
+    theta = np.einsum("th,thi->ti", w, thetas)
+    second = np.einsum("th,th->t", w, var_k + thetas[..., 0] ** 2)
+    kstd = np.sqrt(np.maximum(second - theta[:, 0] ** 2, 0.0))
+    n = stats[:, _N]
+    ss = (stats[:, _RR] - 2.0 * np.einsum("ti,ti->t", theta, g)
+          + np.einsum("ti,tij,tj->t", theta, F, theta))
+    rms = np.where(n > 0, np.sqrt(np.maximum(ss, 0.0) / np.maximum(n, 1.0)), 0.0)
+    return _Posterior(theta=theta, kappa_entry=thetas[:, 1, 0], kappa_std=kstd, weights=w,
+                      residual_rms=rms, centre=m, n=n)
+
+
+def weight_error(kappa: np.ndarray | float) -> np.ndarray | float:
+    """Relative error of the entered weight from its scale: ``eps = kappa / (1 - kappa)``."""
+    return kappa / (1.0 - kappa)
+
+
+# ----------------------------------------------------------------------------- decisions
+
+
+@dataclass(frozen=True)
+class CalibrationState:
+    """What the calibrator says after a sample (relative errors are fractions, not %).
+
+    ``kappa``, ``slope``, ``offset_deg`` (``b``) and ``vane_offset_deg`` (``beta``) are the
+    estimate; the sensor's correction is ``correction_scale * s + correction_deg``.
+    """
+
+    time_s: float
+    status: str = CALIBRATING
+    reason: str = ""
+    frozen_by: str = ""
+    samples: int = 0
+    kappa: float = 0.0
+    slope: float = 0.0
+    offset_deg: float = 0.0
+    vane_offset_deg: float = 0.0
+    correction_scale: float = 0.0
+    correction_deg: float = 0.0
+    weight_error: float = 0.0
+    weight_error_std: float = math.nan
+    p_entry: float = 0.0
+    p_vane: float = 0.0
+    residual_rms_deg: float = 0.0
+    weight_flag: bool = False
+    weight_flag_time_s: float = math.nan
+    weight_flag_error: float = math.nan
+    calibrated_deg: float = math.nan
+
+
+def _state_of(post: _Posterior, i: int, t_s: float) -> CalibrationState:
+    kap, g, b, beta = (float(x) for x in post.theta[i])
+    return CalibrationState(
+        time_s=t_s, samples=int(post.n[i]), kappa=kap, slope=g, offset_deg=b, vane_offset_deg=beta,
+        correction_scale=kap + g, correction_deg=b - g * float(post.centre[i]),
+        weight_error=float(weight_error(kap)),
+        weight_error_std=float(post.kappa_std[i]) / (1.0 - kap) ** 2,
+        p_entry=float(post.weights[i, 1]), p_vane=float(post.weights[i, 2]),
+        residual_rms_deg=float(post.residual_rms[i]))
+
+
+class _Decider:
+    """The weight check, the freeze and the refusal, one sample at a time (shared by
+    :class:`Calibrator` and :func:`calibrate_flight`)."""
+
+    def __init__(self, cal: Calibration):
+        self.cal = cal
+        self.n_window = max(1, round(cal.design.window_s * cal.rate_hz))
+        self.n_min = max(1, round(cal.design.min_window_s * cal.rate_hz))
+        self.flag: dict[str, Any] = {}
+        self.frozen: CalibrationState | None = None
+        self.last: CalibrationState | None = None
+
+    def uses(self, k: int, alarm: bool) -> bool:
+        """Whether sample ``k`` goes into the estimate."""
+        return self.frozen is None and not alarm and k < self.n_window
+
+    def step(self, k: int, alarm: bool, post: _Posterior | None, i: int) -> CalibrationState:
+        """Sample ``k`` seen (``post`` row ``i`` is the posterior after it, ``None`` before
+        any data); return the state, frozen from the freeze sample on."""
+        if self.frozen is not None:
+            return self.frozen
+        cal, d = self.cal, self.cal.design
+        t_s = k / cal.rate_hz
+        if alarm:
+            return self._freeze(self.last, t_s, "monitor alarm")
+        st = CalibrationState(time_s=t_s) if post is None else \
+            _state_of(post, i, t_s)
+        if (post is not None and not self.flag and st.samples >= self.n_min
+                and st.p_entry >= d.flag_probability and st.p_vane < d.refuse_probability
+                and st.residual_rms_deg <= cal.residual_limit_deg):
+            self.flag = {"weight_flag": True, "weight_flag_time_s": t_s,
+                         "weight_flag_error": float(weight_error(post.kappa_entry[i]))}
+        st = replace(st, **self.flag)
+        self.last = st
+        if d.stop_weight_std > 0 and post is not None and st.samples >= self.n_min \
+                and post.kappa_std[i] <= d.stop_weight_std and k < self.n_window - 1:
+            return self._freeze(st, t_s, "stop rule")
+        if k >= self.n_window - 1:
+            return self._freeze(st, t_s, "window")
+        return st
+
+    def _freeze(self, st: CalibrationState | None, t_s: float, by: str) -> CalibrationState:
+        cal = self.cal
+        base = st if st is not None else CalibrationState(time_s=t_s, **self.flag)
+        reason = ""
+        if base.samples < self.n_min:
+            reason = (f"{by} at t={t_s:.2f} s after {base.samples / cal.rate_hz:.2f} s of data "
+                      f"(< {cal.design.min_window_s:g} s)")
+        elif base.residual_rms_deg > cal.residual_limit_deg:
+            reason = (f"vane and sensor disagree: residual RMS {base.residual_rms_deg:.3f} deg "
+                      f"> {cal.residual_limit_deg:.3f} deg allowed by the model's error")
+        elif base.p_vane >= cal.design.refuse_probability:
+            reason = (f"vane and sensor offset by {base.vane_offset_deg - cal.mean[3]:+.2f} deg "
+                      f"beyond the model's error (P(vane offset) {base.p_vane:.3f})")
+        self.frozen = replace(base, time_s=t_s, status=REFUSED if reason else CALIBRATED,
+                              reason=reason, frozen_by=by)
+        return self.frozen
+
+
+def calibrated_value(state: CalibrationState, estimate: float | np.ndarray,
+                     sensitivity: float | np.ndarray) -> float | np.ndarray:
+    """The calibrated estimate under a frozen state (the estimate itself after a refusal)."""
+    if state.status == REFUSED:
+        return estimate
+    return estimate - state.correction_scale * sensitivity - state.correction_deg
+
+
+class Calibrator:
+    """Per-sample calibration: ``update(estimate, sensitivity, vane, q_dps, tas_kt, alarm)``.
+
+    Plain floats in (deg, deg per unit ln W, deg, deg/s, kt), a :class:`CalibrationState` out;
+    ``calibrated_deg`` is NaN up to and including the freeze sample. Non-finite inputs are
+    skipped (time still advances).
+    """
+
+    def __init__(self, calibration: Calibration | Mapping[str, Any]):
+        self.calibration = _as_calibration(calibration)
+        self._prior = _prior(self.calibration)
+        self._a = _lag_coef(self.calibration.vane.lag_s, self.calibration.rate_hz)
+        self._decider = _Decider(self.calibration)
+        self._stats = np.zeros(6)
+        self._lag: np.ndarray | None = None  # L[y], L[s], L[q/V]
+        self._post: _Posterior | None = None
+        self._k = 0
+
+    def update(self, estimate: float, sensitivity: float, vane: float, q_dps: float,
+               tas_kt: float, alarm: bool = False) -> CalibrationState:
+        k = self._k
+        self._k += 1
+        dec = self._decider
+        if dec.frozen is not None:
+            return replace(dec.frozen, time_s=k / self.calibration.rate_hz,
+                           calibrated_deg=float(calibrated_value(dec.frozen, estimate,
+                                                                 sensitivity)))
+        x = np.array([estimate, sensitivity, q_dps / tas_kt if tas_kt else math.nan])
+        if dec.uses(k, alarm) and np.isfinite(x).all() and math.isfinite(vane):
+            vm = self.calibration.vane
+            self._lag = x if self._lag is None else self._a * self._lag + (1.0 - self._a) * x
+            ly, ls, lq = self._lag
+            r = vane - vm.gain * ly - vm.q_coef * lq
+            self._stats = self._stats + (1.0, ls, ls * ls, r, ls * r, r * r)
+            self._post = _posterior(self._stats[None], self._prior)
+        return dec.step(k, alarm, self._post, 0)
+
+
+# ----------------------------------------------------------------------------- batch
+
+
+@dataclass(frozen=True)
+class CalibrationTrack:
+    """:func:`calibrate_flight` on one flight: per-sample arrays and the last state."""
+
+    time_s: np.ndarray
+    kappa: np.ndarray
+    correction_scale: np.ndarray
+    correction_deg: np.ndarray
+    p_entry: np.ndarray
+    p_vane: np.ndarray
+    residual_rms_deg: np.ndarray
+    calibrated_deg: np.ndarray
+    final: CalibrationState
+
+
+_TRACKED = ("kappa", "correction_scale", "correction_deg", "p_entry", "p_vane",
+            "residual_rms_deg")
+
+
+def calibrate_flight(calibration: Calibration | Mapping[str, Any], estimate: np.ndarray,
+                     sensitivity: np.ndarray, vane: np.ndarray, q_dps: np.ndarray,
+                     tas_kt: np.ndarray, alarm: np.ndarray | None = None) -> CalibrationTrack:
+    """The :class:`Calibrator` over a whole flight at once: the same numbers, vectorised.
+
+    Arrays are per sample from the sensor's start; ``alarm`` is the monitor's alarm flag. The
+    per-sample arrays hold the state after each sample (constant after the freeze);
+    ``calibrated_deg`` is NaN up to the freeze sample, the uncalibrated estimate after a
+    refusal.
+    """
+    cal = _as_calibration(calibration)
+    pr = _prior(cal)
+    y, s, v, q, tas = (np.asarray(a, dtype=float) for a in
+                       (estimate, sensitivity, vane, q_dps, tas_kt))
+    n_all = len(y)
+    al = np.zeros(n_all, bool) if alarm is None else np.asarray(alarm, bool)
+    dec = _Decider(cal)
+    # the samples used: valid, inside the window, before the first alarm (an alarm freezes
+    # at once; the stop rule is applied after, by the decision loop)
+    i_alarm = int(np.argmax(al)) if al.any() else n_all
+    with np.errstate(divide="ignore", invalid="ignore"):
+        qv = np.where(tas != 0, q / tas, np.nan)
+    ok = np.isfinite(y) & np.isfinite(s) & np.isfinite(qv) & np.isfinite(v)
+    ok &= np.arange(n_all) < min(dec.n_window, i_alarm)
+    idx = np.flatnonzero(ok)
+    ly, ls, lq = (lagged(x[idx], cal.vane.lag_s, cal.rate_hz) for x in (y, s, qv))
+    r = v[idx] - cal.vane.gain * ly - cal.vane.q_coef * lq
+    inc = np.zeros((n_all, 6))
+    inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r], axis=1)
+    stats = np.cumsum(inc, axis=0)
+    first = int(idx[0]) if len(idx) else n_all
+    n_post = min(n_all, dec.n_window, i_alarm)
+    post = _posterior(stats[first:n_post], pr) if n_post > first else None
+    states = []
+    for k in range(n_all):  # the decisions, sample by sample up to the freeze
+        row = k - first
+        p = post if (post is not None and 0 <= row < n_post - first) else None
+        states.append(dec.step(k, bool(al[k]), p, row))
+        if dec.frozen is not None:
+            break
+    final = states[-1] if states else CalibrationState(time_s=0.0)
+    k_freeze = len(states) - 1 if dec.frozen is not None else n_all
+    arrays = {name: np.empty(n_all) for name in _TRACKED}
+    for name in _TRACKED:
+        vals = np.fromiter((getattr(st, name) for st in states), float, len(states))
+        arrays[name][: len(states)] = vals
+        arrays[name][len(states):] = getattr(final, name)
+    calibrated = np.full(n_all, np.nan)
+    if dec.frozen is not None:
+        after = slice(k_freeze + 1, None)
+        calibrated[after] = calibrated_value(final, y[after], s[after])
+    return CalibrationTrack(time_s=np.arange(n_all) / cal.rate_hz, calibrated_deg=calibrated,
+                            final=final, **arrays)
+
+
+# ----------------------------------------------------------------------------- learning
+
+#: ``sensor(flight) -> (estimate, sensitivity)``, arrays over the flight's samples.
+Sensor = Callable[[Any], tuple[np.ndarray, np.ndarray]]
+#: ``refit(structure, estimation) -> Sensor``: the model refitted on other flights.
+Refit = Callable[[Sequence[Any], Sequence[Any]], Sensor]
+
+
+def estimate_and_sensitivity(model: Any, flight: Any, column: str,
+                             step: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """A fitted model's free-run estimate on ``flight`` and ``d estimate / d ln column``.
+
+    Central difference of the estimate with ``column`` scaled by ``1 +- step`` (exact for a
+    model affine in the column, as a degree-1 lift regressor is); both arrays are over the
+    flight's samples, NaN for the model's first ``max_lag_`` samples.
+    """
+    from ..dataset import Flight
+
+    data = flight.data
+    if column not in data.columns:
+        raise ModelError(f"{flight.source}: no column {column!r} to calibrate the scale of")
+    variants = [flight]
+    for f in (1.0 + step, 1.0 - step):
+        d = data.copy()
+        d[column] = data[column].to_numpy(dtype=float) * f
+        variants.append(Flight(data=d, meta=flight.meta, path=flight.path))
+    y, up, down = model.simulate_many(variants)
+    pad = np.full(len(data) - len(y), np.nan)
+    return np.concatenate([pad, y]), np.concatenate([pad, (up - down) / (2.0 * step)])
+
+
+def model_sensor(model: Any, column: str) -> Sensor:
+    """:func:`estimate_and_sensitivity` of ``model`` as a :data:`Sensor`."""
+    return lambda flight: estimate_and_sensitivity(model, flight, column)
+
+
+@dataclass(frozen=True)
+class _Training:
+    """One training flight reduced to what the calibration needs (valid samples only)."""
+
+    y: np.ndarray
+    s: np.ndarray
+    alpha: np.ndarray
+    vane: np.ndarray
+    qv: np.ndarray
+    kappa: float  # the flight's true weight scale error eps / (1 + eps)
+
+
+def _training(flight: Any, sensor: Sensor, d: CalibrationDesign, target: str) -> _Training:
+    y, s = sensor(flight)
+    data = flight.data
+    cols = (target, d.vane_column, d.pitch_rate_column, d.airspeed_column, d.weight_column,
+            d.true_weight_column)
+    missing = [c for c in cols if c not in data.columns]
+    if missing:
+        raise ModelError(f"{flight.source}: calibration needs column(s) {', '.join(missing)}")
+    alpha, vane, q, tas, w, w_true = (data[c].to_numpy(dtype=float) for c in cols)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        qv = q / tas
+    ok = np.isfinite(y) & np.isfinite(s) & np.isfinite(alpha) & np.isfinite(vane) & \
+        np.isfinite(qv)
+    eps = float(np.median(w / w_true)) - 1.0
+    return _Training(y=y[ok], s=s[ok], alpha=alpha[ok], vane=vane[ok], qv=qv[ok],
+                     kappa=eps / (1.0 + eps))
+
+
+def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
+              ) -> tuple[VaneModel, float]:
+    """Vane model by least squares with one offset per flight; the lag on a 0.01 s grid."""
+    best: tuple[float, VaneModel] | None = None
+    for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01):
+        cols, rhs = [], []
+        for f in flights:
+            x = np.stack([lagged(f.alpha, tau, rate_hz), lagged(f.qv, tau, rate_hz)], axis=1)
+            cols.append(x - x.mean(axis=0))
+            rhs.append(f.vane - f.vane.mean())
+        X, z = np.concatenate(cols), np.concatenate(rhs)
+        coef, *_ = np.linalg.lstsq(X, z, rcond=None)
+        sse = float(np.sum((z - X @ coef) ** 2))
+        if best is None or sse < best[0]:
+            best = (sse, VaneModel(lag_s=round(float(tau), 2), gain=float(coef[0]),
+                                   q_coef=float(coef[1])))
+    assert best is not None
+    return best[1], math.sqrt(best[0] / sum(len(f.y) for f in flights))
+
+
+def _sensors(d: CalibrationDesign, structure: Sequence[Any], estimation: Sequence[Any],
+             sensor: Sensor, refit: Refit | None) -> list[Sensor]:
+    """The sensor that estimates each training flight: the model, or out of fold."""
+    n = len(structure) + len(estimation)
+    if d.folds < 2 or refit is None:
+        return [sensor] * n
+    fold = [i % d.folds for i in range(n)]
+    out: list[Sensor] = [sensor] * n
+    for j in range(d.folds):
+        sj = refit([f for i, f in enumerate(structure) if fold[i] != j],
+                   [f for i, f in enumerate(estimation) if fold[len(structure) + i] != j])
+        for i in range(n):
+            if fold[i] == j:
+                out[i] = sj
+    return out
+
+
+def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
+                      structure: Sequence[Any], estimation: Sequence[Any], sensor: Sensor,
+                      target: str, rate_hz: float, refit: Refit | None = None
+                      ) -> Calibration:
+    """Learn the calibration's figures on the model's training flights.
+
+    ``structure``/``estimation`` are the model's training flights (:class:`aoa_vs.dataset.
+    Flight` with the reference ``target``, the vane, pitch-rate, airspeed, weight and true
+    weight columns); ``sensor`` gives the model's estimate and sensitivity on a flight. With
+    ``design.folds >= 2`` and ``refit``, each flight's estimate comes from the model refitted
+    without its fold.
+
+    * vane model: least squares of the vane on the lagged reference and ``q / V`` with one
+      offset per flight; ``beta_f`` each flight's offset;
+    * ``kappa_f`` from the flight's entered and weighed weight; ``(g_f, b_f)`` by regressing
+      ``estimate - reference - kappa_f s`` on ``(s - mean s, 1)`` over the whole flight;
+    * ``mean`` the means of ``(kappa_f, g_f, b_f, beta_f)``, ``cov`` their covariance with
+      the weight error, the sensor's errors ``(g, b)`` and the vane's offset independent of
+      each other (a load sheet does not know the lift curve nor the vane);
+    * ``noise_var_deg2``: the long-run variance per sample of ``r - phi' theta_f`` over the
+      first window of every flight, from means over blocks of ``noise_block_s``;
+    * ``residual_limit_deg``: ``residual_margin`` times the largest window residual RMS the
+      calibrator itself finds on the training flights.
+    """
+    d = design if isinstance(design, CalibrationDesign) else CalibrationDesign.from_dict(design)
+    flights = list(structure) + list(estimation)
+    if len(flights) < 3:
+        raise ModelError(f"calibration: {len(flights)} training flight(s); at least 3 are "
+                         "needed to learn the spread of per-flight errors")
+    sensors = _sensors(d, structure, estimation, sensor, refit)
+    tr = [_training(f, sn, d, target) for f, sn in zip(flights, sensors, strict=True)]
+    vm, vane_rms = _fit_vane(tr, d, rate_hz)
+    per = []
+    for f in tr:
+        X = np.stack([f.s - f.s.mean(), np.ones_like(f.s)], axis=1)
+        (g, b), *_ = np.linalg.lstsq(X, f.y - f.alpha - f.kappa * f.s, rcond=None)
+        beta = float(np.mean(f.vane - vm.gain * lagged(f.alpha, vm.lag_s, rate_hz)
+                             - vm.q_coef * lagged(f.qv, vm.lag_s, rate_hz)))
+        per.append((f.kappa, float(g), float(b), beta))
+    P = np.array(per)
+    mean = P.mean(axis=0)
+    cov = np.zeros((4, 4))
+    cov[0, 0], cov[3, 3] = np.var(P[:, 0], ddof=1), np.var(P[:, 3], ddof=1)
+    cov[1:3, 1:3] = np.cov(P[:, 1:3].T)
+    noise = _noise_variance(tr, per, vm, d, rate_hz)
+    provisional = Calibration(design=d, vane=vm, mean=tuple(mean), cov=tuple(map(tuple, cov)),
+                              noise_var_deg2=noise, residual_limit_deg=math.inf,
+                              rate_hz=rate_hz)
+    # q / V is already formed: it is passed as q with V = 1
+    finals = [calibrate_flight(provisional, f.y, f.s, f.vane, f.qv, np.ones_like(f.y)).final
+              for f in tr if len(f.y)]
+    done = [st for st in finals if st.samples > 0]
+    rms = [st.residual_rms_deg for st in done] or [0.0]
+    err = [st.kappa - f.kappa for st, f in zip(finals, tr, strict=True) if st.samples > 0]
+    sd = np.sqrt(np.diag(cov))
+    training = {
+        "flights": len(tr), "structure_flights": len(structure),
+        "out_of_fold": bool(d.folds >= 2 and refit is not None),
+        "vane_fit_rms_deg": vane_rms,
+        "weight_error_std": float(sd[0]), "slope_std": float(sd[1]),
+        "offset_std_deg": float(sd[2]), "vane_offset_std_deg": float(sd[3]),
+        "slope_offset_corr": float(cov[1, 2] / (sd[1] * sd[2])) if sd[1] * sd[2] > 0 else 0.0,
+        "window_residual_rms_deg_max": float(max(rms)),
+        "window_residual_rms_deg_median": float(np.median(rms)),
+        "window_weight_error_rms": float(np.sqrt(np.mean(np.square(err)))) if err else 0.0,
+        "p_entry_max": float(max((st.p_entry for st in done), default=0.0)),
+        "p_vane_max": float(max((st.p_vane for st in done), default=0.0)),
+    }
+    return replace(provisional, residual_limit_deg=d.residual_margin * max(rms),
+                   training=training)
+
+
+def _noise_variance(tr: Sequence[_Training], per: Sequence[tuple[float, ...]], vm: VaneModel,
+                    d: CalibrationDesign, rate_hz: float) -> float:
+    """Long-run variance per sample of the window residual with each flight's own theta."""
+    n_window = round(d.window_s * rate_hz)
+    block = max(1, round(d.noise_block_s * rate_hz))
+    means = []
+    for f, (kap, g, b, beta) in zip(tr, per, strict=True):
+        ly, ls, lq = (lagged(x[:n_window], vm.lag_s, rate_hz) for x in (f.y, f.s, f.qv))
+        r = f.vane[:n_window] - vm.gain * ly - vm.q_coef * lq
+        m = float(np.mean(ls)) if len(ls) else 0.0
+        u = r + vm.gain * (kap * ls + g * (ls - m) + b) - beta
+        nb = len(u) // block
+        if nb:
+            means.append(u[: nb * block].reshape(nb, block).mean(axis=1))
+    if not means:
+        raise ModelError(f"calibration: training flights are shorter than one noise block "
+                         f"({d.noise_block_s:g} s)")
+    return block * float(np.mean(np.concatenate(means) ** 2))
+
+
+def learn_for_model(model: Any, root: Any, regime: str,
+                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """The ``calibration`` entry of a model just fitted on dataset ``root`` (``fit_dataset``).
+
+    Reads the model's training flights (every column) and learns with the design of the
+    model's configuration; out of fold (``folds >= 2``) refits the model's own class.
+    """
+    from ..dataset import list_flight_files, read_flight
+
+    d = CalibrationDesign.from_dict(model.config_.calibration)
+    paths = {p.stem: p for p in list_flight_files(root, regime)}
+    missing = [f for f in model.training_flights_ if f not in paths]
+    if missing:
+        raise ModelError(f"{root}: training flight(s) {', '.join(missing[:3])} not found")
+    structure = [read_flight(paths[f]) for f in model.structure_flights_]
+    estimation = [read_flight(paths[f]) for f in model.estimation_flights_
+                  if f not in set(model.structure_flights_)]
+
+    def refit(s: Sequence[Any], e: Sequence[Any]) -> Sensor:
+        return model_sensor(type(model)(model.config_).fit(s, e or s), d.weight_column)
+
+    if progress is not None:
+        progress(f"{regime}: learning the calibration on {len(structure) + len(estimation)} "
+                 f"training flight(s){f', {d.folds} folds' if d.folds >= 2 else ''}")
+    cal = learn_calibration(d, structure, estimation, model_sensor(model, d.weight_column),
+                            model.target_, model.sample_rate_hz_, refit=refit)
+    return cal.to_dict()
