@@ -28,7 +28,8 @@ import platform
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -194,7 +195,123 @@ def markdown_table(summary: dict[str, Any], diag: dict[str, Any], timing: dict[s
     return "\n".join(lines)
 
 
+# ----------------------------------------------------------------------------- seeds
+
+#: The team's seed rules: REPORTED seeds are ``seed + SEED_STEP * k``, development seeds
+#: ``seed + DEV_SEED_STEP * k``, k = 1, 2, ... (``seed`` is each scenario file's own).
+SEED_STEP = 10_000
+DEV_SEED_STEP = 1_000
+METRICS = ("max_mean_abs_error_deg", "max_peak_abs_error_deg")
+
+
+@dataclass(frozen=True)
+class SeedRun:
+    """One independent repetition: every campaign with its seed moved by ``offset``.
+
+    ``k = 0`` is the scenario files' own seeds (the single run, written as before the
+    seeds option existed: ``OUT/data``, ``OUT/models``, ``OUT/report``); ``k >= 1`` lives in
+    ``OUT/seed-k<k>/``.
+    """
+
+    k: int
+    offset: int
+    root: Path
+
+
+def seed_runs(out: Path, seeds: int, step: int = SEED_STEP) -> list[SeedRun]:
+    """``seeds = 0``: the files' own seeds; else k = 1..seeds with offset ``step * k``."""
+    if seeds < 0 or step < 1:
+        raise ConfigError(f"--seeds {seeds} / --seed-step {step}: need seeds >= 0, step >= 1")
+    if seeds == 0:
+        return [SeedRun(0, 0, Path(out))]
+    return [SeedRun(k, step * k, Path(out) / f"seed-k{k}") for k in range(1, seeds + 1)]
+
+
+def seeded(paths: Sequence[Path], offset: int) -> list[Any]:
+    """The scenarios of ``paths`` with every seed moved by ``offset`` (loaded and checked)."""
+    from ..flightgen.scenario import load_scenario
+
+    return [replace(sc, seed=sc.seed + offset) for sc in map(load_scenario, paths)]
+
+
+def aggregate(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per (dataset, regime, split, estimator) row of the runs: the median and the worst (the
+    largest) over seeds of max MSE and max PSE, and the ``k`` of the worst seed."""
+    groups: dict[tuple[str, str, str, str], list[tuple[int, Mapping[str, Any]]]] = {}
+    for run in runs:
+        for row in run["rows"]:
+            key = (row["dataset"], row["regime"], row["split"], row["estimator"])
+            groups.setdefault(key, []).append((run["k"], row))
+    out = []
+    for (dataset, regime, split, estimator), items in groups.items():
+        entry: dict[str, Any] = {"dataset": dataset, "regime": regime, "split": split,
+                                 "estimator": estimator, "label": items[0][1]["label"],
+                                 "n_seeds": len(items),
+                                 "n_flights": [row["n_flights"] for _, row in items]}
+        for metric in METRICS:
+            vals = np.array([row[metric] for _, row in items], dtype=float)
+            worst = int(np.argmax(vals))
+            entry[metric] = {"median": float(np.median(vals)), "worst": float(vals[worst]),
+                             "worst_k": items[worst][0]}
+        out.append(entry)
+    return out
+
+
 # ----------------------------------------------------------------------------- driver
+
+
+def _fit_and_assess(run: SeedRun, regimes: Sequence[str], turbulence: Sequence[str],
+                    fit_config: Path | None) -> dict[str, Any]:
+    """Fit and assess one seed's campaigns (a process-pool task); return its summary."""
+    from ..ident import FitConfig, fit_dataset
+
+    t0 = time.perf_counter()
+    cfg = FitConfig.from_toml(fit_config) if fit_config is not None else FitConfig()
+    data = run.root / "data"
+    models = []
+    for regime in regimes:
+        model = fit_dataset(data / "light", regime, cfg)
+        models.append(model.save(run.root / "models" / f"{regime}.json"))
+    t_fit = time.perf_counter() - t0
+    a = assess(models, data / "light", extra_data={t: data / t for t in turbulence},
+               main_label="light", studies=True)
+    summary = write_report(a, run.root / "report")
+    return {"summary": summary, "timing_s": {"fit": t_fit,
+                                             "validate": time.perf_counter() - t0 - t_fit}}
+
+
+def _generate(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Path]], jobs: int,
+              reuse_data: bool, log) -> dict[int, float]:
+    """Fly every seed's campaigns on one process pool (campaigns queue side by side, so the
+    pool never idles at a campaign's tail); return the wall time per seed (s)."""
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+    from ..flightgen.campaign import run_campaign
+
+    todo = []
+    for run in runs:
+        for label, files in campaigns.items():
+            root = run.root / "data" / label
+            if reuse_data and (root / "manifest.parquet").is_file():
+                log(f"k={run.k}: reusing {root}")
+                continue
+            todo.append((run, label, seeded(files, run.offset), root))
+    spent = {run.k: 0.0 for run in runs}
+    if not todo:
+        return spent
+
+    def fly(item: tuple[SeedRun, str, list[Any], Path]) -> None:
+        run, label, scs, root = item
+        summary = run_campaign(scs, root, executor=pool)
+        spent[run.k] += summary.wall_s
+        log(f"k={run.k}: generated {label} ({', '.join(f'{s.name} {s.seed}' for s in scs)}): "
+            f"{summary.generated} flight(s), {summary.rejected} rejected and replaced, "
+            f"{summary.wall_s:.0f} s")
+
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool, \
+            ThreadPoolExecutor(max_workers=len(todo)) as threads:
+        list(threads.map(fly, todo))
+    return spent
 
 
 def run_paper(
@@ -208,10 +325,18 @@ def run_paper(
     turbulence: Sequence[str] = TURBULENCE,
     reuse_data: bool = False,
     aircraft: str = DEFAULT_AIRCRAFT,
+    seeds: int = 0,
+    seed_step: int = SEED_STEP,
     log=print,
 ) -> dict[str, Any]:
-    """Run the whole experiment into ``out``; return the JSON written to ``results``."""
+    """Run the whole experiment into ``out``; return the JSON written to ``results``.
+
+    ``seeds = 0`` runs the scenario files' own seeds once (the single-run table); ``seeds = N``
+    runs N independent repetitions, scenario seed + ``seed_step`` k (k = 1..N), and reports the
+    median and worst seed of every row, with each seed's rows (:func:`aggregate`).
+    """
     out = Path(out)
+    runs = seed_runs(out, seeds, seed_step)
     light = scenario_files(scenarios, regimes, None, aircraft)  # refuse before any campaign runs
     kept = turbulence_levels(scenarios, regimes, turbulence, aircraft)
     for t in turbulence:
@@ -220,50 +345,166 @@ def run_paper(
     turbulence = kept
     campaigns = {"light": light,
                  **{t: scenario_files(scenarios, regimes, t, aircraft) for t in turbulence}}
-    timing: dict[str, float] = {}
-    data = {label: out / "data" / label for label in campaigns}
-    t_gen = 0.0
-    for label, root in data.items():
-        files = campaigns[label]
-        if reuse_data and (root / "manifest.parquet").is_file():
-            log(f"reusing {root}")
-            continue
-        t_gen += run_command(["generate", *files, "--out", root, "--jobs", jobs], log)
-    timing["generate"] = t_gen
-    models_dir = out / "models"
-    fit_args = ["fit", data["light"], "--out", models_dir]
+    for run in runs:
+        seeded([p for files in campaigns.values() for p in files], run.offset)  # all load
     if fit_config is not None:
-        fit_args += ["--config", fit_config]
-    timing["fit"] = run_command(fit_args, log)
-    model_paths = [models_dir / f"{r}.json" for r in regimes]
+        from ..ident import FitConfig
+
+        FitConfig.from_toml(fit_config)
     t0 = time.perf_counter()
-    a = assess(model_paths, data["light"], extra_data={t: data[t] for t in turbulence},
-               main_label="light", studies=True)
-    summary = write_report(a, out / "report")
-    diag = summary["diagnostics"]
-    timing["validate"] = time.perf_counter() - t0
+    log(f"generating {len(runs)} seed(s) x {sum(map(len, campaigns.values()))} campaign(s) "
+        f"on {jobs} job(s)")
+    t_gen = _generate(runs, campaigns, jobs, reuse_data, log)
+    wall_gen = time.perf_counter() - t0
+    log(f"generated in {wall_gen:.0f} s; fitting and assessing {len(runs)} seed(s)")
+    done: dict[int, dict[str, Any]] = {}
+    workers = max(1, min(jobs, len(runs)))
+    if workers == 1:
+        for run in runs:
+            done[run.k] = _fit_and_assess(run, regimes, turbulence, fit_config)
+            log(f"k={run.k}: fitted and assessed in {sum(done[run.k]['timing_s'].values()):.0f} s")
+    else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futs = {pool.submit(_fit_and_assess, run, regimes, turbulence, fit_config): run
+                    for run in runs}
+            for fut in as_completed(futs):
+                run = futs[fut]
+                done[run.k] = fut.result()
+                log(f"k={run.k}: fitted and assessed in "
+                    f"{sum(done[run.k]['timing_s'].values()):.0f} s")
     host = machine()
-    table = markdown_table(summary, diag, timing, host, aircraft)
     payload: dict[str, Any] = {} if aircraft == DEFAULT_AIRCRAFT else {"aircraft": aircraft}
-    payload |= {
-        "rows": summary["rows"],
-        "regimes": summary["regimes"],
-        "extra": summary["extra"],
-        "goal": summary["goal"],
-        "paper_pse_deg": PAPER_PSE_DEG,
-        "diagnostics": diag,
-        "models": summary["models"],
-        "timing_s": timing,
-        "machine": host,
-        "fit_config": str(fit_config) if fit_config else "default",
-        "report": str(out / "report" / "report.html"),
-    }
     stem = results_stem(aircraft)
+    if seeds == 0:
+        res = done[0]
+        summary = res["summary"]
+        timing = {"generate": t_gen[0], **res["timing_s"]}
+        table = markdown_table(summary, summary["diagnostics"], timing, host, aircraft)
+        payload |= _run_payload(summary) | {
+            "paper_pse_deg": PAPER_PSE_DEG, "timing_s": timing, "machine": host,
+            "fit_config": str(fit_config) if fit_config else "default",
+            "report": str(out / "report" / "report.html")}
+    else:
+        run_rows = []
+        for run in runs:
+            summary = done[run.k]["summary"]
+            run_rows.append({
+                "k": run.k, "offset": run.offset,
+                "seeds": {sc.name: sc.seed for files in campaigns.values()
+                          for sc in seeded(files, run.offset)},
+                **_run_payload(summary), "notes": summary["notes"],
+                "timing_s": {"generate": t_gen[run.k], **done[run.k]["timing_s"]},
+                "report": str(run.root / "report" / "report.html")})
+        total = time.perf_counter() - t0
+        first = done[runs[0].k]["summary"]
+        payload |= {
+            "seeds": {"rule": f"scenario seed + {seed_step} k", "step": seed_step,
+                      "k": [run.k for run in runs], "reported": seed_step == SEED_STEP,
+                      "light": {sc.name: [r["seeds"][sc.name] for r in run_rows]
+                                for sc in seeded(light, 0)}},
+            "aggregate": aggregate(run_rows),
+            "regimes": list(first["regimes"]), "goal": first["goal"],
+            "paper_pse_deg": PAPER_PSE_DEG,
+            "runs": run_rows,
+            "timing_s": {"total": total, "generate_wall": wall_gen,
+                         "per_seed": total / len(runs)},
+            "machine": host, "fit_config": str(fit_config) if fit_config else "default",
+        }
+        table = markdown_seeds(payload, first, aircraft)
     for name, text in ((f"{stem}.md", table), (f"{stem}.json", json_text(payload))):
         write_text_atomic(results / name, text)
     payload["table_md"] = table
-    log(f"report: {out / 'report' / 'report.html'}; table: {results / f'{stem}.md'}")
+    log(f"table: {results / f'{stem}.md'}")
     return payload
+
+
+def _run_payload(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """What paper.json keeps of one run's summary."""
+    return {"rows": summary["rows"], "regimes": summary["regimes"], "extra": summary["extra"],
+            "goal": summary["goal"], "diagnostics": summary["diagnostics"],
+            "models": summary["models"]}
+
+
+def markdown_seeds(payload: Mapping[str, Any], first: Mapping[str, Any],
+                   aircraft: str = DEFAULT_AIRCRAFT) -> str:
+    """The multi-seed table: median and worst seed of every row, then each seed's."""
+    agg, runs, sd = payload["aggregate"], payload["runs"], payload["seeds"]
+    n = len(runs)
+    main = first["main_dataset"]
+    where = "`make paper`" if aircraft == DEFAULT_AIRCRAFT else \
+        f"on the {aircraft}, `make paper-aircraft AIRCRAFT={aircraft}`"
+    kind = "REPORTED" if sd["reported"] else "development"
+    seeds = "; ".join(f"{name} {', '.join(map(str, ks))}" for name, ks in sd["light"].items())
+    lines = [
+        f"# The paper's experiment ({where}, {n} seeds): errors against the "
+        f"{first['target_description']}",
+        "",
+        f"Seeds: {sd['rule']}, k = {', '.join(map(str, sd['k']))} ({kind} seeds): {seeds} "
+        "(the moderate/severe campaigns move with their light one). Each seed is a new "
+        "campaign, fit and validation. MSE = max over flights of mean |e| (eq. 21); PSE = max "
+        "over flights and time of |e| (eq. 22); degrees; median and worst (largest) over the "
+        "seeds, the worst seed's k in brackets. Paper: PSE <= 1.1 deg on all flights of all "
+        f"regimes. Goal: validation PSE <= {GOAL_PSE_DEG} and MSE <= {GOAL_MSE_DEG} deg.",
+        "",
+        "| regime | split | flights | max MSE median | max MSE worst | max PSE median | "
+        "max PSE worst | paper (worst PSE <= 1.1) | goal (worst seed) |",
+        "|---|---|---:|---:|---:|---:|---:|:---:|:---:|",
+    ]
+
+    def cell(e: Mapping[str, Any], metric: str) -> tuple[str, str]:
+        m = e[metric]
+        return _fmt(m["median"]), f"{_fmt(m['worst'])} (k={m['worst_k']})"
+
+    for e in agg:
+        if e["dataset"] != main or e["estimator"] != VS:
+            continue
+        (mse_med, mse_w), (pse_med, pse_w) = (cell(e, m) for m in METRICS)
+        mse, pse = (e[m]["worst"] for m in METRICS)
+        goal = "-" if e["split"] != "validation" else (
+            "met" if pse <= GOAL_PSE_DEG and mse <= GOAL_MSE_DEG else "not met")
+        lines.append(f"| {e['regime']} | {e['split']} | {max(e['n_flights'])} | {mse_med} | "
+                     f"{mse_w} | {pse_med} | {pse_w} | "
+                     f"{'yes' if pse <= PAPER_PSE_DEG else 'no'} | {goal} |")
+    lines += ["", "Each seed, validation flights, FP-NARX virtual sensor (max MSE / max PSE):",
+              "", "| regime | " + " | ".join(f"k={r['k']}" for r in runs) + " |",
+              "|---|" + "---:|" * n]
+    for regime in payload["regimes"]:
+        vals = []
+        for r in runs:
+            row = next((x for x in r["rows"] if x["dataset"] == main and x["regime"] == regime
+                        and x["split"] == "validation" and x["estimator"] == VS), None)
+            vals.append("-" if row is None else
+                        f"{_fmt(row[METRICS[0]])} / {_fmt(row[METRICS[1]])}")
+        lines.append(f"| {regime} | " + " | ".join(vals) + " |")
+    extra = [e for e in agg if e["dataset"] != main and e["estimator"] == VS]
+    if extra:
+        lines += ["", "Same models (trained in light turbulence) on other turbulence levels:",
+                  "", "| turbulence | regime | split | max MSE median | max MSE worst | "
+                  "max PSE median | max PSE worst |", "|---|---|---|---:|---:|---:|---:|"]
+        for e in extra:
+            (a, b), (c, d) = (cell(e, m) for m in METRICS)
+            lines.append(f"| {e['dataset']} | {e['regime']} | {e['split']} | {a} | {b} | {c} | "
+                         f"{d} |")
+    base = [e for e in agg if e["dataset"] == main and e["split"] == "validation"]
+    if len({e["estimator"] for e in base}) > 1:
+        lines += ["", "Validation flights, every estimator (baselines fitted on the same "
+                      "training flights):", "",
+                  "| regime | estimator | max MSE median | max MSE worst | max PSE median | "
+                  "max PSE worst |", "|---|---|---:|---:|---:|---:|"]
+        for e in base:
+            (a, b), (c, d) = (cell(e, m) for m in METRICS)
+            lines.append(f"| {e['regime']} | {e['label']} | {a} | {b} | {c} | {d} |")
+    for title, headers, rows in limit_tables(first["diagnostics"]):
+        lines += ["", f"{title} (seed k={runs[0]['k']}; every seed's in paper.json):", "",
+                  "| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+        lines += ["| " + " | ".join(row) + " |" for row in rows]
+    t = payload["timing_s"]
+    lines += ["", f"Run time {t['total'] / 60:.1f} min for {n} seeds ({t['per_seed'] / 60:.1f} min "
+                  f"per seed; generation of all seeds {t['generate_wall']:.0f} s on one process "
+                  f"pool) on {payload['machine']}.", ""]
+    return "\n".join(lines)
 
 
 @click.command()
@@ -276,18 +517,25 @@ def run_paper(
 @click.option("--jobs", type=int, default=2, show_default=True)
 @click.option("--fit-config", type=click.Path(dir_okay=False, path_type=Path), default=None)
 @click.option("--regimes", default=",".join(REGIMES), show_default=True)
+@click.option("--seeds", type=int, default=5, show_default=True,
+              help="Independent seeds: scenario seed + SEED_STEP k, k = 1..N; 0 = the "
+                   "scenario files' own seeds, once (the single-run table).")
+@click.option("--seed-step", type=int, default=SEED_STEP, show_default=True,
+              help=f"{SEED_STEP}: the REPORTED seeds; {DEV_SEED_STEP}: development seeds.")
 @click.option("--reuse-data/--regenerate", default=False, show_default=True,
-              help="Keep existing generated data sets under OUT/data.")
+              help="Keep existing generated data sets under OUT.")
 @click.option("--aircraft", default=DEFAULT_AIRCRAFT, show_default=True,
               help="Aircraft: scenario files SCENARIOS/NAME-<regime>[-<level>].toml, tables "
                    "RESULTS/paper-NAME.md/.json (the project aircraft: <regime>.toml, paper.md).")
-def main(out, scenarios, results, jobs, fit_config, regimes, reuse_data, aircraft) -> None:
-    """Reproduce the paper's experiment and write the Figure-6-style table."""
+def main(out, scenarios, results, jobs, fit_config, regimes, seeds, seed_step, reuse_data,
+         aircraft) -> None:
+    """Reproduce the paper's experiment over seeds and write the Figure-6-style table."""
     try:
         regs = parse_regimes(regimes)
         payload = run_paper(out, scenarios=scenarios, results=results, jobs=jobs,
                             fit_config=fit_config, regimes=regs, reuse_data=reuse_data,
-                            aircraft=aircraft, log=lambda m: click.echo(m, err=True))
+                            aircraft=aircraft, seeds=seeds, seed_step=seed_step,
+                            log=lambda m: click.echo(m, err=True))
     except AoaVsError as exc:
         click.echo(f"aoa-vs paper: error: {exc}", err=True)
         sys.exit(exc.exit_code)

@@ -30,14 +30,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..tomlfile import Table
 from .sensors import FMS_WEIGHT_COLUMN, TRUE_WEIGHT_COLUMN
 
 NAME = "weight_entry"
 #: Manifest columns (metadata key -> column).
 MANIFEST_COLUMNS = {"error_pct": "weight_entry_error_pct",
                     "fms_error_pct": "weight_fms_error_pct"}
-_KEYS = ("share", "error_pct", "splits")
 
 
 @dataclass(frozen=True)
@@ -53,26 +52,14 @@ def parse_weight_entry(table: Mapping[str, Any], source: str) -> WeightEntry:
     """Validate a ``[weight_entry]`` table; :class:`ConfigError` names the file and key."""
     from ..dataset import SPLITS
 
-    where = f"{source}: key '{NAME}"
-    unknown = sorted(set(table) - set(_KEYS))
-    if unknown:
-        raise ConfigError(f"{where}.{unknown[0]}': unknown key (known: {', '.join(_KEYS)})")
-    share = table.get("share", 0.0)
-    if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
-        raise ConfigError(f"{where}.share': expected a number in [0, 1], got {share!r}")
-    rng = table.get("error_pct", [5.0, 15.0])
-    if (not isinstance(rng, list) or len(rng) != 2
-            or any(isinstance(x, bool) or not isinstance(x, int | float) for x in rng)
-            or not 0 <= rng[0] <= rng[1] < 100):
-        raise ConfigError(f"{where}.error_pct': expected [min, max] with "
-                          f"0 <= min <= max < 100, got {rng!r}")
-    splits = table.get("splits", ["validation"])
-    if (not isinstance(splits, list) or not splits
-            or not all(isinstance(s, str) and s in SPLITS for s in splits)):
-        raise ConfigError(f"{where}.splits': expected a non-empty list of "
-                          f"{', '.join(SPLITS)}, got {splits!r}")
-    return WeightEntry(share=float(share), error_pct=(float(rng[0]), float(rng[1])),
-                       splits=tuple(splits))
+    t = Table(table, source, f"{NAME}.")
+    spec = WeightEntry(share=t.number("share", 0.0, lo=0.0, hi=1.0),
+                       error_pct=t.range("error_pct", (5.0, 15.0), lo=0.0, hi=99.0),
+                       splits=t.strings("splits", ("validation",), choices=SPLITS))
+    t.done(known=("share", "error_pct", "splits"))
+    if not spec.splits:
+        raise t.error("splits", "expected at least one split")
+    return spec
 
 
 def entry_stream(section_rng: np.random.Generator) -> np.random.Generator:
@@ -99,7 +86,7 @@ def apply_weight_entry(columns: dict[str, np.ndarray], spec: WeightEntry,
     fms = columns[FMS_WEIGHT_COLUMN] * (1.0 + e)
     columns[FMS_WEIGHT_COLUMN] = fms
     ratio = float(np.median(fms / columns[TRUE_WEIGHT_COLUMN]))
-    return {"error_pct": round(100.0 * e, 9), "fms_error_pct": 100.0 * (ratio - 1.0)}
+    return {"error_pct": 100.0 * e, "fms_error_pct": 100.0 * (ratio - 1.0)}
 
 
 def manifest_columns(extra: Mapping[str, Any]) -> dict[str, Any]:

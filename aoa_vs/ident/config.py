@@ -251,9 +251,9 @@ def _coerce(key: str, value: Any, source: str) -> Any:
             raise bad("an integer or a table input -> integer")
         return value
     if key == "calibration":
-        if not isinstance(value, Mapping):
-            raise bad("a table (see docs/calibration.md)")
-        return dict(value)
+        from ..runtime.calibration import parse_design
+
+        return parse_design(value, source)
     if key == "derived":
         if not isinstance(value, Mapping) or not all(isinstance(v, str) for v in value.values()):
             raise bad("a table name -> expression string")

@@ -76,6 +76,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..errors import ConfigError, ModelError
+from ..tomlfile import Table
 
 CALIBRATION_SCHEMA = "aoa-vs/calibration"
 CALIBRATION_SCHEMA_VERSION = 1
@@ -120,63 +121,47 @@ class CalibrationDesign:
 
     def __post_init__(self) -> None:
         checks = (
-            ("window_s", self.window_s > 0),
-            ("min_window_s", 0 < self.min_window_s <= self.window_s),
-            ("stop_weight_std", self.stop_weight_std >= 0),
-            ("entry_error_std", 0 < self.entry_error_std < 1),
-            ("entry_error_prior", 0 <= self.entry_error_prior < 1),
-            ("vane_offset_std_deg", self.vane_offset_std_deg > 0),
-            ("vane_offset_prior", 0 <= self.vane_offset_prior < 1
-             and self.entry_error_prior + self.vane_offset_prior < 1),
-            ("flag_probability", 0 < self.flag_probability <= 1),
-            ("refuse_probability", 0 < self.refuse_probability <= 1),
-            ("residual_margin", self.residual_margin >= 1),
-            ("noise_block_s", self.noise_block_s > 0),
-            ("vane_lag_max_s", 0 <= self.vane_lag_max_s <= 2),
-            ("folds", self.folds == 0 or self.folds >= 2),
+            ("window_s", self.window_s > 0, "> 0"),
+            ("min_window_s", 0 < self.min_window_s <= self.window_s, "in (0, window_s]"),
+            ("stop_weight_std", self.stop_weight_std >= 0, ">= 0 (0: no stop rule)"),
+            ("entry_error_std", 0 < self.entry_error_std < 1, "in (0, 1)"),
+            ("entry_error_prior", 0 <= self.entry_error_prior < 1, "in [0, 1)"),
+            ("vane_offset_std_deg", self.vane_offset_std_deg > 0, "> 0"),
+            ("vane_offset_prior", 0 <= self.vane_offset_prior < 1 - self.entry_error_prior,
+             "in [0, 1 - entry_error_prior)"),
+            ("flag_probability", 0 < self.flag_probability <= 1, "in (0, 1]"),
+            ("refuse_probability", 0 < self.refuse_probability <= 1, "in (0, 1]"),
+            ("residual_margin", self.residual_margin >= 1, ">= 1"),
+            ("noise_block_s", self.noise_block_s > 0, "> 0"),
+            ("vane_lag_max_s", 0 <= self.vane_lag_max_s <= 2, "in [0, 2]"),
+            ("folds", self.folds == 0 or self.folds >= 2, "0 (in sample) or >= 2"),
         )
-        for key, ok in checks:
+        for key, ok, rule in checks:
             if not ok:
                 raise ConfigError(f"key 'calibration.{key}': {getattr(self, key)!r} is out of "
-                                  "range (see docs/calibration.md)")
+                                  f"range (must be {rule})")
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any], source: str | None = None) -> CalibrationDesign:
-        """Validate a ``[calibration]`` table; :class:`ConfigError` names the key (and
-        ``source``, if given)."""
-        where = f"{source}: " if source else ""
+    def from_dict(cls, d: Mapping[str, Any], source: str = "fit configuration"
+                  ) -> CalibrationDesign:
+        """Validate a ``[calibration]`` table; :class:`ConfigError` names ``source``, the key."""
         if not isinstance(d, Mapping):
-            raise ConfigError(f"{where}key 'calibration' must be a table")
-        kinds = {f.name: f.type for f in fields(cls)}
-        unknown = sorted(set(d) - set(kinds))
-        if unknown:
-            raise ConfigError(f"{where}key 'calibration.{unknown[0]}': unknown (known: "
-                              f"{', '.join(kinds)})")
-        kw: dict[str, Any] = {}
-        for key, value in d.items():
-            want = kinds[key]
-            if want == "str":
-                ok = isinstance(value, str)
-            elif want == "int":
-                ok = isinstance(value, int) and not isinstance(value, bool)
-            else:
-                ok = isinstance(value, int | float) and not isinstance(value, bool) \
-                    and math.isfinite(value)
-            if not ok:
-                expected = {"str": "a string", "int": "an integer"}.get(want, "a number")
-                raise ConfigError(f"{where}key 'calibration.{key}' must be {expected}, "
-                                  f"got {value!r}")
-            kw[key] = float(value) if want == "float" else value
+            raise ConfigError(f"{source}: key 'calibration': expected a table, got {d!r}")
+        t = Table(d, source, "calibration.")
+        getters = {"float": t.number, "int": t.integer, "str": t.string}
+        kw = {f.name: getters[str(f.type)](f.name) for f in fields(cls) if t.has(f.name)}
+        t.done(known=[f.name for f in fields(cls)])
         try:
             return cls(**kw)
         except ConfigError as exc:
-            raise ConfigError(f"{where}{exc}") from None
+            raise ConfigError(f"{source}: {exc}") from None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def parse_design(table: Mapping[str, Any], source: str | None = None) -> dict[str, Any]:
+def parse_design(table: Mapping[str, Any], source: str = "fit configuration"
+                 ) -> dict[str, Any]:
     """The validated ``[calibration]`` table as a plain dict (what a fit configuration keeps)."""
     return CalibrationDesign.from_dict(table, source).to_dict()
 
@@ -410,63 +395,39 @@ def _state_of(post: _Posterior, i: int, t_s: float) -> CalibrationState:
         residual_rms_deg=float(post.residual_rms[i]))
 
 
-class _Decider:
-    """The weight check, the freeze and the refusal, one sample at a time (shared by
-    :class:`Calibrator` and :func:`calibrate_flight`)."""
+def _flag_and_stop(post: _Posterior, cal: Calibration) -> tuple[np.ndarray, np.ndarray]:
+    """Per posterior row: does the weight check fire, does the stop rule hold (before the
+    window's last sample is known)?"""
+    d = cal.design
+    enough = post.n >= max(1, round(d.min_window_s * cal.rate_hz))
+    flag = (enough & (post.weights[:, 1] >= d.flag_probability)
+            & (post.weights[:, 2] < d.refuse_probability)
+            & (post.residual_rms <= cal.residual_limit_deg))
+    stop = enough & (post.kappa_std <= d.stop_weight_std) if d.stop_weight_std > 0 else \
+        np.zeros(len(post.n), bool)
+    return flag, stop
 
-    def __init__(self, cal: Calibration):
-        self.cal = cal
-        self.n_window = max(1, round(cal.design.window_s * cal.rate_hz))
-        self.n_min = max(1, round(cal.design.min_window_s * cal.rate_hz))
-        self.flag: dict[str, Any] = {}
-        self.frozen: CalibrationState | None = None
-        self.last: CalibrationState | None = None
 
-    def uses(self, k: int, alarm: bool) -> bool:
-        """Whether sample ``k`` goes into the estimate."""
-        return self.frozen is None and not alarm and k < self.n_window
+def _flag_record(post: _Posterior, i: int, t_s: float) -> dict[str, Any]:
+    return {"weight_flag": True, "weight_flag_time_s": t_s,
+            "weight_flag_error": float(weight_error(post.kappa_entry[i]))}
 
-    def step(self, k: int, alarm: bool, post: _Posterior | None, i: int) -> CalibrationState:
-        """Sample ``k`` seen (``post`` row ``i`` is the posterior after it, ``None`` before
-        any data); return the state, frozen from the freeze sample on."""
-        if self.frozen is not None:
-            return self.frozen
-        cal, d = self.cal, self.cal.design
-        t_s = k / cal.rate_hz
-        if alarm:
-            return self._freeze(self.last, t_s, "monitor alarm")
-        st = CalibrationState(time_s=t_s) if post is None else \
-            _state_of(post, i, t_s)
-        if (post is not None and not self.flag and st.samples >= self.n_min
-                and st.p_entry >= d.flag_probability and st.p_vane < d.refuse_probability
-                and st.residual_rms_deg <= cal.residual_limit_deg):
-            self.flag = {"weight_flag": True, "weight_flag_time_s": t_s,
-                         "weight_flag_error": float(weight_error(post.kappa_entry[i]))}
-        st = replace(st, **self.flag)
-        self.last = st
-        if d.stop_weight_std > 0 and post is not None and st.samples >= self.n_min \
-                and post.kappa_std[i] <= d.stop_weight_std and k < self.n_window - 1:
-            return self._freeze(st, t_s, "stop rule")
-        if k >= self.n_window - 1:
-            return self._freeze(st, t_s, "window")
-        return st
 
-    def _freeze(self, st: CalibrationState | None, t_s: float, by: str) -> CalibrationState:
-        cal = self.cal
-        base = st if st is not None else CalibrationState(time_s=t_s, **self.flag)
-        reason = ""
-        if base.samples < self.n_min:
-            reason = (f"{by} at t={t_s:.2f} s after {base.samples / cal.rate_hz:.2f} s of data "
-                      f"(< {cal.design.min_window_s:g} s)")
-        elif base.residual_rms_deg > cal.residual_limit_deg:
-            reason = (f"vane and sensor disagree: residual RMS {base.residual_rms_deg:.3f} deg "
-                      f"> {cal.residual_limit_deg:.3f} deg allowed by the model's error")
-        elif base.p_vane >= cal.design.refuse_probability:
-            reason = (f"vane and sensor offset by {base.vane_offset_deg - cal.mean[3]:+.2f} deg "
-                      f"beyond the model's error (P(vane offset) {base.p_vane:.3f})")
-        self.frozen = replace(base, time_s=t_s, status=REFUSED if reason else CALIBRATED,
-                              reason=reason, frozen_by=by)
-        return self.frozen
+def _frozen(base: CalibrationState, t_s: float, by: str, cal: Calibration) -> CalibrationState:
+    """The state at a freeze at ``t_s`` (by window, stop rule or alarm), refused or not."""
+    d = cal.design
+    reason = ""
+    if base.samples < max(1, round(d.min_window_s * cal.rate_hz)):
+        reason = (f"{by} at t={t_s:.2f} s after {base.samples / cal.rate_hz:.2f} s of data "
+                  f"(< {d.min_window_s:g} s)")
+    elif base.residual_rms_deg > cal.residual_limit_deg:
+        reason = (f"vane and sensor disagree: residual RMS {base.residual_rms_deg:.3f} deg > "
+                  f"{cal.residual_limit_deg:.3f} deg allowed by the model's error")
+    elif base.p_vane >= d.refuse_probability:
+        reason = (f"vane and sensor offset by {base.vane_offset_deg - cal.mean[3]:+.2f} deg "
+                  f"beyond the model's error (P(vane offset) {base.p_vane:.3f})")
+    return replace(base, time_s=t_s, status=REFUSED if reason else CALIBRATED, reason=reason,
+                   frozen_by=by)
 
 
 def calibrated_value(state: CalibrationState, estimate: float | np.ndarray,
@@ -475,6 +436,10 @@ def calibrated_value(state: CalibrationState, estimate: float | np.ndarray,
     if state.status == REFUSED:
         return estimate
     return estimate - state.correction_scale * sensitivity - state.correction_deg
+
+
+def _window_samples(cal: Calibration) -> int:
+    return max(1, round(cal.design.window_s * cal.rate_hz))
 
 
 class Calibrator:
@@ -486,33 +451,58 @@ class Calibrator:
     """
 
     def __init__(self, calibration: Calibration | Mapping[str, Any]):
-        self.calibration = _as_calibration(calibration)
-        self._prior = _prior(self.calibration)
-        self._a = _lag_coef(self.calibration.vane.lag_s, self.calibration.rate_hz)
-        self._decider = _Decider(self.calibration)
+        cal = _as_calibration(calibration)
+        self.calibration = cal
+        self._prior = _prior(cal)
+        self._a = _lag_coef(cal.vane.lag_s, cal.rate_hz)
+        self._n_window = _window_samples(cal)
         self._stats = np.zeros(6)
         self._lag: np.ndarray | None = None  # L[y], L[s], L[q/V]
         self._post: _Posterior | None = None
+        self._flag: dict[str, Any] = {}
+        self._last = CalibrationState(time_s=0.0)
+        self._frozen: CalibrationState | None = None
         self._k = 0
+
+    @property
+    def frozen(self) -> CalibrationState | None:
+        """The frozen state (``None`` while calibrating)."""
+        return self._frozen
 
     def update(self, estimate: float, sensitivity: float, vane: float, q_dps: float,
                tas_kt: float, alarm: bool = False) -> CalibrationState:
+        cal = self.calibration
         k = self._k
         self._k += 1
-        dec = self._decider
-        if dec.frozen is not None:
-            return replace(dec.frozen, time_s=k / self.calibration.rate_hz,
-                           calibrated_deg=float(calibrated_value(dec.frozen, estimate,
-                                                                 sensitivity)))
+        t_s = k / cal.rate_hz
+        if self._frozen is not None:
+            return replace(self._frozen, time_s=t_s, calibrated_deg=float(
+                calibrated_value(self._frozen, estimate, sensitivity)))
+        if alarm:  # freeze on what was known before this sample
+            self._frozen = _frozen(self._last, t_s, "monitor alarm", cal)
+            return self._frozen
         x = np.array([estimate, sensitivity, q_dps / tas_kt if tas_kt else math.nan])
-        if dec.uses(k, alarm) and np.isfinite(x).all() and math.isfinite(vane):
-            vm = self.calibration.vane
+        if np.isfinite(x).all() and math.isfinite(vane):
+            vm = cal.vane
             self._lag = x if self._lag is None else self._a * self._lag + (1.0 - self._a) * x
             ly, ls, lq = self._lag
             r = vane - vm.gain * ly - vm.q_coef * lq
             self._stats = self._stats + (1.0, ls, ls * ls, r, ls * r, r * r)
             self._post = _posterior(self._stats[None], self._prior)
-        return dec.step(k, alarm, self._post, 0)
+        stop = False
+        if self._post is not None:
+            flag, stops = _flag_and_stop(self._post, cal)
+            if flag[0] and not self._flag:
+                self._flag = _flag_record(self._post, 0, t_s)
+            stop = bool(stops[0]) and k < self._n_window - 1
+            st = _state_of(self._post, 0, t_s)
+        else:
+            st = CalibrationState(time_s=t_s)
+        self._last = replace(st, **self._flag)
+        if stop or k >= self._n_window - 1:
+            self._frozen = _frozen(self._last, t_s, "stop rule" if stop else "window", cal)
+            return self._frozen
+        return self._last
 
 
 # ----------------------------------------------------------------------------- batch
@@ -533,63 +523,77 @@ class CalibrationTrack:
     final: CalibrationState
 
 
-_TRACKED = ("kappa", "correction_scale", "correction_deg", "p_entry", "p_vane",
-            "residual_rms_deg")
-
-
 def calibrate_flight(calibration: Calibration | Mapping[str, Any], estimate: np.ndarray,
                      sensitivity: np.ndarray, vane: np.ndarray, q_dps: np.ndarray,
                      tas_kt: np.ndarray, alarm: np.ndarray | None = None) -> CalibrationTrack:
     """The :class:`Calibrator` over a whole flight at once: the same numbers, vectorised.
 
     Arrays are per sample from the sensor's start; ``alarm`` is the monitor's alarm flag. The
-    per-sample arrays hold the state after each sample (constant after the freeze);
+    per-sample arrays hold the state after each sample (constant from the freeze on);
     ``calibrated_deg`` is NaN up to the freeze sample, the uncalibrated estimate after a
     refusal.
     """
     cal = _as_calibration(calibration)
-    pr = _prior(cal)
     y, s, v, q, tas = (np.asarray(a, dtype=float) for a in
                        (estimate, sensitivity, vane, q_dps, tas_kt))
     n_all = len(y)
+    t = np.arange(n_all) / cal.rate_hz
+    n_window = _window_samples(cal)
     al = np.zeros(n_all, bool) if alarm is None else np.asarray(alarm, bool)
-    dec = _Decider(cal)
-    # the samples used: valid, inside the window, before the first alarm (an alarm freezes
-    # at once; the stop rule is applied after, by the decision loop)
-    i_alarm = int(np.argmax(al)) if al.any() else n_all
+    k_alarm = int(np.argmax(al)) if al.any() else n_all
+    # the samples used: valid, inside the window, before the first alarm
+    n_use = min(n_all, n_window, k_alarm)
     with np.errstate(divide="ignore", invalid="ignore"):
         qv = np.where(tas != 0, q / tas, np.nan)
     ok = np.isfinite(y) & np.isfinite(s) & np.isfinite(qv) & np.isfinite(v)
-    ok &= np.arange(n_all) < min(dec.n_window, i_alarm)
+    ok[n_use:] = False
     idx = np.flatnonzero(ok)
     ly, ls, lq = (lagged(x[idx], cal.vane.lag_s, cal.rate_hz) for x in (y, s, qv))
     r = v[idx] - cal.vane.gain * ly - cal.vane.q_coef * lq
     inc = np.zeros((n_all, 6))
     inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r], axis=1)
-    stats = np.cumsum(inc, axis=0)
-    first = int(idx[0]) if len(idx) else n_all
-    n_post = min(n_all, dec.n_window, i_alarm)
-    post = _posterior(stats[first:n_post], pr) if n_post > first else None
-    states = []
-    for k in range(n_all):  # the decisions, sample by sample up to the freeze
-        row = k - first
-        p = post if (post is not None and 0 <= row < n_post - first) else None
-        states.append(dec.step(k, bool(al[k]), p, row))
-        if dec.frozen is not None:
-            break
-    final = states[-1] if states else CalibrationState(time_s=0.0)
-    k_freeze = len(states) - 1 if dec.frozen is not None else n_all
-    arrays = {name: np.empty(n_all) for name in _TRACKED}
-    for name in _TRACKED:
-        vals = np.fromiter((getattr(st, name) for st in states), float, len(states))
-        arrays[name][: len(states)] = vals
-        arrays[name][len(states):] = getattr(final, name)
+    first = int(idx[0]) if len(idx) else n_use  # posterior rows: samples first .. n_use-1
+    post = _posterior(np.cumsum(inc, axis=0)[first:n_use], _prior(cal)) \
+        if n_use > first else None
+    flag = stop = np.zeros(0, bool)
+    if post is not None:
+        flag, stop = _flag_and_stop(post, cal)
+        stop &= np.arange(first, n_use) < n_window - 1
+    # the freeze: the first of stop rule, window end and alarm (none in a short flight)
+    k_stop = first + int(np.argmax(stop)) if stop.any() else n_all
+    k_freeze, by = min((k_stop, "stop rule"), (n_window - 1, "window"),
+                       (k_alarm, "monitor alarm"))
+    k_last = min(k_freeze if by != "monitor alarm" else k_freeze - 1, n_all - 1)
+    flags = np.flatnonzero(flag[: max(0, k_last - first + 1)])
+    flag_kw = _flag_record(post, int(flags[0]), float(t[first + flags[0]])) \
+        if post is not None and len(flags) else {}
+    if post is not None and k_last >= first:
+        last = replace(_state_of(post, k_last - first, float(t[k_last])), **flag_kw)
+    else:
+        last = CalibrationState(time_s=float(t[k_last]) if k_last >= 0 else 0.0, **flag_kw)
+    final = _frozen(last, float(k_freeze / cal.rate_hz), by, cal) if k_freeze < n_all else last
+    # per-sample arrays: defaults before the first valid sample, the posterior until the
+    # freeze, the frozen values from the freeze on
+    arrays: dict[str, np.ndarray] = {}
+    if post is not None:
+        th = post.theta
+        rows = {"kappa": th[:, 0], "correction_scale": th[:, 0] + th[:, 1],
+                "correction_deg": th[:, 2] - th[:, 1] * post.centre,
+                "p_entry": post.weights[:, 1], "p_vane": post.weights[:, 2],
+                "residual_rms_deg": post.residual_rms}
+    for name in ("kappa", "correction_scale", "correction_deg", "p_entry", "p_vane",
+                 "residual_rms_deg"):
+        a = np.zeros(n_all)
+        if post is not None:
+            a[first:n_use] = rows[name]
+        if k_freeze < n_all:
+            a[k_freeze:] = getattr(final, name)
+        arrays[name] = a
     calibrated = np.full(n_all, np.nan)
-    if dec.frozen is not None:
+    if k_freeze < n_all:
         after = slice(k_freeze + 1, None)
         calibrated[after] = calibrated_value(final, y[after], s[after])
-    return CalibrationTrack(time_s=np.arange(n_all) / cal.rate_hz, calibrated_deg=calibrated,
-                            final=final, **arrays)
+    return CalibrationTrack(time_s=t, calibrated_deg=calibrated, final=final, **arrays)
 
 
 # ----------------------------------------------------------------------------- learning
