@@ -211,4 +211,99 @@ def test_run_paper_end_to_end(tmp_path):
     assert "| landing | FP-NARX, exact weight instead of FMS weight (study) |" in md
     assert "| landing | paper Table-1 configuration" in md
     assert (tmp_path / "out" / "report" / "report.html").is_file()
-    assert any(line.startswith("$ aoa-vs fit") for line in logs)
+    assert any(line.startswith("k=0: fitted and assessed") for line in logs)
+
+
+def test_seed_rule():
+    """REPORTED seeds: scenario seed + 10000 k, k = 1..N; development: + 1000 k; 0: own."""
+    from aoa_vs.assess.paper import DEV_SEED_STEP, SEED_STEP, seed_runs
+
+    runs = seed_runs(Path("o"), 3)
+    assert [(r.k, r.offset) for r in runs] == [(1, 10000), (2, 20000), (3, 30000)]
+    assert [r.root for r in runs] == [Path("o/seed-k1"), Path("o/seed-k2"), Path("o/seed-k3")]
+    assert SEED_STEP == 10000 and DEV_SEED_STEP == 1000
+    assert [r.offset for r in seed_runs(Path("o"), 2, DEV_SEED_STEP)] == [1000, 2000]
+    own = seed_runs(Path("o"), 0)
+    assert len(own) == 1 and own[0].k == 0 and own[0].offset == 0 and own[0].root == Path("o")
+    with pytest.raises(ConfigError):
+        seed_runs(Path("o"), -1)
+
+
+def test_seeded_scenarios_move_only_the_seed(tmp_path):
+    from aoa_vs.assess.paper import seeded
+    from aoa_vs.flightgen.scenario import load_scenario
+
+    path = Path(__file__).parents[2] / "scenarios" / "landing.toml"
+    own = load_scenario(path)
+    (moved,) = seeded([path], 20000)
+    assert moved.seed == own.seed + 20000 == 20101
+    assert moved.name == own.name and moved.splits == own.splits
+    assert moved.conditions == own.conditions and moved.digest != own.digest
+
+
+def _row(regime, mse, pse, estimator="fp-narx", dataset="light", split="validation"):
+    return {"dataset": dataset, "regime": regime, "split": split, "estimator": estimator,
+            "label": estimator.upper(), "n_flights": 28, "max_mean_abs_error_deg": mse,
+            "max_peak_abs_error_deg": pse}
+
+
+def test_aggregate_median_and_worst_by_hand():
+    from aoa_vs.assess.paper import aggregate
+
+    runs = [{"k": 1, "rows": [_row("landing", 0.30, 0.90), _row("clean", 0.10, 0.20)]},
+            {"k": 2, "rows": [_row("landing", 0.50, 0.80), _row("clean", 0.12, 0.30)]},
+            {"k": 3, "rows": [_row("landing", 0.40, 1.20), _row("clean", 0.08, 0.25)]},
+            {"k": 4, "rows": [_row("landing", 0.20, 1.00)]}]
+    agg = {e["regime"]: e for e in aggregate(runs)}
+    land = agg["landing"]
+    assert land["n_seeds"] == 4
+    # median of (0.30, 0.50, 0.40, 0.20) = (0.30 + 0.40) / 2; worst 0.50 in seed 2
+    assert land["max_mean_abs_error_deg"] == {"median": pytest.approx(0.35), "worst": 0.50,
+                                              "worst_k": 2}
+    assert land["max_peak_abs_error_deg"] == {"median": pytest.approx(0.95), "worst": 1.20,
+                                              "worst_k": 3}
+    clean = agg["clean"]
+    assert clean["n_seeds"] == 3
+    assert clean["max_mean_abs_error_deg"]["median"] == pytest.approx(0.10)
+    assert clean["max_peak_abs_error_deg"] == {"median": pytest.approx(0.25), "worst": 0.30,
+                                               "worst_k": 2}
+
+
+def test_run_paper_over_two_seeds(tmp_path):
+    """--seeds 2 on a tiny real campaign: each seed its own campaign, fit and report; the
+    table gives median and worst, paper.json every seed's rows and the seeds flown."""
+    import json
+
+    from aoa_vs.assess.paper import DEV_SEED_STEP, run_paper
+    from aoa_vs.dataset import read_meta
+
+    sc = tmp_path / "scenarios"
+    sc.mkdir()
+    (sc / "landing.toml").write_text(TINY.format(name="landing", splits=SPLITS + VALIDATION,
+                                                 level="light"))
+    logs: list[str] = []
+    payload = run_paper(tmp_path / "out", scenarios=sc, results=tmp_path / "results", jobs=2,
+                        regimes=("landing",), turbulence=(), log=logs.append, seeds=2,
+                        seed_step=DEV_SEED_STEP,
+                        fit_config=Path(__file__).parents[2] / "scenarios" / "fit-paper.toml")
+    on_disk = json.loads((tmp_path / "results" / "paper.json").read_text())
+    md = (tmp_path / "results" / "paper.md").read_text()
+    assert on_disk["seeds"]["k"] == [1, 2] and on_disk["seeds"]["step"] == 1000
+    assert on_disk["seeds"]["light"] == {"landing": [1005, 2005]}
+    assert not on_disk["seeds"]["reported"]
+    assert [r["seeds"] for r in on_disk["runs"]] == [{"landing": 1005}, {"landing": 2005}]
+    for k, seed in ((1, 1005), (2, 2005)):
+        files = sorted((tmp_path / "out" / f"seed-k{k}" / "data" / "light").rglob("*.parquet"))
+        assert read_meta([f for f in files if "split=" in str(f)][0]).seed == seed
+        assert (tmp_path / "out" / f"seed-k{k}" / "report" / "report.html").is_file()
+    vals = [next(x for x in r["rows"] if x["split"] == "validation"
+                 and x["estimator"] == "fp-narx")["max_peak_abs_error_deg"]
+            for r in on_disk["runs"]]
+    agg = next(e for e in on_disk["aggregate"] if e["split"] == "validation"
+               and e["estimator"] == "fp-narx" and e["dataset"] == "light")
+    assert agg["max_peak_abs_error_deg"]["worst"] == max(vals)
+    assert agg["max_peak_abs_error_deg"]["median"] == pytest.approx(np.median(vals))
+    assert "2 seeds" in md and "development seeds" in md and "k=1" in md and "k=2" in md
+    assert f"{max(vals):.3f} (k={int(np.argmax(vals)) + 1})" in md
+    assert payload["timing_s"]["per_seed"] > 0
+    assert sum(line.startswith("k=") and "generated" in line for line in logs) == 2
