@@ -280,10 +280,11 @@ def _fit_and_assess(run: SeedRun, regimes: Sequence[str], turbulence: Sequence[s
                                              "validate": time.perf_counter() - t0 - t_fit}}
 
 
-def _generate(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Path]], jobs: int,
-              reuse_data: bool, log) -> dict[int, float]:
-    """Fly every seed's campaigns on one process pool (campaigns queue side by side, so the
-    pool never idles at a campaign's tail); return the wall time per seed (s)."""
+def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Path]],
+                   jobs: int, reuse_data: bool, log) -> dict[int, float]:
+    """Fly every seed's campaigns (label -> scenario files, into ``<run root>/data/<label>``)
+    on one process pool: the campaigns queue side by side, so the pool never idles at a
+    campaign's tail. Return the wall time spent per seed (s)."""
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     from ..flightgen.campaign import run_campaign
@@ -354,7 +355,7 @@ def run_paper(
     t0 = time.perf_counter()
     log(f"generating {len(runs)} seed(s) x {sum(map(len, campaigns.values()))} campaign(s) "
         f"on {jobs} job(s)")
-    t_gen = _generate(runs, campaigns, jobs, reuse_data, log)
+    t_gen = generate_seeds(runs, campaigns, jobs, reuse_data, log)
     wall_gen = time.perf_counter() - t0
     log(f"generated in {wall_gen:.0f} s; fitting and assessing {len(runs)} seed(s)")
     done: dict[int, dict[str, Any]] = {}

@@ -48,17 +48,20 @@ is the long-run variance per sample of the residual (its samples are correlated)
 
 Decisions:
 
-* weight check: from ``min_window_s`` on, the flight is flagged at the first sample where
-  ``w_E >= flag_probability`` while the residual test passes and V is not preferred; the
-  flag carries E's estimate ``eps = kappa / (1 - kappa)``;
+* weight check: from ``min_window_s`` on, the flight is flagged at the first sample where the
+  estimated weight error ``eps = kappa / (1 - kappa)`` (mixture mean) is at least
+  ``flag_error`` and ``w_E >= flag_probability``, while the residual test passes and V is not
+  preferred; the flag carries E's estimate of ``eps``;
 * freeze: at the end of the window, earlier when the stop rule (posterior standard deviation of
   ``kappa`` <= ``stop_weight_std``) holds after ``min_window_s``, or at once on a monitor alarm
   (the alarm sample is not used). The calibrated estimate is then
   ``y - (kappa + g) s - (b - g m)``;
-* refusal at the freeze, with the reason: the RMS of ``r - phi' theta`` above
-  ``residual_limit_deg`` (vane and sensor disagree in shape, e.g. a stuck vane), or
-  ``w_V >= refuse_probability`` (an offset beyond what the model's error allows), or fewer
-  than ``min_window_s`` of data. A refused calibration leaves the uncalibrated sensor.
+* refusal at the freeze, with the reason: fewer than ``min_window_s`` of data; the RMS of
+  ``r - phi' theta`` above ``residual_limit_deg`` (vane and sensor disagree in shape); a
+  weight error beyond ``entry_error_max`` (they disagree in scale: a stuck vane or one with a
+  wrong gain, which only an absurd weight could explain); ``w_V >= refuse_probability`` (an
+  offset beyond what the model's error allows). A refused calibration leaves the uncalibrated
+  sensor. The weight check never flags beyond ``entry_error_max`` either.
 
 :class:`Calibrator` (one sample at a time, plain floats in, a :class:`CalibrationState` out)
 and :func:`calibrate_flight` (a whole flight, vectorised) share the numerics and the decision
@@ -93,7 +96,8 @@ CALIBRATING, CALIBRATED, REFUSED = "calibrating", "calibrated", "refused"
 class CalibrationDesign:
     """The ``[calibration]`` table of a fit configuration: what is chosen, not learned.
 
-    Times in s; ``entry_error_std`` and ``stop_weight_std`` are fractions of the weight.
+    Times in s; ``entry_error_std``, ``flag_error`` and ``stop_weight_std`` are fractions of
+    the weight.
     Columns: ``weight_column`` (whose relative scale is estimated), ``true_weight_column``
     (the weighed mass of the training flights), ``vane_column``, ``pitch_rate_column`` and
     ``airspeed_column`` (the vane model's ``q / V``); the reference AoA is the model's target.
@@ -101,13 +105,15 @@ class CalibrationDesign:
     """
 
     window_s: float = 30.0
-    min_window_s: float = 5.0
+    min_window_s: float = 10.0
     stop_weight_std: float = 0.0
     entry_error_std: float = 0.10
-    entry_error_prior: float = 0.01
+    entry_error_prior: float = 0.03
+    entry_error_max: float = 0.35
     vane_offset_std_deg: float = 2.0
     vane_offset_prior: float = 0.001
-    flag_probability: float = 0.999
+    flag_error: float = 0.04
+    flag_probability: float = 0.5
     refuse_probability: float = 0.5
     residual_margin: float = 1.5
     noise_block_s: float = 1.0
@@ -126,9 +132,11 @@ class CalibrationDesign:
             ("stop_weight_std", self.stop_weight_std >= 0, ">= 0 (0: no stop rule)"),
             ("entry_error_std", 0 < self.entry_error_std < 1, "in (0, 1)"),
             ("entry_error_prior", 0 <= self.entry_error_prior < 1, "in [0, 1)"),
+            ("entry_error_max", 0 < self.entry_error_max, "> 0"),
             ("vane_offset_std_deg", self.vane_offset_std_deg > 0, "> 0"),
             ("vane_offset_prior", 0 <= self.vane_offset_prior < 1 - self.entry_error_prior,
              "in [0, 1 - entry_error_prior)"),
+            ("flag_error", 0 < self.flag_error < 1, "in (0, 1)"),
             ("flag_probability", 0 < self.flag_probability <= 1, "in (0, 1]"),
             ("refuse_probability", 0 < self.refuse_probability <= 1, "in (0, 1]"),
             ("residual_margin", self.residual_margin >= 1, ">= 1"),
@@ -351,6 +359,12 @@ def weight_error(kappa: np.ndarray | float) -> np.ndarray | float:
     return kappa / (1.0 - kappa)
 
 
+def _weight_errors(kappa: np.ndarray) -> np.ndarray:
+    """:func:`weight_error`, infinite where ``kappa >= 1`` (no weight makes that scale)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(kappa < 1.0, kappa / (1.0 - kappa), np.inf)
+
+
 # ----------------------------------------------------------------------------- decisions
 
 
@@ -389,8 +403,8 @@ def _state_of(post: _Posterior, i: int, t_s: float) -> CalibrationState:
     return CalibrationState(
         time_s=t_s, samples=int(post.n[i]), kappa=kap, slope=g, offset_deg=b, vane_offset_deg=beta,
         correction_scale=kap + g, correction_deg=b - g * float(post.centre[i]),
-        weight_error=float(weight_error(kap)),
-        weight_error_std=float(post.kappa_std[i]) / (1.0 - kap) ** 2,
+        weight_error=float(_weight_errors(np.array([kap]))[0]),
+        weight_error_std=float(post.kappa_std[i]) / max((1.0 - kap) ** 2, 1e-300),
         p_entry=float(post.weights[i, 1]), p_vane=float(post.weights[i, 2]),
         residual_rms_deg=float(post.residual_rms[i]))
 
@@ -400,7 +414,9 @@ def _flag_and_stop(post: _Posterior, cal: Calibration) -> tuple[np.ndarray, np.n
     window's last sample is known)?"""
     d = cal.design
     enough = post.n >= max(1, round(d.min_window_s * cal.rate_hz))
-    flag = (enough & (post.weights[:, 1] >= d.flag_probability)
+    eps = np.abs(_weight_errors(post.theta[:, 0]))
+    flag = (enough & (eps >= d.flag_error) & (eps <= d.entry_error_max)
+            & (post.weights[:, 1] >= d.flag_probability)
             & (post.weights[:, 2] < d.refuse_probability)
             & (post.residual_rms <= cal.residual_limit_deg))
     stop = enough & (post.kappa_std <= d.stop_weight_std) if d.stop_weight_std > 0 else \
@@ -423,6 +439,10 @@ def _frozen(base: CalibrationState, t_s: float, by: str, cal: Calibration) -> Ca
     elif base.residual_rms_deg > cal.residual_limit_deg:
         reason = (f"vane and sensor disagree: residual RMS {base.residual_rms_deg:.3f} deg > "
                   f"{cal.residual_limit_deg:.3f} deg allowed by the model's error")
+    elif abs(float(_weight_errors(np.array([base.kappa]))[0])) > d.entry_error_max:
+        reason = (f"vane and sensor disagree in scale: the weight error it would take, "
+                  f"{100 * base.weight_error:+.0f} %, is beyond any entry error "
+                  f"({100 * d.entry_error_max:.0f} %)")
     elif base.p_vane >= d.refuse_probability:
         reason = (f"vane and sensor offset by {base.vane_offset_deg - cal.mean[3]:+.2f} deg "
                   f"beyond the model's error (P(vane offset) {base.p_vane:.3f})")

@@ -56,10 +56,12 @@ def synthetic(n: int = 2500, eps: float = 0.0, b: float = 0.0, beta: float = 0.0
     return {"y": y, "s": s, "vane": vane, "q": m["q"], "tas": m["tas"], "alpha": m["alpha"]}
 
 
-def calibration(noise_deg: float = 0.07, sd=(0.01, 0.005, 0.1, 0.05), **design) -> Calibration:
+def calibration(noise_deg: float = 0.07, sd=(0.01, 0.005, 0.1, 0.05),
+                residual_limit_deg: float = 0.2, **design) -> Calibration:
     return Calibration(design=CalibrationDesign(**design), vane=VANE, mean=(0.0, 0.0, 0.0, 0.0),
                        cov=tuple(map(tuple, np.diag(np.square(sd)))),
-                       noise_var_deg2=noise_deg ** 2, residual_limit_deg=0.2, rate_hz=RATE)
+                       noise_var_deg2=noise_deg ** 2, residual_limit_deg=residual_limit_deg,
+                       rate_hz=RATE)
 
 
 def run(cal, f, alarm=None):
@@ -86,8 +88,8 @@ def test_gross_entry_error_is_flagged_with_its_size_and_ordinary_one_is_not():
     cal = calibration()
     gross = run(cal, synthetic(eps=0.08, seed=3, noise=0.05)).final
     assert gross.weight_flag and gross.status == CALIBRATED
-    assert 5.0 - 1 / RATE <= gross.weight_flag_time_s < 30.0  # after 5 s of data
-    assert gross.weight_flag_error == pytest.approx(0.08, abs=0.01)  # on 5 s of data
+    assert 10.0 - 1 / RATE <= gross.weight_flag_time_s < 30.0  # after min_window_s of data
+    assert gross.weight_flag_error == pytest.approx(0.08, abs=0.01)  # on 10 s of data
     assert gross.weight_error == pytest.approx(0.08, abs=0.005) and gross.p_entry > 0.999
     ordinary = run(cal, synthetic(eps=0.01, seed=4, noise=0.05)).final
     assert not ordinary.weight_flag and ordinary.p_entry < 0.01
@@ -105,11 +107,21 @@ def test_vane_offset_is_shared_by_the_priors():
 def test_stuck_vane_is_refused_with_the_reason():
     f = synthetic(eps=0.01, seed=5, noise=0.02)
     f["vane"] = np.full_like(f["vane"], f["vane"][0])
-    st = run(calibration(), f).final
-    assert st.status == REFUSED and "disagree" in st.reason and "residual RMS" in st.reason
     tr = run(calibration(), f)
+    st = tr.final
+    assert st.status == REFUSED and "vane and sensor disagree" in st.reason
+    assert not st.weight_flag
     after = np.isfinite(tr.calibrated_deg)
     np.testing.assert_array_equal(tr.calibrated_deg[after], f["y"][after])  # uncalibrated
+
+
+def test_vane_of_the_wrong_gain_is_refused_for_its_scale():
+    """A vane that reads half the AoA swing: only an absurd weight error (~100 %) would
+    explain it; the scale check refuses instead of absorbing it (nor is the weight flagged)."""
+    f = synthetic(seed=9, noise=0.02)
+    f["vane"] = 0.5 * (f["vane"] - f["vane"].mean()) + f["vane"].mean()
+    st = run(calibration(residual_limit_deg=np.inf), f).final
+    assert st.status == REFUSED and "in scale" in st.reason and not st.weight_flag
 
 
 def test_vane_offset_beyond_the_model_error_is_refused():

@@ -1,0 +1,346 @@
+"""In-flight calibration and the gross-weight check, measured on DEVELOPMENT seeds.
+
+    .venv/bin/python examples/calibration_study.py [--out out/calibration] [--dev-seeds 0,1,2,3]
+        [--jobs 2] [--regimes landing,takeoff,clean] [--reuse-data]
+
+Per development seed k (the brief's rule: each scenario file's own seed for k = 0, seed +
+1000 k for k = 1, 2, 3; never the REPORTED seeds + 10000 k) and regime it
+
+1. generates the paper campaign ``scenarios/<regime>.toml`` (light turbulence) and the
+   weight-check campaign ``scenarios/weight-check-<regime>.toml`` (360 flights of 40 s, a
+   third with a 5-15 % weight-entry error) on one process pool;
+2. fits the sensor with ``scenarios/fit-paper.toml``, whose ``[calibration]`` table makes the
+   fit learn the calibration's figures on the training flights (``aoa_vs.ident.fit_dataset``);
+3. runs the calibration (:func:`aoa_vs.runtime.calibration.calibrate_flight`) on every
+   validation flight of the paper campaign and on every weight-check flight, and on the paper
+   validation flights once more with the vane stuck at its first value (a vane stuck from
+   t = 0 must be refused).
+
+It reports per regime the median and the worst seed of: the uncalibrated sensor over the whole
+flight (the paper's metric), the uncalibrated and the calibrated sensor on the samples after
+the window, the RMS of the weight-error estimate against the truth (% of the weight), the
+weight check (detection of entered weights off by >= 5 % within 30 s, delay, false flags on
+flights with ordinary errors only) and refusals. Writes ``calibration.md`` and
+``calibration.json`` into ``--results`` (same inputs, same bytes; run time in the log only),
+and every flight's figures to ``OUT/flights.parquet``.
+This is the study of phase 1: ``validate`` and the monitor do not use the calibration yet.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+import pandas as pd
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from aoa_vs.assess.metrics import flight_metrics  # noqa: E402
+from aoa_vs.assess.paper import (  # noqa: E402
+    DEV_SEED_STEP,
+    REGIMES,
+    SeedRun,
+    generate_seeds,
+    machine,
+    parse_regimes,
+    scenario_files,
+    seeded,
+)
+from aoa_vs.dataset import load_flights  # noqa: E402
+from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
+from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
+from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
+from aoa_vs.runtime.calibration import (  # noqa: E402
+    REFUSED,
+    calibrate_flight,
+    calibration_of,
+    estimate_and_sensitivity,
+)
+
+#: The issue's goals (validation, light turbulence, worst seed).
+GOALS = {"uncal_pse_deg": 1.1, "cal_pse_deg": 0.5, "cal_mse_deg": 0.10, "weight_rms_pct": 0.3,
+         "detection_pct": 99.0, "gross_pct": 5.0, "delay_s": 30.0}
+
+
+# ----------------------------------------------------------------------------- per flight
+
+
+def _truth_pct(flight) -> float:
+    d = flight.data
+    return 100.0 * (float(np.median(d["gross_weight_fms_lbs"] / d["gross_weight_lbs"])) - 1.0)
+
+
+def flight_row(model, cal, flight, stuck: bool = False) -> dict[str, Any]:
+    """Uncalibrated and calibrated errors, the weight estimate and the check of one flight."""
+    d = flight.data
+    y, s = estimate_and_sensitivity(model, flight, cal.design.weight_column)
+    vane = d[cal.design.vane_column].to_numpy(dtype=float)
+    if stuck:
+        vane = np.full_like(vane, vane[np.flatnonzero(np.isfinite(y))[0]])
+    tr = calibrate_flight(cal, y, s, vane, d[cal.design.pitch_rate_column],
+                          d[cal.design.airspeed_column])
+    st = tr.final
+    alpha = d[model.target_].to_numpy(dtype=float)
+    valid = np.isfinite(y)
+    after = np.isfinite(tr.calibrated_deg)
+    row: dict[str, Any] = {
+        "flight_id": flight.flight_id, "status": st.status, "reason": st.reason,
+        "weight_fms_error_pct": _truth_pct(flight),
+        "weight_entry_error_pct": float((flight.meta.extra.get("weight_entry") or {})
+                                        .get("error_pct", 0.0)),
+        "weight_error_est_pct": 100.0 * st.weight_error,
+        "weight_error_std_pct": 100.0 * st.weight_error_std,
+        "p_entry": st.p_entry, "p_vane": st.p_vane,
+        "weight_flag": st.weight_flag,
+        "weight_flag_time_s": st.weight_flag_time_s if st.weight_flag else None,
+        "weight_flag_error_pct": 100.0 * st.weight_flag_error if st.weight_flag else None,
+    }
+    for name, est, mask in (("uncal", y, valid), ("uncal_after", y, after),
+                            ("cal_after", tr.calibrated_deg, after)):
+        if mask.any():
+            m = flight_metrics(alpha[mask], est[mask])
+            row[f"{name}_mse_deg"], row[f"{name}_pse_deg"] = (m.mean_abs_error_deg,
+                                                              m.peak_abs_error_deg)
+    if after.any():
+        row["cal_bias_deg"] = float(np.mean(tr.calibrated_deg[after] - alpha[after]))
+    return row
+
+
+def study_one(root: str, regime: str, fit_config: str) -> dict[str, Any]:
+    """One seed and regime: fit with the calibration, run it on every flight (a pool task)."""
+    cfg = FitConfig.from_toml(fit_config)
+    if not cfg.calibration:
+        raise ConfigError(f"{fit_config}: no [calibration] table: nothing to study")
+    data = Path(root) / "data"
+    model = fit_dataset(data / "light", regime, cfg)
+    model.save(Path(root) / "models" / f"{regime}.json")
+    cal = calibration_of(model)
+    val = load_flights(data / "light", regime, "validation")
+    wc = load_flights(data / "weight", regime, "validation")
+    return {"training": dict(cal.training),
+            "prior_sd": [float(np.sqrt(cal.cov[i][i])) for i in range(4)],
+            "noise_sd_deg": float(np.sqrt(cal.noise_var_deg2)),
+            "residual_limit_deg": cal.residual_limit_deg,
+            "validation": [flight_row(model, cal, f) for f in val],
+            "stuck": [flight_row(model, cal, f, stuck=True) for f in val],
+            "weight_check": [flight_row(model, cal, f) for f in wc]}
+
+
+# ----------------------------------------------------------------------------- summary
+
+
+def _rms(x: Sequence[float]) -> float:
+    x = np.asarray(x, dtype=float)
+    return float(np.sqrt(np.mean(x ** 2))) if len(x) else float("nan")
+
+
+def seed_summary(res: dict[str, Any]) -> dict[str, Any]:
+    """The figures of one seed and regime."""
+    val, wc, stuck = res["validation"], res["weight_check"], res["stuck"]
+
+    def worst(rows, key):
+        vals = [r[key] for r in rows if key in r]
+        return float(max(vals)) if vals else float("nan")
+
+    ordinary = [r for r in wc if r["weight_entry_error_pct"] == 0.0]
+    gross = [r for r in wc if abs(r["weight_fms_error_pct"]) >= GOALS["gross_pct"]]
+    within = [r for r in gross if r["weight_flag"]
+              and r["weight_flag_time_s"] <= GOALS["delay_s"]]
+    delays = [r["weight_flag_time_s"] for r in within]
+    w_err = [r["weight_error_est_pct"] - r["weight_fms_error_pct"] for r in val + ordinary]
+    return {
+        "uncal_mse_deg": worst(val, "uncal_mse_deg"), "uncal_pse_deg": worst(val, "uncal_pse_deg"),
+        "uncal_after_mse_deg": worst(val, "uncal_after_mse_deg"),
+        "uncal_after_pse_deg": worst(val, "uncal_after_pse_deg"),
+        "cal_mse_deg": worst(val, "cal_after_mse_deg"),
+        "cal_pse_deg": worst(val, "cal_after_pse_deg"),
+        "cal_bias_sd_deg": float(np.std([r["cal_bias_deg"] for r in val])),
+        "weight_rms_pct": _rms(w_err), "weight_flights": len(w_err),
+        "refused_validation": sum(r["status"] == REFUSED for r in val),
+        "validation_flights": len(val),
+        "stuck_refused_pct": 100.0 * np.mean([r["status"] == REFUSED for r in stuck]),
+        "gross_flights": len(gross),
+        "detected_pct": 100.0 * len(within) / len(gross) if gross else float("nan"),
+        "delay_median_s": float(np.median(delays)) if delays else float("nan"),
+        "delay_max_s": float(max(delays)) if delays else float("nan"),
+        "flag_error_rms_pct": _rms([r["weight_flag_error_pct"] - r["weight_fms_error_pct"]
+                                    for r in within]),
+        "ordinary_flights": len(ordinary),
+        "false_flags": sum(r["weight_flag"] for r in ordinary),
+        "refused_weight_check": sum(r["status"] == REFUSED for r in wc),
+        "prior_sd": res["prior_sd"], "noise_sd_deg": res["noise_sd_deg"],
+    }
+
+
+#: (key, label, "max" if the worst seed is the largest value else "min")
+ROWS = (
+    ("uncal_mse_deg", "uncalibrated, whole flight: max MSE (deg)", "max"),
+    ("uncal_pse_deg", "uncalibrated, whole flight: max PSE (deg)", "max"),
+    ("uncal_after_mse_deg", "uncalibrated, after the window: max MSE (deg)", "max"),
+    ("uncal_after_pse_deg", "uncalibrated, after the window: max PSE (deg)", "max"),
+    ("cal_mse_deg", "calibrated, after the window: max MSE (deg)", "max"),
+    ("cal_pse_deg", "calibrated, after the window: max PSE (deg)", "max"),
+    ("cal_bias_sd_deg", "calibrated: spread of per-flight bias (deg)", "max"),
+    ("weight_rms_pct", "weight-error estimate: RMS vs truth (% of W)", "max"),
+    ("detected_pct", "entered weight off >= 5 %: flagged within 30 s (%)", "min"),
+    ("delay_max_s", "  longest delay (s)", "max"),
+    ("flag_error_rms_pct", "  flagged error: RMS vs truth (% of W)", "max"),
+    ("false_flags", "ordinary flights flagged", "max"),
+    ("refused_validation", "paper validation flights refused", "max"),
+    ("refused_weight_check", "weight-check flights refused", "max"),
+    ("stuck_refused_pct", "vane stuck from t = 0: refused (%)", "min"),
+)
+
+
+def combine(per_seed: dict[int, dict[str, Any]]) -> dict[str, Any]:
+    out = {}
+    for key, _, worst in ROWS:
+        vals = np.array([s[key] for s in per_seed.values()], dtype=float)
+        out[key] = {"median": float(np.median(vals)),
+                    "worst": float(vals.max() if worst == "max" else vals.min())}
+    out["counts"] = {k: [per_seed[s][k] for s in per_seed]
+                     for k in ("validation_flights", "gross_flights", "ordinary_flights",
+                               "weight_flights")}
+    return out
+
+
+def markdown(payload: dict[str, Any]) -> str:
+    regimes = list(payload["regimes"])
+    seeds = payload["dev_seeds"]
+    lines = [
+        "# In-flight calibration and the gross-weight check (development seeds)",
+        "",
+        f"`python examples/calibration_study.py` on DEVELOPMENT seeds k = "
+        f"{', '.join(map(str, seeds['k']))} ({seeds['rule']}; k = 0: the files' own seeds): "
+        + "; ".join(f"{name} {', '.join(map(str, v))}" for name, v in seeds["seeds"].items())
+        + ". Each seed: its own paper campaign (light turbulence), weight-check campaign and "
+        "fit with `scenarios/fit-paper.toml` (its `[calibration]` table). Against the true "
+        "AoA; MSE = max over flights of mean |e|, PSE = max over flights of peak |e|. "
+        "'After the window': the samples after the calibration froze (30 s). Weight-error "
+        "RMS over the paper validation flights and the ordinary weight-check flights, against "
+        "the entered weight's true error. Median and worst seed.",
+        "",
+        "| | " + " | ".join(f"{r} median | {r} worst" for r in regimes) + " |",
+        "|---|" + "---:|---:|" * len(regimes),
+    ]
+    for key, label, _ in ROWS:
+        cells = []
+        for r in regimes:
+            v = payload["results"][r]["combined"][key]
+            nd = 0 if key.endswith("_pct") and key in ("detected_pct", "stuck_refused_pct") \
+                else (0 if key in ("false_flags", "refused_validation", "refused_weight_check")
+                      else (1 if key.endswith("_s") else 3))
+            cells += [f"{v['median']:.{nd}f}", f"{v['worst']:.{nd}f}"]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", "Flights per seed (validation / entered weight off >= 5 % / ordinary "
+                  "weight-check):", ""]
+    for r in regimes:
+        c = payload["results"][r]["combined"]["counts"]
+        lines.append(f"- {r}: " + ", ".join(f"{a} / {b} / {o}" for a, b, o in zip(
+            c["validation_flights"], c["gross_flights"], c["ordinary_flights"], strict=True)))
+    lines += ["", "Each seed (k: uncalibrated PSE whole flight; calibrated MSE / PSE after the "
+                  "window; weight RMS %; detected %; false flags):", "",
+              "| regime | " + " | ".join(f"k={k}" for k in seeds["k"]) + " |",
+              "|---|" + "---|" * len(seeds["k"])]
+    for r in regimes:
+        cells = []
+        for k in seeds["k"]:
+            s = payload["results"][r]["seeds"][str(k)]
+            cells.append(f"{s['uncal_pse_deg']:.3f}; {s['cal_mse_deg']:.3f} / "
+                         f"{s['cal_pse_deg']:.3f}; {s['weight_rms_pct']:.2f}; "
+                         f"{s['detected_pct']:.1f}; {s['false_flags']}")
+        lines.append(f"| {r} | " + " | ".join(cells) + " |")
+    g = GOALS
+    lines += ["", f"Goals (issue 11, to be met on REPORTED seeds): uncalibrated PSE <= "
+                  f"{g['uncal_pse_deg']}; calibrated PSE <= {g['cal_pse_deg']} and MSE <= "
+                  f"{g['cal_mse_deg']} deg; weight RMS <= {g['weight_rms_pct']} %; entered "
+                  f"weights off >= {g['gross_pct']:g} % flagged in >= {g['detection_pct']:g} % "
+                  f"within {g['delay_s']:g} s, no false flag.", ""]
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- driver
+
+
+def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path, dev_seeds: Sequence[int],
+              regimes: Sequence[str], jobs: int, reuse_data: bool, log) -> dict[str, Any]:
+    if any(k < 0 or k > 3 for k in dev_seeds):
+        raise ConfigError("--dev-seeds: development seeds are k = 0 (own), 1, 2, 3")
+    campaigns = {"light": scenario_files(scenarios, regimes, None),
+                 "weight": [scenarios / f"weight-check-{r}.toml" for r in regimes]}
+    scenario_files(scenarios, [f"weight-check-{r}" for r in regimes], None)  # all exist
+    FitConfig.from_toml(fit_config)
+    runs = [SeedRun(k, DEV_SEED_STEP * k, out / f"seed-k{k}") for k in dev_seeds]
+    t0 = time.perf_counter()
+    generate_seeds(runs, campaigns, jobs, reuse_data, log)
+    log(f"generated in {time.perf_counter() - t0:.0f} s")
+    raw: dict[tuple[str, int], dict[str, Any]] = {}
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futs = {(r, run.k): pool.submit(study_one, str(run.root), r, str(fit_config))
+                for run in runs for r in regimes}
+        for (r, k), fut in futs.items():
+            raw[(r, k)] = fut.result()
+            log(f"k={k} {r}: done ({time.perf_counter() - t0:.0f} s)")
+    files = campaigns["light"] + campaigns["weight"]
+    names = [sc.name for sc in seeded(files, 0)]
+    payload: dict[str, Any] = {
+        "dev_seeds": {"rule": f"scenario seed + {DEV_SEED_STEP} k", "k": list(dev_seeds),
+                      "seeds": {name: [sc.seed for run in runs
+                                       for sc in seeded([p], run.offset)]
+                                for name, p in zip(names, files, strict=True)}},
+        "fit_config": fit_config.name, "regimes": list(regimes), "goals": GOALS,
+        "results": {}}
+    rows = []
+    for r in regimes:
+        per = {k: seed_summary(raw[(r, k)]) for k in dev_seeds}
+        payload["results"][r] = {"seeds": {str(k): v for k, v in per.items()},
+                                 "combined": combine(per),
+                                 "training": {str(k): raw[(r, k)]["training"]
+                                              for k in dev_seeds}}
+        rows += [{"regime": r, "k": k, "set": name, **row} for k in dev_seeds
+                 for name in ("validation", "stuck", "weight_check") for row in raw[(r, k)][name]]
+    pd.DataFrame(rows).to_parquet(out / "flights.parquet", index=False)
+    table = markdown(payload)
+    write_text_atomic(results / "calibration.md", table)
+    write_text_atomic(results / "calibration.json", json_text(payload))
+    log(f"wrote {results / 'calibration.md'} ({(time.perf_counter() - t0) / 60:.1f} min on "
+        f"{machine()})")
+    return payload | {"table_md": table}
+
+
+@click.command()
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default="out/calibration", show_default=True)
+@click.option("--results", type=click.Path(file_okay=False, path_type=Path),
+              default=REPO / "examples" / "results", show_default=True)
+@click.option("--scenarios", type=click.Path(file_okay=False, path_type=Path),
+              default=REPO / "scenarios", show_default=True)
+@click.option("--fit-config", type=click.Path(dir_okay=False, path_type=Path),
+              default=REPO / "scenarios" / "fit-paper.toml", show_default=True)
+@click.option("--dev-seeds", default="0,1,2,3", show_default=True,
+              help="Development seeds k: 0 = the files' own, k = seed + 1000 k.")
+@click.option("--regimes", default=",".join(REGIMES), show_default=True)
+@click.option("--jobs", type=int, default=2, show_default=True)
+@click.option("--reuse-data/--resume", default=False, show_default=True,
+              help="Skip campaigns whose manifest exists (default: generate what is missing).")
+def main(out, results, scenarios, fit_config, dev_seeds, regimes, jobs, reuse_data) -> None:
+    """Measure the calibration and the weight check on development seeds."""
+    try:
+        ks = [int(x) for x in dev_seeds.split(",") if x.strip()]
+        payload = run_study(out, results, scenarios, fit_config, ks, parse_regimes(regimes),
+                            jobs, reuse_data, lambda m: click.echo(m, err=True))
+    except (AoaVsError, ValueError) as exc:
+        click.echo(f"calibration study: error: {exc}", err=True)
+        sys.exit(2)
+    click.echo(payload["table_md"])
+
+
+if __name__ == "__main__":
+    main()
