@@ -426,7 +426,7 @@ def _flag_and_stop(post: _Posterior, cal: Calibration) -> tuple[np.ndarray, np.n
 
 def _flag_record(post: _Posterior, i: int, t_s: float) -> dict[str, Any]:
     return {"weight_flag": True, "weight_flag_time_s": t_s,
-            "weight_flag_error": float(weight_error(post.kappa_entry[i]))}
+            "weight_flag_error": float(_weight_errors(post.kappa_entry[i:i + 1])[0])}
 
 
 def _frozen(base: CalibrationState, t_s: float, by: str, cal: Calibration) -> CalibrationState:
