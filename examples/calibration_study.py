@@ -234,9 +234,9 @@ def markdown(payload: dict[str, Any]) -> str:
         cells = []
         for r in regimes:
             v = payload["results"][r]["combined"][key]
-            nd = 0 if key.endswith("_pct") and key in ("detected_pct", "stuck_refused_pct") \
-                else (0 if key in ("false_flags", "refused_validation", "refused_weight_check")
-                      else (1 if key.endswith("_s") else 3))
+            nd = 0 if key in ("false_flags", "refused_validation", "refused_weight_check") \
+                else 1 if key in ("detected_pct", "stuck_refused_pct") or key.endswith("_s") \
+                else 3
             cells += [f"{v['median']:.{nd}f}", f"{v['worst']:.{nd}f}"]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += ["", "Flights per seed (validation / entered weight off >= 5 % / ordinary "
