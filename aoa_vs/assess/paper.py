@@ -1,24 +1,38 @@
-"""``make paper``: the paper's experiment end to end, ending with a Figure-6-style table.
+"""``make paper``: the paper's experiment end to end, over several seeds, ending with a
+Figure-6-style table.
 
-Steps (each a stage of the pipeline, run as the user would run it):
+Steps, for each seed:
 
-1. ``aoa-vs generate`` the three regimes in light turbulence (paper sizes: structure 10 x 90 s,
+1. generate the three regimes in light turbulence (paper sizes: structure 10 x 90 s,
    estimation 30 x 90 s, validation 28 x 100 s) and the validation-only moderate and severe
-   turbulence campaigns;
-2. ``aoa-vs fit`` one FP-NARX virtual sensor per regime on the light-turbulence data;
+   turbulence campaigns (``aoa_vs.flightgen.campaign.run_campaign``, what ``aoa-vs generate``
+   runs); every seed's campaigns share one process pool (``--jobs``);
+2. fit one FP-NARX virtual sensor per regime on the light-turbulence data (``fit_dataset``,
+   what ``aoa-vs fit`` runs);
 3. assess them (with the baselines) on light turbulence (main rows) and on moderate and severe
-   turbulence (extra rows), writing the report directory;
-4. print and write the table (``RESULTS/paper.md`` and ``RESULTS/paper.json``) next to the
-   paper's result (PSE <= 1.1 deg) and our goal (PSE <= 0.5 deg and MSE <= 0.08 deg on the
-   validation flights, against the true AoA), with diagnostics of what limits the error.
+   turbulence (extra rows), writing the seed's report directory; seeds are fitted and
+   assessed side by side on ``--jobs`` processes;
+4. write the table (``RESULTS/paper.md`` and ``RESULTS/paper.json``) next to the paper's result
+   (PSE <= 1.1 deg) and our goal (PSE <= 0.5 deg and MSE <= 0.08 deg on the validation flights,
+   against the true AoA), with diagnostics of what limits the error.
 
-Usage: ``python -m aoa_vs.assess.paper --out out/paper [--jobs 2] [--fit-config FIT.toml]``.
+Seeds (the team's rule, :data:`SEED_STEP`): ``--seeds N`` (default 5) runs N independent
+repetitions with every scenario file's seed moved by ``10000 k``, k = 1..N (the REPORTED
+seeds: landing 10101, 20101, ...), into ``OUT/seed-k<k>/{data,models,report}``; the table gives
+per regime and estimator the median and the worst seed of max MSE and max PSE, ``paper.json``
+every seed's rows (``runs``), the aggregate (``aggregate``) and the seeds flown (``seeds``).
+``--seed-step 1000`` gives the development seeds instead (for design work: the README quotes
+REPORTED seeds only). ``--seeds 0`` runs the scenario files' own seeds once, into
+``OUT/{data,models,report}``, with the single-run table of before.
+
+Usage: ``python -m aoa_vs.assess.paper --out out/paper [--seeds 5] [--seed-step 10000]
+[--jobs 2] [--fit-config FIT.toml]``.
 
 ``--aircraft NAME`` (default ``rj90``, the project aircraft) runs the same experiment on another
 aircraft description: the light-turbulence campaigns come from ``scenarios/NAME-<regime>.toml``,
 the moderate/severe ones from ``scenarios/NAME-<regime>-<level>.toml`` when they exist (a level
 without any such file is skipped), and the tables go to ``RESULTS/paper-NAME.md/.json``
-(``make paper-aircraft AIRCRAFT=NAME``).
+(``make paper-aircraft AIRCRAFT=NAME``), over seeds as above.
 """
 
 from __future__ import annotations
