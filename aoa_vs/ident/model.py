@@ -437,7 +437,7 @@ class FPNARX:
         err_pct, delta_nmse_pct, criterion, cumulative_err_pct, nmse_pct); ``pooling``
         (estimator, rank, n_columns, dependent_columns, order_table); ``training_flights``
         (structure, estimation ids); ``data_fingerprint``; ``calibration`` (only when the
-        fit learned one: :class:`aoa_vs.runtime.calibration.Calibration`); ``config`` (every
+        fit learned one: :class:`aoa_vs.runtime.calibration.CalibrationSpec`); ``config`` (every
         FitConfig key);
         ``software``. A model is evaluated as ``y = scale_y * sum_i (ell(z_sched) . a_i)
         * prod z_factors``.

@@ -188,7 +188,7 @@ class VaneModel:
 
 
 @dataclass(frozen=True)
-class Calibration:
+class CalibrationSpec:
     """The model file's ``calibration`` entry: the design and what was learned at fit time.
 
     ``mean`` and ``cov`` are the prior of ``theta = (kappa, g, b, beta)`` on ordinary flights;
@@ -215,7 +215,7 @@ class Calibration:
                 "training": dict(self.training)}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any], source: str = "model") -> Calibration:
+    def from_dict(cls, d: Mapping[str, Any], source: str = "model") -> CalibrationSpec:
         if not isinstance(d, Mapping) or d.get("schema") != CALIBRATION_SCHEMA:
             raise ModelError(f"{source}: 'calibration' is not an aoa-vs calibration entry")
         if d.get("schema_version") != CALIBRATION_SCHEMA_VERSION:
@@ -237,18 +237,18 @@ class Calibration:
         return out
 
 
-def calibration_of(model: Any) -> Calibration:
-    """The :class:`Calibration` a fitted model carries (``ModelError`` if it has none)."""
+def calibration_of(model: Any) -> CalibrationSpec:
+    """The :class:`CalibrationSpec` a fitted model carries (``ModelError`` if it has none)."""
     entry = getattr(model, "calibration_", None)
     if not entry:
         raise ModelError("the model has no calibration entry (fit it with a [calibration] "
                          "table in the fit configuration)")
-    return Calibration.from_dict(entry)
+    return CalibrationSpec.from_dict(entry)
 
 
-def _as_calibration(calibration: Calibration | Mapping[str, Any]) -> Calibration:
-    return calibration if isinstance(calibration, Calibration) else \
-        Calibration.from_dict(calibration)
+def _as_calibration(calibration: CalibrationSpec | Mapping[str, Any]) -> CalibrationSpec:
+    return calibration if isinstance(calibration, CalibrationSpec) else \
+        CalibrationSpec.from_dict(calibration)
 
 
 # ----------------------------------------------------------------------------- numerics
@@ -281,7 +281,7 @@ class _Prior:
     inv_var: float
 
 
-def _prior(cal: Calibration) -> _Prior:
+def _prior(cal: CalibrationSpec) -> _Prior:
     d = cal.design
     mu = np.asarray(cal.mean, dtype=float)
     base = np.asarray(cal.cov, dtype=float)
@@ -409,7 +409,7 @@ def _state_of(post: _Posterior, i: int, t_s: float) -> CalibrationState:
         residual_rms_deg=float(post.residual_rms[i]))
 
 
-def _flag_and_stop(post: _Posterior, cal: Calibration) -> tuple[np.ndarray, np.ndarray]:
+def _flag_and_stop(post: _Posterior, cal: CalibrationSpec) -> tuple[np.ndarray, np.ndarray]:
     """Per posterior row: does the weight check fire, does the stop rule hold (before the
     window's last sample is known)?"""
     d = cal.design
@@ -429,7 +429,7 @@ def _flag_record(post: _Posterior, i: int, t_s: float) -> dict[str, Any]:
             "weight_flag_error": float(_weight_errors(post.kappa_entry[i:i + 1])[0])}
 
 
-def _frozen(base: CalibrationState, t_s: float, by: str, cal: Calibration) -> CalibrationState:
+def _frozen(base: CalibrationState, t_s: float, by: str, cal: CalibrationSpec) -> CalibrationState:
     """The state at a freeze at ``t_s`` (by window, stop rule or alarm), refused or not."""
     d = cal.design
     reason = ""
@@ -458,7 +458,7 @@ def calibrated_value(state: CalibrationState, estimate: float | np.ndarray,
     return estimate - state.correction_scale * sensitivity - state.correction_deg
 
 
-def _window_samples(cal: Calibration) -> int:
+def _window_samples(cal: CalibrationSpec) -> int:
     return max(1, round(cal.design.window_s * cal.rate_hz))
 
 
@@ -470,7 +470,7 @@ class Calibrator:
     skipped (time still advances).
     """
 
-    def __init__(self, calibration: Calibration | Mapping[str, Any]):
+    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any]):
         cal = _as_calibration(calibration)
         self.calibration = cal
         self._prior = _prior(cal)
@@ -524,6 +524,28 @@ class Calibrator:
             return self._frozen
         return self._last
 
+    # -- the calibration stage of the on-board chain (aoa_vs.runtime.pipeline) -------------
+    def correct(self, raw_deg: float, dalpha_dlnw_deg: float) -> float:
+        """The estimate the chain puts out: the calibrated one once frozen, the raw one while
+        calibrating and after a refusal."""
+        st = self._frozen
+        return raw_deg if st is None else float(calibrated_value(st, raw_deg, dalpha_dlnw_deg))
+
+    def observe(self, raw_deg: float, dalpha_dlnw_deg: float, vane_deg: float, alarm: bool,
+                q_dps: float = math.nan, tas_kt: float = math.nan) -> None:
+        """Learn from one sample (:meth:`update`; the chain calls it after the monitor, with the
+        monitor's alarm). The vane model's pitch-rate term needs ``q_dps`` and ``tas_kt``; a
+        vane model without one (``q_coef = 0``) does without them, else a sample without them
+        is not used (the window's time still runs)."""
+        if self.calibration.vane.q_coef == 0.0 and not (math.isfinite(q_dps)
+                                                       and math.isfinite(tas_kt)):
+            q_dps, tas_kt = 0.0, 1.0
+        self.update(raw_deg, dalpha_dlnw_deg, vane_deg, q_dps, tas_kt, alarm)
+
+    def reset(self) -> None:
+        """Start again (a new flight)."""
+        self.__init__(self.calibration)  # type: ignore[misc]
+
 
 # ----------------------------------------------------------------------------- batch
 
@@ -543,7 +565,7 @@ class CalibrationTrack:
     final: CalibrationState
 
 
-def calibrate_flight(calibration: Calibration | Mapping[str, Any], estimate: np.ndarray,
+def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate: np.ndarray,
                      sensitivity: np.ndarray, vane: np.ndarray, q_dps: np.ndarray,
                      tas_kt: np.ndarray, alarm: np.ndarray | None = None) -> CalibrationTrack:
     """The :class:`Calibrator` over a whole flight at once: the same numbers, vectorised.
@@ -722,7 +744,7 @@ def _sensors(d: CalibrationDesign, structure: Sequence[Any], estimation: Sequenc
 def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
                       structure: Sequence[Any], estimation: Sequence[Any], sensor: Sensor,
                       target: str, rate_hz: float, refit: Refit | None = None
-                      ) -> Calibration:
+                      ) -> CalibrationSpec:
     """Learn the calibration's figures on the model's training flights.
 
     ``structure``/``estimation`` are the model's training flights (:class:`aoa_vs.dataset.
@@ -764,7 +786,7 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
     cov[0, 0], cov[3, 3] = np.var(P[:, 0], ddof=1), np.var(P[:, 3], ddof=1)
     cov[1:3, 1:3] = np.cov(P[:, 1:3].T)
     noise = _noise_variance(tr, per, vm, d, rate_hz)
-    provisional = Calibration(design=d, vane=vm, mean=tuple(mean), cov=tuple(map(tuple, cov)),
+    provisional = CalibrationSpec(design=d, vane=vm, mean=tuple(mean), cov=tuple(map(tuple, cov)),
                               noise_var_deg2=noise, residual_limit_deg=math.inf,
                               rate_hz=rate_hz)
     # q / V is already formed: it is passed as q with V = 1

@@ -15,8 +15,8 @@ from aoa_vs.ident import FPNARX, FitConfig, fit_dataset, load_model
 from aoa_vs.runtime.calibration import (
     CALIBRATED,
     REFUSED,
-    Calibration,
     CalibrationDesign,
+    CalibrationSpec,
     Calibrator,
     VaneModel,
     calibrate_flight,
@@ -57,8 +57,8 @@ def synthetic(n: int = 2500, eps: float = 0.0, b: float = 0.0, beta: float = 0.0
 
 
 def calibration(noise_deg: float = 0.07, sd=(0.01, 0.005, 0.1, 0.05),
-                residual_limit_deg: float = 0.2, **design) -> Calibration:
-    return Calibration(design=CalibrationDesign(**design), vane=VANE, mean=(0.0, 0.0, 0.0, 0.0),
+                residual_limit_deg: float = 0.2, **design) -> CalibrationSpec:
+    return CalibrationSpec(design=CalibrationDesign(**design), vane=VANE, mean=(0.0, 0.0, 0.0, 0.0),
                        cov=tuple(map(tuple, np.diag(np.square(sd)))),
                        noise_var_deg2=noise_deg ** 2, residual_limit_deg=residual_limit_deg,
                        rate_hz=RATE)
@@ -318,11 +318,35 @@ def test_learning_needs_columns_and_flights(dataset):
 
 def test_calibration_entry_round_trip_and_refusals():
     cal = calibration()
-    assert Calibration.from_dict(json.loads(json.dumps(cal.to_dict()))) == cal
+    assert CalibrationSpec.from_dict(json.loads(json.dumps(cal.to_dict()))) == cal
     d = cal.to_dict()
     with pytest.raises(ModelError, match="schema version"):
-        Calibration.from_dict({**d, "schema_version": 99})
+        CalibrationSpec.from_dict({**d, "schema_version": 99})
     with pytest.raises(ModelError, match="malformed"):
-        Calibration.from_dict({**d, "design": {"window_s": -1.0}})
+        CalibrationSpec.from_dict({**d, "design": {"window_s": -1.0}})
     with pytest.raises(ModelError, match="4-dimensional"):
-        Calibration.from_dict({**d, "mean": [0.0, 0.0]})
+        CalibrationSpec.from_dict({**d, "mean": [0.0, 0.0]})
+
+
+def test_chain_stage_methods_follow_update():
+    """correct/observe/reset (the on-board chain's calibration stage) give what update gives:
+    the raw estimate while calibrating, the calibrated one after the freeze."""
+    cal = calibration()
+    f = synthetic(n=1700, eps=0.02, b=0.1, seed=10, noise=0.02)
+    a, b = Calibrator(cal), Calibrator(cal)
+    outs = []
+    for y, s, v, q, tas in zip(f["y"], f["s"], f["vane"], f["q"], f["tas"], strict=True):
+        outs.append(b.correct(y, s))
+        b.observe(y, s, v, False, q, tas)
+        st = a.update(y, s, v, q, tas)
+    assert b.frozen == a.frozen and a.frozen.status == CALIBRATED
+    n = round(30 * RATE)
+    np.testing.assert_array_equal(outs[:n], f["y"][:n])
+    assert outs[-1] == pytest.approx(st.calibrated_deg, abs=1e-12)
+    b.reset()
+    assert b.frozen is None and b.correct(1.0, 2.0) == 1.0
+    # without pitch rate and airspeed a vane model with a pitch-rate term learns nothing
+    c = Calibrator(cal)
+    for y, s, v in zip(f["y"][:n], f["s"][:n], f["vane"][:n], strict=True):
+        c.observe(y, s, v, False)
+    assert c.frozen.status == REFUSED and "0.00 s of data" in c.frozen.reason
