@@ -9,8 +9,9 @@ Per development seed k (the brief's rule: each scenario file's own seed for k = 
 1. generates the paper campaign ``scenarios/<regime>.toml`` (light turbulence) and the
    weight-check campaign ``scenarios/weight-check-<regime>.toml`` (360 flights of 40 s, a
    third with a 5-15 % weight-entry error) on one process pool;
-2. fits the sensor with ``scenarios/fit-paper.toml``, whose ``[calibration]`` table makes the
-   fit learn the calibration's figures on the training flights (``aoa_vs.ident.fit_dataset``);
+2. fits the sensor with ``scenarios/fit-paper.toml`` plus the ``[calibration]`` table of
+   ``examples/calibration.toml``, which makes the fit learn the calibration's figures on the
+   training flights (``aoa_vs.ident.fit_dataset``);
 3. runs the calibration (:func:`aoa_vs.runtime.calibration.calibrate_flight`) on every
    validation flight of the paper campaign and on every weight-check flight, and on the paper
    validation flights once more with the vane stuck at its first value (a vane stuck from
@@ -62,6 +63,7 @@ from aoa_vs.runtime.calibration import (  # noqa: E402
     calibrate_flight,
     calibration_of,
     estimate_and_sensitivity,
+    read_design,
 )
 
 #: The issue's goals (validation, light turbulence, worst seed).
@@ -113,11 +115,18 @@ def flight_row(model, cal, flight, stuck: bool = False) -> dict[str, Any]:
     return row
 
 
-def study_one(root: str, regime: str, fit_config: str) -> dict[str, Any]:
-    """One seed and regime: fit with the calibration, run it on every flight (a pool task)."""
+def fit_config_with(fit_config: Path, calibration: Path | None) -> FitConfig:
+    """The fit configuration with the design of ``calibration`` (or its own table)."""
     cfg = FitConfig.from_toml(fit_config)
+    if calibration is not None:
+        cfg = cfg.replace(calibration=read_design(calibration))
     if not cfg.calibration:
-        raise ConfigError(f"{fit_config}: no [calibration] table: nothing to study")
+        raise ConfigError(f"{fit_config}: no [calibration] table and no --calibration file")
+    return cfg
+
+
+def study_one(root: str, regime: str, cfg: FitConfig) -> dict[str, Any]:
+    """One seed and regime: fit with the calibration, run it on every flight (a pool task)."""
     data = Path(root) / "data"
     model = fit_dataset(data / "light", regime, cfg)
     model.save(Path(root) / "models" / f"{regime}.json")
@@ -221,7 +230,7 @@ def markdown(payload: dict[str, Any]) -> str:
         f"{', '.join(map(str, seeds['k']))} ({seeds['rule']}; k = 0: the files' own seeds): "
         + "; ".join(f"{name} {', '.join(map(str, v))}" for name, v in seeds["seeds"].items())
         + ". Each seed: its own paper campaign (light turbulence), weight-check campaign and "
-        "fit with `scenarios/fit-paper.toml` (its `[calibration]` table). Against the true "
+        "fit with `scenarios/fit-paper.toml` + `examples/calibration.toml`. Against the true "
         "AoA; MSE = max over flights of mean |e|, PSE = max over flights of peak |e|. "
         "'After the window': the samples after the calibration froze (30 s). Weight-error "
         "RMS over the paper validation flights and the ordinary weight-check flights, against "
@@ -269,21 +278,22 @@ def markdown(payload: dict[str, Any]) -> str:
 # ----------------------------------------------------------------------------- driver
 
 
-def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path, dev_seeds: Sequence[int],
-              regimes: Sequence[str], jobs: int, reuse_data: bool, log) -> dict[str, Any]:
+def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
+              calibration: Path | None, dev_seeds: Sequence[int], regimes: Sequence[str],
+              jobs: int, reuse_data: bool, log) -> dict[str, Any]:
     if any(k < 0 or k > 3 for k in dev_seeds):
         raise ConfigError("--dev-seeds: development seeds are k = 0 (own), 1, 2, 3")
     campaigns = {"light": scenario_files(scenarios, regimes, None),
                  "weight": [scenarios / f"weight-check-{r}.toml" for r in regimes]}
     scenario_files(scenarios, [f"weight-check-{r}" for r in regimes], None)  # all exist
-    FitConfig.from_toml(fit_config)
+    cfg = fit_config_with(fit_config, calibration)
     runs = [SeedRun(k, DEV_SEED_STEP * k, out / f"seed-k{k}") for k in dev_seeds]
     t0 = time.perf_counter()
     generate_seeds(runs, campaigns, jobs, reuse_data, log)
     log(f"generated in {time.perf_counter() - t0:.0f} s")
     raw: dict[tuple[str, int], dict[str, Any]] = {}
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futs = {(r, run.k): pool.submit(study_one, str(run.root), r, str(fit_config))
+        futs = {(r, run.k): pool.submit(study_one, str(run.root), r, cfg)
                 for run in runs for r in regimes}
         for (r, k), fut in futs.items():
             raw[(r, k)] = fut.result()
@@ -295,7 +305,9 @@ def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path, dev_s
                       "seeds": {name: [sc.seed for run in runs
                                        for sc in seeded([p], run.offset)]
                                 for name, p in zip(names, files, strict=True)}},
-        "fit_config": fit_config.name, "regimes": list(regimes), "goals": GOALS,
+        "fit_config": fit_config.name,
+        "calibration": None if calibration is None else calibration.name,
+        "design": cfg.calibration, "regimes": list(regimes), "goals": GOALS,
         "results": {}}
     rows = []
     for r in regimes:
@@ -324,18 +336,23 @@ def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path, dev_s
               default=REPO / "scenarios", show_default=True)
 @click.option("--fit-config", type=click.Path(dir_okay=False, path_type=Path),
               default=REPO / "scenarios" / "fit-paper.toml", show_default=True)
+@click.option("--calibration", type=click.Path(dir_okay=False, path_type=Path),
+              default=REPO / "examples" / "calibration.toml", show_default=True,
+              help="TOML file whose [calibration] table is added to the fit configuration.")
 @click.option("--dev-seeds", default="0,1,2,3", show_default=True,
               help="Development seeds k: 0 = the files' own, k = seed + 1000 k.")
 @click.option("--regimes", default=",".join(REGIMES), show_default=True)
 @click.option("--jobs", type=int, default=2, show_default=True)
 @click.option("--reuse-data/--resume", default=False, show_default=True,
               help="Skip campaigns whose manifest exists (default: generate what is missing).")
-def main(out, results, scenarios, fit_config, dev_seeds, regimes, jobs, reuse_data) -> None:
+def main(out, results, scenarios, fit_config, calibration, dev_seeds, regimes, jobs,
+         reuse_data) -> None:
     """Measure the calibration and the weight check on development seeds."""
     try:
         ks = [int(x) for x in dev_seeds.split(",") if x.strip()]
-        payload = run_study(out, results, scenarios, fit_config, ks, parse_regimes(regimes),
-                            jobs, reuse_data, lambda m: click.echo(m, err=True))
+        payload = run_study(out, results, scenarios, fit_config, calibration, ks,
+                            parse_regimes(regimes), jobs, reuse_data,
+                            lambda m: click.echo(m, err=True))
     except (AoaVsError, ValueError) as exc:
         click.echo(f"calibration study: error: {exc}", err=True)
         sys.exit(2)

@@ -79,7 +79,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..errors import ConfigError, ModelError
-from ..tomlfile import Table
+from ..tomlfile import Table, read_toml
 
 CALIBRATION_SCHEMA = "aoa-vs/calibration"
 CALIBRATION_SCHEMA_VERSION = 1
@@ -166,6 +166,15 @@ class CalibrationDesign:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def read_design(path: str | Any) -> dict[str, Any]:
+    """The validated ``[calibration]`` table of a TOML file (e.g. ``examples/calibration.toml``),
+    to put into a fit configuration: ``FitConfig.replace(calibration=read_design(path))``."""
+    t = read_toml(path, "calibration design file")
+    table = t.table("calibration", required=True)
+    t.done(known=["calibration"])
+    return parse_design(table.data, str(path))
 
 
 def parse_design(table: Mapping[str, Any], source: str = "fit configuration"

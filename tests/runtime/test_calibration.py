@@ -350,3 +350,22 @@ def test_chain_stage_methods_follow_update():
     for y, s, v in zip(f["y"][:n], f["s"][:n], f["vane"][:n], strict=True):
         c.observe(y, s, v, False)
     assert c.frozen.status == REFUSED and "0.00 s of data" in c.frozen.reason
+
+
+def test_read_design_file(tmp_path):
+    from pathlib import Path
+
+    from aoa_vs.runtime.calibration import read_design
+
+    shipped = Path(__file__).parents[2] / "examples" / "calibration.toml"
+    d = read_design(shipped)
+    assert d["window_s"] == 30.0 and d["flag_error"] == 0.04 and d["min_window_s"] == 10.0
+    cfg = FitConfig.from_dict(LIFT_CONFIG).replace(calibration=d)
+    assert cfg.calibration == d
+    bad = tmp_path / "c.toml"
+    bad.write_text("[calibration]\nwindow_s = -3.0\n")
+    with pytest.raises(ConfigError, match=r"c\.toml: key 'calibration.window_s'"):
+        read_design(bad)
+    bad.write_text("window_s = 3.0\n")
+    with pytest.raises(ConfigError, match=r"c\.toml: missing table \[calibration\]"):
+        read_design(bad)
