@@ -115,3 +115,23 @@ def test_column_names_are_the_sensor_models():
 
     assert weight_entry.FMS_WEIGHT_COLUMN == sensors.FMS_WEIGHT_COLUMN
     assert weight_entry.TRUE_WEIGHT_COLUMN == sensors.TRUE_WEIGHT_COLUMN
+
+
+@pytest.mark.parametrize("regime", ["landing", "takeoff", "clean"])
+def test_weight_check_campaigns_fly_their_regime(regime):
+    """scenarios/weight-check-<regime>.toml: the regime file's flights (conditions, pilot,
+    sensors, turbulence, configuration, simulation), own seed, >= 200 ordinary flights
+    expected, the entry errors on."""
+    from pathlib import Path
+
+    root = Path(__file__).parents[2] / "scenarios"
+    base = load_scenario(root / f"{regime}.toml")
+    wc = load_scenario(root / f"weight-check-{regime}.toml")
+    for f in ("aircraft", "regime", "configuration", "simulation", "conditions", "turbulence",
+              "pilot", "sensors"):
+        assert getattr(wc, f) == getattr(base, f), f
+    assert wc.seed != base.seed and set(wc.splits) == {"validation"}
+    n = wc.splits["validation"].flights
+    spec = wc.sections["weight_entry"]
+    assert n * (1 - spec.share) - 3 * np.sqrt(n * spec.share * (1 - spec.share)) >= 200
+    assert spec.error_pct == (5.0, 15.0) and wc.splits["validation"].duration_s >= 35.0
