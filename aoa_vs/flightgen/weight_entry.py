@@ -31,12 +31,9 @@ from typing import Any
 import numpy as np
 
 from ..tomlfile import Table
+from .sensors import FMS_WEIGHT_COLUMN, TRUE_WEIGHT_COLUMN
 
 NAME = "weight_entry"
-#: The columns :mod:`.sensors` makes (named here, not imported: the sensor models import the
-#: scenario parser, which imports the section tables, this one among them).
-FMS_WEIGHT_COLUMN = "gross_weight_fms_lbs"
-TRUE_WEIGHT_COLUMN = "gross_weight_lbs"
 #: Manifest columns (metadata key -> column).
 MANIFEST_COLUMNS = {"error_pct": "weight_entry_error_pct",
                     "fms_error_pct": "weight_fms_error_pct"}

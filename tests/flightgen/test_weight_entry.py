@@ -110,13 +110,6 @@ def test_jsbsim_flight_changes_only_the_entered_weight(tmp_path):
         assert man_b.loc[split, "weight_fms_error_pct"] == pytest.approx(rec["fms_error_pct"])
 
 
-def test_column_names_are_the_sensor_models():
-    from aoa_vs.flightgen import sensors, weight_entry
-
-    assert weight_entry.FMS_WEIGHT_COLUMN == sensors.FMS_WEIGHT_COLUMN
-    assert weight_entry.TRUE_WEIGHT_COLUMN == sensors.TRUE_WEIGHT_COLUMN
-
-
 @pytest.mark.parametrize("regime", ["landing", "takeoff", "clean"])
 def test_weight_check_campaigns_fly_their_regime(regime):
     """scenarios/weight-check-<regime>.toml: the regime file's flights (conditions, pilot,
