@@ -90,6 +90,9 @@ class FitConfig:
         polynomial of the paper's inputs).
     terms : a fixed structure, e.g. Table 1's 22 regressors as strings (``"az_g[t-1]"``,
         ``"u[t]*v[t-1]"``, ``"ax_g[t]^2"``, ``"1"``); when given, phase (a) is skipped.
+    calibration : the ``[calibration]`` table: in-flight calibration design
+        (:class:`aoa_vs.runtime.calibration.CalibrationDesign`); when given, the fit also
+        learns the calibration's figures and the model file records them. ``{}``: none.
     """
 
     target: str = "alpha_true_deg"
@@ -114,6 +117,7 @@ class FitConfig:
     cv_folds: int = 5
     terms: tuple[str, ...] = ()
     derived: dict[str, str] = field(default_factory=lambda: dict(_CLS))
+    calibration: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def paper_table1(cls, **changes: Any) -> FitConfig:
@@ -122,6 +126,10 @@ class FitConfig:
 
     def __post_init__(self) -> None:
         _validate(self)  # also normalises: lists to tuples, mappings to dicts, ints to floats
+        if self.calibration:
+            from ..runtime.calibration import parse_design
+
+            object.__setattr__(self, "calibration", parse_design(self.calibration))
 
     # -- derived quantities -------------------------------------------------------------
     def nu_of(self, name: str) -> int:
@@ -158,6 +166,8 @@ class FitConfig:
         d = dataclasses.asdict(self)
         d["inputs"] = list(self.inputs)
         d["terms"] = list(self.terms)
+        if not d["calibration"]:
+            del d["calibration"]  # configurations without one keep their old form
         return d
 
     # -- loading --------------------------------------------------------------------------
@@ -181,6 +191,12 @@ class FitConfig:
         return t.make(cls, **{k: get(t, k) for k, get in _GETTERS.items() if t.has(k)})
 
 
+def _calibration(t: Table, key: str) -> dict[str, Any]:
+    from ..runtime.calibration import parse_design
+
+    return parse_design(t.table(key).data, t.where(key))
+
+
 def _strings(t: Table, key: str) -> tuple[str, ...]:
     return t.strings(key, unique=False)  # a repeat is the configuration's error (named there)
 
@@ -194,6 +210,7 @@ _GETTERS: dict[str, Callable[[Table, str], Any]] = {
     "constant": Table.boolean, "inputs": _strings, "terms": _strings,
     "nu": Table.integer_or_table, "delay": Table.integer_or_table,
     "scheduling": Table.integer_table, "derived": Table.string_table,
+    "calibration": _calibration,
 }
 assert set(_GETTERS) == {f.name for f in dataclasses.fields(FitConfig)}
 
