@@ -48,11 +48,10 @@ class WeightEntry:
     splits: tuple[str, ...] = ("validation",)
 
 
-def parse_weight_entry(table: Mapping[str, Any], source: str) -> WeightEntry:
+def parse_weight_entry(t: Table) -> WeightEntry:
     """Validate a ``[weight_entry]`` table; :class:`ConfigError` names the file and key."""
     from ..dataset import SPLITS
 
-    t = Table(table, source, f"{NAME}.")
     spec = WeightEntry(share=t.number("share", 0.0, lo=0.0, hi=1.0),
                        error_pct=t.range("error_pct", (5.0, 15.0), lo=0.0, hi=99.0),
                        splits=t.strings("splits", ("validation",), choices=SPLITS))

@@ -18,6 +18,7 @@ from aoa_vs.flightgen.weight_entry import (
     manifest_columns,
     parse_weight_entry,
 )
+from aoa_vs.tomlfile import Table
 
 from .scenarios import write_scenario
 
@@ -33,12 +34,17 @@ from .scenarios import write_scenario
 ])
 def test_bad_table_names_file_and_key(table, key):
     with pytest.raises(ConfigError, match=rf"^s\.toml: .*'{key}'"):
-        parse_weight_entry(table, "s.toml")
+        parse_weight_entry(_table(table))
+
+
+def _table(data: dict) -> Table:
+    return Table(data, "s.toml", "weight_entry.")
 
 
 def test_parse_defaults():
-    assert parse_weight_entry({}, "s") == WeightEntry(0.0, (5.0, 15.0), ("validation",))
-    spec = parse_weight_entry({"share": 0.25, "error_pct": [6, 8], "splits": ["estimation"]}, "s")
+    assert parse_weight_entry(_table({})) == WeightEntry(0.0, (5.0, 15.0), ("validation",))
+    spec = parse_weight_entry(_table({"share": 0.25, "error_pct": [6, 8],
+                                      "splits": ["estimation"]}))
     assert spec == WeightEntry(0.25, (6.0, 8.0), ("estimation",))
 
 
