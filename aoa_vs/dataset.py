@@ -93,9 +93,30 @@ def unit_of(column: str) -> str:
 class FlightMeta:
     """Metadata stored with every flight file (JSON under the ``aoa_vs`` schema key).
 
-    ``conditions`` holds the drawn flight conditions (gross weight, CG, altitude, CAS, ISA
-    deviation, wind, ...) with units in the key names; ``extra`` is free-form (the scenario,
-    JSBSim version, sensor settings, injected faults, source file of an imported log, ...).
+    Attributes
+    ----------
+    flight_id : str
+        Unique within a dataset; the file's stem.
+    regime : str
+        One of :data:`REGIMES` (``landing``, ``takeoff``, ``clean``).
+    split : str
+        One of :data:`SPLITS` (``structure``, ``estimation``, ``validation``).
+    sample_rate_hz : float
+        The log's uniform rate (50 Hz for generated campaigns).
+    aircraft : str
+        The airframe's name (``rj90``, ``737``, ...) or the flight-test aircraft.
+    seed : int or None
+        The flight's seed (generated flights); ``None`` for imported logs.
+    scenario : str or None
+        The scenario's name.
+    conditions : dict
+        The drawn flight conditions (gross weight, CG, altitude, CAS, ISA deviation, wind,
+        ...) with units in the key names.
+    extra : dict
+        Free-form: scenario, JSBSim version, measurement chain, injected faults, the source
+        file of an imported log, ...
+    schema_version : int
+        :data:`SCHEMA_VERSION` of the writer.
     """
 
     flight_id: str
@@ -164,7 +185,18 @@ def _json_default(obj: Any) -> Any:
 
 @dataclass(frozen=True)
 class Flight:
-    """One flight log: its samples and its metadata."""
+    """One flight log: its samples and its metadata.
+
+    Attributes
+    ----------
+    data : pandas.DataFrame
+        One row per sample, ``time_s`` first, every column's unit in its name suffix
+        (``_deg``, ``_kt``, ``_g``, ...).
+    meta : FlightMeta
+        What the file's schema metadata holds.
+    path : pathlib.Path or None
+        The file it was read from (``None`` in memory); error messages name it.
+    """
 
     data: pd.DataFrame
     meta: FlightMeta
@@ -274,10 +306,31 @@ def write_flight(
     *,
     required: Sequence[str] = REQUIRED_COLUMNS,
 ) -> Path:
-    """Validate and write one flight atomically; return the path.
+    """Validate and write one flight atomically.
 
     The bytes depend only on ``data`` and ``meta`` (no timestamps), so the same flight always
     gives the same file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The Parquet file to write (replaced only when the new one is complete).
+    data : pandas.DataFrame
+        The samples; checked with :func:`validate_frame` first.
+    meta : FlightMeta
+        Stored as JSON in the schema metadata, with each column's unit.
+    required : sequence of str
+        Columns that must be present (default :data:`REQUIRED_COLUMNS`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    DataError
+        When ``data`` breaks the contract; nothing is written.
     """
     path = Path(path)
     validate_frame(data, str(path), sample_rate_hz=meta.sample_rate_hz, required=required)
@@ -307,8 +360,25 @@ def read_flight(
 ) -> Flight:
     """Read and validate one flight file.
 
-    ``columns`` restricts what is loaded (``time_s`` is always included); the contract check
-    then covers the requested columns only.
+    Parameters
+    ----------
+    path : str or path-like
+        A flight file written by :func:`write_flight` (or ``aoa-vs import``).
+    columns : iterable of str, optional
+        Load only these (``time_s`` is always included); the contract check then covers the
+        requested columns only.
+    required : sequence of str
+        Columns that must be present when ``columns`` is not given.
+
+    Returns
+    -------
+    Flight
+
+    Raises
+    ------
+    DataError
+        Naming the file: not Parquet, no ``aoa_vs`` metadata, missing or unit-less columns,
+        non-numeric or non-finite values, time not increasing at the metadata's rate.
     """
     path = Path(path)
     meta = read_meta(path)
@@ -423,7 +493,18 @@ def list_flight_files(
 
 
 def regimes_present(root: str | Path) -> list[str]:
-    """Regimes that have at least one flight under ``root``, in :data:`REGIMES` order."""
+    """Regimes that have at least one flight under ``root``.
+
+    Parameters
+    ----------
+    root : str or path-like
+        A dataset folder (``regime=<r>/split=<s>/<flight>.parquet``).
+
+    Returns
+    -------
+    list of str
+        In :data:`REGIMES` order.
+    """
     found = {p.parent.parent.name.removeprefix("regime=") for p in list_flight_files(root)}
     return [r for r in REGIMES if r in found]
 
@@ -434,7 +515,22 @@ def load_flights(
     split: str | None = None,
     columns: Iterable[str] | None = None,
 ) -> list[Flight]:
-    """Read every flight of a regime/split (sorted by file name)."""
+    """Read every flight of a regime and split.
+
+    Parameters
+    ----------
+    root : str or path-like
+        A dataset folder.
+    regime, split : str, optional
+        Restrict to one regime and/or split (``None``: all).
+    columns : iterable of str, optional
+        Load only these columns (see :func:`read_flight`).
+
+    Returns
+    -------
+    list of Flight
+        Sorted by file name.
+    """
     cols = list(columns) if columns is not None else None
     return [read_flight(p, cols) for p in list_flight_files(root, regime, split)]
 

@@ -38,7 +38,23 @@ _SOURCE_ROOT = Path(__file__).resolve().parent.parent
 
 
 def shipped_dir(kind: str) -> Path:
-    """The folder of shipped files of one ``kind`` (``aircraft``, ``scenarios``, ``mappings``)."""
+    """The folder of shipped files of one kind.
+
+    Parameters
+    ----------
+    kind : {"aircraft", "scenarios", "mappings"}
+        Which folder.
+
+    Returns
+    -------
+    pathlib.Path
+        The wheel's ``aoa_vs/shipped/<kind>`` when installed, else the repository's ``<kind>/``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``kind``.
+    """
     if kind not in KINDS:
         raise ValueError(f"unknown kind {kind!r}; one of {', '.join(KINDS)}")
     # An installed wheel unpacks the package on disk (JSBSim and the readers need real files).
@@ -49,7 +65,23 @@ def shipped_dir(kind: str) -> Path:
 
 
 def aircraft_dirs(extra: Sequence[str | os.PathLike] = ()) -> tuple[Path, ...]:
-    """Aircraft folders in search order: ``extra``, then :data:`AIRCRAFT_PATH_ENV`, then shipped."""
+    """Aircraft folders in search order.
+
+    Parameters
+    ----------
+    extra : sequence of path-like
+        The user's folders (``--aircraft-dir``), searched first.
+
+    Returns
+    -------
+    tuple of pathlib.Path
+        ``extra``, then the folders of :data:`AIRCRAFT_PATH_ENV`, then the shipped folder.
+
+    Raises
+    ------
+    ConfigError
+        When a given folder is not a directory.
+    """
     env = [p for p in os.environ.get(AIRCRAFT_PATH_ENV, "").split(os.pathsep) if p]
     dirs = [Path(p) for p in (*extra, *env)]
     for d in dirs:
@@ -86,22 +118,79 @@ def _resolve(text: str | os.PathLike, kind: str, what: str, prefix: str = "",
 
 
 def scenario_path(name_or_path: str | os.PathLike) -> Path:
-    """A scenario file: a path, or the name of a shipped scenario (``landing``)."""
+    """A scenario file by path or by shipped name.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        ``landing`` (the shipped ``scenarios/landing.toml``) or a file path.
+
+    Returns
+    -------
+    pathlib.Path
+        The file; a path is returned as given (its reader reports a missing file).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown name, listing the shipped ones.
+    """
     return _resolve(name_or_path, "scenarios", "scenario", exclude_prefix=FIT_PREFIX)
 
 
 def fit_config_path(name_or_path: str | os.PathLike) -> Path:
-    """A fit configuration: a path, or a shipped name (``paper-table1`` -> ``fit-paper-table1``)."""
+    """A fit configuration by path or by shipped name.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        ``paper`` or ``paper-table1`` (``scenarios/fit-<name>.toml``) or a file path.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    ConfigError
+        For an unknown name, listing the shipped ones.
+    """
     return _resolve(name_or_path, "scenarios", "fit configuration", prefix=FIT_PREFIX)
 
 
 def mapping_path(name_or_path: str | os.PathLike) -> Path:
-    """A channel mapping for ``aoa-vs import``: a path, or a shipped name (``attas``)."""
+    """A channel mapping for ``aoa-vs import`` by path or by shipped name.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        ``attas`` or ``citation`` (``mappings/<name>.toml``) or a file path.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    ConfigError
+        For an unknown name, listing the shipped ones.
+    """
     return _resolve(name_or_path, "mappings", "mapping")
 
 
 def shipped_names(kind: str) -> list[str]:
-    """Names of the shipped files of ``kind`` (``fit`` lists the fit configurations)."""
+    """Names of the shipped files of one kind.
+
+    Parameters
+    ----------
+    kind : {"aircraft", "scenarios", "mappings", "fit"}
+        ``fit`` lists the fit configurations, ``scenarios`` the campaigns without them.
+
+    Returns
+    -------
+    list of str
+        Sorted names, as the commands accept them.
+    """
     if kind == "fit":
         return _names(shipped_dir("scenarios"), FIT_PREFIX)
     if kind == "scenarios":

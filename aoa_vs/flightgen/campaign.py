@@ -82,6 +82,8 @@ class TaskResult:
 
 @dataclass(frozen=True)
 class CampaignSummary:
+    """What :func:`run_campaign` did: flight counts, simulated and wall time, the manifest."""
+
     planned: int
     generated: int
     skipped: int
@@ -328,9 +330,32 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
                  aircraft_dirs: Sequence[Path] | None = None) -> CampaignSummary:
     """Generate every missing flight of ``scenarios`` under ``root`` and write the manifest.
 
-    ``executor`` (e.g. a Dask ``distributed.Client.get_executor()``) takes precedence over
-    ``jobs``; ``jobs=1`` without an executor runs in this process. ``aircraft_dirs``: where
-    the aircraft are looked up (default :func:`aoa_vs.resources.aircraft_dirs`).
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        At most one per regime.
+    root : str or path-like
+        The dataset folder; flights already there are kept unless ``force``.
+    jobs : int
+        Worker processes; ``1`` without an executor runs in this process.
+    executor : concurrent.futures.Executor, optional
+        E.g. a Dask ``distributed.Client.get_executor()``; takes precedence over ``jobs``.
+    force : bool
+        Regenerate flights that exist.
+    progress : callable, optional
+        Called with each finished flight's :class:`TaskResult`.
+    aircraft_dirs : sequence of pathlib.Path, optional
+        Where the aircraft are looked up (default :func:`aoa_vs.resources.aircraft_dirs`).
+
+    Returns
+    -------
+    CampaignSummary
+
+    Raises
+    ------
+    ConfigError
+        Before any flight, for scenarios that cannot be flown (unknown aircraft, duplicate
+        names) or an output that would overwrite another campaign.
     """
     t0 = time.perf_counter()
     root = Path(root)

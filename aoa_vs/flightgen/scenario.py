@@ -262,7 +262,35 @@ class PilotSpec:
 
 @dataclass(frozen=True)
 class Scenario:
-    """One campaign: an aircraft, a regime, splits, condition ranges, turbulence, pilot."""
+    """One campaign: an aircraft, a regime, splits, condition ranges, turbulence, pilot.
+
+    Each attribute is one table of the scenario file (``docs/generation.md`` lists the keys);
+    the dataclass validates on construction, so a ``Scenario`` built in Python obeys the same
+    rules as one read from TOML.
+
+    Attributes
+    ----------
+    name : str
+        Used in flight ids and file names.
+    aircraft : str
+        An airframe name found by :func:`aoa_vs.resources.aircraft_dirs`.
+    regime : {"landing", "takeoff", "clean"}
+    seed : int
+        The campaign's root seed; every flight's streams derive from it.
+    splits : mapping of str to SplitSpec
+        Flights per split (``structure``, ``estimation``, ``validation``) and their length.
+    configuration : mapping
+        Flap/slat/gear settings of the regime.
+    simulation, conditions, turbulence, pilot, sensors, chain
+        The ``[simulation]``, ``[conditions]``, ``[turbulence]``, ``[pilot]``, ``[sensors]``
+        and ``[chain]`` tables (rate, condition ranges, Dryden turbulence, scripted inputs,
+        sensor errors, measurement chain preset).
+    sections : mapping
+        Optional tables other stages register (``[faults]``, ``[weight_entry]``).
+    description : str
+    source : str
+        The file it was read from, named in errors.
+    """
 
     name: str
     aircraft: str
@@ -380,7 +408,23 @@ def section_appliers(scenario: Scenario) -> list[tuple[str, Callable[..., Any]]]
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file."""
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A TOML scenario (see :func:`aoa_vs.resources.scenario_path` for shipped names).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the dotted key of the first problem (unknown key, wrong type,
+        value out of range).
+    """
     path = Path(path)
     return read_scenario(read_toml(path, "scenario file"), default_name=path.stem)
 

@@ -73,21 +73,31 @@ class FPNARX:
 
     Parameters
     ----------
-    config : :class:`FitConfig` (default: paper Table 1).
+    config : FitConfig, optional
+        The design; default ``FitConfig()``, the project's recommended design
+        (``FitConfig.paper_table1()`` is the paper's Table 1).
 
-    Attributes (after ``fit`` or ``load_model``)
-    --------------------------------------------
-    terms_ : regressor monomials, e.g. ``"az_g[t-1]*tas_kt[t]"`` (``"1"`` the constant).
-    coef_ : (n_terms, n_basis) pooled coefficients ``a_i`` (eq. 12), scaled units.
-    basis_ : names of the scheduling basis ``ell`` (eq. 10).
-    sigma2_ : flight id -> residual variance of that estimation flight (eq. 14), target unit^2
+    Attributes
+    ----------
+    terms_ : list of str
+        Regressor monomials, e.g. ``"az_g[t-1]*tas_kt[t]"`` (``"1"`` the constant).
+    coef_ : numpy.ndarray, shape (n_terms, n_basis)
+        Pooled coefficients ``a_i`` (eq. 12), scaled units.
+    basis_ : list of str
+        Names of the scheduling basis ``ell`` (eq. 10).
+    sigma2_ : dict of str to float
+        Flight id -> residual variance of that estimation flight (eq. 14), target unit^2
         (within the flight, its own offset removed, when ``flight_offsets = "median"``).
-    flight_offsets_ : flight id -> that estimation flight's own offset minus the model's
-        constant, target units (``flight_offsets = "median"``; empty otherwise).
-    history_ : selection history rows (term, ERR, delta NMSE, criterion, cumulative, NMSE).
-    calibration_ : the in-flight calibration entry (:mod:`aoa_vs.runtime.calibration`) the fit
-        learned when the configuration has a ``calibration`` table; ``{}`` otherwise.
-    required_columns_, regime_, target_, max_lag_, sample_rate_hz_, training_flights_.
+    flight_offsets_ : dict of str to float
+        Flight id -> that estimation flight's own offset minus the model's constant, target
+        units (``flight_offsets = "median"``; empty otherwise).
+    history_ : list of dict
+        Selection history rows (term, ERR, delta NMSE, criterion, cumulative, NMSE).
+    calibration_ : dict
+        The in-flight calibration entry (:mod:`aoa_vs.runtime.calibration`) the fit learned
+        when the configuration has a ``calibration`` table; ``{}`` otherwise.
+    required_columns_, regime_, target_, max_lag_, sample_rate_hz_, training_flights_
+        What :class:`aoa_vs.estimator.VirtualSensor` promises.
     """
 
     def __init__(self, config: FitConfig | None = None):
@@ -588,7 +598,22 @@ def _source(item: Any) -> str:
 
 
 def load_model(path: str | Path) -> FPNARX:
-    """Read a model JSON written by :meth:`FPNARX.save`; refuses other schema versions."""
+    """Read a model JSON written by :meth:`FPNARX.save`.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    FPNARX
+        Fitted, ready to :meth:`~FPNARX.simulate`.
+
+    Raises
+    ------
+    ModelError
+        Naming the file: missing, not JSON, not a model, another schema version.
+    """
     path = Path(path)
     try:
         d = json.loads(path.read_text(encoding="utf-8"))

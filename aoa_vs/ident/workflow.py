@@ -27,6 +27,34 @@ def fit_dataset(
     other way round). Only the columns the configuration needs are read, into arrays;
     estimation flights are read and reduced to their pooling blocks one at a time (on
     ``executor`` if given, see :meth:`FPNARX.fit`), so memory does not grow with their number.
+
+    Parameters
+    ----------
+    root : str or path-like
+        A dataset folder (``aoa-vs generate`` or ``aoa-vs import`` output).
+    regime : str
+        The regime to fit.
+    config : FitConfig, optional
+        Default ``FitConfig()``, the recommended design.
+    progress : callable, optional
+        Receives one line of text per step.
+    executor : concurrent.futures.Executor, optional
+        Maps the estimation flights' reductions (a process pool, a Dask client's executor).
+    blas_threads : int or "auto", optional
+        BLAS threads for the numeric kernels (default 1, see :mod:`aoa_vs.threads`).
+    tick : callable, optional
+        Called once per flight processed (progress bars).
+
+    Returns
+    -------
+    FPNARX
+        The fitted sensor, with its calibration figures when ``config`` has a calibration.
+
+    Raises
+    ------
+    DataError
+        Before any fitting, for a regime without flights or a flight that breaks the
+        contract (named).
     """
     cfg = config if config is not None else FitConfig()
     if regime not in regimes_present(root):
