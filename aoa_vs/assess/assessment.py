@@ -22,6 +22,7 @@ from ..errors import AoaVsError, ModelError
 from ..estimator import AoAEstimator, VirtualSensor
 from ..flightgen.sensors import true_name
 from . import baselines as bl
+from .calibrated import VS_AFTER, VS_CAL, CalibratedRun, calibrated_run, weight_truth
 from .envelope import Envelope, FlightEnvelope, envelope_of, flight_envelope
 from .inputs import DEFAULT_SPLITS, Inputs, gather
 from .metrics import FlightMetrics, flight_metrics
@@ -30,6 +31,9 @@ from .metrics import FlightMetrics, flight_metrics
 PAPER_PSE_DEG = 1.1
 GOAL_PSE_DEG = 0.5
 GOAL_MSE_DEG = 0.08
+#: The calibrated sensor's goal (issue 11), on the samples after the calibration window.
+CAL_GOAL_PSE_DEG = 0.5
+CAL_GOAL_MSE_DEG = 0.10
 
 VS = "fp-narx"
 VS_NOISE_FREE = "fp-narx-noise-free-inputs"
@@ -37,6 +41,8 @@ VANE = "vane"
 
 ESTIMATOR_LABELS = {
     VS: "FP-NARX virtual sensor",
+    VS_CAL: "FP-NARX virtual sensor, in-flight calibrated (samples after the window)",
+    VS_AFTER: "FP-NARX virtual sensor, uncalibrated (samples after the window)",
     VS_NOISE_FREE: "FP-NARX, noise-free inputs (study)",
     "exact-weight": "FP-NARX, exact weight instead of FMS weight (study)",
     "table1": "paper Table-1 configuration (7 inputs, SDC 22 terms, pooled on ax, TAS)",
@@ -60,6 +66,10 @@ class FlightResult:
     estimates: dict[str, np.ndarray] = field(default_factory=dict)
     metrics: dict[str, FlightMetrics] = field(default_factory=dict)
     envelope: FlightEnvelope | None = None  # None: the model's training flights are unknown
+    #: The in-flight calibration (None: the model has no calibration entry).
+    calibration: CalibratedRun | None = None
+    #: The weight-entry truth (:func:`.calibrated.weight_truth`), with the calibration.
+    weight_truth: dict[str, float | None] | None = None
 
     @property
     def regime(self) -> str:
@@ -231,6 +241,7 @@ def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
         env = envelopes[r.regime]
         if env is not None:
             r.envelope = flight_envelope(env, r.flight)
+    add_calibrated(results, inputs.models)
 
     model_info = {r: _model_info(m) for r, m in inputs.models.items()}
     for regime, preds in fitted.items():
@@ -316,6 +327,39 @@ def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], targe
             notes.append(f"{f.flight_id}: baseline {key} failed ({exc})")
     res.metrics = {k: flight_metrics(y, v) for k, v in res.estimates.items()}
     return res
+
+
+def model_calibration(model: Any) -> Any:
+    """The model's :class:`~aoa_vs.runtime.calibration.CalibrationSpec`, None without one."""
+    from ..runtime.calibration import calibration_of
+
+    return calibration_of(model) if getattr(model, "calibration_", None) else None
+
+
+def add_calibrated(results: Sequence[FlightResult], models: Mapping[str, Any]) -> None:
+    """The calibrated sensor of every flight whose model has a calibration entry.
+
+    The calibration runs from the sensor's start (the flight's first sample) on the model's
+    own estimate; :data:`VS_CAL` (calibrated) and :data:`VS_AFTER` (uncalibrated) are scored
+    on the same samples, those after the freeze; a refused flight gets neither (its
+    :data:`VS_CAL` estimate is NaN throughout).
+    """
+    specs = {regime: model_calibration(m) for regime, m in models.items()}
+    for r in results:
+        cal = specs.get(r.regime)
+        if cal is None:
+            continue
+        model = models[r.regime]
+        full = np.concatenate([np.full(r.start, np.nan), r.estimates[VS]])
+        run = calibrated_run(model, r.flight, cal, full)
+        r.calibration = run
+        r.weight_truth = weight_truth(r.flight)
+        est = run.estimate_deg[r.start:]
+        r.estimates[VS_CAL] = est
+        after = np.isfinite(est)
+        if after.any():
+            r.metrics[VS_CAL] = flight_metrics(r.target[after], est[after])
+            r.metrics[VS_AFTER] = flight_metrics(r.target[after], r.estimates[VS][after])
 
 
 def _model_info(m: VirtualSensor) -> dict[str, Any]:

@@ -355,6 +355,34 @@ def dataset_bars(
     )
 
 
+def weight_check(points: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]], *,
+                 flag_pct: float, gross_pct: float, title: str) -> Figure:
+    """The gross-weight check: estimated against true error of the entered weight (% of the
+    weight), per regime; flagged flights filled, the identity and the flag/gross bands."""
+    fig = _figure(7, 5)
+    ax = fig.add_subplot()
+    lim = 1.0
+    for r, (true, est, flagged) in points.items():
+        c = REGIME_COLOURS.get(r)
+        ax.plot(true[flagged], est[flagged], "o", ms=5, color=c, label=f"{r}: flagged")
+        ax.plot(true[~flagged], est[~flagged], "o", ms=5, mfc="none", color=c,
+                label=f"{r}: not flagged")
+        lim = max(lim, float(np.nanmax(np.abs(np.r_[true, est]))) * 1.05)
+    ax.plot([-lim, lim], [-lim, lim], color="0.4", lw=0.7)
+    for v, ls in ((flag_pct, ":"), (gross_pct, "--")):
+        for sgn in (-1, 1):
+            ax.axhline(sgn * v, color="0.6", lw=0.7, ls=ls)
+            ax.axvline(sgn * v, color="0.6", lw=0.7, ls=ls)
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_xlabel("true error of the entered weight [% of weight]")
+    ax.set_ylabel("estimated by the calibration [% of weight]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    return fig
+
+
 def save_png(fig: Figure, path) -> None:
     """Save without a timestamp so the same report gives the same bytes."""
     fig.savefig(path, format="png", dpi=100, metadata={"Software": None})
@@ -370,5 +398,6 @@ __all__: Sequence[str] = (
     "error_distribution",
     "bias_vs_condition",
     "dataset_bars",
+    "weight_check",
     "save_png",
 )

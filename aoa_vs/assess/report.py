@@ -21,6 +21,7 @@ from .assessment import (
     Assessment,
     typical_and_worst,
 )
+from .calibrated import FMS_ERROR_COLUMN, VS_AFTER, VS_CAL
 from .diagnostics import limit_tables
 from .summary import flights_table
 
@@ -185,7 +186,30 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
             "datasets.png",
             "The same models on other data sets (e.g. moderate and severe turbulence).",
         )
+    made.update(calibration_figures(a, summary, out))
     return made
+
+
+def calibration_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[str, str]:
+    """The gross-weight check's figure, when the summary has a ``weight_check``."""
+    check = summary.get("weight_check")
+    if not check:
+        return {}
+    ft = flights_table(a)
+    ft = ft[(ft["dataset"] == a.main_label) & (ft["split"] == "validation")
+            & ft[FMS_ERROR_COLUMN].notna()]
+    pts = {r: (g[FMS_ERROR_COLUMN].to_numpy(float), g["cal_weight_error_pct"].to_numpy(float),
+               g["cal_weight_flag"].to_numpy(bool))
+           for r, g in ft.groupby("regime", sort=False) if r in check}
+    design = next(iter(summary["calibration"]["per_regime"].values()))["design"]
+    gross = next(iter(check.values()))["gross_pct"]
+    fg.save_png(fg.weight_check(pts, flag_pct=100 * design["flag_error"], gross_pct=gross,
+                                title="Gross-weight check: estimated against true error"),
+                out / "weight_check.png")
+    return {"weight_check.png":
+            "The calibration's estimate of the entered weight's error against the truth, per "
+            f"validation flight (filled: flagged; dotted: the flag level, dashed: the "
+            f"{gross:g} % of a gross error; refused flights keep their last estimate)."}
 
 
 # ----------------------------------------------------------------------------- HTML
@@ -272,6 +296,8 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
                      f"{goal['mse_deg']} deg, against the true AoA):</p>")
         parts.append(_table(["regime", "max MSE", "max PSE", "paper bar", "goal"], grows))
 
+    parts.extend(_calibration_section(summary))
+
     others = [r for r in summary["rows"] if r["dataset"] == summary["main_dataset"]
               and r["split"] == "validation"]
     if len({r["estimator"] for r in others}) > 1:
@@ -323,6 +349,72 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
         parts.append("</ul>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
+
+
+def _calibration_section(summary: Mapping[str, Any]) -> list[str]:
+    """Uncalibrated and calibrated side by side, the calibration's outcome, the goal check and
+    the gross-weight check (nothing without a calibrated model)."""
+    cal = summary.get("calibration")
+    if not cal:
+        return []
+    main = summary["main_dataset"]
+    parts = ["<h2>In-flight calibration (validation flights)</h2>",
+             f"<p>{html.escape(cal['definition'])}. The calibration runs over the first "
+             "seconds after the sensor starts (window below), then freezes; it refuses when "
+             "the vane and the sensor disagree beyond the model's error.</p>"]
+    rows = []
+    for regime in cal["per_regime"]:
+        by = {r["estimator"]: r for r in summary["rows"] if r["dataset"] == main
+              and r["regime"] == regime and r["split"] == "validation"}
+        for est, what in ((VS, "whole flight"), (VS_AFTER, "after the window"),
+                          (VS_CAL, "after the window")):
+            r = by.get(est)
+            if r is None:
+                continue
+            rows.append([html.escape(regime), html.escape(ESTIMATOR_LABELS[est]),
+                         html.escape(what), str(r["n_flights"]),
+                         _f(r["max_mean_abs_error_deg"]), _f(r["max_peak_abs_error_deg"]),
+                         _f(r["rms_error_deg"]), _f(r["bias_deg"])])
+    parts.append(_table(["regime", "estimator", "samples", "flights", "max MSE", "max PSE",
+                         "RMS", "bias"], rows, left=3))
+    srows = [[html.escape(r), _f(c["window_s"], 1), str(c["validation_flights"]),
+              str(c["calibrated"]), str(c["frozen_on_alarm"]), str(c["refused"]),
+              html.escape("; ".join(f"{x['flight_id']}: {x['reason']}"
+                                    for x in c["refused_flights"][:5]) or "-")]
+             for r, c in cal["per_regime"].items()]
+    parts.append(_table(["regime", "window (s)", "flights", "calibrated", "frozen on alarm",
+                         "refused", "refusals (first 5)"], srows))
+    goal = summary["goal_calibrated"]
+    grows = [[html.escape(r), _f(g["max_mean_abs_error_deg"]), _f(g["max_peak_abs_error_deg"]),
+              str(g["refused"]), _ok(g["meets_goal"]) if goal["applies"] else "n/a"]
+             for r, g in goal["per_regime"].items()]
+    parts.append(f"<p>The calibrated sensor's goal (issue 11): PSE &le; {goal['pse_deg']} deg "
+                 f"and MSE &le; {goal['mse_deg']} deg on the samples after the window, against "
+                 "the true AoA; refused flights are not in these figures (they keep the "
+                 "uncalibrated sensor):</p>")
+    parts.append(_table(["regime", "max MSE", "max PSE", "refused", "goal"], grows))
+    check = summary.get("weight_check")
+    if check:
+        parts.append("<h2>Gross-weight check (validation flights with weight-entry truth)</h2>")
+        crow = []
+        for r, w in check.items():
+            crow.append([html.escape(r), str(w["gross_flights"]),
+                         "n/a" if w["detected_pct"] is None else f"{w['detected_pct']:.1f} %",
+                         _f(w["delay_median_s"], 1), _f(w["delay_max_s"], 1),
+                         _f(w["flag_error_rms_pct"], 2), str(w["ordinary_flights"]),
+                         str(w["false_flags"]), _f(w["weight_rms_pct"], 2),
+                         str(w["gross_refused"] + w["ordinary_refused"])])
+        w0 = next(iter(check.values()))
+        parts.append(f"<p>Entered weights off by {w0['gross_pct']:g} % or more must be flagged "
+                     f"within {w0['delay_limit_s']:g} s of the window's start (goal "
+                     f"{w0['goals']['detected_pct']:g} %), ordinary flights (no entry error, "
+                     "the FMS's own ~1 %) never; the estimate's RMS against the truth over the "
+                     f"flights not refused, in % of the weight (goal "
+                     f"{w0['goals']['weight_rms_pct']:g} %).</p>")
+        parts.append(_table(["regime", "gross errors", "flagged in time", "median delay (s)",
+                             "max delay (s)", "flagged error RMS (%)", "ordinary flights",
+                             "false flags", "estimate RMS (%)", "refused"], crow))
+    return parts
 
 
 def _cell(v: Any) -> str:

@@ -11,6 +11,8 @@ from typing import Any
 import pandas as pd
 
 from .assessment import (
+    CAL_GOAL_MSE_DEG,
+    CAL_GOAL_PSE_DEG,
     ESTIMATOR_LABELS,
     GOAL_MSE_DEG,
     GOAL_PSE_DEG,
@@ -18,6 +20,16 @@ from .assessment import (
     VS,
     Assessment,
     typical_and_worst,
+)
+from .calibrated import (
+    CAL_COLUMN,
+    STATE_FROZEN_ON_ALARM,
+    STATE_REFUSED,
+    VS_AFTER,
+    VS_CAL,
+    flight_columns,
+    has_entry_truth,
+    weight_check_stats,
 )
 from .envelope import REPORT_FRACTION
 from .inputs import DEFAULT_SPLITS, TARGETS
@@ -90,6 +102,7 @@ def build_summary(a: Assessment) -> dict[str, Any]:
         "rows": rows,
         "paper_pse_deg": PAPER_PSE_DEG,
         "goal": goal,
+        **calibration_summary(a, rows),
         "notes": a.notes,
     }
 
@@ -115,6 +128,73 @@ def _goal_check(main: Mapping[str, Mapping], against: str) -> dict[str, Any]:
         "per_regime": per,
         "met": bool(per) and against == "true" and all(p["meets_goal"] for p in per.values()),
     }
+
+
+def calibration_summary(a: Assessment, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """``calibration``, ``goal_calibrated`` and ``weight_check`` (``{}`` when no model has a
+    calibration entry; ``weight_check`` only when the validation flights carry weight-entry
+    truth, i.e. the campaign has a ``[weight_entry]`` table)."""
+    regimes = [g for g in a.regimes
+               if any(r.calibration is not None for r in a.select(regime=g))]
+    if not regimes:
+        return {}
+    cal: dict[str, Any] = {}
+    goal: dict[str, Any] = {}
+    check: dict[str, Any] = {}
+    for regime in regimes:
+        sel = a.select(dataset=a.main_label, regime=regime, split="validation")
+        runs = [r for r in sel if r.calibration is not None]
+        states = [r.calibration.cal_state for r in runs]
+        design = a.predictors[regime].calibration_["design"]
+        cal[regime] = {
+            "window_s": design["window_s"],
+            "design": design,
+            "validation_flights": len(runs),
+            "calibrated": states.count("calibrated"),
+            "refused": states.count(STATE_REFUSED),
+            "frozen_on_alarm": states.count(STATE_FROZEN_ON_ALARM),
+            "refused_flights": [{"flight_id": r.flight_id, "reason": r.calibration.state.reason}
+                                for r in runs if r.calibration.cal_state == STATE_REFUSED],
+        }
+        row = {x["estimator"]: x for x in rows if x["dataset"] == a.main_label
+               and x["regime"] == regime and x["split"] == "validation"}
+        v, u = row.get(VS_CAL), row.get(VS_AFTER)
+        goal[regime] = {
+            "max_peak_abs_error_deg": v["max_peak_abs_error_deg"] if v else None,
+            "max_mean_abs_error_deg": v["max_mean_abs_error_deg"] if v else None,
+            "uncalibrated_max_peak_abs_error_deg": u["max_peak_abs_error_deg"] if u else None,
+            "uncalibrated_max_mean_abs_error_deg": u["max_mean_abs_error_deg"] if u else None,
+            "flights": v["n_flights"] if v else 0,
+            "refused": cal[regime]["refused"],
+            "meets_goal": bool(v) and v["max_peak_abs_error_deg"] <= CAL_GOAL_PSE_DEG
+            and v["max_mean_abs_error_deg"] <= CAL_GOAL_MSE_DEG,
+        }
+        if any(has_entry_truth(r.flight) for r in runs):
+            check[regime] = weight_check_stats(
+                [flight_columns(r.calibration, r.weight_truth) for r in runs])
+    out: dict[str, Any] = {
+        "calibration": {
+            "estimator": VS_CAL,
+            "column": CAL_COLUMN,
+            "definition": f"{CAL_COLUMN}: the calibrated estimate after the calibration froze; "
+                          "NaN inside the window and over the whole flight when the "
+                          "calibration was refused (the sensor then keeps the uncalibrated "
+                          f"estimate); {VS_CAL} and {VS_AFTER} rows: the samples after the "
+                          "freeze of the flights that were calibrated",
+            "per_regime": cal,
+        },
+        "goal_calibrated": {
+            "pse_deg": CAL_GOAL_PSE_DEG,
+            "mse_deg": CAL_GOAL_MSE_DEG,
+            "measured_against": a.against,
+            "applies": a.against == "true",
+            "per_regime": goal,
+            "met": a.against == "true" and all(g["meets_goal"] for g in goal.values()),
+        },
+    }
+    if check:
+        out["weight_check"] = check
+    return out
 
 
 def envelope_summary(a: Assessment) -> dict[str, Any]:
@@ -169,6 +249,8 @@ def flights_table(a: Assessment) -> pd.DataFrame:
         row["envelope_outside_frac"] = e.outside_frac if e is not None else None
         row["envelope_signal"] = e.signal if e is not None else None
         row["envelope_excess_span"] = e.excess_span if e is not None else None
+        if r.calibration is not None:
+            row.update(flight_columns(r.calibration, r.weight_truth or {}))
         rows.append(row)
     return pd.DataFrame(rows)
 

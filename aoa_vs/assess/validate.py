@@ -6,6 +6,8 @@ The report directory (built in a staging directory, so it appears complete or no
     REPORT_DIR/flights.parquet                       one row per flight: conditions + metrics
     REPORT_DIR/predictions/<regime>/<flight_id>.parquet
         time_s, alpha_true_deg, alpha_vane_deg, alpha_vs_deg
+        [, alpha_vs_cal_deg: with a calibrated model; NaN inside the calibration window and,
+           when the calibration was refused, over the whole flight]
     REPORT_DIR/extra/<label>/predictions/<regime>/<flight_id>.parquet   (extra data sets)
     REPORT_DIR/*.png, REPORT_DIR/report.html
 
@@ -27,6 +29,7 @@ import pyarrow.parquet as pq
 
 from ..fileio import json_text, staged_directory
 from .assessment import VS, Assessment, FlightResult, assess
+from .calibrated import CAL_COLUMN, VS_CAL
 from .diagnostics import diagnostics
 from .inputs import DEFAULT_SPLITS
 from .report import write_figures, write_html
@@ -43,6 +46,7 @@ def _write_prediction(path: Path, r: FlightResult) -> None:
             "alpha_true_deg": r.column("alpha_true_deg"),
             "alpha_vane_deg": r.column("alpha_vane_deg"),
             "alpha_vs_deg": r.estimates[VS],
+            **({CAL_COLUMN: r.estimates[VS_CAL]} if VS_CAL in r.estimates else {}),
         }
     )
     path.parent.mkdir(parents=True, exist_ok=True)

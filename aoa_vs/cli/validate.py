@@ -44,6 +44,7 @@ def validate(models, data, out, against, extra, label, baselines, splits, figure
     """Run each MODEL.json (one per regime) on its regime's flights in DATA; write a report."""
     from .. import progress
     from ..assess.assessment import VS, compute
+    from ..assess.calibrated import VS_CAL
     from ..assess.inputs import DEFAULT_SPLITS, gather
     from ..assess.validate import write_report
 
@@ -56,13 +57,22 @@ def validate(models, data, out, against, extra, label, baselines, splits, figure
     say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
     say(f"errors against {summary['target_description']}")
     for row in summary["rows"]:
-        if row["estimator"] != VS:
+        if row["estimator"] not in (VS, VS_CAL):
             continue
+        cal = " calibrated, after the window" if row["estimator"] == VS_CAL else ""
         click.echo(
             f"{row['dataset']:>10} {row['regime']:>8} {row['split']:>10}: "
             f"{row['n_flights']:3d} flights, max MSE {row['max_mean_abs_error_deg']:.3f} deg, "
-            f"max PSE {row['max_peak_abs_error_deg']:.3f} deg"
+            f"max PSE {row['max_peak_abs_error_deg']:.3f} deg{cal}"
         )
+    for regime, c in summary.get("calibration", {}).get("per_regime", {}).items():
+        say(f"calibration: {regime}: {c['calibrated']} of {c['validation_flights']} validation "
+            f"flight(s) calibrated, {c['refused']} refused (alpha_vs_cal_deg NaN)")
+    for regime, w in summary.get("weight_check", {}).items():
+        det = "n/a" if w["detected_pct"] is None else f"{w['detected_pct']:.1f} %"
+        say(f"weight check: {regime}: {det} of {w['gross_flights']} entered weights off by >= "
+            f"{w['gross_pct']:g} % flagged within {w['delay_limit_s']:g} s, {w['false_flags']} "
+            f"false flag(s) on {w['ordinary_flights']} ordinary flight(s)")
     for regime, env in summary.get("envelope", {}).items():
         outside = env.get("flights_outside") or []
         if outside:

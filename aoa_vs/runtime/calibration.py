@@ -663,19 +663,32 @@ def estimate_and_sensitivity(model: Any, flight: Any, column: str,
     model affine in the column, as a degree-1 lift regressor is); both arrays are over the
     flight's samples, NaN for the model's first ``max_lag_`` samples.
     """
+    y, up, down = model.simulate_many([flight, *_scaled_variants(flight, column, step)])
+    pad = np.full(len(flight.data) - len(y), np.nan)
+    return np.concatenate([pad, y]), np.concatenate([pad, (up - down) / (2.0 * step)])
+
+
+def weight_sensitivity(model: Any, flight: Any, column: str, step: float = 0.01) -> np.ndarray:
+    """The sensitivity of :func:`estimate_and_sensitivity` alone, for a caller that already
+    has the estimate (two simulations instead of three)."""
+    up, down = model.simulate_many(_scaled_variants(flight, column, step))
+    pad = np.full(len(flight.data) - len(up), np.nan)
+    return np.concatenate([pad, (up - down) / (2.0 * step)])
+
+
+def _scaled_variants(flight: Any, column: str, step: float) -> list[Any]:
+    """``flight`` with ``column`` scaled by ``1 + step`` and by ``1 - step``."""
     from ..dataset import Flight
 
     data = flight.data
     if column not in data.columns:
         raise ModelError(f"{flight.source}: no column {column!r} to calibrate the scale of")
-    variants = [flight]
+    out = []
     for f in (1.0 + step, 1.0 - step):
         d = data.copy()
         d[column] = data[column].to_numpy(dtype=float) * f
-        variants.append(Flight(data=d, meta=flight.meta, path=flight.path))
-    y, up, down = model.simulate_many(variants)
-    pad = np.full(len(data) - len(y), np.nan)
-    return np.concatenate([pad, y]), np.concatenate([pad, (up - down) / (2.0 * step)])
+        out.append(Flight(data=d, meta=flight.meta, path=flight.path))
+    return out
 
 
 def model_sensor(model: Any, column: str) -> Sensor:
