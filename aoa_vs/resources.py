@@ -139,41 +139,18 @@ def scenario_path(name_or_path: str | os.PathLike) -> Path:
 
 
 def fit_config_path(name_or_path: str | os.PathLike) -> Path:
-    """A fit configuration by path or by shipped name.
+    """A fit configuration by path or by shipped name, as :func:`scenario_path`.
 
-    Parameters
-    ----------
-    name_or_path : str or path-like
-        ``paper`` or ``paper-table1`` (``scenarios/fit-<name>.toml``) or a file path.
-
-    Returns
-    -------
-    pathlib.Path
-
-    Raises
-    ------
-    ConfigError
-        For an unknown name, listing the shipped ones.
+    ``paper`` or ``paper-table1`` name ``scenarios/fit-<name>.toml``.
     """
     return _resolve(name_or_path, "scenarios", "fit configuration", prefix=FIT_PREFIX)
 
 
 def mapping_path(name_or_path: str | os.PathLike) -> Path:
-    """A channel mapping for ``aoa-vs import`` by path or by shipped name.
+    """A channel mapping for ``aoa-vs import`` by path or by shipped name, as
+    :func:`scenario_path`.
 
-    Parameters
-    ----------
-    name_or_path : str or path-like
-        ``attas`` or ``citation`` (``mappings/<name>.toml``) or a file path.
-
-    Returns
-    -------
-    pathlib.Path
-
-    Raises
-    ------
-    ConfigError
-        For an unknown name, listing the shipped ones.
+    ``attas`` or ``citation`` name ``mappings/<name>.toml``.
     """
     return _resolve(name_or_path, "mappings", "mapping")
 
