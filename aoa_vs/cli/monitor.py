@@ -40,10 +40,14 @@ _D = MonitorConfig()
                    "with its terms on the other folds) or on the fitted model's own.")
 @click.option("--folds", type=click.IntRange(min=2), default=5, show_default=True,
               help="Folds of the training flights for --calibration-residuals cv.")
+@click.option("--in-flight-calibration/--no-in-flight-calibration", "in_flight", default=True,
+              show_default=True,
+              help="With a model that carries a calibration entry: monitor against the "
+                   "in-flight calibrated sensor (docs/calibration.md).")
 @click.option("--figures/--no-figures", default=True, show_default=True)
 @click.option("--quiet", is_flag=True, help="No progress on stderr.")
 def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
-            variance_ratio, inflation, residuals, folds, figures, quiet) -> None:
+            variance_ratio, inflation, residuals, folds, in_flight, figures, quiet) -> None:
     """Detect vane faults in DATA with MODEL's virtual sensor; write alarms and statistics."""
     from .. import progress
     from ..errors import ConfigError
@@ -64,7 +68,7 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
         s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,
                             calibration_splits=cal_splits, splits=splits, inflation=inflation,
                             residuals=residuals, folds=folds, figures=figures, progress=bar.say,
-                            tick=bar)
+                            tick=bar, in_flight_calibration=in_flight)
     fl = s["flights"]
     click.echo(f"{s['regime']}: {fl['total']} flights ({fl['faulty']} faulty), "
                f"{fl['hours']:.2f} flight hours")
@@ -78,6 +82,11 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
         fx = s["fixed_threshold_5p5deg"]["false_alarms"][turb]
         click.echo(f"  false alarms, {turb}: {d['false_alarms']} in {d['hours']:.2f} h "
                    f"({d['per_flight_hour'] or 0:.3g}/h); fixed 5.5 deg: {fx['false_alarms']}")
+    ifc = s.get("in_flight_calibration")
+    if ifc:
+        st = ifc["states"]
+        click.echo(f"  in-flight calibration ({ifc['window_s']:g} s window): "
+                   + ", ".join(f"{k} {v}" for k, v in sorted(st.items())))
     for name, d in s["targets"].items():
         mon = d["monitor"]
         if not d.get("n", d.get("flights")):

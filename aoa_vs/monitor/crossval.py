@@ -64,7 +64,21 @@ def cross_validated_sensor(
     progress: Callable[[str], None] | None = None,
 ) -> VirtualSensor:
     """A virtual sensor that simulates each training flight with the model refitted without
-    its fold (other flights: ``model`` itself).
+    its fold (other flights: ``model`` itself); :func:`cross_validated_models` checks."""
+    model_for = cross_validated_models(model, flights, folds, source=source, progress=progress)
+    return lambda flight: model_virtual_sensor(model_for(flight))(flight)
+
+
+def cross_validated_models(
+    model: Any,
+    flights: Sequence[Flight],
+    folds: int = DEFAULT_FOLDS,
+    *,
+    source: str,
+    progress: Callable[[str], None] | None = None,
+) -> Callable[[Flight], Any]:
+    """``flight -> the model that did not see it``: each training flight's fold's refit, any
+    other flight ``model`` itself.
 
     Raises :class:`DataError` if a training flight is missing from ``flights`` or the flights
     are not the data the model was fitted on (its data fingerprint).
@@ -88,13 +102,11 @@ def cross_validated_sensor(
                         "flights are not the data it was fitted on (data fingerprint differs)")
     fold = assign_folds(model, folds)
     say(f"cross-validated calibration: refitting on {folds} folds of {len(ids)} training flights")
-    sensors = [model_virtual_sensor(refit(model, by_id, frozenset(f for f, k in fold.items()
-                                                                   if k == i)))
-               for i in range(folds)]
-    base = model_virtual_sensor(model)
+    refits = [refit(model, by_id, frozenset(f for f, k in fold.items() if k == i))
+              for i in range(folds)]
 
-    def vs(flight: Flight):
+    def model_for(flight: Flight) -> Any:
         k = fold.get(flight.flight_id)
-        return base(flight) if k is None else sensors[k](flight)
+        return model if k is None else refits[k]
 
-    return vs
+    return model_for

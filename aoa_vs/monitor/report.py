@@ -28,8 +28,9 @@ from ..dataset import SPLITS, Flight, list_flight_files, read_flight
 from ..errors import ConfigError, DataError, ModelError, one_line
 from ..fileio import json_text, staged_directory
 from ..flightgen.faults import FAULT_KINDS
+from .calibrated import CalibratedSensor, score_columns, stuck_from_start, stuck_from_start_summary
 from .calibration import NoiseModel
-from .crossval import CALIBRATION_RESIDUALS, DEFAULT_FOLDS, cross_validated_sensor
+from .crossval import CALIBRATION_RESIDUALS, DEFAULT_FOLDS, cross_validated_models
 from .detector import MonitorConfig, design_thresholds
 from .evaluate import (
     NOFAULT_COLUMN,
@@ -94,6 +95,7 @@ def monitor_dataset(
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
     tick: Callable[[], None] | None = None,
+    in_flight_calibration: bool = True,
 ) -> dict[str, Any]:
     """Calibrate the monitor on fault-free flights, run it on ``data`` and write ``out``.
 
@@ -101,8 +103,16 @@ def monitor_dataset(
     out-of-fold (``folds`` folds, :mod:`.crossval`); ``"in-sample"``: the model's own.
     Every calibration and monitored flight is checked before any computing. ``progress``
     receives stage messages, ``tick`` is called once per monitored flight.
+
+    With ``in_flight_calibration`` and a model that carries a calibration entry, the
+    residual is the vane against the in-flight calibrated sensor (:mod:`.calibrated`), for
+    the monitor's own calibration flights as for the monitored ones; every fault-free
+    monitored flight is also flown again with its vane stuck from its first sample, which
+    the monitor must catch or the calibration refuse (``summary.json``:
+    ``in_flight_calibration``; ``flights.parquet``: ``cal_*`` columns).
     """
     from ..ident import load_model
+    from ..runtime.calibration import calibration_of
 
     if residuals not in CALIBRATION_RESIDUALS:
         raise ConfigError(f"calibration residuals must be one of "
@@ -113,6 +123,11 @@ def monitor_dataset(
     regime = model.regime_
     vs = model_virtual_sensor(model)
     need = list(model.required_columns_)
+    cal_spec = calibration_of(model) if in_flight_calibration and model.calibration_ else None
+    if cal_spec is not None:
+        d = cal_spec.design
+        need += [c for c in (d.vane_column, d.pitch_rate_column, d.airspeed_column,
+                             d.weight_column) if c not in need]
     cal_root = Path(calibration) if calibration is not None else Path(data)
     cal_files = _files(cal_root, regime, calibration_splits)
     if not cal_files:
@@ -127,27 +142,45 @@ def monitor_dataset(
     cal = [_read(p, need) for p in cal_files]
     say(f"calibrating on {len(cal)} fault-free {regime} flight(s) of {cal_root} "
         f"({residuals} residuals)")
-    cal_vs = vs
+    def own(_flight: Flight) -> Any:
+        return model
+
+    model_for = own
     if residuals == "cv":
-        cal_vs = cross_validated_sensor(model, cal, folds, source=str(cal_root), progress=say)
+        model_for = cross_validated_models(model, cal, folds, source=str(cal_root),
+                                           progress=say)
+    if cal_spec is None:
+        cal_vs = (lambda f: model_virtual_sensor(model_for(f))(f)) if residuals == "cv" else vs
+    else:
+        say("in-flight calibrated sensor: the calibration runs on every flight")
+        cal_vs = CalibratedSensor(model_for, cal_spec)
     noise = calibrate_on_flights(cal, cal_vs, inflation=inflation, config=config,
                                  source=str(cal_root))
+    if cal_spec is not None:
+        vs = CalibratedSensor(own, cal_spec, noise, config)
     noise = replace(noise, residuals=residuals, folds=folds if residuals == "cv" else 0)
     say(f"innovation deviation {noise.sigma_e_deg:.3f} deg (inflation {noise.inflation:.4g}, "
         f"{noise.inflation_rule})")
     thresholds = design_thresholds(noise, config)
     say(f"monitoring {len(flights)} flight(s) of {data}")
     # one flight in memory at a time; only scores and alarms are kept
-    scores, events, by_id = [], [], {}
+    scores, events, by_id, cal_cols, stuck_rows = [], [], {}, [], []
     for path in flights:
         f = _read(path, need)
         _, run, score = monitor_flight(f, vs, noise, config)
         scores.append(score)
         events += run.events
         by_id[f.flight_id] = path
+        if cal_spec is not None:
+            cal_cols.append(score_columns(vs.states[f.flight_id]))
+            if fault_of(f) is None:
+                _, _, st = monitor_flight(stuck_from_start(f), vs, noise, config)
+                stuck_rows.append({**asdict(st), **score_columns(vs.states[f.flight_id])})
         if tick is not None:
             tick()
     sdf = scores_frame(scores)
+    if cal_spec is not None:
+        sdf = pd.concat([sdf, pd.DataFrame(cal_cols, index=sdf.index)], axis=1)
     edf = events_frame(events)
     summary = {
         "schema_version": MONITOR_SCHEMA_VERSION,
@@ -172,6 +205,12 @@ def monitor_dataset(
         },
         **summarize(sdf),
     }
+    if cal_spec is not None:
+        summary["in_flight_calibration"] = _calibration_summary(sdf, cal_spec, stuck_rows)
+        sfs = summary["in_flight_calibration"]["stuck_from_start"]
+        summary["targets"]["stuck_from_start_caught_or_refused"] = {
+            "flights": sfs["flights"], "required_rate": 1.0,
+            "monitor": {"rate": sfs["rate"], "met": sfs["target"]["met"]}}
     monitor_doc = {
         "schema_version": MONITOR_SCHEMA_VERSION,
         "regime": regime,
@@ -179,6 +218,7 @@ def monitor_dataset(
         "noise_model": noise.to_dict(),
         "config": asdict(config),
         "thresholds": asdict(thresholds),
+        "in_flight_calibration": cal_spec is not None,
     }
     with staged_directory(out) as tmp:
         (tmp / "summary.json").write_text(json_text(summary, sort_keys=True), encoding="utf-8")
@@ -188,6 +228,31 @@ def monitor_dataset(
         if figures:
             _figures(tmp, sdf, by_id, vs, noise, config)
     return summary
+
+
+def _calibration_summary(sdf: pd.DataFrame, cal: Any, stuck_rows: list[dict[str, Any]]
+                         ) -> dict[str, Any]:
+    """How the calibration ended on the monitored flights, and the stuck-from-start test."""
+    states = sdf["cal_state"].value_counts()
+    faulty = sdf[sdf["faulty"]]
+    in_window = faulty[_num_col(faulty["fault_onset_s"]) < cal.design.window_s]
+    return {
+        "window_s": cal.design.window_s,
+        "design": cal.design.to_dict(),
+        "states": {str(k): int(v) for k, v in states.items()},
+        "fault_free_refused": int((sdf[~sdf["faulty"]]["cal_state"] == "refused").sum()),
+        "faults_in_window": {
+            "flights": int(len(in_window)),
+            "detected": int(in_window["detected"].sum()),
+            "refused": int((in_window["cal_state"] == "refused").sum()),
+            "frozen_on_alarm": int((in_window["cal_state"] == "frozen-on-alarm").sum()),
+        },
+        "stuck_from_start": stuck_from_start_summary(stuck_rows),
+    }
+
+
+def _num_col(col: pd.Series) -> pd.Series:
+    return pd.to_numeric(col, errors="coerce").astype(float)
 
 
 def load_monitor(path: str | Path) -> tuple[NoiseModel, MonitorConfig]:

@@ -1,0 +1,254 @@
+"""The vane monitor with the in-flight calibrated sensor, over seeds (issue 11, item 4).
+
+    python bench/bench_monitor_seeds.py [--seeds reported|development] [--k 1,2,3]
+        [--regimes landing,takeoff,clean] [--validation-flights N] [--jobs 2]
+        [--compare/--no-compare] [--out out/monitor-seeds] [--results bench/results]
+
+Per regime and seed k it flies ``scenarios/faults-<regime>.toml`` with its seed moved by
+``10000 k`` (``--seeds reported``, the team's REPORTED seeds) or ``1000 k`` (development),
+fits the monitor's sensor (``scenarios/fit-monitor.toml`` plus the ``[calibration]`` table of
+``examples/calibration.toml``, so the model learns its calibration) and runs ``aoa-vs
+monitor``'s :func:`aoa_vs.monitor.report.monitor_dataset` with the in-flight calibrated
+sensor (and, with ``--compare``, without it). Every fault-free validation flight is also
+flown again with its vane stuck from its first sample (:func:`aoa_vs.monitor.calibrated.
+stuck_from_start`): the monitor must catch it or the calibration refuse.
+
+Writes ``monitor-calibrated.md`` and ``monitor-calibrated.json`` into ``--results`` when the
+run is REPORTED (a development run writes them under ``--out``): per regime and
+seed the issue's targets (stuck >= 2 deg within 1 s and drift >= 1 deg/s within 2 s in
+>= 99 %, no false alarm on the fault-free flights, stuck from t = 0 caught or refused in
+100 %), the median and the worst seed. ``--validation-flights`` flies only the first N
+validation flights of each campaign (the same flights as the full campaign's first N: a
+flight's draws depend on the seed, split and index only), and the results say so.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
+from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
+from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
+from aoa_vs.flightgen.scenario import SplitSpec, load_scenario  # noqa: E402
+from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
+from aoa_vs.monitor.report import monitor_dataset  # noqa: E402
+from aoa_vs.runtime.calibration import read_design  # noqa: E402
+
+REGIMES = ("landing", "takeoff", "clean")
+SEED_STEPS = {"reported": 10_000, "development": 1_000}
+#: (summary target key, label, format)
+TARGETS = (
+    ("stuck_2deg_within_1s", "stuck >= 2 deg within 1 s (>= 99 %)"),
+    ("drift_1dps_within_2s", "drift >= 1 deg/s within 2 s (>= 99 %)"),
+    ("no_false_alarm_light", "false alarms on fault-free flights (0)"),
+    ("stuck_from_start_caught_or_refused", "stuck from t = 0 caught or refused (100 %)"),
+)
+
+
+def campaign(regime: str, k: int, step: int, validation_flights: int | None):
+    """``scenarios/faults-<regime>.toml`` at seed ``seed + step k`` (first N validation
+    flights when given)."""
+    sc = load_scenario(REPO / "scenarios" / f"faults-{regime}.toml")
+    sc = replace(sc, seed=sc.seed + step * k)
+    if validation_flights is not None:
+        v = sc.splits["validation"]
+        sc = replace(sc, splits={**sc.splits, "validation": SplitSpec(
+            min(validation_flights, v.flights), v.duration_s)})
+    return sc
+
+
+def fit_config() -> FitConfig:
+    cfg = FitConfig.from_toml(REPO / "scenarios" / "fit-monitor.toml")
+    return cfg.replace(calibration=read_design(REPO / "examples" / "calibration.toml"))
+
+
+def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> dict[str, Any]:
+    """Generate (unless present), fit and monitor one campaign; the monitor summaries."""
+    data = root / "data"
+    t0 = time.perf_counter()
+    if not (data / "manifest.parquet").is_file():
+        s = run_campaign([sc], data, jobs=jobs)
+        log(f"{sc.name} seed {sc.seed}: {s.generated} flights in {s.wall_s:.0f} s")
+    model_path = root / "model.json"
+    if not model_path.is_file():
+        fit_dataset(data, regime, fit_config()).save(model_path)
+    out = {"seed": sc.seed, "calibrated": monitor_dataset(
+        model_path, data, root / "monitor-calibrated", figures=False)}
+    if compare:
+        out["uncalibrated"] = monitor_dataset(model_path, data, root / "monitor-uncalibrated",
+                                              figures=False, in_flight_calibration=False)
+    log(f"{sc.name} seed {sc.seed}: monitored in {time.perf_counter() - t0:.0f} s")
+    return out
+
+
+def seed_row(s: dict[str, Any]) -> dict[str, Any]:
+    """The figures of one regime and seed from a monitor summary."""
+    t = s["targets"]
+    ifc = s.get("in_flight_calibration", {})
+    row: dict[str, Any] = {"flights": s["flights"]["total"], "faulty": s["flights"]["faulty"]}
+    for key in ("stuck_2deg_within_1s", "drift_1dps_within_2s"):
+        row[key] = {"n": t[key]["n"], "rate": t[key]["monitor"]["rate"],
+                    "met": t[key]["monitor"]["met"]}
+    fa = t["no_false_alarm_light"]
+    row["no_false_alarm_light"] = {"n": fa["flights"], "met": fa["monitor"]["met"],
+                                   "false_alarms": fa["monitor"]["false_alarms"]}
+    if "stuck_from_start_caught_or_refused" in t:
+        sfs = ifc["stuck_from_start"]
+        row["stuck_from_start_caught_or_refused"] = {
+            "n": sfs["flights"], "rate": sfs["rate"], "met": sfs["target"]["met"],
+            "caught": sfs["caught"], "refused": sfs["refused"], "absorbed": sfs["absorbed"]}
+    if ifc:
+        row["cal_states"] = ifc["states"]
+        row["fault_free_refused"] = ifc["fault_free_refused"]
+        row["faults_in_window"] = ifc["faults_in_window"]
+    row["drift_median_delay_s"] = s["monitor"]["detection"].get("drift", {}).get(
+        "delay", {}).get("median_s")
+    return row
+
+
+def combine(rows: dict[int, dict[str, Any]]) -> dict[str, Any]:
+    """Median and worst seed of each target (rates: lowest is worst; alarms: highest)."""
+    out: dict[str, Any] = {}
+    for key, _ in TARGETS:
+        vals = [r[key] for r in rows.values() if key in r]
+        if not vals:
+            continue
+        if key == "no_false_alarm_light":
+            x = np.array([v["false_alarms"] for v in vals], float)
+            out[key] = {"median": float(np.median(x)), "worst": float(x.max()),
+                        "met_every_seed": all(v["met"] for v in vals)}
+        else:
+            x = np.array([np.nan if v["rate"] is None else v["rate"] for v in vals], float)
+            out[key] = {"median": float(np.nanmedian(x)) if np.isfinite(x).any() else None,
+                        "worst": float(np.nanmin(x)) if np.isfinite(x).any() else None,
+                        "met_every_seed": all(v["met"] for v in vals)}
+    return out
+
+
+def _cell(key: str, v: dict[str, Any] | None) -> str:
+    if v is None:
+        return "-"
+    if key == "no_false_alarm_light":
+        return f"{v['false_alarms']} / {v['n']}"
+    if v["rate"] is None:
+        return "n/a (0 flights)"
+    return f"{100 * v['rate']:.1f} % of {v['n']}"
+
+
+def markdown(payload: dict[str, Any]) -> str:
+    kind = payload["seeds"]["kind"]
+    lines = [
+        "# The vane monitor with the in-flight calibrated sensor, over seeds",
+        "",
+        f"`python bench/bench_monitor_seeds.py --seeds {kind}` "
+        f"({'REPORTED' if kind == 'reported' else 'DEVELOPMENT'} seeds: scenario seed + "
+        f"{payload['seeds']['step']} k, k = {', '.join(map(str, payload['seeds']['k']))}). "
+        "Per regime and seed: `scenarios/faults-<regime>.toml` at that seed"
+        + (f" (its first {payload['validation_flights']} validation flights)"
+           if payload["validation_flights"] else "")
+        + ", sensor `scenarios/fit-monitor.toml` + `examples/calibration.toml`'s "
+        "`[calibration]`, `aoa-vs monitor` defaults (5-fold out-of-fold calibration, "
+        "extreme-value inflation) with the in-flight calibrated sensor. Stuck from t = 0: "
+        "every fault-free validation flight again with its vane stuck at its first value.",
+        "",
+    ]
+    for r, res in payload["results"].items():
+        lines += [f"## {r}", "", "| seed | " + " | ".join(lab for _, lab in TARGETS)
+                  + " | calibration states | fault-free refused |",
+                  "|---|" + "---|" * (len(TARGETS) + 2)]
+        for k, row in res["seeds"].items():
+            states = ", ".join(f"{a} {b}" for a, b in sorted(row.get("cal_states", {}).items()))
+            lines.append(f"| {row['seed']} (k={k}) | "
+                         + " | ".join(_cell(key, row.get(key)) for key, _ in TARGETS)
+                         + f" | {states} | {row.get('fault_free_refused', '-')} |")
+        c = res["combined"]
+        med = [("-" if key not in c else
+                (f"{c[key]['median']:g}" if key == "no_false_alarm_light"
+                 else f"{100 * c[key]['median']:.1f} %")) for key, _ in TARGETS]
+        worst = [("-" if key not in c else
+                  (f"{c[key]['worst']:g}" if key == "no_false_alarm_light"
+                   else f"{100 * c[key]['worst']:.1f} %")
+                  + (" (met every seed)" if c[key]["met_every_seed"] else " (NOT met)"))
+                 for key, _ in TARGETS]
+        lines += ["| median | " + " | ".join(med) + " | | |",
+                  "| worst | " + " | ".join(worst) + " | | |", ""]
+        if "uncalibrated" in res:
+            lines += ["Without the calibration (same models and flights): "
+                      + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
+                                                          for key, _ in TARGETS[:3])
+                                  for k, row in res["uncalibrated"].items()), ""]
+        absorbed = {k: row["stuck_from_start_caught_or_refused"]["absorbed"]
+                    for k, row in res["seeds"].items()
+                    if row.get("stuck_from_start_caught_or_refused", {}).get("absorbed")}
+        if absorbed:
+            lines += [f"Stuck from t = 0 neither caught nor refused: {absorbed}", ""]
+    return "\n".join(lines)
+
+
+@click.command()
+@click.option("--seeds", "kind", type=click.Choice(list(SEED_STEPS)), default="development",
+              show_default=True)
+@click.option("--k", "ks", default="1,2,3", show_default=True)
+@click.option("--regimes", default=",".join(REGIMES), show_default=True)
+@click.option("--validation-flights", type=click.IntRange(min=1), default=None,
+              help="Fly only the first N validation flights of each campaign.")
+@click.option("--jobs", type=int, default=2, show_default=True)
+@click.option("--compare/--no-compare", default=False, show_default=True,
+              help="Also run the monitor without the calibration.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=REPO / "out" / "monitor-seeds", show_default=True)
+@click.option("--results", type=click.Path(file_okay=False, path_type=Path),
+              default=REPO / "bench" / "results", show_default=True)
+def main(kind, ks, regimes, validation_flights, jobs, compare, out, results) -> None:
+    """The monitor's targets with the in-flight calibrated sensor, per regime and seed."""
+    def log(m):
+        click.echo(m, err=True)
+
+    try:
+        k_list = [int(x) for x in ks.split(",") if x.strip()]
+        regs = [r.strip() for r in regimes.split(",") if r.strip()]
+        bad = [r for r in regs if r not in REGIMES]
+        if bad or not k_list or min(k_list) < 1:
+            raise ConfigError(f"--regimes {regimes!r} / --k {ks!r}: regimes of "
+                              f"{', '.join(REGIMES)}, k >= 1")
+        step = SEED_STEPS[kind]
+        t0 = time.perf_counter()
+        payload: dict[str, Any] = {
+            "seeds": {"kind": kind, "step": step, "k": k_list},
+            "validation_flights": validation_flights, "fit_config": "scenarios/fit-monitor.toml",
+            "calibration": "examples/calibration.toml", "results": {}}
+        for r in regs:
+            res: dict[str, Any] = {"seeds": {}}
+            for k in k_list:
+                sc = campaign(r, k, step, validation_flights)
+                got = run_one(out / kind / f"{r}-k{k}", r, sc, jobs, compare, log)
+                res["seeds"][str(k)] = {"seed": got["seed"], **seed_row(got["calibrated"])}
+                if compare:
+                    res.setdefault("uncalibrated", {})[str(k)] = seed_row(got["uncalibrated"])
+            res["combined"] = combine({int(k): v for k, v in res["seeds"].items()})
+            payload["results"][r] = res
+        # a development run is not a result to quote: it stays with its data
+        stem = "monitor-calibrated"
+        where = results if kind == "reported" else out / kind
+        table = markdown(payload)
+        write_text_atomic(where / f"{stem}.md", table + "\n")
+        write_text_atomic(where / f"{stem}.json", json_text(payload))
+        log(f"wrote {where / stem}.md/.json ({(time.perf_counter() - t0) / 60:.1f} min)")
+    except (AoaVsError, ValueError) as exc:
+        click.echo(f"bench_monitor_seeds: error: {exc}", err=True)
+        sys.exit(2)
+    click.echo(table)
+
+
+if __name__ == "__main__":
+    main()
