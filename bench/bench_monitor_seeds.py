@@ -72,13 +72,19 @@ def fit_config() -> FitConfig:
     return cfg.replace(calibration=read_design(REPO / "examples" / "calibration.toml"))
 
 
-def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> dict[str, Any]:
-    """Generate (unless present), fit and monitor one campaign; the monitor summaries."""
+def generate(root: Path, sc: Any, jobs: int, log) -> Path:
+    """Fly the campaign into ``root/data`` unless its manifest is there."""
     data = root / "data"
-    t0 = time.perf_counter()
     if not (data / "manifest.parquet").is_file():
         s = run_campaign([sc], data, jobs=jobs)
         log(f"{sc.name} seed {sc.seed}: {s.generated} flights in {s.wall_s:.0f} s")
+    return data
+
+
+def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> dict[str, Any]:
+    """Generate (unless present), fit and monitor one campaign; the monitor summaries."""
+    t0 = time.perf_counter()
+    data = generate(root, sc, jobs, log)
     model_path = root / "model.json"
     if not model_path.is_file():
         fit_dataset(data, regime, fit_config()).save(model_path)
@@ -205,11 +211,13 @@ def markdown(payload: dict[str, Any]) -> str:
 @click.option("--jobs", type=int, default=2, show_default=True)
 @click.option("--compare/--no-compare", default=False, show_default=True,
               help="Also run the monitor without the calibration.")
+@click.option("--generate-only", is_flag=True, help="Fly the campaigns only (no fit, no monitor).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path),
               default=REPO / "out" / "monitor-seeds", show_default=True)
 @click.option("--results", type=click.Path(file_okay=False, path_type=Path),
               default=REPO / "bench" / "results", show_default=True)
-def main(kind, ks, regimes, validation_flights, jobs, compare, out, results) -> None:
+def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, out,
+         results) -> None:
     """The monitor's targets with the in-flight calibrated sensor, per regime and seed."""
     def log(m):
         click.echo(m, err=True)
@@ -223,6 +231,12 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, out, results) -> 
                               f"{', '.join(REGIMES)}, k >= 1")
         step = SEED_STEPS[kind]
         t0 = time.perf_counter()
+        if generate_only:
+            for r in regs:
+                for k in k_list:
+                    generate(out / kind / f"{r}-k{k}", campaign(r, k, step, validation_flights),
+                             jobs, log)
+            return
         payload: dict[str, Any] = {
             "seeds": {"kind": kind, "step": step, "k": k_list},
             "validation_flights": validation_flights, "fit_config": "scenarios/fit-monitor.toml",

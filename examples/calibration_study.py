@@ -24,7 +24,9 @@ weight check (detection of entered weights off by >= 5 % within 30 s, delay, fal
 flights with ordinary errors only) and refusals. Writes ``calibration.md`` and
 ``calibration.json`` into ``--results`` (same inputs, same bytes; run time in the log only),
 and every flight's figures to ``OUT/flights.parquet``.
-This is the study of phase 1: ``validate`` and the monitor do not use the calibration yet.
+The per-flight calibration and the weight check's figures are the package's
+(:mod:`aoa_vs.assess.calibrated`), so the study and ``aoa-vs validate`` count alike; a
+refused flight has no calibrated figures (``validate``'s rule).
 """
 
 from __future__ import annotations
@@ -43,6 +45,13 @@ import pandas as pd
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from aoa_vs.assess.calibrated import (  # noqa: E402
+    ENTRY_ERROR_COLUMN,
+    calibrated_run,
+    flight_columns,
+    weight_check_stats,
+    weight_truth,
+)
 from aoa_vs.assess.metrics import flight_metrics  # noqa: E402
 from aoa_vs.assess.paper import (  # noqa: E402
     DEV_SEED_STEP,
@@ -60,9 +69,7 @@ from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
 from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
 from aoa_vs.runtime.calibration import (  # noqa: E402
     REFUSED,
-    calibrate_flight,
     calibration_of,
-    estimate_and_sensitivity,
     read_design,
 )
 
@@ -74,44 +81,30 @@ GOALS = {"uncal_pse_deg": 1.1, "cal_pse_deg": 0.5, "cal_mse_deg": 0.10, "weight_
 # ----------------------------------------------------------------------------- per flight
 
 
-def _truth_pct(flight) -> float:
-    d = flight.data
-    return 100.0 * (float(np.median(d["gross_weight_fms_lbs"] / d["gross_weight_lbs"])) - 1.0)
-
-
 def flight_row(model, cal, flight, stuck: bool = False) -> dict[str, Any]:
-    """Uncalibrated and calibrated errors, the weight estimate and the check of one flight."""
+    """Uncalibrated and calibrated errors, the weight estimate and the check of one flight
+    (:func:`aoa_vs.assess.calibrated.calibrated_run`, as ``validate`` computes them)."""
     d = flight.data
-    y, s = estimate_and_sensitivity(model, flight, cal.design.weight_column)
-    vane = d[cal.design.vane_column].to_numpy(dtype=float)
+    y = np.concatenate([np.full(model.max_lag_, np.nan), model.simulate(flight)])
+    vane = None
     if stuck:
+        vane = d[cal.design.vane_column].to_numpy(dtype=float)
         vane = np.full_like(vane, vane[np.flatnonzero(np.isfinite(y))[0]])
-    tr = calibrate_flight(cal, y, s, vane, d[cal.design.pitch_rate_column],
-                          d[cal.design.airspeed_column])
-    st = tr.final
+    run = calibrated_run(model, flight, cal, y, vane=vane)
+    st = run.state
     alpha = d[model.target_].to_numpy(dtype=float)
     valid = np.isfinite(y)
-    after = np.isfinite(tr.calibrated_deg)
-    row: dict[str, Any] = {
-        "flight_id": flight.flight_id, "status": st.status, "reason": st.reason,
-        "weight_fms_error_pct": _truth_pct(flight),
-        "weight_entry_error_pct": float((flight.meta.extra.get("weight_entry") or {})
-                                        .get("error_pct", 0.0)),
-        "weight_error_est_pct": 100.0 * st.weight_error,
-        "weight_error_std_pct": 100.0 * st.weight_error_std,
-        "p_entry": st.p_entry, "p_vane": st.p_vane,
-        "weight_flag": st.weight_flag,
-        "weight_flag_time_s": st.weight_flag_time_s if st.weight_flag else None,
-        "weight_flag_error_pct": 100.0 * st.weight_flag_error if st.weight_flag else None,
-    }
+    after = np.isfinite(run.estimate_deg)
+    row: dict[str, Any] = {"flight_id": flight.flight_id, "status": st.status,
+                           **flight_columns(run, weight_truth(flight))}
     for name, est, mask in (("uncal", y, valid), ("uncal_after", y, after),
-                            ("cal_after", tr.calibrated_deg, after)):
+                            ("cal_after", run.estimate_deg, after)):
         if mask.any():
             m = flight_metrics(alpha[mask], est[mask])
             row[f"{name}_mse_deg"], row[f"{name}_pse_deg"] = (m.mean_abs_error_deg,
                                                               m.peak_abs_error_deg)
     if after.any():
-        row["cal_bias_deg"] = float(np.mean(tr.calibrated_deg[after] - alpha[after]))
+        row["cal_bias_deg"] = float(np.mean(run.estimate_deg[after] - alpha[after]))
     return row
 
 
@@ -145,44 +138,42 @@ def study_one(root: str, regime: str, cfg: FitConfig) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- summary
 
 
-def _rms(x: Sequence[float]) -> float:
-    x = np.asarray(x, dtype=float)
-    return float(np.sqrt(np.mean(x ** 2))) if len(x) else float("nan")
-
-
 def seed_summary(res: dict[str, Any]) -> dict[str, Any]:
-    """The figures of one seed and regime."""
+    """The figures of one seed and regime (the weight check's:
+    :func:`aoa_vs.assess.calibrated.weight_check_stats`)."""
     val, wc, stuck = res["validation"], res["weight_check"], res["stuck"]
 
     def worst(rows, key):
         vals = [r[key] for r in rows if key in r]
         return float(max(vals)) if vals else float("nan")
 
-    ordinary = [r for r in wc if r["weight_entry_error_pct"] == 0.0]
-    gross = [r for r in wc if abs(r["weight_fms_error_pct"]) >= GOALS["gross_pct"]]
-    within = [r for r in gross if r["weight_flag"]
-              and r["weight_flag_time_s"] <= GOALS["delay_s"]]
-    delays = [r["weight_flag_time_s"] for r in within]
-    w_err = [r["weight_error_est_pct"] - r["weight_fms_error_pct"] for r in val + ordinary]
+    def nan(x):
+        return float("nan") if x is None else x
+
+    check = weight_check_stats(wc, gross_pct=GOALS["gross_pct"], delay_s=GOALS["delay_s"])
+    # the estimate's RMS on ordinary flights: the paper validation flights (no entry-error
+    # table) and the ordinary weight-check flights
+    ordinary = weight_check_stats(val + wc)["weight_rms_ordinary_pct"]
     return {
         "uncal_mse_deg": worst(val, "uncal_mse_deg"), "uncal_pse_deg": worst(val, "uncal_pse_deg"),
         "uncal_after_mse_deg": worst(val, "uncal_after_mse_deg"),
         "uncal_after_pse_deg": worst(val, "uncal_after_pse_deg"),
         "cal_mse_deg": worst(val, "cal_after_mse_deg"),
         "cal_pse_deg": worst(val, "cal_after_pse_deg"),
-        "cal_bias_sd_deg": float(np.std([r["cal_bias_deg"] for r in val])),
-        "weight_rms_pct": _rms(w_err), "weight_flights": len(w_err),
+        "cal_bias_sd_deg": float(np.std([r["cal_bias_deg"] for r in val if "cal_bias_deg" in r])),
+        "weight_rms_pct": nan(ordinary),
+        "weight_flights": sum(r["status"] != REFUSED and r[ENTRY_ERROR_COLUMN] in (0.0, None)
+                              for r in val + wc),
         "refused_validation": sum(r["status"] == REFUSED for r in val),
         "validation_flights": len(val),
         "stuck_refused_pct": 100.0 * np.mean([r["status"] == REFUSED for r in stuck]),
-        "gross_flights": len(gross),
-        "detected_pct": 100.0 * len(within) / len(gross) if gross else float("nan"),
-        "delay_median_s": float(np.median(delays)) if delays else float("nan"),
-        "delay_max_s": float(max(delays)) if delays else float("nan"),
-        "flag_error_rms_pct": _rms([r["weight_flag_error_pct"] - r["weight_fms_error_pct"]
-                                    for r in within]),
-        "ordinary_flights": len(ordinary),
-        "false_flags": sum(r["weight_flag"] for r in ordinary),
+        "gross_flights": check["gross_flights"],
+        "detected_pct": nan(check["detected_pct"]),
+        "delay_median_s": nan(check["delay_median_s"]),
+        "delay_max_s": nan(check["delay_max_s"]),
+        "flag_error_rms_pct": nan(check["flag_error_rms_pct"]),
+        "ordinary_flights": check["ordinary_flights"],
+        "false_flags": check["false_flags"],
         "refused_weight_check": sum(r["status"] == REFUSED for r in wc),
         "prior_sd": res["prior_sd"], "noise_sd_deg": res["noise_sd_deg"],
     }

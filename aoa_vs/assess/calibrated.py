@@ -163,8 +163,9 @@ def weight_check_stats(rows: Sequence[Mapping[str, Any]], *, gross_pct: float = 
     * gross flights: the entered weight's whole error ``|weight_fms_error_pct| >= gross_pct``;
       flagged within ``delay_s`` of the window's start, the delay, the flagged error's RMS
       against the truth;
-    * ordinary flights: no entry error (``weight_entry_error_pct == 0``: only the FMS's own
-      ~1 % error); a flag there is a false flag;
+    * ordinary flights: no entry error (``weight_entry_error_pct == 0``, or no entry-error
+      record: a campaign without a ``[weight_entry]`` table): only the FMS's own ~1 % error;
+      a flag there is a false flag;
     * the weight-error estimate's RMS against the truth over the flights whose calibration
       was not refused (% of the weight); refusals counted per group.
     """
@@ -173,7 +174,7 @@ def weight_check_stats(rows: Sequence[Mapping[str, Any]], *, gross_pct: float = 
 
     known = [r for r in rows if truth(r) is not None and np.isfinite(truth(r))]
     gross = [r for r in known if abs(truth(r)) >= gross_pct]
-    ordinary = [r for r in known if r.get(ENTRY_ERROR_COLUMN) == 0.0]
+    ordinary = [r for r in known if r.get(ENTRY_ERROR_COLUMN) in (0.0, None)]
     within = [r for r in gross if r["cal_weight_flag"] and r["cal_weight_flag_time_s"] <= delay_s]
     delays = [float(r["cal_weight_flag_time_s"]) for r in within]
     used = [r for r in known if r["cal_state"] != REFUSED]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+from ..errors import ModelError
 from ..monitor.detector import FAULT_CLASSES, TESTS, variance_llr
 from ..runtime.monitor import MonitorSpec
 from .c_sensor import EXPORT_VERSION, c_float, comment
@@ -20,6 +21,10 @@ from .c_sensor import EXPORT_VERSION, c_float, comment
 def _constants(m: MonitorSpec) -> dict[str, str]:
     mon = m.monitor()
     th, nm, cfg = mon.thresholds_, m.noise, m.config
+    if nm.dvane_step != 1:  # the held-vane stuck test (aoa_vs.monitor.calibration) is not in C
+        raise ModelError(f"{m.source}: the monitor's stuck test steps over {nm.dvane_step} "
+                         "samples (a vane read through a slower bus); the C monitor has the "
+                         "one-sample test only")
     c0, c1 = variance_llr(cfg.stuck_ratio)
     v0, v1 = variance_llr(cfg.variance_ratio)
     values = {

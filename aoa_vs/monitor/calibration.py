@@ -7,9 +7,14 @@ flights (no lag crosses a flight boundary), and scales the tests by the *largest
 innovation standard deviation, so that the noisiest fault-free flight sets the false-alarm rate
 (the pooled model's per-flight variances sigma_ek^2, eq. 14, differ from flight to flight).
 
-The stuck-vane test looks at the vane's own sample-to-sample change d[t] = vane[t] - vane[t-1],
-whose variance collapses when the vane freezes; its nominal level is the *smallest* per-flight
-value, for the same reason.
+The stuck-vane test looks at the vane's own change d[t] = vane[t] - vane[t-m], whose variance
+collapses when the vane freezes; its nominal level is the *smallest* per-flight value, for the
+same reason. ``m`` (``dvane_step``) is 1 for a vane sampled afresh at every log sample; a vane
+that reaches the log through a slower bus with sample-and-hold (the realistic chain's 16 Hz air
+data bus at 50 Hz) repeats its value for 2-3 samples, so most one-sample changes are exactly
+zero and the stuck test would read every flight as a frozen vane: ``m`` is then the shortest
+step over which at most :data:`ZERO_SHARE` of the calibration vanes' changes are exactly zero,
+and the test looks at one change every ``m`` samples.
 """
 
 from __future__ import annotations
@@ -22,6 +27,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import DataError
+
+#: Largest share of exactly-zero vane changes over ``dvane_step`` samples (calibration flights).
+ZERO_SHARE = 0.1
+#: The longest step tried (0.16 s at 50 Hz: a bus slower than ~6 Hz is not a vane's).
+MAX_DVANE_STEP = 8
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,7 @@ class NoiseModel:
     folds: int = 0
     inflation_rule: str = "fixed"
     inflation_fit: dict[str, Any] = field(default_factory=dict)
+    dvane_step: int = 1
 
     @property
     def long_run_sigma_deg(self) -> float:
@@ -91,6 +102,21 @@ def whiten(r: np.ndarray, mu: float, phi: float) -> np.ndarray:
     return e
 
 
+def vane_changes(vane: np.ndarray, step: int) -> np.ndarray:
+    """The vane's changes over ``step`` samples, one every ``step`` samples."""
+    return np.diff(np.asarray(vane, dtype=float)[::step])
+
+
+def dvane_step(vanes: Sequence[np.ndarray]) -> int:
+    """The shortest step (samples) over which at most :data:`ZERO_SHARE` of the vanes'
+    changes are exactly zero (module docstring); :data:`MAX_DVANE_STEP` at most."""
+    for m in range(1, MAX_DVANE_STEP + 1):
+        d = np.concatenate([vane_changes(v, m) for v in vanes])
+        if d.size == 0 or float(np.mean(d == 0.0)) <= ZERO_SHARE:
+            return m
+    return MAX_DVANE_STEP
+
+
 def calibrate(
     residuals: Mapping[str, np.ndarray],
     vanes: Mapping[str, np.ndarray],
@@ -112,6 +138,7 @@ def calibrate(
     if short:
         raise DataError(f"{source}: flight {short[0]} has fewer than 10 residual samples")
     ids = sorted(residuals)
+    step = dvane_step([vanes[f] for f in ids])
     mu, phi = fit_ar1([residuals[f] for f in ids])
     if not -1.0 < phi < 1.0:
         raise DataError(f"{source}: residual AR(1) coefficient {phi:.4f} is not stationary")
@@ -121,7 +148,7 @@ def calibrate(
         r = np.asarray(residuals[f], dtype=float)
         e = whiten(r, mu, phi)[1:]
         all_e.append(e)
-        d = np.diff(np.asarray(vanes[f], dtype=float))
+        d = vane_changes(vanes[f], step)
         per[f] = {
             "mean_deg": float(r.mean()),
             "sigma_r_deg": float(r.std()),
@@ -148,6 +175,7 @@ def calibrate(
         per_flight=per,
         source=source,
         inflation=float(inflation),
+        dvane_step=step,
     )
 
 

@@ -11,8 +11,10 @@ Three log-likelihood-ratio CUSUMs run side by side, one sample at a time:
   deviation ``variance_ratio`` times the nominal (noise bursts, oscillation); the cap keeps one
   outlier of the heavy-tailed model error from raising an alarm alone, the centring keeps a
   mean shift out of it.
-* **stuck**: variance *decrease* of the vane's own change d[t] = vane[t] - vane[t-1]: a frozen
-  (or sluggish) vane stops moving, whatever the residual does.
+* **stuck**: variance *decrease* of the vane's own change d[t] = vane[t] - vane[t-m]: a frozen
+  (or sluggish) vane stops moving, whatever the residual does. ``m`` is the noise model's
+  ``dvane_step`` (1, or the hold of a vane read through a slower bus,
+  :mod:`.calibration`); the test takes one change every ``m`` samples.
 
 The two variance tests' thresholds come from their in-control ARL computed with the
 Brook-Evans Markov chain on the chi-square distributed LLR (:func:`.theory.chi2_llr_threshold`).
@@ -124,13 +126,15 @@ def design_thresholds(noise: NoiseModel, config: MonitorConfig) -> Thresholds:
     h_mean = siegmund_threshold(arl0, k, two_sided=True)
     v0, v1 = variance_llr(config.variance_ratio)
     s0, s1 = variance_llr(config.stuck_ratio)
+    step = max(1, int(noise.dvane_step))  # the stuck test sees one sample in `step`
     return Thresholds(
         arl0_samples=arl0,
         k_mean=k,
         h_mean=h_mean,
         h_variance=(chi2_llr_threshold(arl0, v0, v1, config.variance_clip)
                     if "variance" in config.tests else math.inf),
-        h_stuck=chi2_llr_threshold(arl0, s0, s1) if "stuck" in config.tests else math.inf,
+        h_stuck=chi2_llr_threshold(arl0 / step, s0, s1) if "stuck" in config.tests
+        else math.inf,
         predicted_far_per_hour=config.far_per_hour,
     )
 
@@ -186,13 +190,14 @@ class VaneMonitor:
         self._xm_a = 1.0 - math.exp(-1.0 / (self.config.variance_center_s * noise.rate_hz))
         c0, c1 = variance_llr(self.config.stuck_ratio)
         self._stuck_c0, self._stuck_c1 = c0, c1 / noise.sigma_dvane_deg**2
+        self._m = max(1, int(noise.dvane_step))
         self.reset()
 
     def reset(self) -> None:
         """Clear the statistics and the latched alarm (e.g. after maintenance)."""
         self._i = -1
         self._r_prev: float | None = None
-        self._v_prev: float | None = None
+        self._v_hist: deque[float] = deque(maxlen=self._m)  # the last m vane samples
         self._s = {"mean_up": 0.0, "mean_down": 0.0, "variance": 0.0, "stuck": 0.0}
         self._zero = dict.fromkeys(self._s, 0)
         self._buf_r: deque[float] = deque(maxlen=self._n_buf)
@@ -214,11 +219,12 @@ class VaneMonitor:
             raise ValueError(f"sample {i}: vane or virtual sensor is not finite")
         if self._r_prev is None:
             e = r * math.sqrt(max(1.0 - nm.phi * nm.phi, 0.0))
-            dv = None
         else:
             e = r - nm.phi * self._r_prev
-            dv = float(vane_deg) - self._v_prev
-        self._r_prev, self._v_prev = r, float(vane_deg)
+        # the vane's change over m samples (None until m samples are known)
+        dv = float(vane_deg) - self._v_hist[0] if len(self._v_hist) == self._m else None
+        self._v_hist.append(float(vane_deg))
+        self._r_prev = r
         x = e / nm.sigma_e_deg
         th = self.thresholds_
         s = self._s
@@ -236,7 +242,7 @@ class VaneMonitor:
             self._step("variance", self._var_c0 + self._var_c1 * min(xc * xc, self._clip), i)
             if s["variance"] > th.h_variance:
                 hit.append("variance")
-        if self._on["stuck"] and dv is not None:
+        if self._on["stuck"] and dv is not None and i % self._m == 0:
             self._step("stuck", self._stuck_c0 + self._stuck_c1 * dv * dv, i)
             if s["stuck"] > th.h_stuck:
                 hit.append("stuck")
