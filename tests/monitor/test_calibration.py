@@ -64,3 +64,26 @@ def test_calibrate_bad_input():
         calibrate({"a": np.random.default_rng(0).normal(size=100)}, {"a": np.ones(100)}, RATE)
     with pytest.raises(DataError, match="fewer than 10"):
         calibrate({"a": np.arange(5.0)}, {"a": np.arange(5.0)}, RATE)
+
+
+def _held(x: np.ndarray, hold: int) -> np.ndarray:
+    """``x`` read through a sample-and-hold bus refreshed every ``hold`` samples."""
+    return np.repeat(x[::hold], hold)[: len(x)]
+
+
+def test_held_vane_sets_the_stuck_test_step():
+    rng = np.random.default_rng(3)
+    walk = [np.cumsum(rng.normal(0, 0.05, 4000)) for _ in range(3)]
+    res = {f"f{i}": ar1(4000, 0.8, 0.1, rng) for i in range(3)}
+    fresh = calibrate(res, {f"f{i}": w for i, w in enumerate(walk)}, RATE)
+    assert fresh.dvane_step == 1
+    for hold in (2, 3):
+        nm = calibrate(res, {f"f{i}": _held(w, hold) for i, w in enumerate(walk)}, RATE)
+        # a change every `hold` samples: one in `hold` one-sample changes is not zero
+        assert nm.dvane_step == hold
+        # the change over `hold` samples of a random walk of step 0.05 deg
+        assert nm.sigma_dvane_deg == pytest.approx(0.05 * np.sqrt(hold), rel=0.06)
+    # a monitor file written before the step existed reads as a one-sample test
+    d = fresh.to_dict()
+    del d["dvane_step"]
+    assert NoiseModel.from_dict(d).dvane_step == 1

@@ -186,3 +186,31 @@ def test_non_finite_sample_is_refused(calibrated):
     mon = VaneMonitor(calibrated, CFG)
     with pytest.raises(ValueError, match="not finite"):
         mon.update(float("nan"), 1.0)
+
+
+def test_held_vane_stuck_test_steps_over_the_hold():
+    """A vane through a 3-sample hold: the one-sample stuck test reads the repeats as a frozen
+    vane; stepping over the hold keeps the design's false-alarm rate and still catches a
+    vane frozen at its current value."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(11)
+    n, hold = 60_000, 3
+    vane = np.repeat(np.cumsum(rng.normal(0, 0.1, n // hold + 1)), hold)[:n]
+    cfg = MonitorConfig(far_per_hour=3600 * RATE / 20_000, tests=("stuck",),
+                        classify_window_s=0.0, buffer_s=1.0)
+    t = np.arange(n) / RATE
+    one = _noise(sigma_dv=0.1 * math.sqrt(2 / 3))  # the held vane's one-sample RMS change
+    stepped = replace(_noise(sigma_dv=0.1), dvane_step=hold)
+    alarms = {name: sum(e.detector == "cusum" for e in
+                        run_series(t, vane, vane, nm, cfg).events)
+              for name, nm in (("one", one), ("stepped", stepped))}
+    assert alarms["one"] > 200  # the repeats alone: an alarm every few seconds
+    # design ARL0 20,000 samples: ~3 alarms expected in 60,000
+    assert alarms["stepped"] <= 10, alarms
+    fault = FaultSpec(kind="stuck", onset_s=20.0)
+    stuck = apply_vane_fault(t[:2000], vane[:2000], fault)
+    run = run_series(t[:2000], stuck, stuck, stepped, MonitorConfig(tests=("stuck",)),
+                     fault=fault)
+    got = [e for e in run.events if e.detector == "cusum" and not e.false_alarm]
+    assert got and got[0].alarm_time_s - 20.0 < 2.0
