@@ -211,3 +211,18 @@ def test_same_inputs_same_bytes(campaign, tmp_path):
                  figures=False)
     for name in ("flights.parquet", f"predictions/landing/{STUCK_ID}.parquet"):
         assert (tmp_path / "again" / name).read_bytes() == (out / name).read_bytes()
+
+
+def test_weight_truth_without_an_entry_table_comes_from_the_logged_weights(campaign):
+    from dataclasses import replace
+
+    from aoa_vs.assess.calibrated import weight_truth
+
+    data = campaign[0]
+    f = read_flight(list_flight_files(data, "landing", "validation")[0])
+    rec = f.meta.extra["weight_entry"]
+    plain = replace(f, meta=replace(f.meta, extra={k: v for k, v in f.meta.extra.items()
+                                                   if k != "weight_entry"}))
+    got = weight_truth(plain)
+    assert got[ENTRY_ERROR_COLUMN] is None
+    assert got[FMS_ERROR_COLUMN] == pytest.approx(rec["fms_error_pct"], abs=1e-9)
