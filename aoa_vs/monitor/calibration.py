@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import DataError
 
 #: Largest share of exactly-zero vane changes over ``dvane_step`` samples (calibration flights).
-ZERO_SHARE = 0.1
+ZERO_SHARE = 0.25
 #: The longest step tried (0.16 s at 50 Hz: a bus slower than ~6 Hz is not a vane's).
 MAX_DVANE_STEP = 8
 

@@ -271,6 +271,8 @@ def test_design_options_reach_the_files_and_set_the_thresholds(designs):
         assert th["h_variance"] == pytest.approx(chi2_llr_threshold(
             arl0, -np.log(r), 0.5 * (1 - 1 / r**2), doc["config"]["variance_clip"]), rel=1e-9)
         s = doc["config"]["stuck_ratio"]
+        # the stuck test sees one vane change in dvane_step samples (1 for this chain's vane)
+        assert nm["dvane_step"] == 1
         assert th["h_stuck"] == pytest.approx(
             chi2_llr_threshold(arl0, -np.log(s), 0.5 * (1 - 1 / s**2)), rel=1e-9)
     lo, hi = (designs[n][2] for n in ("loose", "strict"))
