@@ -211,8 +211,14 @@ def validate_frame(
     import pandas as pd
 
     names = list(df.columns)
-    _check_names(names, source, required,
-                 lambda c: None if pd.api.types.is_numeric_dtype(df[c]) else str(df[c].dtype))
+    # The dtypes once (a column lookup per name costs more than the whole check).
+    dtypes = dict(zip(names, df.dtypes, strict=True)) if df.columns.is_unique else None
+
+    def non_numeric(c: str) -> str | None:
+        dtype = dtypes[c] if dtypes is not None else df[c].dtype
+        return None if pd.api.types.is_numeric_dtype(dtype) else str(dtype)
+
+    _check_names(names, source, required, non_numeric)
     _check_values(names, df.to_numpy(dtype=float), source, sample_rate_hz)
 
 
@@ -282,8 +288,12 @@ def write_flight(
     path = Path(path)
     validate_frame(data, str(path), sample_rate_hz=meta.sample_rate_hz, required=required)
     units = {c: unit_of(c) for c in data.columns}
-    table = pa.Table.from_pandas(data.reset_index(drop=True), preserve_index=False)
-    table = table.replace_schema_metadata({METADATA_KEY: meta.to_json(units)})
+    # Column by column, as Table.from_pandas converts them, without building the pandas
+    # schema metadata that the next line replaces: the same table, a fraction of the time.
+    table = pa.Table.from_arrays(
+        [pa.array(data.iloc[:, i], from_pandas=True) for i in range(data.shape[1])],
+        names=[str(c) for c in data.columns],
+        metadata={METADATA_KEY: meta.to_json(units)})
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, compression="zstd", use_dictionary=False)
     return path

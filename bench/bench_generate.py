@@ -1,16 +1,29 @@
-"""Benchmark of `aoa-vs generate`: flights/s and simulated-s per wall-s per core.
+"""Benchmark of `aoa-vs generate` against bare JSBSim stepping of the same flights.
 
-Compared, in the same run and on the same aircraft (rj90, landing, 100 Hz): bare JSBSim
-stepping (``fdm.run()`` in a loop, no I/O, no pilot, no logging) and the full generator
-(trim, turbulence, pilot loop, 50 Hz logging, sensors, Parquet write), with 1 and 2 local jobs.
-Writes bench/results/generate.json.
+Reference (measured in the same run, interleaved with the campaigns): for every flight of the
+campaign, the same aircraft trimmed at the same drawn condition (trim not timed), the same
+turbulence switched on, then ``fdm.run()`` in a loop for the flight's whole simulated time
+(settling, logged window and the tail the vane's gust lead needs) at the same rate: no pilot,
+no reads, no logging, no sensors, no file. Against it: the full generator (trim, turbulence,
+pilot loop, 50 Hz log, measurement chain, Parquet write, manifest) of the same 40-flight
+campaign with 1 job (in this process) and with 2 local jobs.
+
+The machine is shared: each quantity is measured ``--repeats`` times, interleaved (bare,
+1 job, 2 jobs, bare, ...), and the JSON holds every repeat, their medians, and the load
+average around each. The overhead is given per CPU second (``process_time`` of the flights)
+and per wall second; the scaling is the 1-job wall time over the 2-job wall time.
+A breakdown of the 1-job CPU time by stage (trim, pilot loop, measurement chain and frame,
+Parquet write) comes from one extra instrumented campaign. Writes bench/results/generate.json.
 """
 
 from __future__ import annotations
 
+import argparse
+import functools
 import json
 import os
 import platform
+import statistics
 import sys
 import tempfile
 import time
@@ -18,86 +31,156 @@ from pathlib import Path
 
 import jsbsim
 
-from aoa_vs.flightgen.airframe import load_airframe
-from aoa_vs.flightgen.campaign import quiet_native_stdout, run_campaign
+from aoa_vs.flightgen import campaign as campaign_mod
+from aoa_vs.flightgen import flight as flight_mod
+from aoa_vs.flightgen import turbulence as turb
+from aoa_vs.flightgen.campaign import _airframe, quiet_native_stdout, run_campaign
+from aoa_vs.flightgen.conditions import draw_flight
+from aoa_vs.flightgen.flight import LOG_RATE_HZ, TAIL_S, effective_airframe, effective_regime
 from aoa_vs.flightgen.scenario import parse_scenario
-from aoa_vs.flightgen.trim import Condition, trim_flight
+from aoa_vs.flightgen.trim import trim_flight
 
 RESULTS = Path(__file__).resolve().parent / "results" / "generate.json"
 N_FLIGHTS = 40
 DURATION_S = 100.0
 RATE_HZ = 100
+SETTLE_S = 5.0
 
 
-def scenario():
+def scenario(n_flights: int = N_FLIGHTS):
     return parse_scenario({
         "name": "bench", "aircraft": "rj90", "regime": "landing", "seed": 1,
-        "simulation": {"rate_hz": RATE_HZ, "settle_s": 5.0},
-        "splits": {"validation": {"flights": N_FLIGHTS, "duration_s": DURATION_S}},
-        "conditions": {"altitude_ft": [2500.0, 4500.0], "kcas": [125.0, 150.0]},
+        "simulation": {"rate_hz": RATE_HZ, "settle_s": SETTLE_S},
+        "splits": {"validation": {"flights": n_flights, "duration_s": DURATION_S}},
+        "conditions": {"speed": "crew", "altitude_ft": [2500.0, 4500.0]},
+        "turbulence": {"level": "light"},
     }, source="bench")
 
 
-def bare_stepping(seconds: float = 300.0) -> dict:
-    af = load_airframe("rj90")
-    with quiet_native_stdout():
-        tr = trim_flight(af, "landing", Condition(66000.0, 25.0, 4000.0, 140.0), RATE_HZ)
-    fdm = tr.fdm
-    fdm["atmosphere/turb-type"] = 3
-    fdm["atmosphere/randomseed"] = 12345
-    fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = 25.0
-    fdm["atmosphere/turbulence/milspec/severity"] = 3
-    n = int(seconds * RATE_HZ)
-    run = fdm.run
-    t0, c0 = time.perf_counter(), time.process_time()
-    for _ in range(n):
-        run()
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return {"steps": n, "wall_s": wall, "steps_per_s": n / wall,
-            "sim_s_per_wall_s": seconds / wall, "sim_s_per_cpu_s": seconds / cpu}
+def _flown_s(sc) -> float:
+    """Simulated seconds of one flight as the loop flies it (settle, log, gust-lead tail)."""
+    tail = TAIL_S if sc.chain.vane_gust_lead else 0.0
+    n = round(SETTLE_S * LOG_RATE_HZ) + round(DURATION_S * LOG_RATE_HZ) + 1 \
+        + round(tail * LOG_RATE_HZ)
+    return n / LOG_RATE_HZ
 
 
-def campaign(jobs: int) -> dict:
-    sc = scenario()
+def bare_stepping(sc) -> dict:
+    """``fdm.run()`` only, for every flight of ``sc`` at its drawn condition (docstring)."""
+    af = _airframe(sc.aircraft)
+    eaf, reg = effective_airframe(af, sc), effective_regime(af, sc)
+    steps = round(_flown_s(sc) * RATE_HZ)
+    wall = cpu = 0.0
+    n = 0
+    for split, spec in sc.splits.items():
+        for i in range(spec.flights):
+            draw = draw_flight(sc, reg, split, i, 0)
+            with quiet_native_stdout():
+                tr = trim_flight(eaf, sc.regime, flight_mod._condition(draw), RATE_HZ)
+            turb.enable_turbulence(tr.fdm, sc.turbulence, draw.turbulence_seed)
+            run = tr.fdm.run
+            t0, c0 = time.perf_counter(), time.process_time()
+            for _ in range(steps):
+                run()
+            wall += time.perf_counter() - t0
+            cpu += time.process_time() - c0
+            n += 1
+            del tr
+    sim = n * steps / RATE_HZ
+    return {"flights": n, "steps": n * steps, "simulated_s": sim, "wall_s": wall,
+            "cpu_s": cpu, "sim_s_per_wall_s": sim / wall, "sim_s_per_cpu_s": sim / cpu}
+
+
+def campaign(sc, jobs: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         s = run_campaign([sc], Path(tmp) / "out", jobs=jobs)
-        wall = time.perf_counter() - t0
-    logged = s.generated * DURATION_S
-    return {"jobs": jobs, "flights": s.generated, "rejected": s.rejected,
-            "wall_s": wall, "flights_per_s": s.generated / wall,
-            "simulated_s": s.simulated_s, "logged_s": logged,
-            "sim_s_per_wall_s": s.simulated_s / wall,
-            "sim_s_per_wall_s_per_core": s.simulated_s / wall / jobs,
-            "cpu_s": s.cpu_s, "sim_s_per_cpu_s": s.simulated_s / s.cpu_s,
-            # Share of the requested cores the flights actually got (1.0 on an idle machine).
+        wall, cpu_here = time.perf_counter() - t0, time.process_time() - c0
+    # One job runs in this process: its CPU is the whole call's (manifest included);
+    # with a pool, the workers' flights plus this process's share.
+    cpu = cpu_here if jobs == 1 else s.cpu_s + cpu_here
+    return {"jobs": jobs, "flights": s.generated, "rejected": s.rejected, "wall_s": wall,
+            "cpu_s": cpu, "simulated_s": s.simulated_s,
+            "sim_s_per_wall_s": s.simulated_s / wall, "sim_s_per_cpu_s": s.simulated_s / cpu,
+            "flights_per_s": s.generated / wall,
+            # Share of the requested cores the flights got (1.0 on an idle machine).
             "core_share": s.cpu_s / (wall * jobs)}
 
 
-def main() -> None:
-    load0 = os.getloadavg()[0]
-    bare = bare_stepping()
-    one = campaign(1)
-    two = campaign(2)
+def breakdown(sc) -> dict:
+    """CPU seconds per stage of one 1-job campaign (functions wrapped for the run)."""
+    stages = {"trim": (flight_mod, "trim_flight"), "pilot loop": (flight_mod, "_loop"),
+              "chain and frame": (flight_mod, "measure_flight"),
+              "parquet write": (campaign_mod, "write_flight")}
+    acc = dict.fromkeys(stages, 0.0)
+    saved = {}
+    for name, (mod, fn) in stages.items():
+        orig = saved[name] = getattr(mod, fn)
+
+        def timed(*a, _f=orig, _n=name, **k):
+            c = time.process_time()
+            try:
+                return _f(*a, **k)
+            finally:
+                acc[_n] += time.process_time() - c
+        setattr(mod, fn, functools.wraps(orig)(timed))
+    try:
+        total = campaign(sc, 1)["cpu_s"]
+    finally:
+        for name, (mod, fn) in stages.items():
+            setattr(mod, fn, saved[name])
+    out = {k: {"cpu_s": v, "share": v / total} for k, v in acc.items()}
+    rest = total - sum(acc.values())
+    out["other (draws, checks, manifest)"] = {"cpu_s": rest, "share": rest / total}
+    return {"total_cpu_s": total, "stages": out}
+
+
+def _median(rows: list[dict], key: str) -> float:
+    return statistics.median(r[key] for r in rows)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--flights", type=int, default=N_FLIGHTS)
+    args = ap.parse_args(argv)
+    sc = scenario(args.flights)
+    with quiet_native_stdout():  # warm-up: aircraft loaded, caches filled
+        campaign(scenario(2), 1)
+    reps = []
+    for _ in range(args.repeats):
+        load0 = os.getloadavg()[0]
+        bare, one, two = bare_stepping(sc), campaign(sc, 1), campaign(sc, 2)
+        reps.append({"loadavg_1min": [load0, os.getloadavg()[0]], "bare": bare,
+                     "jobs_1": one, "jobs_2": two,
+                     "overhead_cpu": bare["sim_s_per_cpu_s"] / one["sim_s_per_cpu_s"],
+                     "overhead_wall": bare["sim_s_per_wall_s"] / one["sim_s_per_wall_s"],
+                     "speedup_1_to_2_jobs": one["wall_s"] / two["wall_s"]})
+        print(f"load {load0:.1f}: overhead {reps[-1]['overhead_cpu']:.2f}x CPU, "
+              f"{reps[-1]['overhead_wall']:.2f}x wall; 1 -> 2 jobs "
+              f"{reps[-1]['speedup_1_to_2_jobs']:.2f}x", file=sys.stderr)
     out = {
-        "what": "aoa-vs generate vs bare fdm.run(), rj90 landing, light turbulence, "
-                f"{N_FLIGHTS} flights of {DURATION_S:g} s (+5 s settle) at {RATE_HZ} Hz",
-        "bare_fdm_run": bare,
-        "generate_jobs_1": one,
-        "generate_jobs_2": two,
-        "overhead_vs_bare": bare["sim_s_per_wall_s"] / one["sim_s_per_wall_s_per_core"],
-        "overhead_vs_bare_cpu": bare["sim_s_per_cpu_s"] / one["sim_s_per_cpu_s"],
-        "speedup_1_to_2_jobs": two["flights_per_s"] / one["flights_per_s"],
-        "machine": {"cpus": os.cpu_count(), "loadavg_1min_at_start": load0,
-                    "python": sys.version.split()[0], "platform": platform.platform(),
-                    "jsbsim": jsbsim.__version__},
+        "what": "aoa-vs generate vs bare fdm.run() of the same flights (rj90 landing, crew "
+                f"speeds, light Tustin turbulence, realistic chain), {args.flights} flights of "
+                f"{DURATION_S:g} s (+{SETTLE_S:g} s settle, +{TAIL_S:g} s gust-lead tail) at "
+                f"{RATE_HZ} Hz; medians of {args.repeats} interleaved repeats",
+        "overhead_vs_bare_cpu": _median(reps, "overhead_cpu"),
+        "overhead_vs_bare_wall": _median(reps, "overhead_wall"),
+        "speedup_1_to_2_jobs": _median(reps, "speedup_1_to_2_jobs"),
+        "worst": {"overhead_vs_bare_cpu": max(r["overhead_cpu"] for r in reps),
+                  "overhead_vs_bare_wall": max(r["overhead_wall"] for r in reps),
+                  "speedup_1_to_2_jobs": min(r["speedup_1_to_2_jobs"] for r in reps)},
+        "breakdown_1_job": breakdown(sc),
+        "repeats": reps,
+        "machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0],
+                    "platform": platform.platform(), "jsbsim": jsbsim.__version__,
+                    "loadavg_1min_range": [min(min(r["loadavg_1min"]) for r in reps),
+                                           max(max(r["loadavg_1min"]) for r in reps)]},
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(out, indent=2) + "\n")
-    print(json.dumps({k: out[k] for k in ("overhead_vs_bare", "speedup_1_to_2_jobs")}))
-    print(f"bare {bare['sim_s_per_wall_s']:.0f} sim-s/s; generate 1 job "
-          f"{one['flights_per_s']:.2f} flights/s, {one['sim_s_per_wall_s_per_core']:.0f} "
-          f"sim-s/s/core; 2 jobs {two['flights_per_s']:.2f} flights/s -> {RESULTS}")
+    print(json.dumps({k: out[k] for k in ("overhead_vs_bare_cpu", "overhead_vs_bare_wall",
+                                          "speedup_1_to_2_jobs")}) + f" -> {RESULTS}")
 
 
 if __name__ == "__main__":

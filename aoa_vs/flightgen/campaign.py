@@ -40,6 +40,7 @@ from ..dataset import (
     write_manifest,
 )
 from ..errors import ConfigError, DataError, TrimError
+from ..threads import blas_threads, requested_threads
 from .airframe import Airframe, find_airframe, load_airframe
 from .conditions import check_conditions, draw_flight
 from .faults import manifest_columns
@@ -152,6 +153,12 @@ def existing_is_valid(task: FlightTask) -> bool:
 
 def run_task(task: FlightTask) -> TaskResult:
     """Produce one flight (or keep a valid existing one); raise if every attempt is rejected."""
+    # Single-threaded BLAS (aoa_vs.threads): parallelism belongs to the flights.
+    with blas_threads(requested_threads()):
+        return _run_task(task)
+
+
+def _run_task(task: FlightTask) -> TaskResult:
     c0 = time.process_time()
     if existing_is_valid(task):
         return TaskResult(task.flight_id, 0, 0.0, 0.0, skipped=True)

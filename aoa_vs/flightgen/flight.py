@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -265,51 +266,70 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
                            programme.pedal.tolist())
     steps = scenario.simulation.rate_hz // LOG_RATE_HZ
     run = fdm.run
+    commands = loop.commands
+    call = operator.call  # list(map(call, getters)): the reads without a Python frame
     lim = reg.limits
     lo_kt, hi_kt = speed_band[0] - SPEED_MARGIN_KT, speed_band[1] + SPEED_MARGIN_KT
-    buf = np.empty((n_log, len(keys)))
+    # The envelope as one chained comparison (NaN fails it too); _check names what failed.
+    a_lo, a_hi, v_max, bank = (lim.min_alpha_deg, lim.max_alpha_deg, lim.max_kcas,
+                               lim.max_bank_deg)
+    # A list per logged sample, converted once at the end (a numpy row assignment per
+    # sample costs as much as the conversion and is paid inside the loop).
+    rows: list[list[float]] = []
+    log_row = rows.append
     # The turbulence on the integration grid from the first logged sample on (the vane's
-    # frozen-field look-ahead); the axes follow the heading with flight-path gust axes.
-    fine = np.empty(((n_log + n_tail) * steps, 3))
-    i_turb = [ix[k] for k in _TURB_KEYS]
-    turb_get = [getters[i] for i in i_turb]
+    # frozen-field look-ahead), flat n x 3; the axes follow the heading with flight-path
+    # gust axes.
+    fine: list[float] = []
+    fine_add = fine.extend
+    i_tn, i_te, i_td = (ix[k] for k in _TURB_KEYS)
+    turb_get = [getters[i] for i in (i_tn, i_te, i_td)]
     i_psi = ix["psi"]
     tu = scenario.turbulence
     set_psiw = (_node(pm, "atmosphere/psiw-rad").set_double_value
                 if tu.enabled and tu.axes == "flight-path" else None)
+    align = turb.align_axes
     degs = 180.0 / math.pi
     k_alpha = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * ALPHA_CHECK_TAU_S))
     k_cas = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * SPEED_CHECK_TAU_S))
     alpha_f, cas_f = tr.alpha_deg, tr.kcas
     last = n_total - 1
     for k in range(n_total + n_tail):
-        row = [g() for g in getters]
+        row = list(map(call, getters))
         alpha_f += k_alpha * (row[i_alpha] - alpha_f)
         cas_f += k_cas * (row[i_cas] - cas_f)
+        phi = row[i_phi]
         if k < n_total:
-            reason = _check(row, alpha_f, cas_f, i_phi, i_alt, lim, lo_kt, hi_kt)
-            if reason:
-                return {}, f"{reason} at t={(k - n_settle) / LOG_RATE_HZ:.2f} s", k
-        j = min(k, last)
-        elev, ail, rud, thr = loop.commands(row[i_theta], row[i_q] * degs, row[i_phi],
-                                            row[i_p] * degs, row[i_cas], stick[j], wheel[j],
-                                            pedal[j])
+            if not (a_lo <= alpha_f <= a_hi and cas_f <= v_max and -bank <= phi <= bank
+                    and lo_kt <= cas_f <= hi_kt and row[i_alt] >= MIN_ALTITUDE_FT):
+                reason = _check(row, alpha_f, cas_f, i_phi, i_alt, lim, lo_kt, hi_kt)
+                if reason:
+                    return {}, f"{reason} at t={(k - n_settle) / LOG_RATE_HZ:.2f} s", k
+            j = k
+        else:
+            j = last
+        elev, ail, rud, thr = commands(row[i_theta], row[i_q] * degs, phi, row[i_p] * degs,
+                                       row[i_cas], stick[j], wheel[j], pedal[j])
         if set_psiw is not None:
-            turb.align_axes(set_psiw, row[i_psi])
-        m = (k - n_settle) * steps
-        if n_settle <= k < n_total:
-            buf[k - n_settle] = row
-        if k >= n_settle:
-            fine[m] = [row[i] for i in i_turb]
+            align(set_psiw, row[i_psi])
         set_elev(elev)
         set_ail(ail)
         set_rud(rud)
         for s in set_thr:
             s(thr)
-        for i in range(1, steps + 1):
+        if k < n_settle:
+            for _ in range(steps):
+                run()
+            continue
+        if k < n_total:
+            log_row(row)
+        fine_add((row[i_tn], row[i_te], row[i_td]))
+        for _ in range(steps - 1):
             run()
-            if k >= n_settle and i < steps:
-                fine[m + i] = [g() for g in turb_get]
+            fine_add(map(call, turb_get))
+        run()
+    buf = np.array(rows, dtype=float).reshape(n_log, len(keys))
+    fine = np.array(fine, dtype=float).reshape(-1, 3)
     if not np.isfinite(buf).all():
         col = keys[int(np.argwhere(~np.isfinite(buf))[0][1])]
         return {}, f"diverged: non-finite {col}", n_total

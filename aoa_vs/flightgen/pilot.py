@@ -24,7 +24,7 @@ deliberately low so that the manoeuvres, not the loop, dominate above ~0.2 Hz.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -170,30 +170,38 @@ class PilotLoop:
     dt_s: float
     speed_integral_kt_s: float = 0.0
     kcas_filtered: float | None = None
+    #: The speed filter's gain per step (0: no filter), fixed by ``gains`` and ``dt_s``.
+    _k_speed: float = field(init=False, repr=False, default=0.0)
+
+    def __post_init__(self) -> None:
+        tau = self.gains.speed_filter_s
+        self._k_speed = 1.0 - math.exp(-self.dt_s / tau) if tau > 0.0 else 0.0
 
     def commands(self, theta_deg: float, q_dps: float, phi_deg: float, p_dps: float,
                  kcas: float, stick: float = 0.0, wheel: float = 0.0,
                  pedal: float = 0.0) -> tuple[float, float, float, float]:
         """(elevator, aileron, rudder, throttle) commands for the current state."""
+        # Called at every sample of every flight: plain float arithmetic on locals.
         g = self.gains
         elev = (self.elevator_trim + stick
                 - g.theta_norm_per_deg * (self.theta_ref_deg - theta_deg)
                 + g.q_norm_per_dps * q_dps)
         ail = self.aileron_trim + wheel - g.phi_norm_per_deg * phi_deg - g.p_norm_per_dps * p_dps
-        if self.kcas_filtered is None or g.speed_filter_s <= 0.0:
-            self.kcas_filtered = kcas
+        kf = self.kcas_filtered
+        if kf is None or g.speed_filter_s <= 0.0:
+            kf = kcas
         else:
-            self.kcas_filtered += (1.0 - math.exp(-self.dt_s / g.speed_filter_s)) * (
-                kcas - self.kcas_filtered)
-        err = self.kcas_ref - self.kcas_filtered
+            kf += self._k_speed * (kcas - kf)
+        self.kcas_filtered = kf
+        err = self.kcas_ref - kf
+        integral = self.speed_integral_kt_s
         thr = self.throttle_trim + g.speed_norm_per_kt * err \
-            + g.speed_int_norm_per_kt_s * self.speed_integral_kt_s
+            + g.speed_int_norm_per_kt_s * integral
         # Anti-windup: integrate only while the throttle is not saturated in that direction.
         if (thr < 1.0 or err < 0.0) and (thr > 0.0 or err > 0.0):
-            self.speed_integral_kt_s += err * self.dt_s
-        return (_clip(elev, -1.0, 1.0), _clip(ail, -1.0, 1.0),
-                _clip(self.rudder_trim + pedal, -1.0, 1.0), _clip(thr, 0.0, 1.0))
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else hi if x > hi else x
+            self.speed_integral_kt_s = integral + err * self.dt_s
+        rud = self.rudder_trim + pedal
+        return (-1.0 if elev < -1.0 else 1.0 if elev > 1.0 else elev,
+                -1.0 if ail < -1.0 else 1.0 if ail > 1.0 else ail,
+                -1.0 if rud < -1.0 else 1.0 if rud > 1.0 else rud,
+                0.0 if thr < 0.0 else 1.0 if thr > 1.0 else thr)

@@ -18,12 +18,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..dataset import Flight, FlightMeta
+from ..threads import blas_threads
 from .candidates import Lagged, Monomial, Scaling, lagged_matrix, max_lag, monomial_matrix
 from .config import FitConfig
 from .flights import FlightSignals, digest, load_signals
 from .kernel import NO_SCHEDULE, Schedule, flight_block
 from .pooling import basis_matrix
-from .threads import blas_threads
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -38,7 +38,7 @@ class BlockSpec:
     monos: tuple[Monomial, ...]
     scaling: Scaling
     sched_scaling: Scaling
-    blas_threads: int | None = 1  # resolved where the fit started (aoa_vs.ident.threads)
+    blas_threads: int | None = 1  # resolved where the fit started (aoa_vs.threads)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,8 @@ from .. import __version__
 from ..dataset import Flight, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
+from ..threads import blas_threads as limit_blas
+from ..threads import requested_threads
 from .blocks import BlockSpec, candidate_block, estimation_block, pooled_block, scaled_signals
 from .candidates import (
     Lagged,
@@ -56,8 +58,6 @@ from .pooling import (
     within_flight,
 )
 from .simulate import CandidateSimulator, coefficient_series, recurse, split_terms
-from .threads import blas_threads as limit_blas
-from .threads import requested_threads
 
 MODEL_SCHEMA = "aoa-vs/fp-narx"
 MODEL_SCHEMA_VERSION = 1
@@ -111,7 +111,7 @@ class FPNARX:
         pool or ``distributed.Client.get_executor()``), so they are reduced where they are.
         ``blas_threads``: BLAS threads of the numeric kernels (default 1, or
         ``$AOA_VS_BLAS_THREADS``; ``"default"`` leaves the library's own; see
-        :mod:`aoa_vs.ident.threads`). ``progress`` receives stage messages; ``tick`` is called
+        :mod:`aoa_vs.threads`). ``progress`` receives stage messages; ``tick`` is called
         once when the structure is chosen and once per estimation flight reduced.
         """
         threads = requested_threads(blas_threads)

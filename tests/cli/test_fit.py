@@ -159,7 +159,7 @@ def test_bad_blas_threads_is_one_line_and_writes_nothing(dataset, config, tmp_pa
 
 
 def test_blas_threads_option_and_environment(dataset, config, tmp_path, capsys, monkeypatch):
-    from aoa_vs.ident.threads import ENV_VAR, requested_threads
+    from aoa_vs.threads import ENV_VAR, requested_threads
 
     assert requested_threads() == 1  # one thread unless asked
     monkeypatch.setenv(ENV_VAR, "default")

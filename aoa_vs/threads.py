@@ -1,4 +1,4 @@
-"""How many threads the BLAS/LAPACK kernels of a fit may use.
+"""How many threads the BLAS/LAPACK kernels of a stage may use.
 
 The identification kernels are small matrix products (a few thousand rows, ~100 columns) run
 once per flight. Multi-threaded OpenBLAS buys nothing there and, on a loaded machine, costs a
@@ -6,10 +6,13 @@ lot: threads spin and oversubscribe the cores (a paper-size fit measured 8-10x s
 BLAS threads on a shared 2-core machine, ``bench/results/fit.json``). Parallelism belongs to the
 flights (processes, Dask workers), each running single-threaded kernels.
 
-So every numeric stage of a fit runs inside :func:`blas_threads`, which limits the BLAS thread
-pool to :data:`DEFAULT_THREADS` (1) unless the user asks otherwise: the environment variable
+So every numeric stage of a fit, and every flight that ``generate``, ``validate`` or ``monitor``
+processes, runs inside :func:`blas_threads`, which limits the BLAS thread pool to
+:data:`DEFAULT_THREADS` (1) unless the user asks otherwise: the environment variable
 ``AOA_VS_BLAS_THREADS`` (a positive integer, or ``"default"`` for whatever the BLAS library
-would use by itself), or ``aoa-vs fit --blas-threads N``.
+would use by itself), or ``aoa-vs fit --blas-threads N``. (The flight generator's few small
+array operations after each JSBSim run left OpenBLAS's idle threads spinning: 25-40 % more
+CPU for the same flights.)
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import os
 import threading
 from collections.abc import Iterator
 
-from ..errors import ConfigError
+from .errors import ConfigError
 
 ENV_VAR = "AOA_VS_BLAS_THREADS"
 DEFAULT_THREADS = 1

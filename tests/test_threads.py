@@ -2,7 +2,7 @@ import pytest
 from threadpoolctl import threadpool_info
 
 from aoa_vs.errors import ConfigError
-from aoa_vs.ident.threads import ENV_VAR, blas_threads, requested_threads
+from aoa_vs.threads import ENV_VAR, blas_threads, requested_threads
 
 
 def _blas_threads():
