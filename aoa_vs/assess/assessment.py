@@ -21,6 +21,7 @@ from ..dataset import Flight
 from ..errors import AoaVsError, ModelError
 from ..estimator import AoAEstimator, VirtualSensor
 from ..flightgen.sensors import true_name
+from ..threads import blas_threads, requested_threads
 from . import baselines as bl
 from .envelope import Envelope, FlightEnvelope, envelope_of, flight_envelope
 from .inputs import DEFAULT_SPLITS, Inputs, gather
@@ -153,80 +154,133 @@ def noise_free_view(flight: Flight, columns: Sequence[str]) -> Flight | None:
 
 
 
-def fit_baselines(
-    model: VirtualSensor, structure: Sequence[Flight], estimation: Sequence[Flight],
-    notes: list[str], studies: bool = False,
-) -> dict[str, AoAEstimator]:
-    """Fit every baseline on the flights the model was trained on; notes say what was skipped.
-
-    ``studies`` adds the study rows of :func:`aoa_vs.assess.baselines.study_configs` (the
-    exact-weight variant of the model and the paper's Table-1 configuration).
-    """
-    out: dict[str, AoAEstimator] = {}
+def baseline_specs(model: VirtualSensor, notes: list[str], studies: bool = False
+                   ) -> list[tuple[str, Any]]:
+    """(key, what to fit) of every baseline of ``model``: a fit configuration for the
+    identified ones, an unfitted estimator for the simple ones; notes say what is skipped."""
+    specs: list[tuple[str, Any]] = []
     cfg = model.config_
     if cfg is None:
         notes.append(f"{model.regime_}: identified baselines skipped (the model carries no "
                      "fit configuration)")
     else:
-        from ..ident import FPNARX
-
-        variants = [(k, cfg.replace(**o)) for k, o in bl.identified_variants(model)]
+        specs += [(k, cfg.replace(**o)) for k, o in bl.identified_variants(model)]
         if studies:
-            variants += list(bl.study_configs(cfg))
-        for key, config in variants:
-            try:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
-                    out[key] = FPNARX(config).fit(list(structure), list(estimation))
-            except AoaVsError as exc:
-                notes.append(f"{model.regime_}: baseline {key} not fitted ({exc})")
-            notes.extend(f"{model.regime_}: baseline {key}: {w.message}" for w in caught)
+            specs += list(bl.study_configs(cfg))
     target = model.target_
-    simple = (
+    specs += [
         ("lift", bl.LiftEquationAoA(target=target)),
         ("lift-full", bl.LiftEquationAoA(target=target, **bl.FULL_LIFT)),
         ("kinematic", bl.KinematicAoA()),
-    )
-    for key, est in simple:
-        try:
-            out[key] = est.fit(structure, estimation)
-        except AoaVsError as exc:
-            notes.append(f"{model.regime_}: baseline {key} not fitted ({exc})")
+    ]
+    return specs
+
+
+def fit_baseline(regime: str, key: str, spec: Any, structure: Sequence[Flight | Path],
+                 estimation: Sequence[Flight | Path]) -> tuple[AoAEstimator | None, list[str]]:
+    """Fit one baseline (see :func:`baseline_specs`); returns it (None if it failed) and its
+    notes. Flights may be given as files (read here: a worker reads its own)."""
+    from ..dataset import read_flight
+    from ..ident import FPNARX, FitConfig
+
+    notes: list[str] = []
+    if isinstance(spec, FitConfig):  # the identification reads files itself
+
+        fitted = None
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                fitted = FPNARX(spec).fit(list(structure), list(estimation))
+            except AoaVsError as exc:
+                notes.append(f"{regime}: baseline {key} not fitted ({exc})")
+        notes.extend(f"{regime}: baseline {key}: {w.message}" for w in caught)
+        return fitted, notes
+
+    def flights(items):
+        return [read_flight(f) if isinstance(f, Path) else f for f in items]
+
+    try:
+        with blas_threads(requested_threads()):
+            return spec.fit(flights(structure), flights(estimation)), notes
+    except AoaVsError as exc:
+        return None, [f"{regime}: baseline {key} not fitted ({exc})"]
+
+
+def fit_baselines(
+    model: VirtualSensor, structure: Sequence[Flight], estimation: Sequence[Flight],
+    notes: list[str], studies: bool = False, executor: Any = None,
+) -> dict[str, AoAEstimator]:
+    """Fit every baseline on the flights the model was trained on; notes say what was skipped.
+
+    ``studies`` adds the study rows of :func:`aoa_vs.assess.baselines.study_configs` (the
+    exact-weight variant of the model and the paper's Table-1 configuration). ``executor``
+    (``concurrent.futures``-style) fits them side by side.
+    """
+    return _fit_all([(model, structure, estimation, notes)], studies, executor)[0]
+
+
+def _fit_all(jobs: Sequence[tuple[VirtualSensor, Sequence[Flight], Sequence[Flight], list[str]]],
+             studies: bool, executor: Any) -> list[dict[str, AoAEstimator]]:
+    """:func:`fit_baselines` of several models at once, one task per baseline; each job's
+    notes go to its own list, in the order a serial fit gives them."""
+    tasks = []
+    for i, (model, structure, estimation, notes) in enumerate(jobs):
+        # Files travel better than frames: a worker reads what it needs.
+        s, e = list(structure), list(estimation)
+        if executor is not None and all(f.path is not None for f in (*s, *e)):
+            s, e = [f.path for f in s], [f.path for f in e]
+        tasks += [(i, (model.regime_, key, spec, s, e))
+                  for key, spec in baseline_specs(model, notes, studies)]
+    mapper = executor.map if executor is not None else map
+    args = list(zip(*[t[1] for t in tasks], strict=True)) if tasks else [()] * 5
+    out: list[dict[str, AoAEstimator]] = [{} for _ in jobs]
+    for (i, (_, key, *_rest)), (fitted, msgs) in zip(tasks, mapper(fit_baseline, *args),
+                                                     strict=True):
+        jobs[i][3].extend(msgs)
+        if fitted is not None:
+            out[i][key] = fitted
     return out
 
 
-
 def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
-            studies: bool = False, progress: Callable[[], None] | None = None) -> Assessment:
+            studies: bool = False, progress: Callable[[], None] | None = None,
+            executor: Any = None) -> Assessment:
     """Run every model (and its baselines) on its regime's checked flights.
 
     ``studies``: also fit the exact-weight and Table-1 study rows (``make paper`` does).
-    ``progress`` is called once per assessed flight.
+    ``progress`` is called once per assessed flight. ``executor`` (any object with a
+    ``concurrent.futures``-style ``map``: a process pool, ``distributed.Client
+    .get_executor()``) fits the baselines and runs the flights there; the result is the
+    same as without it.
     """
     notes = list(inputs.notes)
     root = inputs.data[inputs.main_label]
     fitted: dict[str, dict[str, Any]] = {}
     envelopes: dict[str, Envelope | None] = {}
+    per_regime: list[list[str]] = []  # notes in the order a regime-by-regime run gives them
+    jobs = []
     for regime, m in inputs.models.items():
+        rn: list[str] = []
+        per_regime.append(rn)
         train = inputs.training[regime]
         if train is None or not train[1]:
-            notes.append(f"{regime}: training envelope not computed (model's training "
-                         f"flights not in {root}); envelope columns left empty")
-        envelopes[regime] = _training_envelope(m, train, notes)
+            rn.append(f"{regime}: training envelope not computed (model's training "
+                      f"flights not in {root}); envelope columns left empty")
+        envelopes[regime] = _training_envelope(m, train, rn)
         fitted[regime] = {}
         if not baselines:
             continue
         if train is None:
-            notes.append(f"{regime}: baselines skipped (model's training flights not in {root})")
+            rn.append(f"{regime}: baselines skipped (model's training flights not in {root})")
             continue
-        fitted[regime] = fit_baselines(m, *train, notes, studies=studies)
+        jobs.append((regime, (m, *train, rn)))
+    for (regime, _), preds in zip(jobs, _fit_all([j for _, j in jobs], studies, executor),
+                                  strict=True):
+        fitted[regime] = preds
+    for rn in per_regime:
+        notes += rn
 
-    results = []
-    for label, m, f in inputs.flights:
-        results.append(_assess_flight(label, m, f, fitted[m.regime_], inputs.target_column,
-                                      noise_study, notes))
-        if progress is not None:
-            progress()
+    results = _assess_all(inputs, fitted, noise_study, notes, progress, executor)
     for r in results:
         env = envelopes[r.regime]
         if env is not None:
@@ -267,13 +321,14 @@ def assess(
     noise_study: bool = True,
     studies: bool = False,
     progress: Callable[[], None] | None = None,
+    executor: Any = None,
 ) -> Assessment:
-    """Gather and check the inputs (:func:`.inputs.gather`), then :func:`compute`; nothing is
-    written."""
+    """Gather and check the inputs (:func:`.inputs.gather`), then :func:`compute` (on
+    ``executor`` if given); nothing is written."""
     inputs = gather(models, data_root, against=against, extra_data=extra_data, splits=splits,
                     main_label=main_label)
     return compute(inputs, baselines=baselines, noise_study=noise_study, studies=studies,
-                   progress=progress)
+                   progress=progress, executor=executor)
 
 
 def _training_envelope(model, train: tuple[list[Flight], list[Flight]] | None,
@@ -292,6 +347,80 @@ def _training_envelope(model, train: tuple[list[Flight], list[Flight]] | None,
         return None
 
 
+#: Flights per task when an executor runs them (a task carries its flights and models).
+CHUNK_FLIGHTS = 8
+
+
+def _assess_all(inputs: Inputs, fitted: Mapping[str, Mapping[str, Any]], noise_study: bool,
+                notes: list[str], progress: Callable[[], None] | None,
+                executor: Any) -> list[FlightResult]:
+    """:func:`_assess_flight` of every checked flight, here or on ``executor`` in chunks of
+    consecutive flights of one model; results and notes in flight order either way."""
+    target = inputs.target_column
+    tick = progress or (lambda: None)
+    items = inputs.flights
+    if executor is None:
+        out = []
+        for label, m, f in items:
+            out.append(_assess_flight(label, m, f, fitted[m.regime_], target, noise_study,
+                                      notes))
+            tick()
+        return out
+    chunks: list[tuple[Any, list[int]]] = []
+    for i, (_, m, _) in enumerate(items):
+        if chunks and chunks[-1][0] is m and len(chunks[-1][1]) < CHUNK_FLIGHTS:
+            chunks[-1][1].append(i)
+        else:
+            chunks.append((m, [i]))
+    runs = executor.map(estimate_flights, [m for m, _ in chunks],
+                        [fitted[m.regime_] for m, _ in chunks],
+                        [[items[i][2] for i in idx] for _, idx in chunks],
+                        [target] * len(chunks), [noise_study] * len(chunks))
+    results: list[FlightResult] = []
+    for (_, idx), outs in zip(chunks, runs, strict=True):
+        for i, (start, estimates, msgs) in zip(idx, outs, strict=True):
+            label, _, f = items[i]
+            results.append(_result(label, f, target, start, estimates))
+            notes.extend(msgs)
+            tick()
+    return results
+
+
+def estimate_flights(model, preds: Mapping[str, Any], flights: Sequence[Flight], target: str,
+                     noise_study: bool) -> list[tuple[int, dict[str, np.ndarray], list[str]]]:
+    """(start, estimates, notes) of each flight (a task of :func:`compute`'s executor)."""
+    with blas_threads(requested_threads()):
+        return [_estimates(model, f, preds, target, noise_study) for f in flights]
+
+
+def _estimates(model, f: Flight, preds: Mapping[str, Any], target: str, noise_study: bool
+               ) -> tuple[int, dict[str, np.ndarray], list[str]]:
+    """Every estimator's output on one flight from the common start sample, and notes."""
+    start = max([model.max_lag_, *[p.max_lag_ for p in preds.values()]])
+    notes: list[str] = []
+    estimates = {VS: _aligned(model, f, start)}
+    if noise_study:
+        clean = noise_free_view(f, model.required_columns_)
+        if clean is not None:
+            estimates[VS_NOISE_FREE] = _aligned(model, clean, start)
+    if target != "alpha_vane_deg":
+        estimates[VANE] = f.data["alpha_vane_deg"].to_numpy(dtype=float)[start:]
+    for key, p in preds.items():
+        try:
+            estimates[key] = _aligned(p, f, start)
+        except AoaVsError as exc:
+            notes.append(f"{f.flight_id}: baseline {key} failed ({exc})")
+    return start, estimates, notes
+
+
+def _result(label: str, f: Flight, target: str, start: int,
+            estimates: dict[str, np.ndarray]) -> FlightResult:
+    y = f.data[target].to_numpy(dtype=float)[start:]
+    res = FlightResult(flight=f, dataset=label, start=start, target=y, estimates=estimates)
+    res.metrics = {k: flight_metrics(y, v) for k, v in estimates.items()}
+    return res
+
+
 def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], target: str,
                    noise_study: bool, notes: list[str]) -> FlightResult:
     """Run the model, its noise-free-input variant, the vane and the baselines on one flight.
@@ -299,23 +428,9 @@ def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], targe
     All outputs start at the same sample (the largest lag among them) so they are compared on
     the same instants.
     """
-    start = max([model.max_lag_, *[p.max_lag_ for p in preds.values()]])
-    y = f.data[target].to_numpy(dtype=float)[start:]
-    res = FlightResult(flight=f, dataset=label, start=start, target=y)
-    res.estimates[VS] = _aligned(model, f, start)
-    if noise_study:
-        clean = noise_free_view(f, model.required_columns_)
-        if clean is not None:
-            res.estimates[VS_NOISE_FREE] = _aligned(model, clean, start)
-    if target != "alpha_vane_deg":
-        res.estimates[VANE] = f.data["alpha_vane_deg"].to_numpy(dtype=float)[start:]
-    for key, p in preds.items():
-        try:
-            res.estimates[key] = _aligned(p, f, start)
-        except AoaVsError as exc:
-            notes.append(f"{f.flight_id}: baseline {key} failed ({exc})")
-    res.metrics = {k: flight_metrics(y, v) for k, v in res.estimates.items()}
-    return res
+    start, estimates, msgs = _estimates(model, f, preds, target, noise_study)
+    notes.extend(msgs)
+    return _result(label, f, target, start, estimates)
 
 
 def _model_info(m: VirtualSensor) -> dict[str, Any]:

@@ -45,18 +45,26 @@ def _desc(r) -> str:
     return ", ".join(parts)
 
 
-def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[str, str]:
-    """Draw every figure into ``out``; return {file name: caption} in display order."""
-    made: dict[str, str] = {}
-    target = a.target_column
+def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path,
+                  executor: Any = None) -> dict[str, str]:
+    """Draw every figure into ``out``; return {file name: caption} in display order.
 
-    def save(fig, name: str, caption: str) -> None:
-        fg.save_png(fig, out / name)
+    Each figure is a pure function of arrays (:mod:`.figures`), drawn and saved by
+    :func:`render_figure`; ``executor`` (``concurrent.futures``-style) draws them side by
+    side, with the same bytes.
+    """
+    made: dict[str, str] = {}
+    jobs: list[tuple[Any, tuple, dict, Path]] = []
+    target = a.target_column
+    later = _Deferred()
+
+    def save(fig: tuple[Any, tuple, dict], name: str, caption: str) -> None:
+        jobs.append((*fig, out / name))
         made[name] = caption
 
     main = summary["regimes"]
     save(
-        fg.summary_bars(
+        later.summary_bars(
             main,
             title=f"Virtual-sensor accuracy per regime (errors vs {fg._target_label(target)})",
             paper_pse_deg=PAPER_PSE_DEG,
@@ -75,7 +83,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         typical, worst = typical_and_worst(sel)
         t = typical.time_s
         save(
-            fg.aoa_history(t, typical.column("alpha_true_deg"), typical.column("alpha_vane_deg"),
+            later.aoa_history(t, typical.column("alpha_true_deg"), typical.column("alpha_vane_deg"),
                            title=f"{regime}: AoA of typical {split} flight {typical.flight_id} "
                                  f"({_desc(typical)})"),
             f"aoa_{regime}.png",
@@ -83,7 +91,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         )
         inputs = [c for c in a.models[regime]["required_columns"] if c in typical.flight.data]
         save(
-            fg.input_histories(
+            later.input_histories(
                 t, {c: typical.column(c) for c in inputs},
                 truth={c: typical.column(true_name(c)) for c in inputs
                        if true_name(c) in typical.flight.data},
@@ -95,7 +103,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         )
         for kind, r in (("typical", typical), ("worst", worst)):
             save(
-                fg.vs_performance(
+                later.vs_performance(
                     r.time_s, r.target, r.estimates[VS], target_column=target,
                     title=f"{regime}: {kind} {split} flight {r.flight_id} ({_desc(r)})",
                 ),
@@ -115,7 +123,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         vals = {e: v for e, v in vals.items() if v}
         if len(vals) > 1:
             save(
-                fg.estimator_bars(vals, ESTIMATOR_LABELS,
+                later.estimator_bars(vals, ESTIMATOR_LABELS,
                                   title="Validation flights: virtual sensor against baselines"),
                 "estimators.png",
                 "What each step buys: validation max MSE and PSE of the FP-NARX virtual sensor, "
@@ -132,7 +140,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
             return np.concatenate([r.error() for r in rs])
 
         save(
-            fg.error_vs({k: (cat(v, "alpha_true_deg"), err(v)) for k, v in by_regime.items()},
+            later.error_vs({k: (cat(v, "alpha_true_deg"), err(v)) for k, v in by_regime.items()},
                         xlabel="true AoA [deg]", title="Simulation error against AoA"),
             "error_vs_alpha.png",
             "|e| binned by true AoA (mean, 95th percentile, maximum; grey: samples per bin).",
@@ -143,7 +151,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
                        for k in by_regime if (env := a.envelopes.get(k)) is not None
                        and "tas_kt" in env.signals}
             save(
-                fg.error_vs({k: (cat(v, "tas_kt"), err(v)) for k, v in by_regime.items()},
+                later.error_vs({k: (cat(v, "tas_kt"), err(v)) for k, v in by_regime.items()},
                             xlabel="true airspeed (measured) [kt]",
                             title="Simulation error against airspeed", training_range=trained),
                 "error_vs_airspeed.png",
@@ -152,7 +160,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
                    "the estimation flights)." if trained else "."),
             )
         save(
-            fg.error_distribution({k: err(v) for k, v in by_regime.items()},
+            later.error_distribution({k: err(v) for k, v in by_regime.items()},
                                   title="Distribution of the simulation error"),
             "error_distribution.png",
             "Histogram of e (log density) with the Gaussian of the same mean and standard "
@@ -167,7 +175,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         }
         if pts:
             save(
-                fg.bias_vs_condition(pts, xlabel="gross weight [lbs]",
+                later.bias_vs_condition(pts, xlabel="gross weight [lbs]",
                                      title="Per-flight bias against gross weight"),
                 "bias_vs_weight.png",
                 "Mean error of each flight against its gross weight: a trend means the sensor "
@@ -178,14 +186,30 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         for label, regs in summary["extra"].items():
             vals[label] = {r: s["validation"] for r, s in regs.items() if "validation" in s}
         save(
-            fg.dataset_bars(vals, title="Validation flights per data set (models trained on "
+            later.dataset_bars(vals, title="Validation flights per data set (models trained on "
                                         f"{a.main_label})",
                             goal_pse_deg=GOAL_PSE_DEG if a.against == "true" else None,
                             goal_mse_deg=GOAL_MSE_DEG if a.against == "true" else None),
             "datasets.png",
             "The same models on other data sets (e.g. moderate and severe turbulence).",
         )
+    mapper = executor.map if executor is not None else map
+    for _ in mapper(render_figure, *zip(*jobs, strict=True)) if jobs else ():
+        pass
     return made
+
+
+class _Deferred:
+    """``later.aoa_history(...)`` -> (fg.aoa_history, args, kwargs): a figure to draw later."""
+
+    def __getattr__(self, name: str):  # noqa: ANN204
+        builder = getattr(fg, name)
+        return lambda *args, **kwargs: (builder, args, kwargs)
+
+
+def render_figure(builder: Any, args: tuple, kwargs: dict, path: Path) -> None:
+    """Draw one figure of :mod:`.figures` and save it (a task of an executor)."""
+    fg.save_png(builder(*args, **kwargs), path)
 
 
 # ----------------------------------------------------------------------------- HTML

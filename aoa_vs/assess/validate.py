@@ -54,15 +54,19 @@ def prediction_path(report_dir: Path, r: FlightResult, main_label: str) -> Path:
     return base / "predictions" / r.regime / f"{r.flight_id}.parquet"
 
 
-def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True) -> dict[str, Any]:
-    """Write the whole report directory atomically; return the summary."""
+def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True,
+                 executor: Any = None) -> dict[str, Any]:
+    """Write the whole report directory atomically; return the summary.
+
+    ``executor`` (``concurrent.futures``-style) draws the figures side by side.
+    """
     summary = build_summary(a)
     summary["diagnostics"] = diagnostics(a)
     with staged_directory(out_dir) as tmp:
         for r in a.results:
             _write_prediction(prediction_path(tmp, r, a.main_label), r)
         flights_table(a).to_parquet(tmp / "flights.parquet", index=False, compression="zstd")
-        pngs = write_figures(a, summary, tmp) if figures else {}
+        pngs = write_figures(a, summary, tmp, executor) if figures else {}
         summary["figures"] = sorted(pngs)
         (tmp / "summary.json").write_text(json_text(summary))
         write_html(a, summary, pngs, tmp / "report.html")
@@ -82,6 +86,7 @@ def validate(
     main_label: str = "main",
     figures: bool = True,
     progress: Callable[[], None] | None = None,
+    executor: Any = None,
 ) -> dict[str, Any]:
     """Assess the models (paths or fitted models, one per regime) on ``data_root``.
 
@@ -89,7 +94,8 @@ def validate(
     same models (extra rows, e.g. other turbulence levels). Returns the summary written to
     ``out_dir/summary.json``. Bad input raises :class:`aoa_vs.errors.AoaVsError` before anything
     is written; ``out_dir`` is replaced only by a complete report. ``progress`` is called once
-    per assessed flight.
+    per assessed flight. ``executor`` (a process pool, ``distributed.Client.get_executor()``)
+    runs the baselines' fits, the flights and the figures there, with the same report.
     """
     a = assess(
         models,
@@ -100,5 +106,6 @@ def validate(
         splits=splits,
         main_label=main_label,
         progress=progress,
+        executor=executor,
     )
-    return write_report(a, out_dir, figures=figures)
+    return write_report(a, out_dir, figures=figures, executor=executor)

@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import contextlib
 import warnings
-from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import click
 
 from ..dataset import REGIMES, list_flight_files, regimes_present
 from ..errors import ConfigError, DataError
 from ..fileio import staged_directory
+from .executor import dask_option, flight_executor, jobs_option
 
 
 @click.command("fit")
@@ -25,11 +23,8 @@ from ..fileio import staged_directory
               help="Fit configuration: a TOML file or a shipped name (paper-table1, lift, "
                    "monitor, citation, ...: scenarios/fit-<name>.toml) [default: the "
                    "recommended design, aoa_vs/ident/default_fit.toml].")
-@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Processes reducing the estimation flights to pooling blocks.")
-@click.option("--dask", "dask_address", default=None, metavar="ADDRESS",
-              help="Reduce the estimation flights on a Dask distributed scheduler (e.g. "
-                   "tcp://host:8786; the workers must see DATA); same model as --jobs.")
+@jobs_option("reducing the estimation flights to pooling blocks")
+@dask_option("Reduce the estimation flights")
 @click.option("--blas-threads", "blas_threads", default=None, metavar="N",
               help="BLAS threads of the numeric kernels: a number or 'default' (the "
                    "library's own) [default: $AOA_VS_BLAS_THREADS or 1; parallelism belongs "
@@ -63,7 +58,8 @@ def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int
     # a tick when the structure is chosen and one per estimation flight reduced
     total = sum(1 + len(list_flight_files(data, r, "estimation")
                         or list_flight_files(data, r, "structure")) for r in regimes)
-    with _executor(jobs, dask_address) as pool, progress.bar(total, "fit", quiet=quiet) as bar:
+    with (flight_executor(jobs, dask_address) as pool,
+          progress.bar(total, "fit", quiet=quiet) as bar):
         for r in regimes:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
@@ -87,23 +83,3 @@ def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int
             for r, m in models.items():
                 m.save(tmp / f"{r}.json")
     say(f"wrote {', '.join(str(out / f'{r}.json') for r in models)}")
-
-
-@contextlib.contextmanager
-def _executor(jobs: int, dask_address: str | None) -> Iterator[Any]:
-    """Where the estimation flights are reduced: here, a process pool or a Dask cluster."""
-    if dask_address:
-        from .generate import _dask_client
-
-        client = _dask_client(dask_address)
-        try:
-            yield client.get_executor()
-        finally:
-            client.close()
-    elif jobs > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            yield pool
-    else:
-        yield None

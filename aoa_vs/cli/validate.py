@@ -7,6 +7,7 @@ import time
 import click
 
 from ..errors import ConfigError
+from .executor import dask_option, flight_executor, jobs_option
 
 
 def _parse_extra(values: tuple[str, ...]) -> dict[str, str]:
@@ -38,9 +39,11 @@ def _parse_extra(values: tuple[str, ...]) -> dict[str, str]:
               type=click.Choice(["structure", "estimation", "validation"]),
               help="Splits to assess, repeatable [default: estimation and validation].")
 @click.option("--figures/--no-figures", default=True, show_default=True)
+@jobs_option("fitting the baselines, running the flights and drawing the figures")
+@dask_option("Fit the baselines and run the flights")
 @click.option("--quiet", is_flag=True, help="No progress or notes on stderr.")
-def validate(models, data, out, against, extra, label, baselines, splits, figures,
-             quiet) -> None:
+def validate(models, data, out, against, extra, label, baselines, splits, figures, jobs,
+             dask_address, quiet) -> None:
     """Run each MODEL.json (one per regime) on its regime's flights in DATA; write a report."""
     from .. import progress
     from ..assess.assessment import VS, compute
@@ -50,9 +53,10 @@ def validate(models, data, out, against, extra, label, baselines, splits, figure
     t0 = time.perf_counter()
     inputs = gather(list(models), data, against=against, extra_data=_parse_extra(extra),
                     splits=splits or DEFAULT_SPLITS, main_label=label)
-    with progress.bar(len(inputs.flights), "validate", quiet=quiet) as bar:
-        assessment = compute(inputs, baselines=baselines, progress=bar)
-    summary = write_report(assessment, out, figures=figures)
+    with flight_executor(jobs, dask_address) as pool:
+        with progress.bar(len(inputs.flights), "validate", quiet=quiet) as bar:
+            assessment = compute(inputs, baselines=baselines, progress=bar, executor=pool)
+        summary = write_report(assessment, out, figures=figures, executor=pool)
     say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
     say(f"errors against {summary['target_description']}")
     for row in summary["rows"]:
