@@ -29,9 +29,7 @@ def dask_option(what: str):  # noqa: ANN201 - a click decorator
 def flight_executor(jobs: int, dask_address: str | None) -> Iterator[Any]:
     """A Dask client's executor, a process pool of ``jobs`` workers, or None (this process)."""
     if dask_address:
-        from .generate import _dask_client
-
-        client = _dask_client(dask_address)
+        client = dask_client(dask_address)
         try:
             yield client.get_executor()
         finally:
@@ -43,3 +41,21 @@ def flight_executor(jobs: int, dask_address: str | None) -> Iterator[Any]:
             yield pool
     else:
         yield None
+
+
+def dask_client(address: str):  # noqa: ANN201 - distributed is an optional extra
+    """A ``distributed.Client`` of the scheduler at ``address``; a missing extra, a malformed
+    address or an unreachable scheduler is a :class:`~aoa_vs.errors.ConfigError`."""
+    from ..errors import ConfigError
+
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--dask needs the optional extra: pip install 'aoa-vs[dask]'"
+                          ) from None
+    try:
+        return Client(address, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError(f"--dask {address}: cannot connect ({exc})") from None
+    except ValueError as exc:  # distributed's parse of the address
+        raise ConfigError(f"--dask {address}: not a scheduler address ({exc})") from None

@@ -98,7 +98,9 @@ def generate(scenarios: tuple[str, ...], out: str | None, jobs: int | None,
     executor = None
     client = None
     if dask_address:
-        client = _dask_client(dask_address)
+        from .executor import dask_client
+
+        client = dask_client(dask_address)
         executor = client.get_executor()
     n_jobs = jobs or os.cpu_count() or 1
     where = f"Dask {dask_address}" if dask_address else f"{n_jobs} job(s)"
@@ -118,22 +120,6 @@ def generate(scenarios: tuple[str, ...], out: str | None, jobs: int | None,
         f"wall time: {summary.wall_s:.1f} s; simulated: {summary.simulated_s:.0f} s; "
         f"realtime factor: {summary.realtime_factor:.0f}x\n"
         f"manifest: {summary.manifest}")
-
-
-def _dask_client(address: str):  # noqa: ANN202 - distributed is an optional extra
-    try:
-        from distributed import Client
-    except ImportError:
-        from ..errors import ConfigError
-
-        raise ConfigError("--dask needs the optional extra: pip install 'aoa-vs[dask]'"
-                          ) from None
-    try:
-        return Client(address, timeout="10s")
-    except (OSError, TimeoutError) as exc:
-        from ..errors import ConfigError
-
-        raise ConfigError(f"--dask {address}: cannot connect ({exc})") from None
 
 
 def _live(scenarios: tuple[str, ...], live: str, to: str, speed: float,

@@ -7,6 +7,7 @@ import time
 import click
 
 from ..monitor.detector import MonitorConfig
+from .executor import dask_option, flight_executor, jobs_option
 
 _D = MonitorConfig()
 
@@ -41,9 +42,12 @@ _D = MonitorConfig()
 @click.option("--folds", type=click.IntRange(min=2), default=5, show_default=True,
               help="Folds of the training flights for --calibration-residuals cv.")
 @click.option("--figures/--no-figures", default=True, show_default=True)
+@jobs_option("monitoring the flights")
+@dask_option("Monitor the flights")
 @click.option("--quiet", is_flag=True, help="No progress on stderr.")
 def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
-            variance_ratio, inflation, residuals, folds, figures, quiet) -> None:
+            variance_ratio, inflation, residuals, folds, figures, jobs, dask_address,
+            quiet) -> None:
     """Detect vane faults in DATA with MODEL's virtual sensor; write alarms and statistics."""
     from .. import progress
     from ..errors import ConfigError
@@ -60,11 +64,12 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
                         variance_ratio=variance_ratio)
     t0 = time.perf_counter()
     say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
-    with progress.bar(None, "monitor", quiet=quiet) as bar:
+    with (flight_executor(jobs, dask_address) as pool,
+          progress.bar(None, "monitor", quiet=quiet) as bar):
         s = monitor_dataset(model, data, out, config=cfg, calibration=calibration,
                             calibration_splits=cal_splits, splits=splits, inflation=inflation,
                             residuals=residuals, folds=folds, figures=figures, progress=bar.say,
-                            tick=bar)
+                            tick=bar, executor=pool)
     fl = s["flights"]
     click.echo(f"{s['regime']}: {fl['total']} flights ({fl['faulty']} faulty), "
                f"{fl['hours']:.2f} flight hours")

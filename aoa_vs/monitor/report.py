@@ -28,6 +28,7 @@ from ..dataset import SPLITS, Flight, list_flight_files, read_flight
 from ..errors import ConfigError, DataError, ModelError, one_line
 from ..fileio import json_text, staged_directory
 from ..flightgen.faults import FAULT_KINDS
+from ..threads import blas_threads, requested_threads
 from .calibration import NoiseModel
 from .crossval import CALIBRATION_RESIDUALS, DEFAULT_FOLDS, cross_validated_sensor
 from .detector import MonitorConfig, design_thresholds
@@ -62,6 +63,16 @@ def _read(path: Path, cols: Sequence[str]) -> Flight:
     return f
 
 
+def monitor_file(path: Path, need: Sequence[str], model: Any, noise: NoiseModel,
+                 config: MonitorConfig) -> tuple[str, Any, list[Any]]:
+    """(flight id, score, alarm events) of one flight file (a task of an executor: the
+    worker reads the file and builds the virtual sensor from the model itself)."""
+    with blas_threads(requested_threads()):
+        f = _read(path, need)
+        _, run, score = monitor_flight(f, model_virtual_sensor(model), noise, config)
+    return f.flight_id, score, run.events
+
+
 def _check_all(paths: Sequence[Path], cols: Sequence[str], model: Any) -> None:
     """Read and check every flight before any computing: contract, columns, the model's rate.
 
@@ -94,13 +105,16 @@ def monitor_dataset(
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
     tick: Callable[[], None] | None = None,
+    executor: Any = None,
 ) -> dict[str, Any]:
     """Calibrate the monitor on fault-free flights, run it on ``data`` and write ``out``.
 
     ``residuals="cv"``: the calibration residuals of the model's training flights are
     out-of-fold (``folds`` folds, :mod:`.crossval`); ``"in-sample"``: the model's own.
     Every calibration and monitored flight is checked before any computing. ``progress``
-    receives stage messages, ``tick`` is called once per monitored flight.
+    receives stage messages, ``tick`` is called once per monitored flight. ``executor`` (any
+    object with a ``concurrent.futures``-style ``map``: a process pool,
+    ``distributed.Client.get_executor()``) monitors the flights there, with the same report.
     """
     from ..ident import load_model
 
@@ -137,14 +151,16 @@ def monitor_dataset(
         f"{noise.inflation_rule})")
     thresholds = design_thresholds(noise, config)
     say(f"monitoring {len(flights)} flight(s) of {data}")
-    # one flight in memory at a time; only scores and alarms are kept
+    # one flight in memory at a time (per worker); only scores and alarms are kept
     scores, events, by_id = [], [], {}
-    for path in flights:
-        f = _read(path, need)
-        _, run, score = monitor_flight(f, vs, noise, config)
+    mapper = executor.map if executor is not None else map
+    n = len(flights)
+    for path, (fid, score, evs) in zip(flights, mapper(monitor_file, flights, [need] * n,
+                                                       [model] * n, [noise] * n, [config] * n),
+                                       strict=True):
         scores.append(score)
-        events += run.events
-        by_id[f.flight_id] = path
+        events += evs
+        by_id[fid] = path
         if tick is not None:
             tick()
     sdf = scores_frame(scores)

@@ -218,3 +218,28 @@ def test_bad_input_one_line_and_report_untouched(campaign, tmp_path):
                            "--out", out, check=False), "nope")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.json", "clean.json", "report"]
     assert [p.name for p in out.iterdir()] == ["keep.txt"]
+
+
+def _report_files(out):
+    return {p.relative_to(out).as_posix(): p.read_bytes()
+            for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def test_jobs_and_dask_give_the_same_report_bytes(report, campaign):
+    """The baselines' fits, the flights and the figures on a pool or a Dask cluster: every file
+    of the report (summary, predictions, flights table, figures, HTML) is the 1-job report's."""
+    out, _ = report
+    ref = _report_files(out)
+    assert len(ref) >= 15
+    two = campaign / "report-jobs2"
+    aoa_vs("validate", campaign / "models" / "landing.json", campaign / "data", "--out", two,
+           "--jobs", "2")
+    assert _report_files(two) == ref
+    distributed = pytest.importorskip("distributed")
+    # a TCP scheduler in this process: the command runs in a subprocess
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  protocol="tcp", dashboard_address=None) as cluster:
+        on_dask = campaign / "report-dask"
+        aoa_vs("validate", campaign / "models" / "landing.json", campaign / "data", "--out",
+               on_dask, "--dask", cluster.scheduler_address)
+    assert _report_files(on_dask) == ref
