@@ -46,18 +46,26 @@ def _desc(r) -> str:
     return ", ".join(parts)
 
 
-def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[str, str]:
-    """Draw every figure into ``out``; return {file name: caption} in display order."""
-    made: dict[str, str] = {}
-    target = a.target_column
+def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path,
+                  executor: Any = None) -> dict[str, str]:
+    """Draw every figure into ``out``; return {file name: caption} in display order.
 
-    def save(fig, name: str, caption: str) -> None:
-        fg.save_png(fig, out / name)
+    Each figure is a pure function of arrays (:mod:`.figures`), drawn and saved by
+    :func:`render_figure`; ``executor`` (``concurrent.futures``-style) draws them side by
+    side, with the same bytes.
+    """
+    made: dict[str, str] = {}
+    jobs: list[tuple[Any, tuple, dict, Path]] = []
+    target = a.target_column
+    later = _Deferred()
+
+    def save(fig: tuple[Any, tuple, dict], name: str, caption: str) -> None:
+        jobs.append((*fig, out / name))
         made[name] = caption
 
     main = summary["regimes"]
     save(
-        fg.summary_bars(
+        later.summary_bars(
             main,
             title=f"Virtual-sensor accuracy per regime (errors vs {fg._target_label(target)})",
             paper_pse_deg=PAPER_PSE_DEG,
@@ -76,7 +84,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         typical, worst = typical_and_worst(sel)
         t = typical.time_s
         save(
-            fg.aoa_history(t, typical.column("alpha_true_deg"), typical.column("alpha_vane_deg"),
+            later.aoa_history(t, typical.column("alpha_true_deg"), typical.column("alpha_vane_deg"),
                            title=f"{regime}: AoA of typical {split} flight {typical.flight_id} "
                                  f"({_desc(typical)})"),
             f"aoa_{regime}.png",
@@ -84,7 +92,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         )
         inputs = [c for c in a.models[regime]["required_columns"] if c in typical.flight.data]
         save(
-            fg.input_histories(
+            later.input_histories(
                 t, {c: typical.column(c) for c in inputs},
                 truth={c: typical.column(true_name(c)) for c in inputs
                        if true_name(c) in typical.flight.data},
@@ -96,7 +104,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         )
         for kind, r in (("typical", typical), ("worst", worst)):
             save(
-                fg.vs_performance(
+                later.vs_performance(
                     r.time_s, r.target, r.estimates[VS], target_column=target,
                     title=f"{regime}: {kind} {split} flight {r.flight_id} ({_desc(r)})",
                 ),
@@ -116,7 +124,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         vals = {e: v for e, v in vals.items() if v}
         if len(vals) > 1:
             save(
-                fg.estimator_bars(vals, ESTIMATOR_LABELS,
+                later.estimator_bars(vals, ESTIMATOR_LABELS,
                                   title="Validation flights: virtual sensor against baselines"),
                 "estimators.png",
                 "What each step buys: validation max MSE and PSE of the FP-NARX virtual sensor, "
@@ -133,7 +141,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
             return np.concatenate([r.error() for r in rs])
 
         save(
-            fg.error_vs({k: (cat(v, "alpha_true_deg"), err(v)) for k, v in by_regime.items()},
+            later.error_vs({k: (cat(v, "alpha_true_deg"), err(v)) for k, v in by_regime.items()},
                         xlabel="true AoA [deg]", title="Simulation error against AoA"),
             "error_vs_alpha.png",
             "|e| binned by true AoA (mean, 95th percentile, maximum; grey: samples per bin).",
@@ -144,7 +152,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
                        for k in by_regime if (env := a.envelopes.get(k)) is not None
                        and "tas_kt" in env.signals}
             save(
-                fg.error_vs({k: (cat(v, "tas_kt"), err(v)) for k, v in by_regime.items()},
+                later.error_vs({k: (cat(v, "tas_kt"), err(v)) for k, v in by_regime.items()},
                             xlabel="true airspeed (measured) [kt]",
                             title="Simulation error against airspeed", training_range=trained),
                 "error_vs_airspeed.png",
@@ -153,7 +161,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
                    "the estimation flights)." if trained else "."),
             )
         save(
-            fg.error_distribution({k: err(v) for k, v in by_regime.items()},
+            later.error_distribution({k: err(v) for k, v in by_regime.items()},
                                   title="Distribution of the simulation error"),
             "error_distribution.png",
             "Histogram of e (log density) with the Gaussian of the same mean and standard "
@@ -168,7 +176,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         }
         if pts:
             save(
-                fg.bias_vs_condition(pts, xlabel="gross weight [lbs]",
+                later.bias_vs_condition(pts, xlabel="gross weight [lbs]",
                                      title="Per-flight bias against gross weight"),
                 "bias_vs_weight.png",
                 "Mean error of each flight against its gross weight: a trend means the sensor "
@@ -179,22 +187,28 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         for label, regs in summary["extra"].items():
             vals[label] = {r: s["validation"] for r, s in regs.items() if "validation" in s}
         save(
-            fg.dataset_bars(vals, title="Validation flights per data set (models trained on "
+            later.dataset_bars(vals, title="Validation flights per data set (models trained on "
                                         f"{a.main_label})",
                             goal_pse_deg=GOAL_PSE_DEG if a.against == "true" else None,
                             goal_mse_deg=GOAL_MSE_DEG if a.against == "true" else None),
             "datasets.png",
             "The same models on other data sets (e.g. moderate and severe turbulence).",
         )
-    made.update(calibration_figures(a, summary, out))
+    for fig, name, caption in calibration_figures(a, summary, later):
+        save(fig, name, caption)
+    mapper = executor.map if executor is not None else map
+    for _ in mapper(render_figure, *zip(*jobs, strict=True)) if jobs else ():
+        pass
     return made
 
 
-def calibration_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[str, str]:
-    """The gross-weight check's figure, when the summary has a ``weight_check``."""
+def calibration_figures(a: Assessment, summary: Mapping[str, Any], later: Any
+                        ) -> list[tuple[Any, str, str]]:
+    """The gross-weight check's figure (to draw later), when the summary has a
+    ``weight_check``: [(figure, file name, caption)]."""
     check = summary.get("weight_check")
     if not check:
-        return {}
+        return []
     ft = flights_table(a)
     ft = ft[(ft["dataset"] == a.main_label) & (ft["split"] == "validation")
             & ft[FMS_ERROR_COLUMN].notna()]
@@ -203,13 +217,25 @@ def calibration_figures(a: Assessment, summary: Mapping[str, Any], out: Path) ->
            for r, g in ft.groupby("regime", sort=False) if r in check}
     design = next(iter(summary["calibration"]["per_regime"].values()))["design"]
     gross = next(iter(check.values()))["gross_pct"]
-    fg.save_png(fg.weight_check(pts, flag_pct=100 * design["flag_error"], gross_pct=gross,
-                                title="Gross-weight check: estimated against true error"),
-                out / "weight_check.png")
-    return {"weight_check.png":
-            "The calibration's estimate of the entered weight's error against the truth, per "
-            f"validation flight (filled: flagged; dotted: the flag level, dashed: the "
-            f"{gross:g} % of a gross error; refused flights keep their last estimate)."}
+    fig = later.weight_check(pts, flag_pct=100 * design["flag_error"], gross_pct=gross,
+                             title="Gross-weight check: estimated against true error")
+    return [(fig, "weight_check.png",
+             "The calibration's estimate of the entered weight's error against the truth, per "
+             f"validation flight (filled: flagged; dotted: the flag level, dashed: the "
+             f"{gross:g} % of a gross error; refused flights keep their last estimate).")]
+
+
+class _Deferred:
+    """``later.aoa_history(...)`` -> (fg.aoa_history, args, kwargs): a figure to draw later."""
+
+    def __getattr__(self, name: str):  # noqa: ANN204
+        builder = getattr(fg, name)
+        return lambda *args, **kwargs: (builder, args, kwargs)
+
+
+def render_figure(builder: Any, args: tuple, kwargs: dict, path: Path) -> None:
+    """Draw one figure of :mod:`.figures` and save it (a task of an executor)."""
+    fg.save_png(builder(*args, **kwargs), path)
 
 
 # ----------------------------------------------------------------------------- HTML

@@ -28,6 +28,7 @@ from ..dataset import SPLITS, Flight, list_flight_files, read_flight
 from ..errors import ConfigError, DataError, ModelError, one_line
 from ..fileio import json_text, staged_directory
 from ..flightgen.faults import FAULT_KINDS
+from ..threads import blas_threads, requested_threads
 from .calibrated import CalibratedSensor, score_columns, stuck_from_start, stuck_from_start_summary
 from .calibration import NoiseModel
 from .crossval import CALIBRATION_RESIDUALS, DEFAULT_FOLDS, cross_validated_models
@@ -63,6 +64,29 @@ def _read(path: Path, cols: Sequence[str]) -> Flight:
     return f
 
 
+def monitor_file(path: Path, need: Sequence[str], model: Any, noise: NoiseModel,
+                 config: MonitorConfig, calibration: Any = None
+                 ) -> tuple[str, Any, list[Any], dict[str, Any], dict[str, Any] | None]:
+    """(flight id, score, alarm events, calibration columns, stuck-from-start row) of one
+    flight file (a task of an executor: the worker reads the file and builds the virtual
+    sensor from the model itself). With ``calibration`` (a model's ``CalibrationSpec``) the
+    sensor is the in-flight calibrated one (:mod:`.calibrated`) and a fault-free flight is
+    flown again with its vane stuck from its first sample."""
+    with blas_threads(requested_threads()):
+        f = _read(path, need)
+        if calibration is None:
+            _, run, score = monitor_flight(f, model_virtual_sensor(model), noise, config)
+            return f.flight_id, score, run.events, {}, None
+        vs = CalibratedSensor(lambda _f: model, calibration, noise, config)
+        _, run, score = monitor_flight(f, vs, noise, config)
+        cols = score_columns(vs.states[f.flight_id])
+        stuck = None
+        if fault_of(f) is None:
+            _, _, st = monitor_flight(stuck_from_start(f), vs, noise, config)
+            stuck = {**asdict(st), **score_columns(vs.states[f.flight_id])}
+    return f.flight_id, score, run.events, cols, stuck
+
+
 def _check_all(paths: Sequence[Path], cols: Sequence[str], model: Any) -> None:
     """Read and check every flight before any computing: contract, columns, the model's rate.
 
@@ -95,6 +119,7 @@ def monitor_dataset(
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
     tick: Callable[[], None] | None = None,
+    executor: Any = None,
     in_flight_calibration: bool = True,
 ) -> dict[str, Any]:
     """Calibrate the monitor on fault-free flights, run it on ``data`` and write ``out``.
@@ -102,7 +127,9 @@ def monitor_dataset(
     ``residuals="cv"``: the calibration residuals of the model's training flights are
     out-of-fold (``folds`` folds, :mod:`.crossval`); ``"in-sample"``: the model's own.
     Every calibration and monitored flight is checked before any computing. ``progress``
-    receives stage messages, ``tick`` is called once per monitored flight.
+    receives stage messages, ``tick`` is called once per monitored flight. ``executor`` (any
+    object with a ``concurrent.futures``-style ``map``: a process pool,
+    ``distributed.Client.get_executor()``) monitors the flights there, with the same report.
 
     With ``in_flight_calibration`` and a model that carries a calibration entry, the
     residual is the vane against the in-flight calibrated sensor (:mod:`.calibrated`), for
@@ -163,19 +190,19 @@ def monitor_dataset(
         f"{noise.inflation_rule})")
     thresholds = design_thresholds(noise, config)
     say(f"monitoring {len(flights)} flight(s) of {data}")
-    # one flight in memory at a time; only scores and alarms are kept
+    # one flight in memory at a time (per worker); only scores and alarms are kept
     scores, events, by_id, cal_cols, stuck_rows = [], [], {}, [], []
-    for path in flights:
-        f = _read(path, need)
-        _, run, score = monitor_flight(f, vs, noise, config)
+    mapper = executor.map if executor is not None else map
+    n = len(flights)
+    tasks = mapper(monitor_file, flights, [need] * n, [model] * n, [noise] * n, [config] * n,
+                   [cal_spec] * n)
+    for path, (fid, score, evs, cols, stuck) in zip(flights, tasks, strict=True):
         scores.append(score)
-        events += run.events
-        by_id[f.flight_id] = path
-        if cal_spec is not None:
-            cal_cols.append(score_columns(vs.states[f.flight_id]))
-            if fault_of(f) is None:
-                _, _, st = monitor_flight(stuck_from_start(f), vs, noise, config)
-                stuck_rows.append({**asdict(st), **score_columns(vs.states[f.flight_id])})
+        events += evs
+        by_id[fid] = path
+        cal_cols.append(cols)
+        if stuck is not None:
+            stuck_rows.append(stuck)
         if tick is not None:
             tick()
     sdf = scores_frame(scores)
