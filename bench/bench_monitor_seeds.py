@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -88,11 +89,13 @@ def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> 
     model_path = root / "model.json"
     if not model_path.is_file():
         fit_dataset(data, regime, fit_config()).save(model_path)
-    out = {"seed": sc.seed, "calibrated": monitor_dataset(
-        model_path, data, root / "monitor-calibrated", figures=False)}
-    if compare:
-        out["uncalibrated"] = monitor_dataset(model_path, data, root / "monitor-uncalibrated",
-                                              figures=False, in_flight_calibration=False)
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        out = {"seed": sc.seed, "calibrated": monitor_dataset(
+            model_path, data, root / "monitor-calibrated", figures=False, executor=pool)}
+        if compare:
+            out["uncalibrated"] = monitor_dataset(
+                model_path, data, root / "monitor-uncalibrated", figures=False,
+                in_flight_calibration=False, executor=pool)
     log(f"{sc.name} seed {sc.seed}: monitored in {time.perf_counter() - t0:.0f} s")
     return out
 

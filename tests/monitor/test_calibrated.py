@@ -205,3 +205,13 @@ def test_no_calibration_option_gives_the_plain_monitor(pipeline, tmp_path):
     a = json.loads((plain / "monitor.json").read_text())["noise_model"]
     b = json.loads((out / "monitor.json").read_text())["noise_model"]
     assert a["n_samples"] == b["n_samples"] and a["sigma_e_deg"] != b["sigma_e_deg"]
+
+
+def test_calibrated_monitor_on_two_workers_gives_the_same_report(pipeline, tmp_path):
+    _, data, model, out = pipeline
+    two = tmp_path / "two"
+    main(["monitor", str(model), str(data), "--out", str(two), "--calibration-split",
+          "estimation", "--calibration-residuals", "in-sample", "--inflation", "1.5",
+          "--no-figures", "--quiet", "--jobs", "2"])
+    for name in ("summary.json", "monitor.json", "flights.parquet", "alarms.parquet"):
+        assert (two / name).read_bytes() == (out / name).read_bytes(), name
