@@ -163,7 +163,8 @@ def markdown(payload: dict[str, Any]) -> str:
         f"({'REPORTED' if kind == 'reported' else 'DEVELOPMENT'} seeds: scenario seed + "
         f"{payload['seeds']['step']} k, k = {', '.join(map(str, payload['seeds']['k']))}). "
         "Per regime and seed: `scenarios/faults-<regime>.toml` at that seed"
-        + (f" (its first {payload['validation_flights']} validation flights)"
+        + (f" (the first {payload['validation_flights']} of its validation flights, or of "
+           "an earlier flight of the same seed with more: the flights column)"
            if payload["validation_flights"] else "")
         + ", sensor `scenarios/fit-monitor.toml` + `examples/calibration.toml`'s "
         "`[calibration]`, `aoa-vs monitor` defaults (5-fold out-of-fold calibration, "
@@ -172,12 +173,13 @@ def markdown(payload: dict[str, Any]) -> str:
         "",
     ]
     for r, res in payload["results"].items():
-        lines += [f"## {r}", "", "| seed | " + " | ".join(lab for _, lab in TARGETS)
+        lines += [f"## {r}", "", "| seed | validation flights (faulty) | "
+                  + " | ".join(lab for _, lab in TARGETS)
                   + " | calibration states | fault-free refused |",
-                  "|---|" + "---|" * (len(TARGETS) + 2)]
+                  "|---|" + "---|" * (len(TARGETS) + 3)]
         for k, row in res["seeds"].items():
             states = ", ".join(f"{a} {b}" for a, b in sorted(row.get("cal_states", {}).items()))
-            lines.append(f"| {row['seed']} (k={k}) | "
+            lines.append(f"| {row['seed']} (k={k}) | {row['flights']} ({row['faulty']}) | "
                          + " | ".join(_cell(key, row.get(key)) for key, _ in TARGETS)
                          + f" | {states} | {row.get('fault_free_refused', '-')} |")
         c = res["combined"]
@@ -189,8 +191,8 @@ def markdown(payload: dict[str, Any]) -> str:
                    else f"{100 * c[key]['worst']:.1f} %")
                   + (" (met every seed)" if c[key]["met_every_seed"] else " (NOT met)"))
                  for key, _ in TARGETS]
-        lines += ["| median | " + " | ".join(med) + " | | |",
-                  "| worst | " + " | ".join(worst) + " | | |", ""]
+        lines += ["| median | | " + " | ".join(med) + " | | |",
+                  "| worst | | " + " | ".join(worst) + " | | |", ""]
         if "uncalibrated" in res:
             lines += ["Without the calibration (same models and flights): "
                       + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
@@ -215,12 +217,14 @@ def markdown(payload: dict[str, Any]) -> str:
 @click.option("--compare/--no-compare", default=False, show_default=True,
               help="Also run the monitor without the calibration.")
 @click.option("--generate-only", is_flag=True, help="Fly the campaigns only (no fit, no monitor).")
+@click.option("--markdown-only", is_flag=True,
+              help="Write the table again from the JSON of a finished run.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path),
               default=REPO / "out" / "monitor-seeds", show_default=True)
 @click.option("--results", type=click.Path(file_okay=False, path_type=Path),
               default=REPO / "bench" / "results", show_default=True)
-def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, out,
-         results) -> None:
+def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, markdown_only,
+         out, results) -> None:
     """The monitor's targets with the in-flight calibrated sensor, per regime and seed."""
     def log(m):
         click.echo(m, err=True)
@@ -234,6 +238,14 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ou
                               f"{', '.join(REGIMES)}, k >= 1")
         step = SEED_STEPS[kind]
         t0 = time.perf_counter()
+        where = results if kind == "reported" else out / kind
+        if markdown_only:
+            import json
+
+            table = markdown(json.loads((where / "monitor-calibrated.json").read_text()))
+            write_text_atomic(where / "monitor-calibrated.md", table + "\n")
+            click.echo(table)
+            return
         if generate_only:
             for r in regs:
                 for k in k_list:
@@ -256,7 +268,6 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ou
             payload["results"][r] = res
         # a development run is not a result to quote: it stays with its data
         stem = "monitor-calibrated"
-        where = results if kind == "reported" else out / kind
         table = markdown(payload)
         write_text_atomic(where / f"{stem}.md", table + "\n")
         write_text_atomic(where / f"{stem}.json", json_text(payload))
