@@ -30,6 +30,23 @@ def parse_set(values: tuple[str, ...]) -> dict[str, float]:
     return out
 
 
+def resolve_mapping(text: str) -> Path:
+    """``--mapping``: a file, or a shipped mapping's name (``citation`` is
+    ``mappings/citation.toml``, from a checkout or an installed wheel).
+
+    A folder of the same name in the working directory (a delivery's ``citation/``) is not a
+    mapping: the name still means the shipped file."""
+    from ..resources import mapping_path, shipped_dir
+
+    path = Path(text)
+    if path.is_dir():
+        shipped = shipped_dir("mappings") / f"{text}.toml"
+        if not shipped.is_file():
+            raise ConfigError(f"--mapping {text}: is a folder, not a mapping file")
+        return shipped
+    return mapping_path(text)
+
+
 def selection_line(source: str, sel: dict) -> str:
     """What the mapping's sample selection kept of one source, in one line."""
     share = sel["kept_s"] / sel["source_duration_s"] if sel["source_duration_s"] else 0.0
@@ -43,8 +60,9 @@ def selection_line(source: str, sel: dict) -> str:
 
 @click.command("import")
 @click.argument("sources", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--mapping", "mapping", required=True, type=click.Path(path_type=Path),
-              help="Mapping TOML: source channel and unit of every column (mappings/*.toml).")
+@click.option("--mapping", "mapping", required=True, metavar="NAME|FILE",
+              help="Mapping TOML: source channel and unit of every column; a file, or the "
+                   "name of a shipped one (attas, citation).")
 @click.option("--out", "out", required=True, type=click.Path(path_type=Path),
               help="Dataset directory to write into (created if absent).")
 @click.option("--regime", required=True, type=click.Choice(REGIMES),
@@ -63,7 +81,7 @@ def selection_line(source: str, sel: dict) -> str:
               help="Replace existing flight files whose content differs.")
 @click.option("--dry-run", is_flag=True,
               help="Read, map and check every log, print what would be imported, write nothing.")
-def import_logs(sources: tuple[Path, ...], mapping: Path, out: Path, regime: str, split: str,
+def import_logs(sources: tuple[Path, ...], mapping: str, out: Path, regime: str, split: str,
                 resample_hz: float | None, split_at_gaps: bool | None,
                 set_values: tuple[str, ...], overwrite: bool, dry_run: bool) -> None:
     """Import flight logs SOURCE... (files, or folders of one file per channel) into the
@@ -71,7 +89,7 @@ def import_logs(sources: tuple[Path, ...], mapping: Path, out: Path, regime: str
     from ..ingest.importer import import_logs as run
 
     constants = parse_set(set_values)
-    done = run(sources, mapping, out, regime, split, resample_hz=resample_hz,
+    done = run(sources, resolve_mapping(mapping), out, regime, split, resample_hz=resample_hz,
                split_at_gaps=split_at_gaps, overwrite=overwrite, dry_run=dry_run,
                constants=constants)
     said = set()

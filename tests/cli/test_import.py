@@ -3,6 +3,7 @@ import pytest
 
 from aoa_vs import dataset
 from aoa_vs.cli import main
+from tests.ingest.flight_test_data import ATTAS, CITATION, needs
 from tests.ingest.synth import (
     FOLDER_MAPPING_TOML,
     synth_log,
@@ -117,3 +118,37 @@ def test_channel_folder_with_set_and_selection(tmp_path, capsys):
         assert code == 2 and message in err and err.count("\n") == 1
     code, _, err = run([*args, "--set", "mass_kg=1", "--set", "mass_kg=2"], capsys)
     assert code == 2 and "'mass_kg' given twice" in err
+
+
+def test_a_shipped_mapping_by_name(tmp_path, capsys):
+    """``--mapping NAME`` is the shipped file; an unknown name lists the shipped ones."""
+    src = write_csv(tmp_path / "a.csv", synth_log())
+    args = [str(src), "--out", str(tmp_path / "d"), "--regime", "clean", "--split", "validation"]
+    code, _, err = run(["import", *args, "--mapping", "nope"], capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "unknown mapping 'nope' (a file path, or one of: attas, citation)" in err
+    assert not (tmp_path / "d").exists()
+    # the synthetic log has none of the ATTAS channels: the shipped mapping was read
+    code, _, err = run(["import", *args, "--mapping", "attas"], capsys)
+    assert code != 0 and err.count("\n") == 1 and "a.csv" in err
+    assert not (tmp_path / "d").exists()
+
+
+@needs(ATTAS, "ATTAS")
+def test_attas_by_name(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, stdout, err = run(["import", str(ATTAS / "fAttasElv1.mat"), "--mapping", "attas",
+                             "--out", "d", "--regime", "clean", "--split", "validation"], capsys)
+    assert code == 0, err
+    assert "fAttasElv1: 626 samples at 25 Hz (25 s" in stdout
+
+
+@needs(CITATION, "Citation")
+def test_citation_by_name_beside_a_folder_of_that_name(tmp_path, capsys, monkeypatch):
+    """Run where the delivery is (a folder named citation/): the name is still the mapping."""
+    monkeypatch.chdir(CITATION.parent)
+    code, stdout, err = run(["import", "citation/b23-2019", "--mapping", "citation", "--out",
+                             str(tmp_path / "d"), "--regime", "clean", "--split", "validation",
+                             "--dry-run"], capsys)
+    assert code == 0, err
+    assert "b23-2019: 37783 samples at 10 Hz" in stdout
