@@ -78,6 +78,24 @@ CONFIGS: dict[str, FitConfig] = {
     "lift inputs, degree 1, lag 0": FitConfig.paper_table1(
         inputs=LIFT_INPUTS, nu=0, degree=1, selection="all", scheduling={}),
 }
+#: FP-aware structure selection (aoa_vs/ident/grouped.py: each candidate scored with its pooled
+#: block, BIC stop) against the paper's two-phase selection on the same candidates and
+#: scheduling: the Table-1 set, and the on-board inputs' degree-2 set scheduled on TAS.
+TWO_PHASE = "paper Table 1: SDC 22 terms, FP on ax_g (1), tas_kt (1, 2)"
+ONBOARD_FP = {"inputs": ONBOARD_INPUTS, "scheduling": {"tas_kt": 2}}
+SELECTION: dict[str, FitConfig] = {
+    "paper Table 1 candidates, FP on ax_g, tas_kt: fp-sdc, BIC stop (<= 22 terms)":
+        FitConfig.paper_table1(selection="fp-sdc", stop="bic"),
+    "paper Table 1 candidates, FP on ax_g, tas_kt: fp-err, BIC stop (<= 22 terms)":
+        FitConfig.paper_table1(selection="fp-err", stop="bic"),
+    "on-board inputs, degree 2, FP on tas_kt (1, 2): two-phase SDC 22 terms":
+        FitConfig.paper_table1(**ONBOARD_FP),
+    "on-board inputs, degree 2, FP on tas_kt (1, 2): fp-sdc, BIC stop (<= 22 terms)":
+        FitConfig.paper_table1(**ONBOARD_FP, selection="fp-sdc", stop="bic"),
+    "on-board inputs, degree 2, FP on tas_kt (1, 2): fp-err, BIC stop (<= 22 terms)":
+        FitConfig.paper_table1(**ONBOARD_FP, selection="fp-err", stop="bic"),
+}
+CONFIGS.update(SELECTION)
 CHOSEN = "lift + kinematic rate, low-passed 2 Hz (causal, on-board)"
 IN_SAMPLE = "the chosen sensor fitted on all four (in-sample, not held out)"
 
@@ -193,6 +211,32 @@ def what_limits(flights: list[dataset.Flight], chosen_rows: list, stall_model: F
     return "\n".join(lines)
 
 
+def selection_lines(rows: dict) -> str:
+    """Markdown: FP-aware selection against the two-phase one on the same candidates."""
+    lines = ["", "## FP-aware selection against the paper's two-phase selection", "",
+             "Same candidates and scheduling, leave one manoeuvre out; max over the held-out "
+             "manoeuvres that did not diverge of mean |e| / peak |e| (deg), and how many "
+             "diverged (the stall approach qst01 lies outside the cruise manoeuvres' envelope):",
+             "", "| candidates | selection | terms | max MSE / PSE | diverged |",
+             "|---|---|---|---|---|"]
+    families = {"paper Table 1 candidates, FP on ax_g (1), tas_kt (1, 2)":
+                [TWO_PHASE, *[k for k in SELECTION if k.startswith("paper Table 1")]],
+                "on-board inputs, degree 2, FP on tas_kt (1, 2)":
+                [k for k in SELECTION if k.startswith("on-board")]}
+    for family, labels in families.items():
+        for label in labels:
+            res = rows[label]
+            ok = [r for r in res if not r.diverged]
+            terms = "/".join(map(str, sorted({r.n_terms for r in res})))
+            sel = label.split(": ")[-1] if ": " in label and label != TWO_PHASE else \
+                "two-phase SDC 22 terms (paper)"
+            cell = (f"{max(r.mean_abs_error_deg for r in ok):.3f} / "
+                    f"{max(r.peak_abs_error_deg for r in ok):.2f}") if ok else "-"
+            lines.append(f"| {family} | {sel} | {terms} | {cell} | "
+                         f"{len(res) - len(ok)} of {len(res)} |")
+    return "\n".join(lines)
+
+
 @click.command()
 @click.argument("attas", type=click.Path(path_type=Path),
                 default=REPO.parent / "shared" / "flight-test" / "attas")
@@ -204,7 +248,8 @@ def main(attas: Path, out: Path) -> None:
     rows[IN_SAMPLE] = in_sample(flights, CONFIGS[CHOSEN])
     cfg = CONFIGS[CHOSEN]
     models = [FPNARX(cfg).fit(train, train) for train in folds(flights)]
-    table = markdown_table(rows) + "\n" + what_limits(flights, rows[CHOSEN], models[-1])
+    table = (markdown_table(rows) + "\n" + selection_lines(rows) + "\n"
+             + what_limits(flights, rows[CHOSEN], models[-1]))
     print(table)
     report = {
         "manoeuvres": [f.flight_id for f in flights],
