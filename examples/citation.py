@@ -38,6 +38,15 @@ from aoa_vs.dataset import Flight, FlightMeta  # noqa: E402
 from aoa_vs.fileio import write_text_atomic  # noqa: E402
 from aoa_vs.ident import FPNARX, FitConfig  # noqa: E402
 from aoa_vs.ingest.importer import import_logs  # noqa: E402
+from aoa_vs.runtime.calibration import (  # noqa: E402
+    CalibrationDesign,
+    CalibrationSpec,
+    calibrate_flight,
+    estimate_and_sensitivity,
+    learn_calibration,
+    model_sensor,
+    read_design,
+)
 
 FLIGHTS = ("reference-2019", "b23-2019")
 MAPPING = REPO / "mappings" / "citation.toml"
@@ -126,6 +135,37 @@ CONFIGS: dict[str, FitConfig] = {
     "rj90 recommended design (fit-paper.toml), vane target": _rj90_design(),
 }
 
+#: FP-aware structure selection (aoa_vs/ident/grouped.py: each candidate scored with its pooled
+#: block, BIC stop) next to the paper's two-phase selection (structure without the pooling, then
+#: pooled) on the same candidates and scheduling. Not among the protocols' candidates (those
+#: were fixed before): assessed and reported on their own.
+TABLE1 = dict(target=TARGET, inputs=dataset.PAPER_INPUTS, ny=0, nu=1, degree=2,
+              scheduling={"ax_g": 1, "tas_kt": 2})
+LP_NU = {**dict.fromkeys(LP[:3], 5), **dict.fromkeys(LP[3:], 10)}
+TWO_PHASE_TABLE1 = "paper Table 1 (SDC 22 terms, FP on ax_g, tas_kt), vane target"
+TWO_PHASE_RJ90 = "rj90 recommended design (fit-paper.toml), vane target"
+SELECTION: dict[str, dict[str, FitConfig]] = {
+    "paper Table 1 candidates, FP on ax_g (1), tas_kt (1, 2)": {
+        "two-phase SDC, 22 terms (paper)": CONFIGS[TWO_PHASE_TABLE1],
+        "fp-sdc, BIC stop (<= 22 terms)": FitConfig.paper_table1(
+            **TABLE1, selection="fp-sdc", stop="bic", max_terms=22),
+        "fp-err, BIC stop (<= 22 terms)": FitConfig.paper_table1(
+            **TABLE1, selection="fp-err", stop="bic", max_terms=22)},
+    "rj90 design (fit-paper.toml) candidates, FP on tas_kt (1)": {
+        "two-phase, every candidate": CONFIGS[TWO_PHASE_RJ90],
+        "fp-sdc, BIC stop": _rj90_design().replace(selection="fp-sdc", stop="bic",
+                                                   max_terms=29),
+        "fp-err, BIC stop": _rj90_design().replace(selection="fp-err", stop="bic",
+                                                   max_terms=29)},
+    "low-passed 2 Hz, lags 0..5 (lateral 0..10), FP on tas_lp_kt (1)": {
+        "two-phase ERR, 30 terms": _linear(LP, LP_NU, selection="err", max_terms=30,
+                                           scheduling={"tas_lp_kt": 1}),
+        "fp-sdc, BIC stop (<= 30 terms)": _linear(LP, LP_NU, selection="fp-sdc", stop="bic",
+                                                  max_terms=30, scheduling={"tas_lp_kt": 1}),
+        "fp-err, BIC stop (<= 30 terms)": _linear(LP, LP_NU, selection="fp-err", stop="bic",
+                                                  max_terms=30, scheduling={"tas_lp_kt": 1})},
+}
+
 #: The configurations with inputs low-passed at 2 Hz (causal): protocol B chooses among them.
 LOWPASSED = tuple(label for label, c in CONFIGS.items() if any("_lp_" in i for i in c.inputs))
 #: How the sensor reported for a held-out flight is chosen: by the within-flight CV score on the
@@ -156,11 +196,32 @@ KIND_NOTES = {
                   "rate (10-s mean) within 5 ft/s, bank within 5 deg, pitch rate within 1 deg/s",
     "other": "the rest (climb, descent, speed changes, transitions)",
 }
-#: The accuracy issue's in-flight calibrated sensor (a per-flight offset and weight scale
-#: estimated from the vane over the first 30 s) is not in aoa-vs yet (aoa_vs/runtime/
-#: calibration.py). When it lands, :func:`calibrated_rows` returns its held-out errors and
-#: the report shows them beside the chosen sensor; until then the report says it is absent.
-CALIBRATION_MODULE = "aoa_vs.runtime.calibration"
+#: The in-flight calibration (aoa_vs/runtime/calibration.py, docs/calibration.md) of the
+#: protocol-B sensor on each held-out flight: the recommended design (examples/calibration.toml)
+#: with the Citation's columns. Its window is the first 30 s of the imported part: the sensor is
+#: the clean-configuration one, valid from the flaps-up climb through 3000 ft on, which is when
+#: an aircraft would start it (the airborne segment before is take-off with the flaps out).
+CALIBRATION_DESIGN = REPO / "examples" / "calibration.toml"
+#: The weight the sensor reads (ramp mass - fuel used), and the truth kept beside it on the
+#: training blocks (where the ordinary entry errors below are put).
+WEIGHT, TRUE_WEIGHT = "gross_weight_lbs", "gross_weight_true_lbs"
+#: alpha_true_deg is the vane's signal too (mappings/citation.toml): the calibration's
+#: reference AoA, so that the vane column can carry the training blocks' offsets below.
+REFERENCE = "alpha_true_deg"
+#: What the calibration learns at fit time as per-flight spreads, these records cannot show:
+#: their masses are the load sheets' (no entry error) and the vane is the reference (no offset
+#: to itself); learn_calibration needs both spreads non-zero. The training flight is cut into
+#: CAL_BLOCK_S blocks (the "flights" of the learning: at least 3 are needed, there is one
+#: training flight), and the blocks carry an ordinary weight-entry error of sd CAL_WEIGHT_SD
+#: (the rj90's FMS error; a load sheet's) and a vane offset of sd CAL_VANE_SD_DEG (small: the
+#: vane is the reference here, so any offset it is given is left uncorrected), spread as normal
+#: quantiles in a fixed shuffled order. The sensor estimates each block out of fold
+#: (CAL_FOLDS, the model refitted on the other blocks, unperturbed).
+CAL_BLOCK_S, CAL_FOLDS = 120.0, 5
+CAL_WEIGHT_SD, CAL_VANE_SD_DEG = 0.01, 0.01
+#: Ramp masses deliberately mis-entered (``--set ramp_mass_kg=...``): the weight check must flag
+#: them.
+MISENTRY = (0.05, -0.05)
 
 
 def load_flights(citation: Path, work: Path) -> list[Flight]:
@@ -375,25 +436,138 @@ def lift_baseline(train: Flight, flights: Sequence[Flight]) -> tuple[LiftEquatio
     return lift, {f.flight_id: lift.simulate(f) for f in flights}
 
 
-def calibrated_rows(flights: Sequence[Flight]) -> dict | None:
-    """Held-out errors of the in-flight calibrated sensor, None while it does not exist.
+def calibration_design() -> CalibrationDesign:
+    """The recommended calibration design with the Citation's columns, learned out of fold."""
+    return CalibrationDesign(**{**read_design(CALIBRATION_DESIGN), "folds": CAL_FOLDS,
+                                "weight_column": WEIGHT, "true_weight_column": TRUE_WEIGHT,
+                                "vane_column": TARGET})
 
-    This is the place for that comparison row: when ``aoa_vs.runtime.calibration`` lands, fit
-    the chosen sensor on the training flight, calibrate it on the first 30 s of the held-out
-    flight and return its errors per manoeuvre kind like ``by_kind``.
-    """
-    import importlib
 
-    try:
-        importlib.import_module(CALIBRATION_MODULE)
-    except ImportError:
-        return None
-    return {"status": f"{CALIBRATION_MODULE} exists but this example does not use it yet"}
+def spread(n: int, sd: float, seed: int) -> np.ndarray:
+    """``n`` values of mean 0 and sample sd ``sd``: normal quantiles in a fixed shuffled order."""
+    from scipy.stats import norm
+
+    z = norm.ppf((np.arange(n) + 0.5) / n)
+    z = (z - z.mean()) / z.std(ddof=1) if n > 1 else z * 0.0
+    return sd * np.random.default_rng(seed).permutation(z)
+
+
+def training_blocks(train: Flight) -> tuple[list[Flight], list[Flight]]:
+    """The training flight in CAL_BLOCK_S blocks, as they are and as the calibration learns on
+    them: the true weight kept in TRUE_WEIGHT, the sensor's weight with an ordinary entry
+    error, the vane with an offset (CAL_WEIGHT_SD, CAL_VANE_SD_DEG)."""
+    plain = blocks(train, CAL_BLOCK_S, 1)[0]
+    eps = spread(len(plain), CAL_WEIGHT_SD, 1)
+    beta = spread(len(plain), CAL_VANE_SD_DEG, 2)
+    marked = []
+    for blk, e, o in zip(plain, eps, beta, strict=True):
+        d = blk.data.copy()
+        d[TRUE_WEIGHT] = d[WEIGHT]
+        d[WEIGHT] = d[WEIGHT] * (1.0 + e)
+        d[TARGET] = d[TARGET] + o
+        marked.append(Flight(data=d, meta=blk.meta))
+    return plain, marked
+
+
+def learn_on(train: Flight, model: FPNARX) -> CalibrationSpec:
+    """The calibration's figures learned on the training flight's blocks (out of fold: each
+    block estimated by the model refitted on the other folds' blocks, without the marks)."""
+    cfg = model.config_
+    plain, marked = training_blocks(train)
+    by_id = {blk.flight_id: blk for blk in plain}
+
+    def refit(structure, estimation):
+        fs = [by_id[f.flight_id] for f in (*structure, *estimation)]
+        return model_sensor(_quiet_fit(FPNARX(cfg), fs, fs), WEIGHT)
+
+    return learn_calibration(calibration_design(), marked, [], model_sensor(model, WEIGHT),
+                             REFERENCE, train.meta.sample_rate_hz, refit=refit)
+
+
+def entered_error(flight: Flight, true_ramp_kg: float, n: int) -> float:
+    """The entered weight's relative error over the first ``n`` samples, from the ramp mass the
+    flight was imported with against the true one (the fuel used is the same in both)."""
+    entered = flight.meta.extra["constants"]["ramp_mass_kg"]["value"]
+    fuel_kg = 0.45359237 * flight.data["fuel_used_lbs"].to_numpy()[:n]
+    return float(np.mean((entered - fuel_kg) / (true_ramp_kg - fuel_kg)) - 1.0)
+
+
+def calibrate_on(cal: CalibrationSpec, model: FPNARX, flight: Flight, true_ramp_kg: float,
+                 start: int = 0) -> tuple[dict, np.ndarray]:
+    """The calibration run on a held-out flight from sample ``start`` on: what it estimated and
+    decided, and the error of the sensor after the freeze with and without it (e = vane -
+    sensor, NaN up to the freeze)."""
+    y_all, s_all = estimate_and_sensitivity(model, flight, WEIGHT)
+    d = flight.data
+    v_all = d[TARGET].to_numpy()
+    y, s, v = y_all[start:], s_all[start:], v_all[start:]
+    track = calibrate_flight(cal, y, s, v, d["q_dps"].to_numpy()[start:],
+                             d["tas_kt"].to_numpy()[start:])
+    st = track.final
+    after = np.isfinite(track.calibrated_deg)
+    e_cal = np.full(len(v_all), np.nan)
+    e_cal[start:] = np.where(after, v - track.calibrated_deg, np.nan)
+    n_window = int(round(cal.design.window_s * cal.rate_hz))
+    cut = Flight(data=d.iloc[start:].reset_index(drop=True), meta=flight.meta)
+    true_eps = entered_error(cut, true_ramp_kg, n_window)
+    return {
+        "window_start_s": float(d["time_s"].iloc[start] - d["time_s"].iloc[0]),
+        "ramp_mass_entered_kg": flight.meta.extra["constants"]["ramp_mass_kg"]["value"],
+        "weight_error_true_pct": 100 * true_eps,
+        "weight_error_estimated_pct": 100 * st.weight_error,
+        "weight_error_std_pct": 100 * st.weight_error_std,
+        "weight_error_miss_pct": 100 * (st.weight_error - true_eps),
+        "p_entry": st.p_entry, "p_vane": st.p_vane,
+        "weight_flag": st.weight_flag,
+        "weight_flag_time_s": st.weight_flag_time_s if st.weight_flag else None,
+        "weight_flag_error_pct": 100 * st.weight_flag_error if st.weight_flag else None,
+        "status": st.status, "reason": st.reason, "frozen_at_s": st.time_s,
+        "correction_scale": st.correction_scale, "correction_deg": st.correction_deg,
+        "vane_offset_deg": st.vane_offset_deg,
+        "window_residual_rms_deg": st.residual_rms_deg,
+        "window_mean_sensitivity_deg": float(np.nanmean(s[:n_window])),
+        # the uncalibrated sensor's mean error in the window: what the calibration sees
+        "window_uncalibrated_bias_deg": float(np.nanmean((v - y)[:n_window])),
+        "scored_s": float(after.sum()) / cal.rate_hz,
+        "uncalibrated_after_window": stats(np.where(after, v - y, np.nan)),
+        "calibrated_after_window": stats(e_cal[start:]),
+    }, e_cal
+
+
+#: Where the calibration window starts: the imported part's first sample (the design), and,
+#: as a diagnostic added after the design's result was seen, the first stationary point
+#: (steady level flight, :func:`manoeuvre_kinds`), where a crew could ask for the calibration.
+CAL_STARTS = ("part start", "first stationary point (diagnostic)")
+
+
+def calibrated_rows(held: Flight, train: Flight, model: FPNARX, entries: dict[str, Flight],
+                    true_ramp_kg: float, kinds: np.ndarray) -> tuple[dict, np.ndarray]:
+    """The in-flight calibrated sensor on one held-out flight: its figures learned on the
+    training flight, run on the held-out flight as imported and with each mis-entered ramp
+    mass, from each of :data:`CAL_STARTS`; the per-sample error as imported from the part's
+    start."""
+    cal = learn_on(train, model)
+    starts = dict(zip(CAL_STARTS, (0, int(np.argmax(kinds == "stationary"))), strict=True))
+    rows, e_cal = {}, None
+    for where, k0 in starts.items():
+        for name, f in {"as loaded": held, **entries}.items():
+            key = name if where == CAL_STARTS[0] else f"{name}, window at the {where}"
+            rows[key], e = calibrate_on(cal, model, f, true_ramp_kg, k0)
+            if e_cal is None:
+                e_cal = e
+    train_rec = {k: cal.training[k] for k in ("flights", "weight_error_std", "slope_std",
+                                               "offset_std_deg", "vane_offset_std_deg",
+                                               "window_residual_rms_deg_max",
+                                               "window_weight_error_rms")}
+    return {"trained_on": train.flight_id, "label": None, "training": train_rec,
+            "residual_limit_deg": cal.residual_limit_deg,
+            "noise_sd_deg": math.sqrt(cal.noise_var_deg2), "entries": rows}, e_cal
 
 
 def attas_status(attas: Path) -> dict | None:
-    """The ATTAS example's chosen sensor and its per-flight-offsets variant, leave one
-    manoeuvre out, computed here with the unchanged ATTAS pipeline (examples/attas_loo.py)."""
+    """The ATTAS example's chosen sensor, its per-flight-offsets variant and its selection
+    comparison (two-phase against FP-aware), leave one manoeuvre out, computed here with the
+    unchanged ATTAS pipeline (examples/attas_loo.py)."""
     if not attas.is_dir():
         return None
     sys.path.insert(0, str(REPO / "examples"))
@@ -402,7 +576,7 @@ def attas_status(attas: Path) -> dict | None:
     with tempfile.TemporaryDirectory() as tmp:
         flights = attas_loo.load_manoeuvres(attas, Path(tmp))
     out = {}
-    for label in (attas_loo.CHOSEN, attas_loo.OFFSETS):
+    for label in (attas_loo.CHOSEN, attas_loo.OFFSETS, attas_loo.TWO_PHASE, *attas_loo.SELECTION):
         res = leave_one_out(flights, attas_loo.CONFIGS[label])
         out[label] = [{"flight_id": r.flight_id, "mse_deg": finite_or_none(r.mean_abs_error_deg),
                        "pse_deg": finite_or_none(r.peak_abs_error_deg)} for r in res]
@@ -507,11 +681,8 @@ def _main_lines(r: dict) -> list[str]:
             lines.append(f"| {held} | {name} | {cells} | "
                          f"{_cell(rows['all']['mse_deg'], rows['all']['pse_deg'])} | "
                          f"{rows['all']['rms_deg']:.3f} |")
-    cal = r["calibrated_sensor"]
-    lines += ["", "In-flight calibrated sensor (the accuracy issue: per-flight offset and weight "
-              "scale from the vane over the first 30 s): "
-              + ("not in aoa-vs yet, so no row; `calibrated_rows` in the example fills it in "
-                 "when it lands." if cal is None else cal.get("status", "see the JSON."))]
+    lines += _calibration_lines(r["calibrated_sensor"])
+    lines += _selection_lines(r.get("selection"), ids)
     lines += ["", "## Goal", ""]
     for protocol, chosen in r["chosen"].items():
         met = [h for h, ch in chosen.items()
@@ -522,6 +693,76 @@ def _main_lines(r: dict) -> list[str]:
     for protocol, chosen in r["chosen"].items():
         for held, ch in chosen.items():
             lines += _where(f"protocol {protocol[0]}, {held}", ch)
+    return lines
+
+
+def _calibration_lines(cal: dict | None) -> list[str]:
+    """Markdown: the in-flight calibrated sensor on each held-out flight."""
+    lines = ["", "## In-flight calibrated sensor (held out)", ""]
+    if not cal:
+        return [*lines, "Not run."]
+    d = calibration_design()
+    lines += [
+        f"Protocol B's sensor with the in-flight calibration (`aoa_vs/runtime/calibration.py`, "
+        f"design `examples/calibration.toml`): per-flight weight scale and offset estimated "
+        f"from the vane over the first {d.window_s:g} s of the held-out flight's imported part "
+        f"(flaps up, climbing through 3000 ft: where this clean-configuration sensor starts), "
+        f"then frozen. Its figures are learned on the training flight cut into "
+        f"{CAL_BLOCK_S:g}-s blocks, estimated out of fold ({CAL_FOLDS} folds), the blocks "
+        f"given an ordinary weight-entry error of sd {CAL_WEIGHT_SD:.0%} and a vane offset of "
+        f"sd {CAL_VANE_SD_DEG:g} deg (the records have neither: exact load-sheet masses, the "
+        "vane is the reference). Each flight is also imported with its ramp mass mis-entered "
+        "(`--set ramp_mass_kg=...`); the weight error's truth is the load-sheet mass. Errors "
+        "after the freeze (the first window and the model's first lags excluded), mean |e| / "
+        "peak |e|, bias, deg:", "",
+        "| held out | window from, s | ramp mass entered, kg | weight error true / estimated "
+        "(sd), % | P(entry error) | flagged | status | correction: scale, offset deg | "
+        "uncalibrated: in the window (bias) | after | calibrated, after |",
+        "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for held, c in cal.items():
+        for name, x in c["entries"].items():
+            u, k = x["uncalibrated_after_window"], x["calibrated_after_window"]
+            flag = (f"yes, t = {x['weight_flag_time_s']:.1f} s at "
+                    f"{x['weight_flag_error_pct']:+.1f} %" if x["weight_flag"] else "no")
+            lines.append(
+                f"| {held} ({name}) | {x['window_start_s']:.0f} | "
+                f"{x['ramp_mass_entered_kg']:.1f} | "
+                f"{x['weight_error_true_pct']:+.2f} / {x['weight_error_estimated_pct']:+.2f} "
+                f"({x['weight_error_std_pct']:.2f}) | {x['p_entry']:.3f} | {flag} | "
+                f"{x['status']}{': ' + x['reason'] if x['reason'] else ''} | "
+                f"{x['correction_scale']:+.4f}, {x['correction_deg']:+.3f} | "
+                f"{x['window_uncalibrated_bias_deg']:+.3f} | "
+                f"{_cell(u['mse_deg'], u['pse_deg'])}, {u['bias_deg']:+.3f} | "
+                f"{_cell(k['mse_deg'], k['pse_deg'])}, {k['bias_deg']:+.3f} |")
+    lines += ["", "Scored: " + ", ".join(
+        f"{h}: {c['entries']['as loaded']['scored_s']:.0f} s" for h, c in cal.items())
+        + " after the window. The learned figures (training blocks): "
+        + "; ".join(f"{h} (trained on {c['trained_on']}): {c['training']['flights']} blocks, "
+                    f"offset sd {c['training']['offset_std_deg']:.3f} deg, slope sd "
+                    f"{c['training']['slope_std']:.3f}, residual limit "
+                    f"{c['residual_limit_deg']:.3f} deg" for h, c in cal.items())
+        + ". Sensors: " + "; ".join(f"{h}: {c['label']}" for h, c in cal.items()) + "."]
+    return lines
+
+
+def _selection_lines(sel: dict | None, ids: Sequence[str]) -> list[str]:
+    """Markdown: FP-aware structure selection against the paper's two-phase selection."""
+    lines = ["", "## FP-aware selection against the paper's two-phase selection", ""]
+    if not sel:
+        return [*lines, "Not run."]
+    lines += ["Same candidates and scheduling; the FP-aware selections score each candidate "
+              "with its pooled block and stop by BIC (`aoa_vs/ident/grouped.py`). Not among the "
+              "protocols' candidates. Mean |e| / peak |e| (deg), CV score in brackets:", "",
+              "| candidates | selection | terms | CV " + " | CV ".join(ids)
+              + " | in sample (both) " + "".join(f"| {i} held out " for i in ids) + "|",
+              "|---|---|---|" + "---|" * (2 * len(ids) + 1)]
+    for family, rows in sel.items():
+        for label, c in rows.items():
+            cv = " | ".join(f"{_cell(c['cv'][i]['max_mse_deg'], c['cv'][i]['max_pse_deg'])} "
+                            f"({c['cv'][i]['score']:.2f})" for i in ids)
+            ins = ", ".join(_cell(h["mse_deg"], h["pse_deg"]) for h in c["in_sample"])
+            held = " | ".join(_cell(h["mse_deg"], h["pse_deg"]) for h in c["held_out"])
+            lines.append(f"| {family} | {label} | {c['terms']} | {cv} | {ins} | {held} |")
     return lines
 
 
@@ -580,7 +821,10 @@ def _attas_lines(at: dict | None) -> list[str]:
             lines.append(f"| {label} | " + " | ".join(_cell(h["mse_deg"], h["pse_deg"])
                                                       for h in rows)
                          + f" | {'met' if ok else 'open'} |")
-        lines += ["", "The stall approach fAttas_qst01 is the open case (its own offset and "
+        lines += ["", "The first two rows are the ATTAS example's chosen sensor and its per-flight-"
+                  "offsets variant; the others compare the paper's two-phase selection with the "
+                  "FP-aware one on the same candidates (examples/results/attas_loo.md). "
+                  "The stall approach fAttas_qst01 is the open case (its own offset and "
                   "AoA up to 15.7 deg outside the cruise manoeuvres' envelope: "
                   "examples/results/attas_loo.md)."]
     return lines
@@ -607,10 +851,12 @@ def windows_figure(flights: Sequence[Flight], kinds: dict[str, np.ndarray]):
     return fig
 
 
-def assess_configurations(flights: Sequence[Flight]) -> dict[str, dict]:
-    """Every configuration: within-flight CV on each flight, held out both ways, in sample."""
+def assess_configurations(flights: Sequence[Flight], configs: dict[str, FitConfig] | None = None
+                          ) -> dict[str, dict]:
+    """Every configuration (of :data:`CONFIGS`): within-flight CV on each flight, held out both
+    ways, in sample."""
     out = {}
-    for label, cfg in CONFIGS.items():
+    for label, cfg in (CONFIGS if configs is None else configs).items():
         print(f"  {label}", flush=True)
         cv = {f.flight_id: within_flight_cv(f, cfg) for f in flights}
         held = leave_one_out(flights, cfg)
@@ -676,9 +922,13 @@ def chosen_sensor(protocol: str, held: Flight, train: Flight, configurations: di
     }, model, e
 
 
-def summarise(flights: Sequence[Flight], configurations: dict, attas: Path | None
+def summarise(flights: Sequence[Flight], configurations: dict, attas: Path | None,
+              selection: dict | None = None, entries: dict[str, dict[str, Flight]] | None = None
               ) -> tuple[dict, dict]:
-    """The report's numbers from the configurations' results (and the arrays for figures)."""
+    """The report's numbers from the configurations' results (and the arrays for figures).
+
+    ``selection``: :func:`assess_selection`'s results; ``entries``: per flight, the flight
+    imported with mis-entered ramp masses (:func:`load_misentered`), for the calibration."""
     fs = flights[0].meta.sample_rate_hz
     kinds = {f.flight_id: manoeuvre_kinds(f.data, fs) for f in flights}
     r: dict = {"goal": {"mse_deg": GOAL_MSE_DEG, "pse_deg": GOAL_PSE_DEG,
@@ -707,7 +957,8 @@ def summarise(flights: Sequence[Flight], configurations: dict, attas: Path | Non
                         "file_matches": rec_file.to_dict() == CONFIGS[rec_label].to_dict()}
     r["chosen"] = {p: {} for p in PROTOCOLS}
     r["by_kind"] = {}
-    arrays = {"flights": flights, "kinds": kinds, "held_out": {}}
+    arrays = {"flights": flights, "kinds": kinds, "held_out": {}, "calibrated": {}}
+    r["calibrated_sensor"] = None if entries is None else {}
     for held in flights:
         train = next(f for f in flights if f is not held)
         _, lift_same = lift_baseline(held, [held])
@@ -721,22 +972,63 @@ def summarise(flights: Sequence[Flight], configurations: dict, attas: Path | Non
             r["chosen"][protocol][held.flight_id] = ch
             rows[f"protocol {protocol[0]}: {ch['label']}, held out"] = by_kind(e, k, fs)
             arrays["held_out"][held.flight_id] = (model, e, ch["label"])  # the last protocol
+        if entries is not None:  # the last protocol's sensor, calibrated in flight
+            cal, e_cal = calibrated_rows(held, train, model, entries[held.flight_id],
+                                         r["flights"][held.flight_id]["ramp_mass_kg"], k)
+            cal["label"] = ch["label"]
+            r["calibrated_sensor"][held.flight_id] = cal
+            rows[f"protocol {protocol[0]} + in-flight calibration, held out (after the "
+                 f"{calibration_design().window_s:g}-s window)"] = by_kind(e_cal, k, fs)
+            arrays["calibrated"][held.flight_id] = e_cal
         rec = _quiet_fit(FPNARX(CONFIGS[rec_label]), flights, flights)
         rows["recommended, in sample (fitted on both)"] = by_kind(error_on(rec, held), k, fs)
         rows["lift equation, same flight (baseline)"] = by_kind(y - lift_same[held.flight_id],
                                                                 k, fs)
         rows["lift equation, other flight"] = by_kind(y - lift_other[held.flight_id], k, fs)
         r["by_kind"][held.flight_id] = rows
-    r["calibrated_sensor"] = calibrated_rows(flights)
+    r["selection"] = selection
     r["attas"] = attas_status(attas) if attas is not None else None
     return _round(r), arrays
+
+
+def load_misentered(citation: Path, flights: Sequence[Flight], work: Path
+                    ) -> dict[str, dict[str, Flight]]:
+    """Each flight imported again with its ramp mass mis-entered by each of :data:`MISENTRY`
+    (``aoa-vs import --set ramp_mass_kg=...``)."""
+    out: dict[str, dict[str, Flight]] = {}
+    for f in flights:
+        mass = f.meta.extra["constants"]["ramp_mass_kg"]["value"]
+        out[f.flight_id] = {}
+        for m in MISENTRY:
+            (res,) = import_logs([citation / f.flight_id], MAPPING, work / f"ramp{m:+.2f}",
+                                 "clean", "validation", constants={"ramp_mass_kg": mass * (1 + m)})
+            out[f.flight_id][f"ramp mass {m:+.0%}"] = dataset.read_flight(res.path)
+    return out
+
+
+def assess_selection(flights: Sequence[Flight], configurations: dict) -> dict:
+    """:data:`SELECTION`'s families: each selection assessed as :func:`assess_configurations`
+    (the two-phase rows that are :data:`CONFIGS` entries reuse their results), with the terms
+    each held-out sensor chose."""
+    out = {}
+    for family, configs in SELECTION.items():
+        out[family] = {}
+        for label, cfg in configs.items():
+            known = next((k for k, c in CONFIGS.items() if c is cfg), None)
+            res = configurations[known] if known else assess_configurations(
+                flights, {f"{family}: {label}": cfg})[f"{family}: {label}"]
+            out[family][label] = {**res, "same_as": known}
+    return out
 
 
 def run(citation: Path, attas: Path | None) -> tuple[dict, dict]:
     """Every number of the report (and the arrays the figures need)."""
     with tempfile.TemporaryDirectory() as tmp:
         flights = load_flights(citation, Path(tmp))
-    return summarise(flights, assess_configurations(flights), attas)
+        entries = load_misentered(citation, flights, Path(tmp))
+    configurations = assess_configurations(flights)
+    return summarise(flights, configurations, attas, assess_selection(flights, configurations),
+                     entries)
 
 
 @click.command()

@@ -91,6 +91,80 @@ def test_the_report_is_written_from_its_json():
     assert list(r["configurations"]) == list(ex.CONFIGS)
 
 
+def test_spread_has_the_asked_mean_and_sd_in_a_fixed_order():
+    a = ex.spread(34, 0.01, 1)
+    assert a.mean() == pytest.approx(0.0, abs=1e-15) and a.std(ddof=1) == pytest.approx(0.01)
+    assert np.array_equal(a, ex.spread(34, 0.01, 1)) and not np.array_equal(a, np.sort(a))
+
+
+def lift_flight(fid: str, n: int, ramp_kg: float, entered_kg: float, seed: int,
+                noise_deg: float = 0.02) -> Flight:
+    """A made-up flight whose vane follows a lift equation alpha = -1 + 45 W n / qbar / 1000
+    (lbs, psf) exactly, plus noise, with the sensor's weight from ``entered_kg`` and the truth
+    from ``ramp_kg``; qbar swings slowly (AoA 2.6 .. 6.8 deg), the load factor by 5 %."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / FS
+    fuel_lbs = 0.2 * t  # 720 lbs/h
+    w_true = (ramp_kg - 0.45359237 * fuel_lbs) * 9.80665 / 4.4482216152605
+    w_entered = (entered_kg - 0.45359237 * fuel_lbs) * 9.80665 / 4.4482216152605
+    qbar = 135.0 + 50.0 * np.sin(2 * np.pi * t / 900.0) + rng.normal(0.0, 0.3, n)
+    az = 1.0 + 0.05 * np.sin(2 * np.pi * t / 7.0)
+    cl = w_true * az / qbar / 1000.0
+    alpha = -1.0 + 45.0 * cl
+    data = pd.DataFrame({
+        "time_s": t, "alpha_vane_deg": alpha + rng.normal(0.0, noise_deg, n),
+        "alpha_true_deg": alpha, "az_g": az, "qbar_psf": qbar, "gross_weight_lbs": w_entered,
+        "fuel_used_lbs": fuel_lbs, "q_dps": np.zeros(n), "tas_kt": np.full(n, 200.0)})
+    data["alpha_true_deg"] = data["alpha_vane_deg"]  # as the mapping: the vane's signal
+    meta = FlightMeta(flight_id=fid, regime="clean", split="estimation", sample_rate_hz=FS,
+                      aircraft="synthetic",
+                      extra={"constants": {"ramp_mass_kg": {"value": entered_kg}}})
+    return Flight(data=data, meta=meta)
+
+
+def test_training_blocks_carry_the_marks_and_keep_the_truth():
+    f = lift_flight("train", 6000, 6700.0, 6700.0, 1)
+    plain, marked = ex.training_blocks(f)
+    assert len(plain) == len(marked) == 5
+    eps = [m.data[ex.WEIGHT].iloc[0] / m.data[ex.TRUE_WEIGHT].iloc[0] - 1 for m in marked]
+    beta = [(m.data[ex.TARGET] - p.data[ex.TARGET]).mean()
+            for m, p in zip(marked, plain, strict=True)]
+    assert np.allclose(eps, ex.spread(5, ex.CAL_WEIGHT_SD, 1))
+    assert np.allclose(beta, ex.spread(5, ex.CAL_VANE_SD_DEG, 2))
+    for m, p in zip(marked, plain, strict=True):
+        assert np.array_equal(m.data[ex.TRUE_WEIGHT], p.data[ex.WEIGHT])
+        assert np.array_equal(m.data[ex.REFERENCE], p.data[ex.REFERENCE])
+
+
+def test_entered_error_of_a_ramp_mass():
+    f = lift_flight("f", 600, 6700.0, 7035.0, 1)
+    fuel_kg = 0.45359237 * f.data["fuel_used_lbs"].to_numpy()[:300]
+    want = np.mean(335.0 / (6700.0 - fuel_kg))
+    assert ex.entered_error(f, 6700.0, 300) == pytest.approx(want, rel=1e-12)
+    assert want > 0.05
+
+
+def test_the_calibration_finds_a_mis_entered_mass_on_a_lift_equation_flight():
+    """The sensor is exact up to the vane noise: the calibration learned on the training
+    flight's blocks estimates a held-out flight's +8 % entered mass within its sd and flags
+    it, does not flag the right mass, and the calibrated sensor after the window has no bias."""
+    cfg = ex._linear(["cl_norm"], 0)
+    train = lift_flight("train", 12000, 6700.0, 6700.0, 1)
+    model = ex._quiet_fit(FPNARX(cfg), [train], [train])
+    cal = ex.learn_on(train, model)
+    assert cal.training["flights"] == 10 and cal.vane.gain == pytest.approx(1.0)
+    for entered, flagged in ((6700.0, False), (6700.0 * 1.08, True)):
+        held = lift_flight("held", 3000, 6700.0, entered, 2)
+        row, e = ex.calibrate_on(cal, model, held, 6700.0)
+        assert row["status"] == "calibrated" and row["weight_flag"] is flagged
+        assert abs(row["weight_error_estimated_pct"] - row["weight_error_true_pct"]) < max(
+            0.5, 3 * row["weight_error_std_pct"])
+        assert row["scored_s"] == pytest.approx(270.0, abs=0.2)
+        assert np.isnan(e[:300]).all() and abs(row["calibrated_after_window"]["bias_deg"]) < 0.01
+    assert row["weight_error_true_pct"] > 8.0
+    assert row["uncalibrated_after_window"]["bias_deg"] < -0.25  # measured -0.31: reads heavy
+
+
 def run(argv):
     try:
         main([str(a) for a in argv])
@@ -107,7 +181,7 @@ def test_import_fit_validate_on_a_slice_of_each_flight(tmp_path):
     """Fit on 900 s of the reference flight, validate on 900 s of b23 against the vane: the
     report holds the numbers of the API, and the sensor beats the lift equation there."""
     full = tmp_path / "full"
-    mapping = REPO / "mappings" / "citation.toml"
+    mapping = "citation"  # the shipped mapping, by name
     run(["import", CITATION / "reference-2019", "--mapping", mapping, "--out", full,
          "--regime", "clean", "--split", "estimation"])
     run(["import", CITATION / "b23-2019", "--mapping", mapping, "--out", full, "--regime",
