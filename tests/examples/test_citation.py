@@ -213,3 +213,26 @@ def test_import_fit_validate_on_a_slice_of_each_flight(tmp_path):
     # measured 0.038 / 0.50 deg, the lift equation 0.111 / 2.04 (the Dutch roll it cannot see)
     assert np.abs(e).max() < 0.5 * np.abs(e_lift).max()
     assert np.abs(e).mean() < 0.5 * np.abs(e_lift).mean()
+
+
+@needs(CITATION, "Citation")
+def test_the_calibrated_rows_of_the_report_are_what_the_api_gives(tmp_path):
+    """b23-2019 held out: protocol B's sensor fitted on the reference flight, the calibration
+    learned there, run on b23 as imported and with its ramp mass mis-entered by +5 % through
+    --set: the report's rows (JSON) to 6 digits; the +5 % entry flagged, the right mass not."""
+    r = json.loads((REPO / "examples" / "results" / "citation.json").read_text())
+    want = r["calibrated_sensor"]["b23-2019"]
+    flights = {f.flight_id: f for f in ex.load_flights(CITATION, tmp_path / "a")}
+    train, held = flights["reference-2019"], flights["b23-2019"]
+    entries = ex.load_misentered(CITATION, [held], tmp_path / "b")
+    model = ex._quiet_fit(FPNARX(ex.CONFIGS[want["label"]]), [train], [train])
+    cal = ex.learn_on(train, model)
+    mass = r["flights"]["b23-2019"]["ramp_mass_kg"]
+    for name, f in (("as loaded", held), ("ramp mass +5%", entries["b23-2019"]["ramp mass +5%"])):
+        got, _ = ex.calibrate_on(cal, model, f, mass)
+        got = ex._round(got)
+        for key in ("weight_error_true_pct", "weight_error_estimated_pct", "weight_flag",
+                    "calibrated_after_window", "uncalibrated_after_window"):
+            assert got[key] == pytest.approx(want["entries"][name][key], rel=1e-5), (name, key)
+    assert want["entries"]["ramp mass +5%"]["weight_flag"]
+    assert not want["entries"]["as loaded"]["weight_flag"]
