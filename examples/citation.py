@@ -493,11 +493,13 @@ def entered_error(flight: Flight, true_ramp_kg: float, n: int) -> float:
 
 
 def calibrate_on(cal: CalibrationSpec, model: FPNARX, flight: Flight, true_ramp_kg: float,
-                 start: int = 0) -> tuple[dict, np.ndarray]:
+                 start: int = 0, sensed: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[dict, np.ndarray]:
     """The calibration run on a held-out flight from sample ``start`` on: what it estimated and
     decided, and the error of the sensor after the freeze with and without it (e = vane -
-    sensor, NaN up to the freeze)."""
-    y_all, s_all = estimate_and_sensitivity(model, flight, WEIGHT)
+    sensor, NaN up to the freeze). ``sensed``: the model's estimate and sensitivity on the
+    flight, if already computed."""
+    y_all, s_all = sensed or estimate_and_sensitivity(model, flight, WEIGHT)
     d = flight.data
     v_all = d[TARGET].to_numpy()
     y, s, v = y_all[start:], s_all[start:], v_all[start:]
@@ -534,6 +536,44 @@ def calibrate_on(cal: CalibrationSpec, model: FPNARX, flight: Flight, true_ramp_
     }, e_cal
 
 
+#: The weight check and the calibration with the window started every SWEEP_S through the
+#: held-out flight (as if the sensor were started there): rates over many windows of real
+#: flight, where the part's start gives one window per flight and entry.
+SWEEP_S = 60.0
+
+
+def window_sweep(cal: CalibrationSpec, model: FPNARX, flights: dict[str, Flight],
+                 true_ramp_kg: float) -> dict:
+    """:func:`calibrate_on` from every SWEEP_S of each of ``flights`` (an entry name -> the
+    flight imported with that ramp mass): per entry the windows' estimates, flags, refusals
+    and the mean |e| after each window with and without the calibration, and their summary."""
+    fs = cal.rate_hz
+    out = {}
+    for name, f in flights.items():
+        sensed = estimate_and_sensitivity(model, f, WEIGHT)
+        n_end = len(f) - int(round(2 * cal.design.window_s * fs))
+        rows = [calibrate_on(cal, model, f, true_ramp_kg, k0, sensed)[0]
+                for k0 in range(0, max(n_end, 1), int(round(SWEEP_S * fs)))]
+        ok = [x for x in rows if x["status"] == "calibrated"]
+        miss = np.array([x["weight_error_miss_pct"] for x in ok])
+        cal_mse = np.array([x["calibrated_after_window"]["mse_deg"] for x in ok])
+        unc_mse = np.array([x["uncalibrated_after_window"]["mse_deg"] for x in ok])
+        out[name] = {
+            "windows": len(rows), "refused": len(rows) - len(ok),
+            "flagged": sum(x["weight_flag"] for x in rows),
+            "weight_error_true_pct": float(np.mean([x["weight_error_true_pct"] for x in rows])),
+            "weight_error_miss_rms_pct": float(np.sqrt(np.mean(miss**2))) if len(ok) else None,
+            "weight_error_miss_median_pct": float(np.median(miss)) if len(ok) else None,
+            "calibrated_mse_median_deg": float(np.median(cal_mse)) if len(ok) else None,
+            "calibrated_mse_worst_deg": float(np.max(cal_mse)) if len(ok) else None,
+            "uncalibrated_mse_median_deg": float(np.median(unc_mse)) if len(ok) else None,
+            "calibrated_better": int(np.sum(cal_mse < unc_mse)),
+            "refusals": sorted({x["reason"].split(":")[0] for x in rows if x["reason"]}),
+            "per_window": [{k: x[k] for k in ("window_start_s", "weight_error_estimated_pct",
+                                              "weight_flag", "status")} for x in rows]}
+    return out
+
+
 #: Where the calibration window starts: the imported part's first sample (the design), and,
 #: as a diagnostic added after the design's result was seen, the first stationary point
 #: (steady level flight, :func:`manoeuvre_kinds`), where a crew could ask for the calibration.
@@ -555,13 +595,15 @@ def calibrated_rows(held: Flight, train: Flight, model: FPNARX, entries: dict[st
             rows[key], e = calibrate_on(cal, model, f, true_ramp_kg, k0)
             if e_cal is None:
                 e_cal = e
+    sweep = window_sweep(cal, model, {"as loaded": held, **entries}, true_ramp_kg)
     train_rec = {k: cal.training[k] for k in ("flights", "weight_error_std", "slope_std",
                                                "offset_std_deg", "vane_offset_std_deg",
                                                "window_residual_rms_deg_max",
                                                "window_weight_error_rms")}
     return {"trained_on": train.flight_id, "label": None, "training": train_rec,
             "residual_limit_deg": cal.residual_limit_deg,
-            "noise_sd_deg": math.sqrt(cal.noise_var_deg2), "entries": rows}, e_cal
+            "noise_sd_deg": math.sqrt(cal.noise_var_deg2), "entries": rows,
+            "sweep": sweep}, e_cal
 
 
 def attas_status(attas: Path) -> dict | None:
@@ -742,6 +784,28 @@ def _calibration_lines(cal: dict | None) -> list[str]:
                     f"{c['training']['slope_std']:.3f}, residual limit "
                     f"{c['residual_limit_deg']:.3f} deg" for h, c in cal.items())
         + ". Sensors: " + "; ".join(f"{h}: {c['label']}" for h, c in cal.items()) + "."]
+    lines += ["", f"The same with the window started every {SWEEP_S:g} s through the held-out "
+              "flight (as if the sensor were started there; the last window 30 s before the "
+              "end), figure `citation_weight_check.png`: windows flagged and refused; the "
+              "weight-error estimate's miss (estimate - truth) over the windows calibrated; "
+              "the mean |e| after each window, calibrated and not:", "",
+              "| held out | ramp mass | windows | flagged | refused | true error, % | miss: "
+              "median, RMS, % | mean abs e calibrated: median, worst | uncalibrated: median | "
+              "calibrated better |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for held, c in cal.items():
+        for name, x in c["sweep"].items():
+            if x["weight_error_miss_rms_pct"] is None:
+                cells = "- | - | - | 0"
+            else:
+                cells = (f"{x['weight_error_miss_median_pct']:+.2f}, "
+                         f"{x['weight_error_miss_rms_pct']:.2f} | "
+                         f"{x['calibrated_mse_median_deg']:.3f}, "
+                         f"{x['calibrated_mse_worst_deg']:.3f} | "
+                         f"{x['uncalibrated_mse_median_deg']:.3f} | "
+                         f"{x['calibrated_better']} of {x['windows'] - x['refused']}")
+            why = f" ({', '.join(x['refusals'])})" if x["refusals"] else ""
+            lines.append(f"| {held} | {name} | {x['windows']} | {x['flagged']} | "
+                         f"{x['refused']}{why} | {x['weight_error_true_pct']:+.2f} | {cells} |")
     return lines
 
 
@@ -848,6 +912,33 @@ def windows_figure(flights: Sequence[Flight], kinds: dict[str, np.ndarray]):
         ax.set_xlim(t[0], t[-1])
     axes[-1].set_xlabel("time [s]")
     axes[0].legend(loc="upper right", fontsize=7, ncols=len(KINDS) - 1)
+    return fig
+
+
+def weight_check_figure(cal: dict):
+    """The weight-error estimate of every window of the sweep, per held-out flight and entry,
+    against the truth (dashed); flagged windows filled."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 2.6 * len(cal)), dpi=100, layout="constrained")
+    axes = fig.subplots(len(cal), 1, squeeze=False)[:, 0]
+    for ax, (held, c) in zip(axes, cal.items(), strict=True):
+        for (name, x), colour in zip(c["sweep"].items(), ("k", "#c44e52", "#4c72b0"),
+                                     strict=False):
+            w = x["per_window"]
+            t = np.array([p["window_start_s"] for p in w])
+            est = np.array([p["weight_error_estimated_pct"] for p in w])
+            flag = np.array([p["weight_flag"] for p in w])
+            ax.plot(t, est, "o-", ms=3, lw=0.7, color=colour, mfc="none", label=name)
+            ax.plot(t[flag], est[flag], "o", ms=4, color=colour)
+            ax.axhline(x["weight_error_true_pct"], color=colour, ls="--", lw=0.8)
+        ax.axhspan(-100 * calibration_design().flag_error, 100 * calibration_design().flag_error,
+                   color="0.9", lw=0)
+        ax.set_ylabel("weight error [%]")
+        ax.set_title(f"{held} held out: estimated in the 30-s window starting at t (filled: "
+                     "flagged; dashed: truth; grey: below the flag threshold)", fontsize=9)
+    axes[-1].set_xlabel("window start, s after the part's start")
+    axes[0].legend(loc="upper right", fontsize=7, ncols=3)
     return fig
 
 
@@ -1062,6 +1153,8 @@ def main(citation: Path, attas: Path, out: Path) -> None:
                       "held out: error against AoA"), out / "citation_error_vs_aoa.png")
     save_png(error_vs(series_cas, xlabel="CAS [kt]", title="Citation, protocol B's sensor held "
                       "out: error against airspeed"), out / "citation_error_vs_cas.png")
+    if r["calibrated_sensor"]:
+        save_png(weight_check_figure(r["calibrated_sensor"]), out / "citation_weight_check.png")
     print(f"wrote {out}/citation.md, citation.json and citation_*.png")
 
 

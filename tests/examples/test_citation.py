@@ -163,6 +163,14 @@ def test_the_calibration_finds_a_mis_entered_mass_on_a_lift_equation_flight():
         assert np.isnan(e[:300]).all() and abs(row["calibrated_after_window"]["bias_deg"]) < 0.01
     assert row["weight_error_true_pct"] > 8.0
     assert row["uncalibrated_after_window"]["bias_deg"] < -0.25  # measured -0.31: reads heavy
+    # the window started every 60 s: windows at 0, 60, 120, 180 s (the last 30 s before the
+    # end); every one flags the wrong mass, none the right one
+    sweep = ex.window_sweep(cal, model, {"right": lift_flight("held", 3000, 6700.0, 6700.0, 2),
+                                         "heavy": held}, 6700.0)
+    assert [w["window_start_s"] for w in sweep["heavy"]["per_window"]] == [0, 60, 120, 180]
+    assert (sweep["right"]["flagged"], sweep["heavy"]["flagged"]) == (0, 4)
+    assert sweep["heavy"]["refused"] == 0 and sweep["heavy"]["weight_error_miss_rms_pct"] < 0.5
+    assert sweep["heavy"]["calibrated_better"] == 4
 
 
 def run(argv):
