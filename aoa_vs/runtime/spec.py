@@ -254,7 +254,10 @@ def _build(d: Mapping[str, Any], source: str, weight_columns: Sequence[str] | No
     if max_lag != max((k for _, k in lagged), default=0):
         raise ModelError(f"max_lag {max_lag} differs from the largest lag of the signals")
     if weight_columns is None:
-        named = d.get("weight_columns", dict(d.get("calibration", {})).get("weight_columns"))
+        named = d.get("weight_columns")
+        design = dict(dict(d.get("calibration") or {}).get("design") or {})
+        if named is None and "weight_column" in design:  # what the calibration scales
+            named = [design["weight_column"]]
         weight_columns = (list(named) if named is not None else
                           [c for c in columns if c.startswith(WEIGHT_PREFIX)])
     spec = SensorSpec(

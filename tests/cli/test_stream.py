@@ -90,6 +90,42 @@ def test_stdin_line_by_line_equals_batch(demo):  # noqa: F811
     assert np.max(np.abs(alpha[lag:] - model.simulate(f))) <= 1e-12
 
 
+def test_stdin_with_a_calibrated_model_equals_the_batch_calibration(demo):  # noqa: F811
+    from aoa_vs.runtime.calibration import (
+        calibrate_flight,
+        calibration_of,
+        estimate_and_sensitivity,
+    )
+
+    f = demo.flights("validation")[1]
+    model = load_model(demo.models["calibrated"])
+    cal = calibration_of(model)
+    r = subprocess.run([sys.executable, "-m", "aoa_vs", "stream", str(demo.models["calibrated"])],
+                       input=f.data.to_csv(index=False, float_format="%.17g"),
+                       capture_output=True, text=True, timeout=TIMEOUT)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("time_s,alpha_vs_deg,alpha_vs_cal_deg,dalpha_vs_dlnw_deg,")
+    est = _estimates(lines[1:], lines[0])
+    y, s = estimate_and_sensitivity(model, f, cal.design.weight_column)
+    d = f.data
+    tr = calibrate_flight(cal, y, s, d["alpha_vane_deg"], d["q_dps"], d["tas_kt"])
+    got = np.array(est["alpha_vs_cal_deg"], dtype=float)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(tr.calibrated_deg))
+    after = np.isfinite(got)
+    assert after.sum() > 1000 and np.abs(got[after] - tr.calibrated_deg[after]).max() <= 1e-12
+    assert est["cal_status"][-1] == tr.final.status == "calibrated"
+    w = np.array(est["cal_weight_error_pct"], dtype=float)
+    assert w[-1] == pytest.approx(100 * tr.final.weight_error, abs=1e-10)
+    assert "calibration calibrated at t=29.98 s (window): weight error" in r.stderr
+    # and without it
+    r = subprocess.run([sys.executable, "-m", "aoa_vs", "stream", str(demo.models["calibrated"]),
+                        "--no-calibration", "--max-samples", "3"],
+                       input=d.to_csv(index=False), capture_output=True, text=True,
+                       timeout=TIMEOUT)
+    assert r.returncode == 0 and "alpha_vs_cal_deg" not in r.stdout
+
+
 def test_stdin_with_the_monitor_alarms_where_the_batch_monitor_does(faults):  # noqa: F811
     model = load_model(faults.models["paper"])
     mspec = load_monitor_spec(faults.monitor)

@@ -12,6 +12,10 @@ tests/export and tests/cli import the fixtures, and all get the same directories
   estimation flights of 40 s, 6 validation flights of 30 s with a stuck, bias or drift
   fault), the fit-paper sensor fitted on it and a monitor calibrated by ``aoa-vs monitor``
   (in-sample residuals, fixed inflation 1.5, no figures: seconds instead of a minute).
+
+Both also have ``models["calibrated"]``: the fit-paper sensor with the in-flight calibration
+design of ``examples/calibration.toml`` (the same FP-NARX coefficients, plus the model file's
+``calibration`` entry learned on the training flights).
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import pytest
 from aoa_vs.cli import main
 from aoa_vs.dataset import PAPER_INPUTS, list_flight_files, read_flight
 from aoa_vs.ident import FitConfig, fit_dataset
+from aoa_vs.runtime.calibration import read_design
 from tests.cli.test_monitor import SCENARIO as FAULTS
 
 ROOT = Path(__file__).parents[2]
@@ -37,6 +42,12 @@ FEEDBACK = FitConfig.paper_table1(
 TABLE1 = FitConfig.paper_table1(
     target="alpha_true_deg", inputs=PAPER_INPUTS, ny=0, nu=1, degree=2, selection="sdc",
     max_terms=22, scheduling={"ax_g": 1, "tas_kt": 2})
+
+
+def calibrated_config() -> FitConfig:
+    """fit-paper.toml with the calibration design of examples/calibration.toml."""
+    return FitConfig.from_toml(FIT_PAPER).replace(
+        calibration=read_design(ROOT / "examples" / "calibration.toml"))
 
 
 
@@ -71,6 +82,8 @@ def demo(tmp_path_factory) -> Campaign:
             with warnings.catch_warnings():  # Table 1: tas_kt[t] x 1 = 1 x tas_kt (dependent)
                 warnings.simplefilter("ignore", UserWarning)
                 models[name] = fit_dataset(data, "landing", cfg).save(root / f"{name}.json")
+        models["calibrated"] = fit_dataset(data, "landing", calibrated_config()).save(
+            root / "calibrated.json")
         _CACHE["demo"] = Campaign(data, models)
     return _CACHE["demo"]
 
@@ -87,6 +100,8 @@ def faults(tmp_path_factory) -> Campaign:
         main(["monitor", str(model), str(data), "--out", str(root / "monitor"),
               "--calibration-split", "estimation", "--calibration-residuals", "in-sample",
               "--inflation", "1.5", "--no-figures"])
-        _CACHE["faults"] = Campaign(data, {"paper": model}, root / "monitor" / "monitor.json",
-                                    scen)
+        calibrated = fit_dataset(data, "landing", calibrated_config()).save(
+            root / "calibrated.json")
+        _CACHE["faults"] = Campaign(data, {"paper": model, "calibrated": calibrated},
+                                    root / "monitor" / "monitor.json", scen)
     return _CACHE["faults"]

@@ -53,15 +53,20 @@ def test_monitor_driven_by_the_runtime_is_the_batch_monitor(faults):
 class Recorder:
     """A calibration that adds a fixed offset and records what it is given."""
 
+    frozen = None
+
     def __init__(self, offset: float):
+        from .test_calibration import calibration
+
         self.offset, self.calls = offset, []
+        self.calibration = calibration()  # its design names the columns: vane, q, TAS
 
     def correct(self, raw_deg, dalpha_dlnw_deg):
         self.calls.append(("correct", raw_deg, dalpha_dlnw_deg))
         return raw_deg + self.offset
 
-    def observe(self, raw_deg, dalpha_dlnw_deg, vane_deg, alarm):
-        self.calls.append(("observe", raw_deg, vane_deg, alarm))
+    def observe(self, raw_deg, dalpha_dlnw_deg, vane_deg, alarm, q_dps, tas_kt):
+        self.calls.append(("observe", raw_deg, vane_deg, alarm, q_dps, tas_kt))
 
     def reset(self):
         self.calls.clear()
@@ -73,21 +78,23 @@ def test_calibration_sits_between_the_sensor_and_the_monitor(faults):
     onboard = OnboardSensor.from_files(faults.models["paper"], faults.monitor, calibration=cal)
     outs = _feed(onboard, f)
     lag = onboard.sensor.spec.max_lag
-    # nothing reaches the calibration during warm-up, then correct -> monitor -> observe
-    assert len(cal.calls) == 2 * (len(f) - lag)
-    assert [c[0] for c in cal.calls[:4]] == ["correct", "observe", "correct", "observe"]
+    # every sample is observed (the window counts from the start), only estimates corrected
+    assert [c[0] for c in cal.calls[:lag]] == ["observe"] * lag
+    assert all(math.isnan(c[1]) for c in cal.calls[:lag])
+    calls = cal.calls[lag:]
+    assert len(calls) == 2 * (len(f) - lag)
+    assert [c[0] for c in calls[:4]] == ["correct", "observe", "correct", "observe"]
     for k, o in enumerate(outs[lag:]):
-        corr, obs = cal.calls[2 * k], cal.calls[2 * k + 1]
+        corr, obs = calls[2 * k], calls[2 * k + 1]
         assert corr[1] == o.estimate.alpha_deg and corr[2] == o.estimate.dalpha_dlnw_deg
         assert o.alpha_deg == o.estimate.alpha_deg - 10.0
-        assert obs[2] == f.data["alpha_vane_deg"].iloc[lag + k]
+        row = f.data.iloc[lag + k]
+        assert obs[2] == row["alpha_vane_deg"]
         assert obs[3] == o.monitor.alarm  # the alarm of this very sample
+        assert (obs[4], obs[5]) == (row["q_dps"], row["tas_kt"])
+        assert math.isnan(o.alpha_cal_deg)  # never frozen
     first = next(k for k, o in enumerate(outs) if o.monitor is not None and o.monitor.alarm)
     assert first < lag + 5  # the monitor tested the vane against the corrected estimate
-    cols = onboard.output_columns()
-    assert cols[:3] == ["time_s", "alpha_vs_deg", "alpha_vs_raw_deg"]
-    row = onboard.output_row(1.5, outs[-1])
-    assert len(row) == len(cols) and row[3] != "nan"
 
 
 def test_output_columns():
@@ -118,25 +125,27 @@ def test_monitor_of_another_rate_or_regime_is_refused(faults, demo, tmp_path):
         OnboardSensor.from_files(demo.models["paper"], other)
 
 
-def test_invalid_samples_reach_neither_stage(faults):
+def test_invalid_samples_reach_the_calibration_as_such(faults):
     cal = Recorder(offset=0.0)
     onboard = OnboardSensor.from_files(faults.models["paper"], faults.monitor, calibration=cal)
     f = faults.flights("estimation")[1]
     rows = f.data[list(onboard.columns)].to_numpy().tolist()
     for r in rows[:30]:
         last = onboard.step(r)
-    # a sample without a vane: estimated and corrected, but neither monitored nor learned from
+    # a sample without a vane: estimated and corrected, not monitored, observed with it
     n = len(cal.calls)
     vane_nan = list(rows[30])
-    vane_nan[-1] = math.nan
+    vane_nan[onboard.columns.index("alpha_vane_deg")] = math.nan
     out = onboard.step(vane_nan)
     assert out.estimate.valid and out.monitor is last.monitor
-    assert [c[0] for c in cal.calls[n:]] == ["correct"]
-    # a bad sensor input: no estimate, nothing reaches either stage
+    assert [c[0] for c in cal.calls[n:]] == ["correct", "observe"]
+    assert math.isnan(cal.calls[-1][2])
+    # a bad sensor input: no estimate, nothing corrected or monitored; observed as NaN
     n = len(cal.calls)
     bad = list(rows[31])
     bad[onboard.columns.index("qbar_psf")] = math.nan
     out = onboard.step(bad)
     assert out.estimate.status == "input" and math.isnan(out.alpha_deg)
-    assert len(cal.calls) == n and out.monitor is last.monitor
+    assert [c[0] for c in cal.calls[n:]] == ["observe"] and math.isnan(cal.calls[-1][1])
+    assert out.monitor is last.monitor
     assert np.isnan(onboard.step(rows[32]).alpha_deg)  # warm-up again
