@@ -7,6 +7,7 @@ which appears complete or not at all. The folder builds with
 
 * ``aoa_vs_sensor.h`` / ``.c``: the sensor (init / step / reset, state in the caller's struct);
 * ``aoa_vs_monitor.h`` / ``.c``: the vane monitor, when one is given;
+* ``aoa_vs_calibration.h`` / ``.c``: the in-flight calibration, when the model file has one;
 * ``aoa_vs_check.c``: runs them over a CSV on stdin (the output of ``aoa-vs stream``);
 * ``aoa_vs_export.json``: what was exported from what (fingerprints, checksums of the files).
 """
@@ -22,32 +23,35 @@ from typing import Any
 from .. import __version__
 from ..errors import ModelError
 from ..fileio import staged_directory
+from ..runtime.calibration import CalibrationSpec
 from ..runtime.monitor import load_monitor_spec
-from ..runtime.pipeline import check_monitor
+from ..runtime.pipeline import check_monitor, model_calibration
 from ..runtime.spec import read_envelope, read_json, spec_from_dict
+from .c_calibration import calibration_header, calibration_source
 from .c_check import check_source
 from .c_monitor import monitor_header, monitor_source
 from .c_sensor import EXPORT_VERSION, sensor_header, sensor_source
 
 #: Top-level keys of an ``aoa-vs/fp-narx`` version-1 model file this exporter understands; any
-#: other key may change what the model computes (e.g. a calibration design), so the export
-#: refuses it rather than silently leaving it out.
+#: other key may change what the model computes, so the export refuses it rather than
+#: silently leaving it out.
 KNOWN_KEYS = frozenset({
     "schema", "schema_version", "regime", "sample_rate_hz", "target", "inputs", "max_lag",
     "scaling", "regressors", "scheduling", "coefficients", "divergence_bound_scaled", "sigma2",
     "flight_offsets", "selection_history", "pooling", "training_flights", "data_fingerprint",
-    "config", "software", "envelope", "weight_columns",
+    "config", "software", "envelope", "weight_columns", "calibration",
 })
 #: Files an export writes (an existing directory holding anything else is not replaced).
 FILES = ("aoa_vs_sensor.h", "aoa_vs_sensor.c", "aoa_vs_monitor.h", "aoa_vs_monitor.c",
-         "aoa_vs_check.c", "aoa_vs_export.json")
+         "aoa_vs_calibration.h", "aoa_vs_calibration.c", "aoa_vs_check.c", "aoa_vs_export.json")
 
 
 def render(model: str | Path, monitor: str | Path | None = None, *,
-           envelope: str | Path | Mapping[str, Any] | None = None, sensitivity: bool = True
-           ) -> dict[str, str]:
+           envelope: str | Path | Mapping[str, Any] | None = None, sensitivity: bool = True,
+           calibration: bool = True) -> dict[str, str]:
     """File name -> text of the exported C (see the module docstring); :class:`ModelError`
-    naming the file for an unknown schema or a model feature the exporter does not support."""
+    naming the file for an unknown schema or a model feature the exporter does not support.
+    ``calibration=False`` leaves the model file's calibration out."""
     model = Path(model)
     doc, raw = read_json(model, "model")
     spec = spec_from_dict(doc, str(model))  # schema and version first
@@ -59,12 +63,21 @@ def render(model: str | Path, monitor: str | Path | None = None, *,
         spec = spec.with_envelope(read_envelope(envelope, spec.regime))
     mspec = None if monitor is None else load_monitor_spec(monitor)
     check_monitor(spec, mspec)
+    cal = None
+    if calibration and model_calibration(spec) is not None:
+        cal = CalibrationSpec.from_dict(doc["calibration"], str(model))
+        if not sensitivity:
+            raise ModelError(f"{model}: the calibration needs d alpha / d ln W: export with "
+                             "the sensitivity, or without the calibration; nothing written")
     sha = hashlib.sha256(raw).hexdigest()
     files = {
         "aoa_vs_sensor.h": sensor_header(spec, sha, sensitivity),
         "aoa_vs_sensor.c": sensor_source(spec, sha, sensitivity),
-        "aoa_vs_check.c": check_source(spec, mspec is not None, sensitivity),
+        "aoa_vs_check.c": check_source(spec, mspec is not None, sensitivity, cal),
     }
+    if cal is not None:
+        files["aoa_vs_calibration.h"] = calibration_header(cal, spec.fingerprint)
+        files["aoa_vs_calibration.c"] = calibration_source(cal)
     if mspec is not None:
         files["aoa_vs_monitor.h"] = monitor_header(mspec, spec.fingerprint)
         files["aoa_vs_monitor.c"] = monitor_source(mspec)
@@ -81,20 +94,27 @@ def render(model: str | Path, monitor: str | Path | None = None, *,
         "inputs": list(spec.columns),
         "weight_columns": list(spec.weight_columns),
         "envelope": spec.envelope is not None,
+        "calibration": None if cal is None else {
+            "window_s": cal.design.window_s, "rate_hz": cal.rate_hz,
+            "columns": [cal.design.vane_column, cal.design.pitch_rate_column,
+                        cal.design.airspeed_column],
+            "real": "the sensor's (float with -DAOA_VS_FLOAT, unless -DAOA_VS_CAL_DOUBLE)"},
         "files": {n: hashlib.sha256(t.encode()).hexdigest() for n, t in sorted(files.items())},
-        "build": "cc -std=c99 -O2 *.c -lm -o aoa_vs_check  (add -DAOA_VS_FLOAT for float)",
+        "build": "cc -std=c99 -O2 *.c -lm -o aoa_vs_check  (add -DAOA_VS_FLOAT for float, "
+                 "-DAOA_VS_CAL_DOUBLE to keep its calibration in double)",
     }
     files["aoa_vs_export.json"] = json.dumps(manifest, indent=1) + "\n"
     return files
 
 
 def export(model: str | Path, out: str | Path, monitor: str | Path | None = None, *,
-           envelope: str | Path | Mapping[str, Any] | None = None, sensitivity: bool = True
-           ) -> dict[str, str]:
+           envelope: str | Path | Mapping[str, Any] | None = None, sensitivity: bool = True,
+           calibration: bool = True) -> dict[str, str]:
     """Render and write into ``out``, replacing a previous export there (and what building
     it left), never other files."""
     out = Path(out)
-    files = render(model, monitor, envelope=envelope, sensitivity=sensitivity)
+    files = render(model, monitor, envelope=envelope, sensitivity=sensitivity,
+                   calibration=calibration)
     if out.exists():
         if not out.is_dir():
             raise ModelError(f"{out}: exists and is not a directory")

@@ -9,31 +9,93 @@ number by number. Exit status 2 with a one-line message on bad input.
 
 from __future__ import annotations
 
+from ..runtime.calibration import CalibrationSpec
 from ..runtime.pipeline import VANE_COLUMN, output_columns
 from ..runtime.spec import SensorSpec
 from .c_sensor import EXPORT_VERSION, c_string
 
 
-def check_source(spec: SensorSpec, monitor: bool, sensitivity: bool) -> str:
-    header = ",".join(output_columns(spec, monitor=monitor, sensitivity=sensitivity))
+def check_source(spec: SensorSpec, monitor: bool, sensitivity: bool,
+                 calibration: CalibrationSpec | None = None) -> str:
+    cal = calibration is not None
+    header = ",".join(output_columns(spec, monitor=monitor, sensitivity=sensitivity,
+                                     calibration=cal))
     has_d = sensitivity and bool(spec.weight_columns)
-    mon_include = '#include "aoa_vs_monitor.h"\n' if monitor else ""
-    vane_decl = "    int vane_col = -1;\n    aoa_vs_monitor_state mon;\n    " \
-        "aoa_vs_monitor_output mo;\n    int mon_seen = 0;\n" if monitor else ""
-    vane_find = f"""    vane_col = find(names, n_names, {c_string(VANE_COLUMN)});
+    vane_name = calibration.design.vane_column if cal else VANE_COLUMN
+    includes = ('#include "aoa_vs_monitor.h"\n' if monitor else "") + \
+        ('#include "aoa_vs_calibration.h"\n' if cal else "")
+    vane_decl = "    int vane_col = -1;\n    aoa_vs_real vane = (aoa_vs_real)NAN;\n" \
+        if monitor or cal else ""
+    if monitor:
+        vane_decl += "    aoa_vs_monitor_state mon;\n    aoa_vs_monitor_output mo;\n" \
+            "    int mon_seen = 0;\n"
+    if cal:
+        vane_decl += ("    int q_col = -1, tas_col = -1, frozen, said = 0;\n"
+                      "    aoa_vs_cal_state cal;\n    aoa_vs_real alpha, alpha_cal;\n")
+    what = "the calibration's" if cal else "the monitor's"
+    vane_find = f"""    vane_col = find(names, n_names, {c_string(vane_name)});
     if (vane_col < 0) {{
-        fail(0, "input lacks column " {c_string(VANE_COLUMN)} " (the monitor's vane)");
+        fail(0, "input lacks column " {c_string(vane_name)} " ({what} vane)");
     }}
-    aoa_vs_monitor_init(&mon);
+""" if monitor or cal else ""
+    if cal:
+        for var, col in (("q_col", calibration.design.pitch_rate_column),
+                         ("tas_col", calibration.design.airspeed_column)):
+            vane_find += f"""    {var} = find(names, n_names, {c_string(col)});
+    if ({var} < 0) {{
+        fail(0, "input lacks column " {c_string(col)} " (the calibration's vane model)");
+    }}
+"""
+        vane_find += "    aoa_vs_cal_init(&cal);\n"
+    if monitor:
+        vane_find += """    aoa_vs_monitor_init(&mon);
     mo.alarm = 0;
     mo.test = mo.fault_class = 0;
     mo.mean_up = mo.mean_down = mo.variance = mo.stuck = 0;
-""" if monitor else ""
-    mon_step = """        if (out.status == AOA_VS_OK && isfinite(vals[vane_col])) {
-            aoa_vs_monitor_step(&mon, (aoa_vs_real)vals[vane_col], out.alpha_deg, &mo);
+"""
+    vane_read = "        vane = (aoa_vs_real)vals[vane_col];\n" if monitor or cal else ""
+    # the chain of aoa_vs.runtime.pipeline.OnboardSensor.step
+    est = "alpha" if cal else "out.alpha_deg"
+    mon_step = f"""        if (out.status == AOA_VS_OK && isfinite(vane) && isfinite({est})) {{
+            aoa_vs_monitor_step(&mon, vane, {est}, &mo);
             mon_seen = 1;
-        }
+        }}
 """ if monitor else ""
+    if cal:
+        alarm = "mon_seen && mo.alarm" if monitor else "0"
+        mon_step = """        frozen = cal.status != AOA_VS_CAL_CALIBRATING;
+        alpha = out.status == AOA_VS_OK ?
+                aoa_vs_cal_correct(&cal, out.alpha_deg, out.dalpha_dlnw_deg) : (aoa_vs_real)NAN;
+""" + mon_step + f"""        aoa_vs_cal_step(&cal, out.alpha_deg, out.dalpha_dlnw_deg, vane,
+                        (aoa_vs_real)vals[q_col], (aoa_vs_real)vals[tas_col], {alarm});
+        alpha_cal = frozen ? alpha : (aoa_vs_real)NAN;
+        if (!said && cal.status != AOA_VS_CAL_CALIBRATING) {{
+            said = 1;
+            fprintf(stderr, "aoa_vs_check: calibration %s at t=%.2f s (%s)%s%s; weight error "
+                    "%+.2f %%%s\\n", aoa_vs_cal_status_name(cal.status),
+                    (double)cal.frozen_index / AOA_VS_CAL_RATE_HZ,
+                    aoa_vs_cal_frozen_by_name(cal.frozen_by), cal.reason ? ": refused, " : "",
+                    aoa_vs_cal_reason_name(cal.reason), 100.0 * (double)cal.weight_error,
+                    cal.weight_flag ? "; WEIGHT CHECK flagged the entered weight" : "");
+        }}
+"""
+    cal_alpha_print = """        putchar(',');
+        num((double)alpha_cal);
+""" if cal else ""
+    cal_print = """        printf(",%s,", aoa_vs_cal_status_name(cal.status));
+        num(100.0 * (double)cal.weight_error);
+        putchar(',');
+        num((double)cal.correction_scale);
+        putchar(',');
+        num((double)cal.correction_deg);
+        putchar(',');
+        num((double)cal.p_entry);
+        putchar(',');
+        num((double)cal.p_vane);
+        putchar(',');
+        num((double)cal.residual_rms_deg);
+        printf(",%d", cal.weight_flag);
+""" if cal else ""
     mon_print = """        printf(",%d,%s,%s,", mon_seen ? mo.alarm : 0,
                mon_seen ? aoa_vs_monitor_test_name(mo.test) : "",
                mon_seen ? aoa_vs_fault_class_name(mo.fault_class) : "");
@@ -66,7 +128,7 @@ def check_source(spec: SensorSpec, monitor: bool, sensitivity: bool) -> str:
 #include <string.h>
 
 #include "aoa_vs_sensor.h"
-{mon_include}
+{includes}
 #define MAX_LINE 65536
 #define MAX_COLUMNS 1024
 
@@ -190,11 +252,11 @@ int main(void)
             in[k] = (aoa_vs_real)vals[col[k]];
         }}
         aoa_vs_sensor_step(&s, in, &out);
-{mon_step}        num(vals[0]);
+{vane_read}{mon_step}        num(vals[0]);
         putchar(',');
         num((double)out.alpha_deg);
-{d_print}        printf(",%s", aoa_vs_status_name(out.status));
-{env_print}{mon_print}        putchar('\\n');
+{cal_alpha_print}{d_print}        printf(",%s", aoa_vs_status_name(out.status));
+{env_print}{cal_print}{mon_print}        putchar('\\n');
     }}
     return 0;
 }}

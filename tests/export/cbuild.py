@@ -17,10 +17,13 @@ needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler: `cc` is not on 
 WARNINGS = ("-Wall", "-Wextra", "-pedantic", "-Werror")
 
 
-def build(folder: Path, single: bool = False) -> Path:
-    """Compile every .c of ``folder`` (C99, warnings as errors); the program's path."""
-    exe = folder / ("aoa_vs_check_float" if single else "aoa_vs_check")
+def build(folder: Path, single: bool = False, defines: tuple[str, ...] = ()) -> Path:
+    """Compile every .c of ``folder`` (C99, warnings as errors); the program's path.
+    ``defines``: more macros (``-D``), also naming the program."""
+    exe = folder / "_".join(["aoa_vs_check", *(["float"] if single else []),
+                             *(d.lower() for d in defines)])
     cmd = [CC, "-std=c99", "-O2", *WARNINGS, *(["-DAOA_VS_FLOAT"] if single else []),
+           *(f"-D{d}" for d in defines),
            *sorted(str(p) for p in folder.glob("*.c")), "-lm", "-o", str(exe)]
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0 and not r.stderr, r.stderr
@@ -38,9 +41,11 @@ def read_output(text: str) -> pd.DataFrame:
     return pd.read_csv(io.StringIO(text), keep_default_na=False, na_values=["nan"])
 
 
-def run_check(exe: Path, data: pd.DataFrame) -> pd.DataFrame:
+def run_check(exe: Path, data: pd.DataFrame, stderr: list[str] | None = None) -> pd.DataFrame:
     r = subprocess.run([str(exe)], input=flight_csv(data), capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    if stderr is not None:
+        stderr.append(r.stderr)
     return read_output(r.stdout)
 
 
