@@ -190,23 +190,26 @@ class OnboardCalibrator:
         f00, f01, f02, f03 = kk * ss, kk * css, kk * s, -kg * s
         f11, f22, f23, f33 = kk * css, kk * n, -kg * n, n
         g0, g1, g2, g3 = -kg * sr, -kg * (sr - m * r), -kg * r, r
-        fi = (f00 * iv, f01 * iv, f02 * iv, f03 * iv, f11 * iv, 0.0, 0.0, f22 * iv, f23 * iv,
-              f33 * iv)
-        gi = (g0 * iv, g1 * iv, g2 * iv, g3 * iv)
+        h00, h01, h02, h03, h11, h22, h23, h33 = (f00 * iv, f01 * iv, f02 * iv, f03 * iv,
+                                                  f11 * iv, f22 * iv, f23 * iv, f33 * iv)
+        k0, k1, k2, k3 = g0 * iv, g1 * iv, g2 * iv, g3 * iv
+        sqrt = math.sqrt
         res = []
         for prec, pmu, logdet, quad, log_pi in self._hyp:
-            a00, a01, a02, a03, a11, a12, a13, a22, a23, a33 = (
-                p + q for p, q in zip(prec, fi, strict=True))
-            e0, e1, e2, e3 = (p + q for p, q in zip(pmu, gi, strict=True))
+            # Lambda = Sigma^-1 + F / sigma^2 (F12 = F13 = 0), eta = Sigma^-1 mu + g / sigma^2
+            a00, a01, a02, a03 = prec[0] + h00, prec[1] + h01, prec[2] + h02, prec[3] + h03
+            a11, a12, a13 = prec[4] + h11, prec[5] + 0.0, prec[6] + 0.0
+            a22, a23, a33 = prec[7] + h22, prec[8] + h23, prec[9] + h33
+            e0, e1, e2, e3 = pmu[0] + k0, pmu[1] + k1, pmu[2] + k2, pmu[3] + k3
             # Cholesky Lambda = L L'
-            l00 = math.sqrt(a00)
+            l00 = sqrt(a00)
             l10, l20, l30 = a01 / l00, a02 / l00, a03 / l00
-            l11 = math.sqrt(a11 - l10 * l10)
+            l11 = sqrt(a11 - l10 * l10)
             l21 = (a12 - l20 * l10) / l11
             l31 = (a13 - l30 * l10) / l11
-            l22 = math.sqrt(a22 - l20 * l20 - l21 * l21)
+            l22 = sqrt(a22 - l20 * l20 - l21 * l21)
             l32 = (a23 - l30 * l20 - l31 * l21) / l22
-            l33 = math.sqrt(a33 - l30 * l30 - l31 * l31 - l32 * l32)
+            l33 = sqrt(a33 - l30 * l30 - l31 * l31 - l32 * l32)
             # u = L^-1 eta, theta = L'^-1 u
             u0 = e0 / l00
             u1 = (e1 - l10 * u0) / l11
@@ -225,12 +228,11 @@ class OnboardCalibrator:
             ld = 2.0 * math.log(l00 * l11 * l22 * l33)
             et = u0 * u0 + u1 * u1 + u2 * u2 + u3 * u3
             res.append((-0.5 * (logdet + ld + quad - et) + log_pi, t0, t1, t2, t3, var_k))
-        top = max(x[0] for x in res)
-        w = [math.exp(x[0] - top) for x in res]
-        tot = w[0] + w[1] + w[2]
-        w = [x / tot for x in w]
-        (_, a0, a1, a2, a3, va), (_, b0, b1, b2, b3, vb), (_, c0, c1, c2, c3, vc) = res
-        w0, w1, w2 = w
+        (za, a0, a1, a2, a3, va), (zb, b0, b1, b2, b3, vb), (zc, c0, c1, c2, c3, vc) = res
+        top = max(za, zb, zc)
+        w0, w1, w2 = math.exp(za - top), math.exp(zb - top), math.exp(zc - top)
+        tot = w0 + w1 + w2
+        w0, w1, w2 = w0 / tot, w1 / tot, w2 / tot
         kap = w0 * a0 + w1 * b0 + w2 * c0
         g = w0 * a1 + w1 * b1 + w2 * c1
         b = w0 * a2 + w1 * b2 + w2 * c2

@@ -99,7 +99,7 @@ class StreamingSensor:
         n_sig = len(spec.regressor_signals)
         self._w = spec.max_lag + 1
         self._lag = spec.max_lag
-        self._coef_t = np.ascontiguousarray(spec.coef.T)
+        self._coef = np.ascontiguousarray(spec.coef)  # (n_terms, n_basis)
         self._bound = spec.bound_scaled
         self._scale_y, self._center_y = spec.target.scale, spec.target.center
         self._feedback = spec.feedback
@@ -110,12 +110,15 @@ class StreamingSensor:
         self._degree = max(spec.degree, 1)
         self._gather = _gather_tables(spec, self._w, self._half, self._stride, self._sens)
         self._n_terms = len(spec.terms)
+        # A' (n_basis, n_terms) twice on the block diagonal: one product gives A' p and A' dp
+        rows = 2 if self._sens else 1
+        self._n_basis = self._coef.shape[1]
+        self._block = np.kron(np.eye(rows), self._coef.T)
         self.reset()
 
     def reset(self) -> None:
         """Forget every lag: the next ``max_lag`` samples are a warm-up."""
         self._h = np.zeros(self._w * self._stride)
-        self._ell = np.zeros((2, self._coef_t.shape[0]))  # ell and d ell / d ln W
         self._pos = -1  # ring row of the newest sample
         self._n = 0  # samples since the (re)start
         self._index = -1
@@ -144,29 +147,29 @@ class StreamingSensor:
                 self._restart()
                 return Estimate(self._index, math.nan, math.nan, INPUT, None)
             return Estimate(self._index, math.nan, math.nan, WARMUP, outside)
-        # theta = A ell (the parameters of eq. 7 at this sample) and its derivative, then
-        # y = sum_i p_i theta_i in regressor order: the operations of simulate (gemm for
-        # ``ell @ coef.T``, a sequential sum), because the pooled models' coefficients cancel
-        # (sum |p_i theta_i| ~ 1e3 |y| on Table-1 models): an exact sum differs from
-        # simulate's by its own rounding, up to 1e-12 deg
-        ell = self._ell
-        ell[: len(f[1])] = f[1]
-        theta = np.matmul(ell, self._coef_t)
+        # y = sum_i p_i (a_i . ell) (eqs. 7, 12) summed as ell . (A' p): one gather of the
+        # regressors (and their derivatives) from the ring buffer, one small matrix product,
+        # the basis in plain floats (no per-sample arrays beyond these two). The batch sums
+        # over the regressors in its own order too (einsum); they agree to ~1e-14 deg.
         g = self._h.take(self._gather[pos])
-        if self._degree == 1:
-            p = g[: self._n_terms]
-            dp = g[self._n_terms:] if self._sens else None
-        else:
-            p, dp = self._products(g)
-        th = theta[0]
-        y = float(_accumulate(p * th)[-1])
+        if self._degree > 1:
+            g = self._products(g)
+        m = self._block.dot(g).tolist()  # A' p, then A' dp
+        ell = f[1][0]
+        nb = self._n_basis
+        y = 0.0
+        for a, e in zip(m[:nb], ell, strict=True):
+            y += a * e
         if not abs(y) <= self._bound:
             self._restart()
             return Estimate(self._index, math.nan, math.nan, DIVERGED, outside)
-        if dp is None:
-            dy = 0.0
-        else:  # any summation order: simulate has no derivative to agree with
-            dy = float(dp @ th) + (float(p @ theta[1]) if self._sched_sens else 0.0)
+        dy = 0.0
+        if self._sens:  # d y = ell . (A' dp) + dell . (A' p)
+            for a, e in zip(m[nb:], ell, strict=True):
+                dy += a * e
+            if self._sched_sens:
+                for a, e in zip(m[:nb], f[1][1], strict=True):
+                    dy += a * e
         if self._feedback:  # the target's newest lag is the sensor's own output (eq. 13)
             self._h[lo] = y
             if self._sens:
@@ -174,16 +177,16 @@ class StreamingSensor:
         return Estimate(self._index, y * self._scale_y + self._center_y, dy * self._scale_y,
                         OK, outside)
 
-    def _products(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """Regressors of several factors and (sensitivity) their derivatives: the product in
-        the batch's factor order, the product rule."""
+    def _products(self, g: np.ndarray) -> np.ndarray:
+        """Regressors of several factors and (sensitivity) their derivatives by the product
+        rule, one after the other."""
         deg, n = self._degree, self._n_terms * self._degree
         f = g[:n]
         p = f[0::deg] * f[1::deg]
         for s in range(2, deg):
             p *= f[s::deg]
         if not self._sens:
-            return p, None
+            return p
         d = g[n:]
         dp = np.zeros(self._n_terms)
         for s in range(deg):
@@ -192,7 +195,7 @@ class StreamingSensor:
                 if o != s:
                     t *= f[o::deg]
             dp += t
-        return p, dp
+        return np.concatenate([p, dp])
 
     def step_mapping(self, sample: Mapping[str, float]) -> Estimate:
         """One sample given as ``{column: value}`` (other keys ignored)."""
@@ -229,9 +232,6 @@ class StreamingSensor:
         index = self._index
         self.reset()
         self._index = index
-
-#: A sequential sum (numpy's ``sum`` is pairwise, its ``dot`` blocked): simulate's order.
-_accumulate = np.add.accumulate
 
 
 def _gather_tables(spec: SensorSpec, window: int, half: int, stride: int, sens: bool
