@@ -40,6 +40,7 @@ from ..dataset import (
     write_manifest,
 )
 from ..errors import ConfigError, DataError, TrimError
+from ..threads import blas_threads, requested_threads
 from . import weight_entry
 from .airframe import Airframe, find_airframe, load_airframe
 from .conditions import check_conditions, draw_flight
@@ -82,6 +83,8 @@ class TaskResult:
 
 @dataclass(frozen=True)
 class CampaignSummary:
+    """What :func:`run_campaign` did: flight counts, simulated and wall time, the manifest."""
+
     planned: int
     generated: int
     skipped: int
@@ -153,6 +156,12 @@ def existing_is_valid(task: FlightTask) -> bool:
 
 def run_task(task: FlightTask) -> TaskResult:
     """Produce one flight (or keep a valid existing one); raise if every attempt is rejected."""
+    # Single-threaded BLAS (aoa_vs.threads): parallelism belongs to the flights.
+    with blas_threads(requested_threads()):
+        return _run_task(task)
+
+
+def _run_task(task: FlightTask) -> TaskResult:
     c0 = time.process_time()
     if existing_is_valid(task):
         return TaskResult(task.flight_id, 0, 0.0, 0.0, skipped=True)
@@ -328,9 +337,32 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
                  aircraft_dirs: Sequence[Path] | None = None) -> CampaignSummary:
     """Generate every missing flight of ``scenarios`` under ``root`` and write the manifest.
 
-    ``executor`` (e.g. a Dask ``distributed.Client.get_executor()``) takes precedence over
-    ``jobs``; ``jobs=1`` without an executor runs in this process. ``aircraft_dirs``: where
-    the aircraft are looked up (default :func:`aoa_vs.resources.aircraft_dirs`).
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        At most one per regime.
+    root : str or path-like
+        The dataset folder; flights already there are kept unless ``force``.
+    jobs : int
+        Worker processes; ``1`` without an executor runs in this process.
+    executor : concurrent.futures.Executor, optional
+        E.g. a Dask ``distributed.Client.get_executor()``; takes precedence over ``jobs``.
+    force : bool
+        Regenerate flights that exist.
+    progress : callable, optional
+        Called with each finished flight's :class:`TaskResult`.
+    aircraft_dirs : sequence of pathlib.Path, optional
+        Where the aircraft are looked up (default :func:`aoa_vs.resources.aircraft_dirs`).
+
+    Returns
+    -------
+    CampaignSummary
+
+    Raises
+    ------
+    ConfigError
+        Before any flight, for scenarios that cannot be flown (unknown aircraft, duplicate
+        names) or an output that would overwrite another campaign.
     """
     t0 = time.perf_counter()
     root = Path(root)

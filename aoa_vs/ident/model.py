@@ -26,6 +26,8 @@ from .. import __version__
 from ..dataset import Flight, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
+from ..threads import blas_threads as limit_blas
+from ..threads import requested_threads
 from .blocks import BlockSpec, candidate_block, estimation_block, pooled_block, scaled_signals
 from .candidates import (
     Lagged,
@@ -56,8 +58,6 @@ from .pooling import (
     within_flight,
 )
 from .simulate import CandidateSimulator, coefficient_series, recurse, split_terms
-from .threads import blas_threads as limit_blas
-from .threads import requested_threads
 
 MODEL_SCHEMA = "aoa-vs/fp-narx"
 MODEL_SCHEMA_VERSION = 1
@@ -73,21 +73,31 @@ class FPNARX:
 
     Parameters
     ----------
-    config : :class:`FitConfig` (default: paper Table 1).
+    config : FitConfig, optional
+        The design; default ``FitConfig()``, the project's recommended design
+        (``FitConfig.paper_table1()`` is the paper's Table 1).
 
-    Attributes (after ``fit`` or ``load_model``)
-    --------------------------------------------
-    terms_ : regressor monomials, e.g. ``"az_g[t-1]*tas_kt[t]"`` (``"1"`` the constant).
-    coef_ : (n_terms, n_basis) pooled coefficients ``a_i`` (eq. 12), scaled units.
-    basis_ : names of the scheduling basis ``ell`` (eq. 10).
-    sigma2_ : flight id -> residual variance of that estimation flight (eq. 14), target unit^2
+    Attributes
+    ----------
+    terms_ : list of str
+        Regressor monomials, e.g. ``"az_g[t-1]*tas_kt[t]"`` (``"1"`` the constant).
+    coef_ : numpy.ndarray, shape (n_terms, n_basis)
+        Pooled coefficients ``a_i`` (eq. 12), scaled units.
+    basis_ : list of str
+        Names of the scheduling basis ``ell`` (eq. 10).
+    sigma2_ : dict of str to float
+        Flight id -> residual variance of that estimation flight (eq. 14), target unit^2
         (within the flight, its own offset removed, when ``flight_offsets = "median"``).
-    flight_offsets_ : flight id -> that estimation flight's own offset minus the model's
-        constant, target units (``flight_offsets = "median"``; empty otherwise).
-    history_ : selection history rows (term, ERR, delta NMSE, criterion, cumulative, NMSE).
-    calibration_ : the in-flight calibration entry (:mod:`aoa_vs.runtime.calibration`) the fit
-        learned when the configuration has a ``calibration`` table; ``{}`` otherwise.
-    required_columns_, regime_, target_, max_lag_, sample_rate_hz_, training_flights_.
+    flight_offsets_ : dict of str to float
+        Flight id -> that estimation flight's own offset minus the model's constant, target
+        units (``flight_offsets = "median"``; empty otherwise).
+    history_ : list of dict
+        Selection history rows (term, ERR, delta NMSE, criterion, cumulative, NMSE).
+    calibration_ : dict
+        The in-flight calibration entry (:mod:`aoa_vs.runtime.calibration`) the fit learned
+        when the configuration has a ``calibration`` table; ``{}`` otherwise.
+    required_columns_, regime_, target_, max_lag_, sample_rate_hz_, training_flights_
+        What :class:`aoa_vs.estimator.VirtualSensor` promises.
     """
 
     def __init__(self, config: FitConfig | None = None):
@@ -114,7 +124,7 @@ class FPNARX:
         pool or ``distributed.Client.get_executor()``), so they are reduced where they are.
         ``blas_threads``: BLAS threads of the numeric kernels (default 1, or
         ``$AOA_VS_BLAS_THREADS``; ``"default"`` leaves the library's own; see
-        :mod:`aoa_vs.ident.threads`). ``progress`` receives stage messages; ``tick`` is called
+        :mod:`aoa_vs.threads`). ``progress`` receives stage messages; ``tick`` is called
         once when the structure is chosen and once per estimation flight reduced.
         """
         threads = requested_threads(blas_threads)
@@ -588,7 +598,22 @@ def _source(item: Any) -> str:
 
 
 def load_model(path: str | Path) -> FPNARX:
-    """Read a model JSON written by :meth:`FPNARX.save`; refuses other schema versions."""
+    """Read a model JSON written by :meth:`FPNARX.save`.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    FPNARX
+        Fitted, ready to :meth:`~FPNARX.simulate`.
+
+    Raises
+    ------
+    ModelError
+        Naming the file: missing, not JSON, not a model, another schema version.
+    """
     path = Path(path)
     try:
         d = json.loads(path.read_text(encoding="utf-8"))
