@@ -21,7 +21,7 @@ import math
 
 from ..runtime.calibration import CalibrationSpec
 from ..runtime.onboard_calibration import FROZEN_BY, STATUS_CODES, OnboardCalibrator
-from .c_sensor import EXPORT_VERSION, c_float, comment
+from .c_sensor import EXPORT_VERSION, c_float, c_string, comment
 
 #: Refusal reasons, codes 1..4 (0: none), in the order :func:`~aoa_vs.runtime.calibration.
 #: _frozen` tests them.
@@ -71,9 +71,9 @@ typedef double aoa_vs_cal_real;
 
 #define AOA_VS_CAL_RATE_HZ {c_float(cal.rate_hz)}
 #define AOA_VS_CAL_WINDOW {OnboardCalibrator(cal)._n_window}  /* samples from the start */
-#define AOA_VS_CAL_VANE {c_string_lit(d.vane_column)}
-#define AOA_VS_CAL_PITCH_RATE {c_string_lit(d.pitch_rate_column)}
-#define AOA_VS_CAL_AIRSPEED {c_string_lit(d.airspeed_column)}
+#define AOA_VS_CAL_VANE {c_string(d.vane_column)}
+#define AOA_VS_CAL_PITCH_RATE {c_string(d.pitch_rate_column)}
+#define AOA_VS_CAL_AIRSPEED {c_string(d.airspeed_column)}
 
 enum {{
 {status}
@@ -121,10 +121,6 @@ const char *aoa_vs_cal_reason_name(int reason);        /* "" for none */
 
 #endif /* AOA_VS_CALIBRATION_H */
 """
-
-
-def c_string_lit(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def calibration_source(cal: CalibrationSpec) -> str:

@@ -18,7 +18,7 @@ export (:mod:`aoa_vs.export.c_calibration`) writes operation for operation:
   order of :func:`~.calibration._posterior`; the decisions by the same rules. The refusal
   reason is built by :mod:`.calibration` itself (:func:`~.calibration._frozen`) at the freeze.
 
-So it equals :func:`~.calibration.calibrate_flight` to rounding (1e-13 deg on the demo
+So it equals :func:`~.calibration.calibrate_flight` to rounding (3.5e-14 deg on the demo
 flights, tests/runtime/test_onboard_calibration.py). Its per-sample state after each
 :meth:`OnboardCalibrator.update` is in plain attributes (what ``aoa-vs stream`` prints);
 :meth:`OnboardCalibrator.state` gives the :class:`~.calibration.CalibrationState`.

@@ -4,7 +4,8 @@ Each is a session fixture, built once (cached here: the ``conftest.py`` of tests
 tests/export and tests/cli import the fixtures, and all get the same directories):
 
 * ``demo``: ``scenarios/demo.toml`` (3 structure, 6 estimation, 4 validation flights of 60 s)
-  and three models fitted on it: ``scenarios/fit-paper.toml`` (the recommended sensor: derived
+  and three models fitted on it: ``scenarios/fit-paper.toml`` without calibration (the
+  recommended sensor: derived
   lift regressor with the FMS weight, 15 lags, pooled on TAS), an output-feedback model
   (n_y = 2, degree 2, ERR selection, pooled on TAS, a weight-derived input) and a Table-1-style
   pooled degree-2 model (the paper's seven inputs, SDC, scheduling ax_g 1 / tas_kt 2);
@@ -44,6 +45,11 @@ TABLE1 = FitConfig.paper_table1(
     max_terms=22, scheduling={"ax_g": 1, "tas_kt": 2})
 
 
+def uncalibrated_config() -> FitConfig:
+    """fit-paper.toml without in-flight calibration (whether or not the file has one)."""
+    return FitConfig.from_toml(FIT_PAPER).replace(calibration={})
+
+
 def calibrated_config() -> FitConfig:
     """fit-paper.toml with the calibration design of examples/calibration.toml."""
     return FitConfig.from_toml(FIT_PAPER).replace(
@@ -75,9 +81,8 @@ def demo(tmp_path_factory) -> Campaign:
         data = root / "data"
         main(["generate", str(ROOT / "scenarios" / "demo.toml"), "--out", str(data),
               "--jobs", "2"])
-        models = {"paper": root / "paper.json"}
-        main(["fit", str(data), "--regime", "landing", "--out", str(models["paper"]),
-              "--config", str(FIT_PAPER)])
+        models = {"paper": fit_dataset(data, "landing", uncalibrated_config()).save(
+            root / "paper.json")}
         for name, cfg in (("feedback", FEEDBACK), ("table1", TABLE1)):
             with warnings.catch_warnings():  # Table 1: tas_kt[t] x 1 = 1 x tas_kt (dependent)
                 warnings.simplefilter("ignore", UserWarning)
@@ -95,8 +100,7 @@ def faults(tmp_path_factory) -> Campaign:
         scen, data, model = root / "faults.toml", root / "data", root / "paper.json"
         scen.write_text(FAULTS)
         main(["generate", str(scen), "--out", str(data), "--jobs", "2"])
-        main(["fit", str(data), "--regime", "landing", "--out", str(model), "--config",
-              str(FIT_PAPER)])
+        fit_dataset(data, "landing", uncalibrated_config()).save(model)
         main(["monitor", str(model), str(data), "--out", str(root / "monitor"),
               "--calibration-split", "estimation", "--calibration-residuals", "in-sample",
               "--inflation", "1.5", "--no-figures"])
