@@ -61,3 +61,19 @@ def test_without_sensitivity(demo, tmp_path, capsys):  # noqa: F811
     header = (out / "aoa_vs_sensor.h").read_text()
     assert "#define AOA_VS_HAS_SENSITIVITY 0" in header
     assert "dalpha_vs_dlnw_deg" not in (out / "aoa_vs_check.c").read_text()
+
+
+def test_calibrated_model_exports_its_calibration(demo, tmp_path, capsys):  # noqa: F811
+    out = tmp_path / "c"
+    code, printed = _run(["export", demo.models["calibrated"], "--out", out], capsys)
+    assert code == 0, printed.err
+    assert {"aoa_vs_calibration.c", "aoa_vs_calibration.h"} <= {p.name for p in out.iterdir()}
+    assert "in-flight calibration: 30 s window, reads alpha_vane_deg, q_dps, tas_kt" in \
+        printed.out
+    code, printed = _run(["export", demo.models["calibrated"], "--no-sensitivity", "--out",
+                          tmp_path / "d"], capsys)
+    assert code == 2 and "needs d alpha / d ln W" in printed.err
+    assert not (tmp_path / "d").exists()
+    code, _ = _run(["export", demo.models["calibrated"], "--no-calibration", "--out",
+                    tmp_path / "e"], capsys)
+    assert code == 0 and not (tmp_path / "e" / "aoa_vs_calibration.c").exists()
