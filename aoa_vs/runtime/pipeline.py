@@ -278,7 +278,8 @@ def fmt(v: float) -> str:
 
 
 def calibration_fields(c: Any) -> list[str]:
-    """The :data:`CALIBRATION_COLUMNS` of a calibration stage's state after a sample."""
+    """The :data:`CALIBRATION_COLUMNS` of a calibration stage's state after a sample (the
+    attributes of an :class:`.onboard_calibration.OnboardCalibrator`)."""
     return [c.status, fmt(100.0 * c.weight_error), fmt(c.correction_scale),
             fmt(c.correction_deg), fmt(c.p_entry), fmt(c.p_vane), fmt(c.residual_rms_deg),
             str(int(c.weight_flag))]
