@@ -92,7 +92,9 @@ def aircraft_dirs(extra: Sequence[str | os.PathLike] = ()) -> tuple[Path, ...]:
 
 def _looks_like_path(text: str) -> bool:
     p = Path(text)
-    return p.exists() or bool(p.suffix) or len(p.parts) > 1
+    # A folder of the same name in the working directory (a delivery called ``citation/``)
+    # does not hide the shipped file: only an existing file counts as a bare-name path.
+    return p.is_file() or bool(p.suffix) or len(p.parts) > 1
 
 
 def _names(folder: Path, prefix: str = "", exclude_prefix: str | None = None) -> list[str]:

@@ -93,3 +93,11 @@ def test_the_wheel_lists_every_subpackage_and_aircraft_folder():
         pkg = ".".join(("aoa_vs", "shipped", *folder.relative_to(REPO).parts))
         assert pkg in listed, f"aircraft folder {folder} is not shipped: add {pkg}"
         assert "*.xml" in cfg["package-data"][pkg]
+
+
+def test_a_folder_of_the_same_name_does_not_hide_a_shipped_file(tmp_path, monkeypatch):
+    (tmp_path / "citation").mkdir()  # a delivery folder named like the shipped mapping
+    (tmp_path / "landing").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert mapping_path("citation") == shipped_dir("mappings") / "citation.toml"
+    assert scenario_path("landing") == shipped_dir("scenarios") / "landing.toml"

@@ -30,23 +30,6 @@ def parse_set(values: tuple[str, ...]) -> dict[str, float]:
     return out
 
 
-def resolve_mapping(text: str) -> Path:
-    """``--mapping``: a file, or a shipped mapping's name (``citation`` is
-    ``mappings/citation.toml``, from a checkout or an installed wheel).
-
-    A folder of the same name in the working directory (a delivery's ``citation/``) is not a
-    mapping: the name still means the shipped file."""
-    from ..resources import mapping_path, shipped_dir
-
-    path = Path(text)
-    if path.is_dir():
-        shipped = shipped_dir("mappings") / f"{text}.toml"
-        if not shipped.is_file():
-            raise ConfigError(f"--mapping {text}: is a folder, not a mapping file")
-        return shipped
-    return mapping_path(text)
-
-
 def selection_line(source: str, sel: dict) -> str:
     """What the mapping's sample selection kept of one source, in one line."""
     share = sel["kept_s"] / sel["source_duration_s"] if sel["source_duration_s"] else 0.0
@@ -87,9 +70,10 @@ def import_logs(sources: tuple[Path, ...], mapping: str, out: Path, regime: str,
     """Import flight logs SOURCE... (files, or folders of one file per channel) into the
     Parquet dataset OUT."""
     from ..ingest.importer import import_logs as run
+    from ..resources import mapping_path
 
     constants = parse_set(set_values)
-    done = run(sources, resolve_mapping(mapping), out, regime, split, resample_hz=resample_hz,
+    done = run(sources, mapping_path(mapping), out, regime, split, resample_hz=resample_hz,
                split_at_gaps=split_at_gaps, overwrite=overwrite, dry_run=dry_run,
                constants=constants)
     said = set()
