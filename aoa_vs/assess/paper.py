@@ -271,6 +271,69 @@ def aggregate(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+#: The calibrated sensor's estimator key in validate's rows (the samples after the window).
+VS_CAL = "fp-narx-cal"
+#: The paper's Table-1 configuration, fitted on the same flights (a study row of validate).
+TABLE1 = "table1"
+#: Issue 11's goals over seeds, validation flights in light turbulence: the uncalibrated
+#: sensor's worst-seed max PSE within the paper's bar; the calibrated one's (after the window).
+CAL_GOAL_PSE_DEG = 0.5
+CAL_GOAL_MSE_DEG = 0.10
+#: What the goals table shows, in order: estimator key, label, (max MSE, max PSE) goal or None.
+GOAL_ROWS = (
+    (VS, "uncalibrated (fp-narx)", (None, PAPER_PSE_DEG)),
+    (VS_CAL, "in-flight calibrated (fp-narx-cal)", (CAL_GOAL_MSE_DEG, CAL_GOAL_PSE_DEG)),
+    (TABLE1, "paper Table-1 configuration (table1)", None),
+)
+
+
+def goal_table(agg: Sequence[Mapping[str, Any]], main: str,
+               regimes: Sequence[str]) -> list[dict[str, Any]]:
+    """Per regime and :data:`GOAL_ROWS` estimator, the validation flights of the main
+    (light-turbulence) data set: median and worst seed of max MSE and max PSE and whether the
+    worst seed meets the goal. An estimator absent from every seed's rows (e.g. the calibrated
+    sensor of a model without a ``[calibration]`` table, or before validate reports it) gets
+    ``available = False``."""
+    out = []
+    for regime in regimes:
+        for key, label, goal in GOAL_ROWS:
+            e = next((x for x in agg if x["dataset"] == main and x["regime"] == regime
+                      and x["split"] == "validation" and x["estimator"] == key), None)
+            row: dict[str, Any] = {"regime": regime, "estimator": key, "label": label,
+                                   "available": e is not None}
+            if e is not None:
+                row |= {m: e[m] for m in METRICS} | {"n_seeds": e["n_seeds"]}
+                if goal is not None:
+                    mse_goal, pse_goal = goal
+                    row["goal"] = {"max_mean_abs_error_deg": mse_goal,
+                                   "max_peak_abs_error_deg": pse_goal}
+                    row["met"] = all(lim is None or e[m]["worst"] <= lim
+                                     for m, lim in zip(METRICS, goal, strict=True))
+            out.append(row)
+    return out
+
+
+def goal_markdown(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The goals table of :func:`goal_table` (``not available`` for a missing estimator)."""
+    lines = ["| regime | sensor | max MSE median | max MSE worst | max PSE median | "
+             "max PSE worst | goal (worst seed) | met |",
+             "|---|---|---:|---:|---:|---:|---|:---:|"]
+    for r in rows:
+        if not r["available"]:
+            lines.append(f"| {r['regime']} | {r['label']} | not available | | | | | |")
+            continue
+        m, p = (r[k] for k in METRICS)
+        goal = r.get("goal")
+        text = "-" if goal is None else " and ".join(
+            f"{name} <= {goal[k]}" for k, name in zip(METRICS, ("MSE", "PSE"), strict=True)
+            if goal[k] is not None)
+        met = "-" if goal is None else ("yes" if r["met"] else "no")
+        lines.append(f"| {r['regime']} | {r['label']} | {_fmt(m['median'])} | "
+                     f"{_fmt(m['worst'])} (k={m['worst_k']}) | {_fmt(p['median'])} | "
+                     f"{_fmt(p['worst'])} (k={p['worst_k']}) | {text} | {met} |")
+    return lines
+
+
 # ----------------------------------------------------------------------------- driver
 
 
@@ -420,6 +483,8 @@ def run_paper(
                       "light": {sc.name: [r["seeds"][sc.name] for r in run_rows]
                                 for sc in seeded(light, 0)}},
             "aggregate": aggregate(run_rows),
+            "goals": goal_table(aggregate(run_rows), first["main_dataset"],
+                                list(first["regimes"])),
             "regimes": list(first["regimes"]), "goal": first["goal"],
             "paper_pse_deg": PAPER_PSE_DEG,
             "runs": run_rows,
@@ -439,7 +504,9 @@ def _run_payload(summary: Mapping[str, Any]) -> dict[str, Any]:
     """What paper.json keeps of one run's summary."""
     return {"rows": summary["rows"], "regimes": summary["regimes"], "extra": summary["extra"],
             "goal": summary["goal"], "diagnostics": summary["diagnostics"],
-            "models": summary["models"]}
+            "models": summary["models"],
+            # validate's in-flight calibration counts (calibrated / refused / frozen), if any
+            "calibration": (summary.get("calibration") or {}).get("per_regime")}
 
 
 def markdown_seeds(payload: Mapping[str, Any], first: Mapping[str, Any],
@@ -482,17 +549,19 @@ def markdown_seeds(payload: Mapping[str, Any], first: Mapping[str, Any],
         lines.append(f"| {e['regime']} | {e['split']} | {max(e['n_flights'])} | {mse_med} | "
                      f"{mse_w} | {pse_med} | {pse_w} | "
                      f"{'yes' if pse <= PAPER_PSE_DEG else 'no'} | {goal} |")
+    lines += ["", "Goals over the seeds (issue 11), validation flights, light turbulence; the "
+              "calibrated sensor on the samples after its calibration window, flights where "
+              "it refused to calibrate left out:", "", *goal_markdown(payload["goals"])]
     lines += ["", "Each seed, validation flights, FP-NARX virtual sensor (max MSE / max PSE):",
               "", "| regime | " + " | ".join(f"k={r['k']}" for r in runs) + " |",
               "|---|" + "---:|" * n]
-    for regime in payload["regimes"]:
-        vals = []
-        for r in runs:
-            row = next((x for x in r["rows"] if x["dataset"] == main and x["regime"] == regime
-                        and x["split"] == "validation" and x["estimator"] == VS), None)
-            vals.append("-" if row is None else
-                        f"{_fmt(row[METRICS[0]])} / {_fmt(row[METRICS[1]])}")
-        lines.append(f"| {regime} | " + " | ".join(vals) + " |")
+    lines += _per_seed_rows(runs, payload["regimes"], main, VS)
+    if any(g["estimator"] == VS_CAL and g["available"] for g in payload["goals"]):
+        lines += ["", "Each seed, validation flights, in-flight calibrated sensor after the "
+                      "window (max MSE / max PSE; flights refused by the calibration):", "",
+                  "| regime | " + " | ".join(f"k={r['k']}" for r in runs) + " |",
+                  "|---|" + "---:|" * n]
+        lines += _per_seed_rows(runs, payload["regimes"], main, VS_CAL)
     extra = [e for e in agg if e["dataset"] != main and e["estimator"] == VS]
     if extra:
         lines += ["", "Same models (trained in light turbulence) on other turbulence levels:",
@@ -520,6 +589,25 @@ def markdown_seeds(payload: Mapping[str, Any], first: Mapping[str, Any],
                   f"per seed; generation of all seeds {t['generate_wall']:.0f} s on one process "
                   f"pool) on {payload['machine']}.", ""]
     return "\n".join(lines)
+
+
+def _per_seed_rows(runs: Sequence[Mapping[str, Any]], regimes: Sequence[str], main: str,
+                   estimator: str) -> list[str]:
+    """One table line per regime: each seed's max MSE / max PSE of ``estimator`` (with the
+    calibration's refusals for the calibrated sensor)."""
+    lines = []
+    for regime in regimes:
+        vals = []
+        for r in runs:
+            row = next((x for x in r["rows"] if x["dataset"] == main and x["regime"] == regime
+                        and x["split"] == "validation" and x["estimator"] == estimator), None)
+            cell = "-" if row is None else f"{_fmt(row[METRICS[0]])} / {_fmt(row[METRICS[1]])}"
+            cal = (r.get("calibration") or {}).get(regime)
+            if estimator == VS_CAL and cal is not None:
+                cell += f" ({cal['refused']} refused)"
+            vals.append(cell)
+        lines.append(f"| {regime} | " + " | ".join(vals) + " |")
+    return lines
 
 
 @click.command()

@@ -307,3 +307,36 @@ def test_run_paper_over_two_seeds(tmp_path):
     assert f"{max(vals):.3f} (k={int(np.argmax(vals)) + 1})" in md
     assert payload["timing_s"]["per_seed"] > 0
     assert sum(line.startswith("k=") and "generated" in line for line in logs) == 2
+
+
+def test_goal_table_median_worst_and_not_available():
+    """Goals over seeds by hand: the uncalibrated sensor against the paper's PSE bar, the
+    calibrated one (when validate reports it) against PSE 0.5 and MSE 0.10, Table 1 shown
+    without a goal; a missing estimator is 'not available', never a number."""
+    from aoa_vs.assess.paper import aggregate, goal_markdown, goal_table
+
+    cal = "fp-narx-cal"
+    runs = [{"k": 1, "rows": [_row("landing", 0.30, 0.90), _row("landing", 0.06, 0.40, cal),
+                              _row("landing", 1.5, 4.0, "table1"), _row("clean", 0.10, 0.20)]},
+            {"k": 2, "rows": [_row("landing", 0.50, 1.15), _row("landing", 0.09, 0.52, cal),
+                              _row("landing", 1.4, 4.4, "table1"), _row("clean", 0.12, 0.30),
+                              _row("landing", 9.0, 9.0, dataset="moderate")]},
+            {"k": 3, "rows": [_row("landing", 0.40, 1.00), _row("landing", 0.08, 0.45, cal),
+                              _row("landing", 1.6, 4.2, "table1"), _row("clean", 0.08, 0.25)]}]
+    rows = goal_table(aggregate(runs), "light", ["landing", "clean"])
+    by = {(r["regime"], r["estimator"]): r for r in rows}
+    unc = by["landing", "fp-narx"]
+    assert unc["max_peak_abs_error_deg"] == {"median": 1.00, "worst": 1.15, "worst_k": 2}
+    assert unc["max_mean_abs_error_deg"]["median"] == pytest.approx(0.40)
+    assert unc["met"] is False  # worst seed 1.15 > 1.1 (the moderate row is not counted)
+    cal = by["landing", "fp-narx-cal"]
+    assert cal["max_peak_abs_error_deg"]["worst"] == 0.52 and cal["met"] is False
+    assert cal["max_mean_abs_error_deg"] == {"median": 0.08, "worst": 0.09, "worst_k": 2}
+    assert "met" not in by["landing", "table1"] and by["landing", "table1"]["available"]
+    assert by["clean", "fp-narx"]["met"] is True
+    assert not by["clean", "fp-narx-cal"]["available"]
+    md = "\n".join(goal_markdown(rows))
+    assert "| clean | in-flight calibrated (fp-narx-cal) | not available |" in md
+    assert "| landing | uncalibrated (fp-narx) | 0.400 | 0.500 (k=2) | 1.000 | 1.150 (k=2) | " \
+           "PSE <= 1.1 | no |" in md
+    assert "MSE <= 0.1 and PSE <= 0.5 | no |" in md
