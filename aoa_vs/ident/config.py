@@ -2,8 +2,10 @@
 
 The defaults are the project's recommended design (``scenarios/fit-paper.toml``, the same
 values; :data:`RECOMMENDED_FILE`): the lift-equation regressor ``W n_z / qbar`` with the FMS
-gross weight (lags 0..15), elevator, stabilizer, pitch rate and ``ax_g`` (lags 0..5), degree
-1, every candidate, parameters linear in TAS, the true AoA as target. The paper's own Table-1
+gross weight (lags 0..15) and its square (lags 0..2), elevator, stabilizer, pitch rate,
+``ax_g`` (lags 0..5) and ``W q / qbar`` (lags 0..5, the IMU lever arm), degree 1, every
+candidate, parameters linear in Mach, the true AoA as target, with an in-flight calibration
+design (``[calibration]``). The paper's own Table-1
 configuration (the vane as target, the seven inputs u1..u7, degree 2, SDC with 22 terms,
 parameters of ``ax_g`` order 1 and ``tas_kt`` orders 1-2) is :meth:`FitConfig.paper_table1`
 and the shipped file ``scenarios/fit-paper-table1.toml``: without the gross weight it cannot
@@ -33,9 +35,16 @@ OFFSETS = ("shared", "median")
 #: The shipped file whose values the defaults are (a test holds the two together).
 RECOMMENDED_FILE = "fit-paper.toml"
 
-#: The lift-equation regressor of the recommended design: W n_z / qbar in klb/psf, with the
-#: FMS gross weight (the weight the aircraft knows).
-_CLS = {"cls_norm": "gross_weight_fms_lbs * az_g / qbar_psf / 1000"}
+#: The derived signals of the recommended design, with the FMS gross weight (the weight the
+#: aircraft knows): the lift-equation regressor W n_z / qbar (klb/psf), its square (the bend of
+#: the lift curve) and W q / qbar, whose lags 0..5 let the fit take the IMU lever-arm term
+#: x q_dot / g out of n_z (scenarios/fit-paper.toml explains the choice).
+_CLS = "gross_weight_fms_lbs * az_g / qbar_psf / 1000"
+_DERIVED = {"cls_norm": _CLS, "cls2_norm": f"({_CLS}) ** 2",
+            "wq_norm": "gross_weight_fms_lbs * q_dps / qbar_psf / 1000"}
+#: Its in-flight calibration design (examples/calibration.toml, docs/calibration.md).
+_CALIBRATION = {"window_s": 30.0, "min_window_s": 10.0, "entry_error_prior": 0.03,
+                "flag_error": 0.04}
 
 #: Paper Table 1 (landing regime): every field :meth:`FitConfig.paper_table1` sets.
 PAPER_TABLE1: dict[str, Any] = {
@@ -44,6 +53,7 @@ PAPER_TABLE1: dict[str, Any] = {
     "max_terms": 22, "stop": "max_terms", "threshold": 0.0, "sdc_parameters": "flight",
     "scheduling": {"ax_g": 1, "tas_kt": 2}, "scheduling_orders": "fixed", "estimator": "ols",
     "flight_offsets": "shared", "rank_tol": 1e-9, "cv_folds": 5, "terms": (), "derived": {},
+    "calibration": {},
 }
 
 
@@ -96,9 +106,11 @@ class FitConfig:
     """
 
     target: str = "alpha_true_deg"
-    inputs: tuple[str, ...] = ("cls_norm", "elevator_deg", "stabilizer_deg", "q_dps", "ax_g")
+    inputs: tuple[str, ...] = ("cls_norm", "elevator_deg", "stabilizer_deg", "q_dps", "ax_g",
+                               "wq_norm", "cls2_norm")
     ny: int = 0
-    nu: int | dict[str, int] = field(default_factory=lambda: {"cls_norm": 15, "ax_g": 5})
+    nu: int | dict[str, int] = field(default_factory=lambda: {"cls_norm": 15, "ax_g": 5,
+                                                              "wq_norm": 5, "cls2_norm": 2})
     delay: int | dict[str, int] = 0
     degree: int = 1
     constant: bool = True
@@ -109,15 +121,15 @@ class FitConfig:
     stop: str = "max_terms"
     threshold: float = 0.0
     sdc_parameters: str = "flight"
-    scheduling: dict[str, int] = field(default_factory=lambda: {"tas_kt": 1})
+    scheduling: dict[str, int] = field(default_factory=lambda: {"mach_mach": 1})
     scheduling_orders: str = "fixed"
     estimator: str = "ols"
     flight_offsets: str = "shared"
     rank_tol: float = 1e-9
     cv_folds: int = 5
     terms: tuple[str, ...] = ()
-    derived: dict[str, str] = field(default_factory=lambda: dict(_CLS))
-    calibration: dict[str, Any] = field(default_factory=dict)
+    derived: dict[str, str] = field(default_factory=lambda: dict(_DERIVED))
+    calibration: dict[str, Any] = field(default_factory=lambda: dict(_CALIBRATION))
 
     @classmethod
     def paper_table1(cls, **changes: Any) -> FitConfig:
@@ -185,10 +197,13 @@ class FitConfig:
     @classmethod
     def from_table(cls, t: Table) -> FitConfig:
         """The configuration of a TOML :class:`~aoa_vs.tomlfile.Table`: its keys, or those of
-        its only table ``[fit]``."""
+        its only table ``[fit]``. A file (or a model's ``config``) without a ``[calibration]``
+        table has no calibration, whatever the default: a calibration is a design choice the
+        file must state (and a model saved without one must load without one)."""
         if t.keys() == ["fit"] and isinstance(t.data["fit"], Mapping):
             t = t.table("fit")
-        return t.make(cls, **{k: get(t, k) for k, get in _GETTERS.items() if t.has(k)})
+        kw = {k: get(t, k) for k, get in _GETTERS.items() if t.has(k)}
+        return t.make(cls, **{"calibration": {}, **kw})
 
 
 def _calibration(t: Table, key: str) -> dict[str, Any]:
