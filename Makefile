@@ -57,8 +57,9 @@ bench: venv
 
 ## paper: the paper's experiment (3 regimes, paper flight counts, light/moderate/severe
 ## turbulence) -> $(OUT)/paper/report/report.html and bench/results/paper.md
+SEEDS ?= 5
 paper: venv
-	$(BIN)/python -m aoa_vs.assess.paper --out $(OUT)/paper --jobs $(JOBS) \
+	$(BIN)/python -m aoa_vs.assess.paper --out $(OUT)/paper --jobs $(JOBS) --seeds $(SEEDS) \
 		--fit-config scenarios/fit-paper.toml
 
 ## paper-aircraft: the same experiment on another aircraft (AIRCRAFT=fokker100|737), scenarios
@@ -68,4 +69,4 @@ AIRCRAFT ?= 737
 AIRCRAFT_FIT ?= $(firstword $(wildcard scenarios/fit-paper-$(AIRCRAFT).toml) scenarios/fit-paper.toml)
 paper-aircraft: venv
 	$(BIN)/python -m aoa_vs.assess.paper --aircraft $(AIRCRAFT) --out $(OUT)/paper-$(AIRCRAFT) \
-		--jobs $(JOBS) --fit-config $(AIRCRAFT_FIT)
+		--jobs $(JOBS) --seeds $(SEEDS) --fit-config $(AIRCRAFT_FIT)
