@@ -307,6 +307,17 @@ def test_run_paper_over_two_seeds(tmp_path):
     assert f"{max(vals):.3f} (k={int(np.argmax(vals)) + 1})" in md
     assert payload["timing_s"]["per_seed"] > 0
     assert sum(line.startswith("k=") and "generated" in line for line in logs) == 2
+    # The goals table: the uncalibrated sensor's worst seed against the paper's bar; the
+    # calibrated row is there whether or not validate scored one (20 s flights end inside the
+    # 30 s calibration window of fit-paper.toml).
+    goals = {g["estimator"]: g for g in on_disk["goals"] if g["regime"] == "landing"}
+    assert set(goals) == {"fp-narx", "fp-narx-cal", "table1"}
+    unc = goals["fp-narx"]
+    assert unc["max_peak_abs_error_deg"] == agg["max_peak_abs_error_deg"]
+    assert unc["met"] == (max(vals) <= 1.1)
+    assert "| landing | uncalibrated (fp-narx) |" in md
+    assert "| landing | in-flight calibrated (fp-narx-cal) |" in md
+    assert goals["table1"]["available"]
 
 
 def test_goal_table_median_worst_and_not_available():
