@@ -47,7 +47,7 @@ def test_an_existing_folder_is_replaced_only_if_it_is_an_export(demo, tmp_path):
 
 def test_monitor_and_envelope_are_part_of_the_export(faults, demo, tmp_path):
     files = render(faults.models["paper"], faults.monitor,
-                   envelope={"signals": {"tas_kt": {"low": 120.0, "high": 140.0}}})
+                   envelope={"signals": {"mach_mach": {"low": 0.18, "high": 0.22}}})
     assert {"aoa_vs_monitor.h", "aoa_vs_monitor.c"} <= set(files)
     assert "#define AOA_VS_HAS_ENVELOPE 1" in files["aoa_vs_sensor.h"]
     man = json.loads(files["aoa_vs_export.json"])

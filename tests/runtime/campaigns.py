@@ -39,6 +39,14 @@ TABLE1 = FitConfig.paper_table1(
     max_terms=22, scheduling={"ax_g": 1, "tas_kt": 2})
 
 
+def fit_paper_uncalibrated(root: Path) -> Path:
+    """fit-paper.toml without its ``[calibration]`` table (the last one in the file): the C
+    export (format 1) refuses a model carrying a calibration entry."""
+    path = root / "fit-paper-uncalibrated.toml"
+    path.write_text(FIT_PAPER.read_text().split("\n[calibration]")[0] + "\n")
+    assert not FitConfig.from_toml(path).calibration
+    return path
+
 
 @dataclass(frozen=True)
 class Campaign:
@@ -66,7 +74,7 @@ def demo(tmp_path_factory) -> Campaign:
               "--jobs", "2"])
         models = {"paper": root / "paper.json"}
         main(["fit", str(data), "--regime", "landing", "--out", str(models["paper"]),
-              "--config", str(FIT_PAPER)])
+              "--config", str(fit_paper_uncalibrated(root))])
         for name, cfg in (("feedback", FEEDBACK), ("table1", TABLE1)):
             with warnings.catch_warnings():  # Table 1: tas_kt[t] x 1 = 1 x tas_kt (dependent)
                 warnings.simplefilter("ignore", UserWarning)
@@ -83,7 +91,7 @@ def faults(tmp_path_factory) -> Campaign:
         scen.write_text(FAULTS)
         main(["generate", str(scen), "--out", str(data), "--jobs", "2"])
         main(["fit", str(data), "--regime", "landing", "--out", str(model), "--config",
-              str(FIT_PAPER)])
+              str(fit_paper_uncalibrated(root))])
         main(["monitor", str(model), str(data), "--out", str(root / "monitor"),
               "--calibration-split", "estimation", "--calibration-residuals", "in-sample",
               "--inflation", "1.5", "--no-figures"])
