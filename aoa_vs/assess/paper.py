@@ -358,10 +358,16 @@ def _fit_and_assess(run: SeedRun, regimes: Sequence[str], turbulence: Sequence[s
 
 
 def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Path]],
-                   jobs: int, reuse_data: bool, log) -> dict[int, float]:
+                   jobs: int, reuse_data: bool, log,
+                   failed: dict[tuple[int, str], str] | None = None) -> dict[int, float]:
     """Fly every seed's campaigns (label -> scenario files, into ``<run root>/data/<label>``)
     on one process pool: the campaigns queue side by side, so the pool never idles at a
-    campaign's tail. Return the wall time spent per seed (s)."""
+    campaign's tail. Return the wall time spent per seed (s).
+
+    A validation-only campaign (any label but ``light``) that cannot be flown (e.g. a flight
+    whose every draw stalls in severe turbulence) is recorded in ``failed`` ((k, label) ->
+    the error) and its rows left out of that seed; without ``failed``, or for ``light``, the
+    error stops the experiment."""
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     from ..flightgen.campaign import run_campaign
@@ -380,7 +386,14 @@ def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Pat
 
     def fly(item: tuple[SeedRun, str, list[Any], Path]) -> None:
         run, label, scs, root = item
-        summary = run_campaign(scs, root, executor=pool)
+        try:
+            summary = run_campaign(scs, root, executor=pool)
+        except AoaVsError as exc:
+            if failed is None or label == "light":
+                raise
+            failed[(run.k, label)] = str(exc)
+            log(f"k={run.k}: {label} campaign not flown, its rows left out: {exc}")
+            return
         spent[run.k] += summary.wall_s
         log(f"k={run.k}: generated {label} ({', '.join(f'{s.name} {s.seed}' for s in scs)}): "
             f"{summary.generated} flight(s), {summary.rejected} rejected and replaced, "
@@ -432,20 +445,22 @@ def run_paper(
     t0 = time.perf_counter()
     log(f"generating {len(runs)} seed(s) x {sum(map(len, campaigns.values()))} campaign(s) "
         f"on {jobs} job(s)")
-    t_gen = generate_seeds(runs, campaigns, jobs, reuse_data, log)
+    failed: dict[tuple[int, str], str] = {}
+    t_gen = generate_seeds(runs, campaigns, jobs, reuse_data, log, failed)
+    levels = {run.k: [t for t in turbulence if (run.k, t) not in failed] for run in runs}
     wall_gen = time.perf_counter() - t0
     log(f"generated in {wall_gen:.0f} s; fitting and assessing {len(runs)} seed(s)")
     done: dict[int, dict[str, Any]] = {}
     workers = max(1, min(jobs, len(runs)))
     if workers == 1:
         for run in runs:
-            done[run.k] = _fit_and_assess(run, regimes, turbulence, fit_config)
+            done[run.k] = _fit_and_assess(run, regimes, levels[run.k], fit_config)
             log(f"k={run.k}: fitted and assessed in {sum(done[run.k]['timing_s'].values()):.0f} s")
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futs = {pool.submit(_fit_and_assess, run, regimes, turbulence, fit_config): run
+            futs = {pool.submit(_fit_and_assess, run, regimes, levels[run.k], fit_config): run
                     for run in runs}
             for fut in as_completed(futs):
                 run = futs[fut]
@@ -491,6 +506,8 @@ def run_paper(
             "timing_s": {"total": total, "generate_wall": wall_gen,
                          "per_seed": total / len(runs)},
             "machine": host, "fit_config": str(fit_config) if fit_config else "default",
+            "campaigns_not_flown": [{"k": k, "dataset": label, "error": err}
+                                    for (k, label), err in sorted(failed.items())],
         }
         table = markdown_seeds(payload, first, aircraft)
     for name, text in ((f"{stem}.md", table), (f"{stem}.json", json_text(payload))):
@@ -584,6 +601,9 @@ def markdown_seeds(payload: Mapping[str, Any], first: Mapping[str, Any],
         lines += ["", f"{title} (seed k={runs[0]['k']}; every seed's in paper.json):", "",
                   "| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
+    for miss in payload.get("campaigns_not_flown", []):
+        lines += ["", f"Not flown: the {miss['dataset']} campaigns of seed k={miss['k']} "
+                      f"(their rows are left out of that seed): {miss['error']}"]
     t = payload["timing_s"]
     lines += ["", f"Run time {t['total'] / 60:.1f} min for {n} seeds ({t['per_seed'] / 60:.1f} min "
                   f"per seed; generation of all seeds {t['generate_wall']:.0f} s on one process "
