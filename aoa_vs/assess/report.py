@@ -21,6 +21,7 @@ from .assessment import (
     Assessment,
     typical_and_worst,
 )
+from .calibrated import FMS_ERROR_COLUMN, VS_AFTER, VS_CAL
 from .diagnostics import limit_tables
 from .summary import flights_table
 
@@ -45,18 +46,26 @@ def _desc(r) -> str:
     return ", ".join(parts)
 
 
-def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[str, str]:
-    """Draw every figure into ``out``; return {file name: caption} in display order."""
-    made: dict[str, str] = {}
-    target = a.target_column
+def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path,
+                  executor: Any = None) -> dict[str, str]:
+    """Draw every figure into ``out``; return {file name: caption} in display order.
 
-    def save(fig, name: str, caption: str) -> None:
-        fg.save_png(fig, out / name)
+    Each figure is a pure function of arrays (:mod:`.figures`), drawn and saved by
+    :func:`render_figure`; ``executor`` (``concurrent.futures``-style) draws them side by
+    side, with the same bytes.
+    """
+    made: dict[str, str] = {}
+    jobs: list[tuple[Any, tuple, dict, Path]] = []
+    target = a.target_column
+    later = _Deferred()
+
+    def save(fig: tuple[Any, tuple, dict], name: str, caption: str) -> None:
+        jobs.append((*fig, out / name))
         made[name] = caption
 
     main = summary["regimes"]
     save(
-        fg.summary_bars(
+        later.summary_bars(
             main,
             title=f"Virtual-sensor accuracy per regime (errors vs {fg._target_label(target)})",
             paper_pse_deg=PAPER_PSE_DEG,
@@ -75,7 +84,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         typical, worst = typical_and_worst(sel)
         t = typical.time_s
         save(
-            fg.aoa_history(t, typical.column("alpha_true_deg"), typical.column("alpha_vane_deg"),
+            later.aoa_history(t, typical.column("alpha_true_deg"), typical.column("alpha_vane_deg"),
                            title=f"{regime}: AoA of typical {split} flight {typical.flight_id} "
                                  f"({_desc(typical)})"),
             f"aoa_{regime}.png",
@@ -83,7 +92,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         )
         inputs = [c for c in a.models[regime]["required_columns"] if c in typical.flight.data]
         save(
-            fg.input_histories(
+            later.input_histories(
                 t, {c: typical.column(c) for c in inputs},
                 truth={c: typical.column(true_name(c)) for c in inputs
                        if true_name(c) in typical.flight.data},
@@ -95,7 +104,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         )
         for kind, r in (("typical", typical), ("worst", worst)):
             save(
-                fg.vs_performance(
+                later.vs_performance(
                     r.time_s, r.target, r.estimates[VS], target_column=target,
                     title=f"{regime}: {kind} {split} flight {r.flight_id} ({_desc(r)})",
                 ),
@@ -115,7 +124,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         vals = {e: v for e, v in vals.items() if v}
         if len(vals) > 1:
             save(
-                fg.estimator_bars(vals, ESTIMATOR_LABELS,
+                later.estimator_bars(vals, ESTIMATOR_LABELS,
                                   title="Validation flights: virtual sensor against baselines"),
                 "estimators.png",
                 "What each step buys: validation max MSE and PSE of the FP-NARX virtual sensor, "
@@ -132,7 +141,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
             return np.concatenate([r.error() for r in rs])
 
         save(
-            fg.error_vs({k: (cat(v, "alpha_true_deg"), err(v)) for k, v in by_regime.items()},
+            later.error_vs({k: (cat(v, "alpha_true_deg"), err(v)) for k, v in by_regime.items()},
                         xlabel="true AoA [deg]", title="Simulation error against AoA"),
             "error_vs_alpha.png",
             "|e| binned by true AoA (mean, 95th percentile, maximum; grey: samples per bin).",
@@ -143,7 +152,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
                        for k in by_regime if (env := a.envelopes.get(k)) is not None
                        and "tas_kt" in env.signals}
             save(
-                fg.error_vs({k: (cat(v, "tas_kt"), err(v)) for k, v in by_regime.items()},
+                later.error_vs({k: (cat(v, "tas_kt"), err(v)) for k, v in by_regime.items()},
                             xlabel="true airspeed (measured) [kt]",
                             title="Simulation error against airspeed", training_range=trained),
                 "error_vs_airspeed.png",
@@ -152,7 +161,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
                    "the estimation flights)." if trained else "."),
             )
         save(
-            fg.error_distribution({k: err(v) for k, v in by_regime.items()},
+            later.error_distribution({k: err(v) for k, v in by_regime.items()},
                                   title="Distribution of the simulation error"),
             "error_distribution.png",
             "Histogram of e (log density) with the Gaussian of the same mean and standard "
@@ -167,7 +176,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         }
         if pts:
             save(
-                fg.bias_vs_condition(pts, xlabel="gross weight [lbs]",
+                later.bias_vs_condition(pts, xlabel="gross weight [lbs]",
                                      title="Per-flight bias against gross weight"),
                 "bias_vs_weight.png",
                 "Mean error of each flight against its gross weight: a trend means the sensor "
@@ -178,14 +187,55 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path) -> dict[
         for label, regs in summary["extra"].items():
             vals[label] = {r: s["validation"] for r, s in regs.items() if "validation" in s}
         save(
-            fg.dataset_bars(vals, title="Validation flights per data set (models trained on "
+            later.dataset_bars(vals, title="Validation flights per data set (models trained on "
                                         f"{a.main_label})",
                             goal_pse_deg=GOAL_PSE_DEG if a.against == "true" else None,
                             goal_mse_deg=GOAL_MSE_DEG if a.against == "true" else None),
             "datasets.png",
             "The same models on other data sets (e.g. moderate and severe turbulence).",
         )
+    for fig, name, caption in calibration_figures(a, summary, later):
+        save(fig, name, caption)
+    mapper = executor.map if executor is not None else map
+    for _ in mapper(render_figure, *zip(*jobs, strict=True)) if jobs else ():
+        pass
     return made
+
+
+def calibration_figures(a: Assessment, summary: Mapping[str, Any], later: Any
+                        ) -> list[tuple[Any, str, str]]:
+    """The gross-weight check's figure (to draw later), when the summary has a
+    ``weight_check``: [(figure, file name, caption)]."""
+    check = summary.get("weight_check")
+    if not check:
+        return []
+    ft = flights_table(a)
+    ft = ft[(ft["dataset"] == a.main_label) & (ft["split"] == "validation")
+            & ft[FMS_ERROR_COLUMN].notna()]
+    pts = {r: (g[FMS_ERROR_COLUMN].to_numpy(float), g["cal_weight_error_pct"].to_numpy(float),
+               g["cal_weight_flag"].to_numpy(bool))
+           for r, g in ft.groupby("regime", sort=False) if r in check}
+    design = next(iter(summary["calibration"]["per_regime"].values()))["design"]
+    gross = next(iter(check.values()))["gross_pct"]
+    fig = later.weight_check(pts, flag_pct=100 * design["flag_error"], gross_pct=gross,
+                             title="Gross-weight check: estimated against true error")
+    return [(fig, "weight_check.png",
+             "The calibration's estimate of the entered weight's error against the truth, per "
+             f"validation flight (filled: flagged; dotted: the flag level, dashed: the "
+             f"{gross:g} % of a gross error; refused flights keep their last estimate).")]
+
+
+class _Deferred:
+    """``later.aoa_history(...)`` -> (fg.aoa_history, args, kwargs): a figure to draw later."""
+
+    def __getattr__(self, name: str):  # noqa: ANN204
+        builder = getattr(fg, name)
+        return lambda *args, **kwargs: (builder, args, kwargs)
+
+
+def render_figure(builder: Any, args: tuple, kwargs: dict, path: Path) -> None:
+    """Draw one figure of :mod:`.figures` and save it (a task of an executor)."""
+    fg.save_png(builder(*args, **kwargs), path)
 
 
 # ----------------------------------------------------------------------------- HTML
@@ -272,6 +322,8 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
                      f"{goal['mse_deg']} deg, against the true AoA):</p>")
         parts.append(_table(["regime", "max MSE", "max PSE", "paper bar", "goal"], grows))
 
+    parts.extend(_calibration_section(summary))
+
     others = [r for r in summary["rows"] if r["dataset"] == summary["main_dataset"]
               and r["split"] == "validation"]
     if len({r["estimator"] for r in others}) > 1:
@@ -323,6 +375,72 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
         parts.append("</ul>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
+
+
+def _calibration_section(summary: Mapping[str, Any]) -> list[str]:
+    """Uncalibrated and calibrated side by side, the calibration's outcome, the goal check and
+    the gross-weight check (nothing without a calibrated model)."""
+    cal = summary.get("calibration")
+    if not cal:
+        return []
+    main = summary["main_dataset"]
+    parts = ["<h2>In-flight calibration (validation flights)</h2>",
+             f"<p>{html.escape(cal['definition'])}. The calibration runs over the first "
+             "seconds after the sensor starts (window below), then freezes; it refuses when "
+             "the vane and the sensor disagree beyond the model's error.</p>"]
+    rows = []
+    for regime in cal["per_regime"]:
+        by = {r["estimator"]: r for r in summary["rows"] if r["dataset"] == main
+              and r["regime"] == regime and r["split"] == "validation"}
+        for est, what in ((VS, "whole flight"), (VS_AFTER, "after the window"),
+                          (VS_CAL, "after the window")):
+            r = by.get(est)
+            if r is None:
+                continue
+            rows.append([html.escape(regime), html.escape(ESTIMATOR_LABELS[est]),
+                         html.escape(what), str(r["n_flights"]),
+                         _f(r["max_mean_abs_error_deg"]), _f(r["max_peak_abs_error_deg"]),
+                         _f(r["rms_error_deg"]), _f(r["bias_deg"])])
+    parts.append(_table(["regime", "estimator", "samples", "flights", "max MSE", "max PSE",
+                         "RMS", "bias"], rows, left=3))
+    srows = [[html.escape(r), _f(c["window_s"], 1), str(c["validation_flights"]),
+              str(c["calibrated"]), str(c["frozen_on_alarm"]), str(c["refused"]),
+              html.escape("; ".join(f"{x['flight_id']}: {x['reason']}"
+                                    for x in c["refused_flights"][:5]) or "-")]
+             for r, c in cal["per_regime"].items()]
+    parts.append(_table(["regime", "window (s)", "flights", "calibrated", "frozen on alarm",
+                         "refused", "refusals (first 5)"], srows))
+    goal = summary["goal_calibrated"]
+    grows = [[html.escape(r), _f(g["max_mean_abs_error_deg"]), _f(g["max_peak_abs_error_deg"]),
+              str(g["refused"]), _ok(g["meets_goal"]) if goal["applies"] else "n/a"]
+             for r, g in goal["per_regime"].items()]
+    parts.append(f"<p>The calibrated sensor's goal (issue 11): PSE &le; {goal['pse_deg']} deg "
+                 f"and MSE &le; {goal['mse_deg']} deg on the samples after the window, against "
+                 "the true AoA; refused flights are not in these figures (they keep the "
+                 "uncalibrated sensor):</p>")
+    parts.append(_table(["regime", "max MSE", "max PSE", "refused", "goal"], grows))
+    check = summary.get("weight_check")
+    if check:
+        parts.append("<h2>Gross-weight check (validation flights with weight-entry truth)</h2>")
+        crow = []
+        for r, w in check.items():
+            crow.append([html.escape(r), str(w["gross_flights"]),
+                         "n/a" if w["detected_pct"] is None else f"{w['detected_pct']:.1f} %",
+                         _f(w["delay_median_s"], 1), _f(w["delay_max_s"], 1),
+                         _f(w["flag_error_rms_pct"], 2), str(w["ordinary_flights"]),
+                         str(w["false_flags"]), _f(w["weight_rms_pct"], 2),
+                         str(w["gross_refused"] + w["ordinary_refused"])])
+        w0 = next(iter(check.values()))
+        parts.append(f"<p>Entered weights off by {w0['gross_pct']:g} % or more must be flagged "
+                     f"within {w0['delay_limit_s']:g} s of the window's start (goal "
+                     f"{w0['goals']['detected_pct']:g} %), ordinary flights (no entry error, "
+                     "the FMS's own ~1 %) never; the estimate's RMS against the truth over the "
+                     f"flights not refused, in % of the weight (goal "
+                     f"{w0['goals']['weight_rms_pct']:g} %).</p>")
+        parts.append(_table(["regime", "gross errors", "flagged in time", "median delay (s)",
+                             "max delay (s)", "flagged error RMS (%)", "ordinary flights",
+                             "false flags", "estimate RMS (%)", "refused"], crow))
+    return parts
 
 
 def _cell(v: Any) -> str:

@@ -6,6 +6,8 @@ The report directory (built in a staging directory, so it appears complete or no
     REPORT_DIR/flights.parquet                       one row per flight: conditions + metrics
     REPORT_DIR/predictions/<regime>/<flight_id>.parquet
         time_s, alpha_true_deg, alpha_vane_deg, alpha_vs_deg
+        [, alpha_vs_cal_deg: with a calibrated model; NaN inside the calibration window and,
+           when the calibration was refused, over the whole flight]
     REPORT_DIR/extra/<label>/predictions/<regime>/<flight_id>.parquet   (extra data sets)
     REPORT_DIR/*.png, REPORT_DIR/report.html
 
@@ -27,6 +29,7 @@ import pyarrow.parquet as pq
 
 from ..fileio import json_text, staged_directory
 from .assessment import VS, Assessment, FlightResult, assess
+from .calibrated import CAL_COLUMN, VS_CAL
 from .diagnostics import diagnostics
 from .inputs import DEFAULT_SPLITS
 from .report import write_figures, write_html
@@ -43,6 +46,7 @@ def _write_prediction(path: Path, r: FlightResult) -> None:
             "alpha_true_deg": r.column("alpha_true_deg"),
             "alpha_vane_deg": r.column("alpha_vane_deg"),
             "alpha_vs_deg": r.estimates[VS],
+            **({CAL_COLUMN: r.estimates[VS_CAL]} if VS_CAL in r.estimates else {}),
         }
     )
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -54,15 +58,19 @@ def prediction_path(report_dir: Path, r: FlightResult, main_label: str) -> Path:
     return base / "predictions" / r.regime / f"{r.flight_id}.parquet"
 
 
-def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True) -> dict[str, Any]:
-    """Write the whole report directory atomically; return the summary."""
+def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True,
+                 executor: Any = None) -> dict[str, Any]:
+    """Write the whole report directory atomically; return the summary.
+
+    ``executor`` (``concurrent.futures``-style) draws the figures side by side.
+    """
     summary = build_summary(a)
     summary["diagnostics"] = diagnostics(a)
     with staged_directory(out_dir) as tmp:
         for r in a.results:
             _write_prediction(prediction_path(tmp, r, a.main_label), r)
         flights_table(a).to_parquet(tmp / "flights.parquet", index=False, compression="zstd")
-        pngs = write_figures(a, summary, tmp) if figures else {}
+        pngs = write_figures(a, summary, tmp, executor) if figures else {}
         summary["figures"] = sorted(pngs)
         (tmp / "summary.json").write_text(json_text(summary))
         write_html(a, summary, pngs, tmp / "report.html")
@@ -82,6 +90,7 @@ def validate(
     main_label: str = "main",
     figures: bool = True,
     progress: Callable[[], None] | None = None,
+    executor: Any = None,
 ) -> dict[str, Any]:
     """Assess the models (paths or fitted models, one per regime) on ``data_root``.
 
@@ -89,7 +98,8 @@ def validate(
     same models (extra rows, e.g. other turbulence levels). Returns the summary written to
     ``out_dir/summary.json``. Bad input raises :class:`aoa_vs.errors.AoaVsError` before anything
     is written; ``out_dir`` is replaced only by a complete report. ``progress`` is called once
-    per assessed flight.
+    per assessed flight. ``executor`` (a process pool, ``distributed.Client.get_executor()``)
+    runs the baselines' fits, the flights and the figures there, with the same report.
     """
     a = assess(
         models,
@@ -100,5 +110,6 @@ def validate(
         splits=splits,
         main_label=main_label,
         progress=progress,
+        executor=executor,
     )
-    return write_report(a, out_dir, figures=figures)
+    return write_report(a, out_dir, figures=figures, executor=executor)

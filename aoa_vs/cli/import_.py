@@ -43,8 +43,9 @@ def selection_line(source: str, sel: dict) -> str:
 
 @click.command("import")
 @click.argument("sources", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--mapping", "mapping", required=True, type=click.Path(path_type=Path),
-              help="Mapping TOML: source channel and unit of every column (mappings/*.toml).")
+@click.option("--mapping", "mapping", required=True, metavar="NAME|FILE",
+              help="Mapping TOML: source channel and unit of every column; a file, or the "
+                   "name of a shipped one (attas, citation).")
 @click.option("--out", "out", required=True, type=click.Path(path_type=Path),
               help="Dataset directory to write into (created if absent).")
 @click.option("--regime", required=True, type=click.Choice(REGIMES),
@@ -63,15 +64,16 @@ def selection_line(source: str, sel: dict) -> str:
               help="Replace existing flight files whose content differs.")
 @click.option("--dry-run", is_flag=True,
               help="Read, map and check every log, print what would be imported, write nothing.")
-def import_logs(sources: tuple[Path, ...], mapping: Path, out: Path, regime: str, split: str,
+def import_logs(sources: tuple[Path, ...], mapping: str, out: Path, regime: str, split: str,
                 resample_hz: float | None, split_at_gaps: bool | None,
                 set_values: tuple[str, ...], overwrite: bool, dry_run: bool) -> None:
     """Import flight logs SOURCE... (files, or folders of one file per channel) into the
     Parquet dataset OUT."""
     from ..ingest.importer import import_logs as run
+    from ..resources import mapping_path
 
     constants = parse_set(set_values)
-    done = run(sources, mapping, out, regime, split, resample_hz=resample_hz,
+    done = run(sources, mapping_path(mapping), out, regime, split, resample_hz=resample_hz,
                split_at_gaps=split_at_gaps, overwrite=overwrite, dry_run=dry_run,
                constants=constants)
     said = set()

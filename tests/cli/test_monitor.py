@@ -271,6 +271,8 @@ def test_design_options_reach_the_files_and_set_the_thresholds(designs):
         assert th["h_variance"] == pytest.approx(chi2_llr_threshold(
             arl0, -np.log(r), 0.5 * (1 - 1 / r**2), doc["config"]["variance_clip"]), rel=1e-9)
         s = doc["config"]["stuck_ratio"]
+        # the stuck test sees one vane change in dvane_step samples (1 for this chain's vane)
+        assert nm["dvane_step"] == 1
         assert th["h_stuck"] == pytest.approx(
             chi2_llr_threshold(arl0, -np.log(s), 0.5 * (1 - 1 / s**2)), rel=1e-9)
     lo, hi = (designs[n][2] for n in ("loose", "strict"))
@@ -332,3 +334,17 @@ def test_malformed_monitor_file_is_one_line_naming_file_and_key(designs, tmp_pat
         load_monitor(bad)
     msg = str(exc.value)
     assert msg.startswith(f"{bad}: ") and "\n" not in msg
+
+
+def test_jobs_and_dask_give_the_same_report(pipeline):
+    names = ("summary.json", "monitor.json", "flights.parquet", "alarms.parquet")
+    one = _run(pipeline, "par-1", "--no-figures")
+    two = _run(pipeline, "par-2", "--no-figures", "--jobs", "2")
+    for name in names:
+        assert (one / name).read_bytes() == (two / name).read_bytes(), name
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        on_dask = _run(pipeline, "par-dask", "--no-figures", "--dask", cluster.scheduler_address)
+    for name in names:
+        assert (one / name).read_bytes() == (on_dask / name).read_bytes(), name
