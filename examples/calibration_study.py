@@ -2,6 +2,11 @@
 
     .venv/bin/python examples/calibration_study.py [--out out/calibration] [--dev-seeds 0,1,2,3]
         [--jobs 2] [--regimes landing,takeoff,clean] [--reuse-data]
+    .venv/bin/python examples/calibration_study.py --reported 3     # REPORTED seeds k = 1..3
+
+``--reported N`` runs the REPORTED seeds (seed + 10000 k, k = 1..N) instead, once, for the
+numbers the README quotes (``calibration.md``); the development run writes
+``calibration-dev.md``.
 
 Per development seed k (the brief's rule: each scenario file's own seed for k = 0, seed +
 1000 k for k = 1, 2, 3; never the REPORTED seeds + 10000 k) and regime it
@@ -56,6 +61,7 @@ from aoa_vs.assess.metrics import flight_metrics  # noqa: E402
 from aoa_vs.assess.paper import (  # noqa: E402
     DEV_SEED_STEP,
     REGIMES,
+    SEED_STEP,
     SeedRun,
     generate_seeds,
     machine,
@@ -214,11 +220,13 @@ def combine(per_seed: dict[int, dict[str, Any]]) -> dict[str, Any]:
 def markdown(payload: dict[str, Any]) -> str:
     regimes = list(payload["regimes"])
     seeds = payload["dev_seeds"]
+    kind = seeds.get("kind", "development")
     lines = [
-        "# In-flight calibration and the gross-weight check (development seeds)",
+        f"# In-flight calibration and the gross-weight check ({kind} seeds)",
         "",
-        f"`python examples/calibration_study.py` on DEVELOPMENT seeds k = "
-        f"{', '.join(map(str, seeds['k']))} ({seeds['rule']}; k = 0: the files' own seeds): "
+        f"`python examples/calibration_study.py{seeds.get('option', '')}` on {kind.upper()} "
+        f"seeds k = {', '.join(map(str, seeds['k']))} ({seeds['rule']}; k = 0: the files' "
+        "own seeds): "
         + "; ".join(f"{name} {', '.join(map(str, v))}" for name, v in seeds["seeds"].items())
         + ". Each seed: its own paper campaign (light turbulence), weight-check campaign and "
         "fit with `scenarios/fit-paper.toml` + `examples/calibration.toml`. Against the true "
@@ -271,14 +279,14 @@ def markdown(payload: dict[str, Any]) -> str:
 
 def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
               calibration: Path | None, dev_seeds: Sequence[int], regimes: Sequence[str],
-              jobs: int, reuse_data: bool, log) -> dict[str, Any]:
-    if any(k < 0 or k > 3 for k in dev_seeds):
+              jobs: int, reuse_data: bool, log, step: int = DEV_SEED_STEP) -> dict[str, Any]:
+    if step == DEV_SEED_STEP and any(k < 0 or k > 3 for k in dev_seeds):
         raise ConfigError("--dev-seeds: development seeds are k = 0 (own), 1, 2, 3")
     campaigns = {"light": scenario_files(scenarios, regimes, None),
                  "weight": [scenarios / f"weight-check-{r}.toml" for r in regimes]}
     scenario_files(scenarios, [f"weight-check-{r}" for r in regimes], None)  # all exist
     cfg = fit_config_with(fit_config, calibration)
-    runs = [SeedRun(k, DEV_SEED_STEP * k, out / f"seed-k{k}") for k in dev_seeds]
+    runs = [SeedRun(k, step * k, out / f"seed-k{k}") for k in dev_seeds]
     t0 = time.perf_counter()
     generate_seeds(runs, campaigns, jobs, reuse_data, log)
     log(f"generated in {time.perf_counter() - t0:.0f} s")
@@ -292,7 +300,9 @@ def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
     files = campaigns["light"] + campaigns["weight"]
     names = [sc.name for sc in seeded(files, 0)]
     payload: dict[str, Any] = {
-        "dev_seeds": {"rule": f"scenario seed + {DEV_SEED_STEP} k", "k": list(dev_seeds),
+        "dev_seeds": {"rule": f"scenario seed + {step} k", "k": list(dev_seeds),
+                      "kind": "reported" if step == SEED_STEP else "development",
+                      "option": f" --reported {len(dev_seeds)}" if step == SEED_STEP else "",
                       "seeds": {name: [sc.seed for run in runs
                                        for sc in seeded([p], run.offset)]
                                 for name, p in zip(names, files, strict=True)}},
@@ -311,9 +321,10 @@ def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
                  for name in ("validation", "stuck", "weight_check") for row in raw[(r, k)][name]]
     pd.DataFrame(rows).to_parquet(out / "flights.parquet", index=False)
     table = markdown(payload)
-    write_text_atomic(results / "calibration.md", table)
-    write_text_atomic(results / "calibration.json", json_text(payload))
-    log(f"wrote {results / 'calibration.md'} ({(time.perf_counter() - t0) / 60:.1f} min on "
+    name = "calibration" if step == SEED_STEP else "calibration-dev"
+    write_text_atomic(results / f"{name}.md", table)
+    write_text_atomic(results / f"{name}.json", json_text(payload))
+    log(f"wrote {results / (name + '.md')} ({(time.perf_counter() - t0) / 60:.1f} min on "
         f"{machine()})")
     return payload | {"table_md": table}
 
@@ -332,18 +343,23 @@ def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
               help="TOML file whose [calibration] table is added to the fit configuration.")
 @click.option("--dev-seeds", default="0,1,2,3", show_default=True,
               help="Development seeds k: 0 = the files' own, k = seed + 1000 k.")
+@click.option("--reported", type=click.IntRange(min=1), default=None,
+              help="Run the REPORTED seeds k = 1..N (seed + 10000 k) instead of --dev-seeds.")
 @click.option("--regimes", default=",".join(REGIMES), show_default=True)
 @click.option("--jobs", type=int, default=2, show_default=True)
 @click.option("--reuse-data/--resume", default=False, show_default=True,
               help="Skip campaigns whose manifest exists (default: generate what is missing).")
-def main(out, results, scenarios, fit_config, calibration, dev_seeds, regimes, jobs,
+def main(out, results, scenarios, fit_config, calibration, dev_seeds, reported, regimes, jobs,
          reuse_data) -> None:
-    """Measure the calibration and the weight check on development seeds."""
+    """Measure the calibration and the weight check on development (or reported) seeds."""
     try:
-        ks = [int(x) for x in dev_seeds.split(",") if x.strip()]
+        if reported:
+            ks, step = list(range(1, reported + 1)), SEED_STEP
+        else:
+            ks, step = [int(x) for x in dev_seeds.split(",") if x.strip()], DEV_SEED_STEP
         payload = run_study(out, results, scenarios, fit_config, calibration, ks,
                             parse_regimes(regimes), jobs, reuse_data,
-                            lambda m: click.echo(m, err=True))
+                            lambda m: click.echo(m, err=True), step)
     except (AoaVsError, ValueError) as exc:
         click.echo(f"calibration study: error: {exc}", err=True)
         sys.exit(2)
