@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -144,9 +145,12 @@ def variance_llr(ratio: float) -> tuple[float, float]:
     return -math.log(ratio), 0.5 * (1.0 - 1.0 / (ratio * ratio))
 
 
-@dataclass(frozen=True)
-class MonitorState:
-    """What :meth:`VaneMonitor.update` reports after each sample."""
+class MonitorState(NamedTuple):
+    """What :meth:`VaneMonitor.update` reports after each sample.
+
+    A named tuple, not a frozen dataclass: one is built per sample on board, and a tuple
+    costs a fifth of the frozen dataclass's field-by-field initialisation.
+    """
 
     index: int
     alarm: bool
