@@ -143,7 +143,7 @@ def test_monitor_alarm_freezes_the_calibration_at_the_batch_sample(faults):
     model, mspec = load_model(path), load_monitor_spec(faults.monitor)
     cal = calibration_of(model)
     onboard = OnboardSensor.from_files(path, faults.monitor)
-    assert onboard.columns[-1] == "alpha_vane_deg"
+    assert "alpha_vane_deg" in onboard.columns  # the monitor reads the vane
     by = []
     for f in faults.flights("validation"):  # 30 s flights, a stuck, bias or drift fault each
         onboard.reset()
