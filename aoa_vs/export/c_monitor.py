@@ -4,15 +4,16 @@ The same sequential tests as :class:`aoa_vs.monitor.detector.VaneMonitor` (AR(1)
 two-sided mean CUSUM, variance and stuck-vane CUSUMs, latched alarm, the fault class named
 ``classify_window_s`` after it from the buffered residual), step by step in the same order.
 Thresholds and constants are designed in Python (:func:`aoa_vs.monitor.detector.
-design_thresholds`) and written as literals. The residual buffer of ``buffer_s`` seconds is
-part of the caller's ``aoa_vs_monitor_state`` (no heap).
+design_thresholds`) and written as literals. The residual buffer of ``buffer_s`` seconds and
+the ring of the last ``dvane_step`` vane samples (the stuck test's change vane[t] - vane[t-m],
+stepped every m samples: a vane held by a slower bus) are part of the caller's
+``aoa_vs_monitor_state`` (no heap); m is the compile-time ``AOA_VS_MONITOR_DVANE_STEP``.
 """
 
 from __future__ import annotations
 
 import math
 
-from ..errors import ModelError
 from ..monitor.detector import FAULT_CLASSES, TESTS, variance_llr
 from ..runtime.monitor import MonitorSpec
 from .c_sensor import EXPORT_VERSION, c_float, comment
@@ -21,10 +22,6 @@ from .c_sensor import EXPORT_VERSION, c_float, comment
 def _constants(m: MonitorSpec) -> dict[str, str]:
     mon = m.monitor()
     th, nm, cfg = mon.thresholds_, m.noise, m.config
-    if nm.dvane_step != 1:  # the held-vane stuck test (aoa_vs.monitor.calibration) is not in C
-        raise ModelError(f"{m.source}: the monitor's stuck test steps over {nm.dvane_step} "
-                         "samples (a vane read through a slower bus); the C monitor has the "
-                         "one-sample test only")
     c0, c1 = variance_llr(cfg.stuck_ratio)
     v0, v1 = variance_llr(cfg.variance_ratio)
     values = {
@@ -49,6 +46,11 @@ def _constants(m: MonitorSpec) -> dict[str, str]:
     return out
 
 
+def dvane_step(m: MonitorSpec) -> int:
+    """The stuck test's step m (samples), as :class:`VaneMonitor` takes it."""
+    return max(1, int(m.noise.dvane_step))
+
+
 def monitor_header(m: MonitorSpec, fingerprint: str) -> str:
     cfg, nm = m.config, m.noise
     n_buf = max(int(round(cfg.buffer_s * nm.rate_hz)), 2)
@@ -71,6 +73,8 @@ def monitor_header(m: MonitorSpec, fingerprint: str) -> str:
 #define AOA_VS_MONITOR_BUFFER {n_buf}      /* samples of residual kept for the classification */
 #define AOA_VS_MONITOR_CLASSIFY {int(round(cfg.classify_window_s * nm.rate_hz))}  /* samples
                                     watched after an alarm before naming the fault */
+#define AOA_VS_MONITOR_DVANE_STEP {dvane_step(m)}  /* samples of the stuck test's vane change
+                                    (vane[t] - vane[t-m], one every m samples) */
 
 enum {{
     AOA_VS_TEST_NONE = 0,
@@ -83,7 +87,9 @@ enum {{
 typedef struct {{
     long i;                 /* samples seen (-1: none) */
     int started;            /* a previous sample exists */
-    aoa_vs_real r_prev, v_prev;
+    aoa_vs_real r_prev;
+    aoa_vs_real v_hist[AOA_VS_MONITOR_DVANE_STEP];  /* ring of the last m vane samples */
+    int v_head, v_len;      /* the oldest (when full), the samples held */
     aoa_vs_real s_mean_up, s_mean_down, s_variance, s_stuck;  /* CUSUM statistics */
     long zero_mean_up, zero_mean_down, zero_variance, zero_stuck;  /* last restart + 1 */
     aoa_vs_real xm;         /* running mean of the innovation (variance test) */
@@ -147,7 +153,11 @@ void aoa_vs_monitor_reset(aoa_vs_monitor_state *m)
     int k;
     m->i = -1;
     m->started = 0;
-    m->r_prev = m->v_prev = R(0.0);
+    m->r_prev = R(0.0);
+    for (k = 0; k < AOA_VS_MONITOR_DVANE_STEP; ++k) {{
+        m->v_hist[k] = R(0.0);
+    }}
+    m->v_head = m->v_len = 0;
     m->s_mean_up = m->s_mean_down = m->s_variance = m->s_stuck = R(0.0);
     m->zero_mean_up = m->zero_mean_down = m->zero_variance = m->zero_stuck = 0;
     m->xm = R(0.0);
@@ -228,7 +238,7 @@ int aoa_vs_monitor_step(aoa_vs_monitor_state *m, aoa_vs_real vane_deg, aoa_vs_re
                         aoa_vs_monitor_output *out)
 {{
     aoa_vs_real r = vane_deg - vs_deg - MEAN_DEG, e, x, dv = R(0.0);
-    int have_dv = m->started, hit = AOA_VS_TEST_NONE;
+    int have_dv = m->v_len == AOA_VS_MONITOR_DVANE_STEP, hit = AOA_VS_TEST_NONE;
     long hit_zero = 0;
     if (!(isfinite(r) && isfinite(vane_deg))) {{
         return -1;
@@ -238,11 +248,16 @@ int aoa_vs_monitor_step(aoa_vs_monitor_state *m, aoa_vs_real vane_deg, aoa_vs_re
         e = r * START_GAIN;
     }} else {{
         e = r - PHI * m->r_prev;
-        dv = vane_deg - m->v_prev;
     }}
+    if (have_dv) {{  /* the vane's change over m samples (none until m samples are known) */
+        dv = vane_deg - m->v_hist[m->v_head];
+    }} else {{
+        m->v_len += 1;
+    }}
+    m->v_hist[m->v_head] = vane_deg;
+    m->v_head = (m->v_head + 1) % AOA_VS_MONITOR_DVANE_STEP;
     m->started = 1;
     m->r_prev = r;
-    m->v_prev = vane_deg;
     x = e / SIGMA_E_DEG;
     if (TEST_MEAN_ON) {{
         cusum(&m->s_mean_up, &m->zero_mean_up, x - K_MEAN, m->i);
@@ -266,7 +281,7 @@ int aoa_vs_monitor_step(aoa_vs_monitor_state *m, aoa_vs_real vane_deg, aoa_vs_re
             hit_zero = m->zero_variance;
         }}
     }}
-    if (TEST_STUCK_ON && have_dv) {{
+    if (TEST_STUCK_ON && have_dv && m->i % AOA_VS_MONITOR_DVANE_STEP == 0) {{
         cusum(&m->s_stuck, &m->zero_stuck, STUCK_C0 + STUCK_C1 * dv * dv, m->i);
         if (m->s_stuck > H_STUCK) {{
             m->stuck_seen = 1;
