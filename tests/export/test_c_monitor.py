@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
 import numpy as np
+import pandas as pd
 import pytest
 
 from aoa_vs.export import export
+from aoa_vs.monitor.calibration import dvane_step, vane_changes
 from aoa_vs.runtime import OnboardSensor
+from aoa_vs.runtime.pipeline import VANE_COLUMN
 
 from .cbuild import build, needs_cc, python_output, run_check
 
@@ -41,3 +49,146 @@ def test_alarms_at_the_same_samples_in_double_and_float(faults, builds):
         if faulty:
             classes.append(py["fault_class"].iloc[-1])
     assert len(classes) == 6 and all(classes)
+
+
+# --- the held-vane stuck test (a vane read through a slower bus: NoiseModel.dvane_step > 1) ---
+
+HOLD = 3  # samples the test flights' vane is held for (a 16.7 Hz bus read at 50 Hz)
+
+
+def hold_vane(data: pd.DataFrame, m: int = HOLD, phase: int = 1) -> pd.DataFrame:
+    """The flight with its vane sample-and-held for ``m`` samples, the first refresh at sample
+    ``phase`` (so the refreshes do not fall on the stuck test's samples i % m == 0)."""
+    v = data[VANE_COLUMN].to_numpy()
+    k = np.arange(v.size)
+    out = data.copy()
+    out[VANE_COLUMN] = v[np.where(k < phase, k, phase + (k - phase) // m * m)]
+    return out
+
+
+@pytest.fixture(scope="module")
+def held(faults, tmp_path_factory):
+    """The fault campaign with a held vane, its monitor re-calibrated for the vane's step
+    (``dvane_step`` and ``sigma_dvane_deg`` as :func:`calibrate` finds them on the held
+    estimation vanes; the residual statistics of the campaign's monitor), the C builds."""
+    root = tmp_path_factory.mktemp("c-monitor-held")
+    flights = [(f.flight_id, f.meta.extra.get("faults"), hold_vane(f.data))
+               for f in faults.flights("estimation", "validation")]
+    vanes = [d[VANE_COLUMN].to_numpy() for _, faulty, d in flights if faulty is None]
+    step = dvane_step(vanes)
+    assert step == HOLD
+    doc = json.loads(Path(faults.monitor).read_text())
+    doc["noise_model"]["dvane_step"] = step
+    doc["noise_model"]["sigma_dvane_deg"] = min(
+        float(np.sqrt(np.mean(vane_changes(v, step) ** 2))) for v in vanes)
+    monitor = root / "monitor-held.json"
+    monitor.write_text(json.dumps(doc))
+    folder = root / "export"
+    export(faults.models["paper"], folder, monitor)
+    assert f"#define AOA_VS_MONITOR_DVANE_STEP {HOLD} " in (folder / "aoa_vs_monitor.h").read_text()
+    return monitor, flights, folder, (build(folder), build(folder, single=True))
+
+
+def test_held_vane_alarms_at_the_same_samples_in_double_and_float(faults, held):
+    monitor, flights, _, builds = held
+    onboard = OnboardSensor.from_files(faults.models["paper"], monitor)
+    assert onboard.monitor.noise.dvane_step == HOLD
+    h_stuck = onboard.monitor.thresholds_.h_stuck
+    n_stuck = 0
+    for flight_id, faulty, data in flights:
+        py = python_output(onboard, data)
+        for k, exe in enumerate(builds):
+            c = run_check(exe, data)
+            assert list(c.columns) == list(py.columns)
+            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], flight_id)
+            assert (c["alarm_test"] == py["alarm_test"]).all(), flight_id
+            assert (c["fault_class"] == py["fault_class"]).all(), flight_id
+            if k == 0:  # double: the statistics themselves
+                for s in STATS:
+                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+                # the stuck statistic moves once every HOLD samples only
+                moves = np.flatnonzero(np.diff(c["cusum_stuck_norm"].to_numpy()))
+                assert moves.size and np.all(np.diff(moves) % HOLD == 0), flight_id
+        assert bool(py["alarm_bool"].any()) == (faulty is not None), flight_id
+        if faulty is not None and faulty["kind"] == "stuck":
+            # the mean test alarms first on these offsets; the stepped stuck test crosses
+            # its threshold too and names the fault
+            assert py["cusum_stuck_norm"].max() > h_stuck, flight_id
+            assert py["fault_class"].iloc[-1] == "stuck", flight_id
+            n_stuck += 1
+    assert n_stuck == 2
+
+
+RESET_PROGRAM = r"""
+#include <stdio.h>
+#include "aoa_vs_monitor.h"
+
+static void state(const aoa_vs_monitor_state *m)
+{
+    int k;
+    printf("state %ld %d %d %d %.17g %.17g %.17g %.17g %.17g %ld %ld %ld %ld %ld %d %d %d",
+           m->i, m->started, m->v_head, m->v_len, (double)m->r_prev, (double)m->s_mean_up,
+           (double)m->s_mean_down, (double)m->s_variance, (double)m->s_stuck, m->zero_stuck,
+           m->alarm_index, m->onset_index, (long)m->buf_len, (long)m->buf_head, m->test,
+           m->fault_class, m->stuck_seen);
+    for (k = 0; k < AOA_VS_MONITOR_DVANE_STEP; ++k) {
+        printf(" %.17g", (double)m->v_hist[k]);
+    }
+    printf(" %.17g %.17g\n", (double)m->buf_dv[0], (double)m->xm);
+}
+
+int main(void)
+{
+    static double vane[100000], vs[100000];
+    aoa_vs_monitor_state m;
+    aoa_vs_monitor_output o;
+    int n = 0, k, pass;
+    while (n < 100000 && scanf("%lf %lf", &vane[n], &vs[n]) == 2) {
+        ++n;
+    }
+    aoa_vs_monitor_init(&m);
+    state(&m);
+    for (pass = 0; pass < 2; ++pass) {
+        for (k = 0; k < n; ++k) {
+            aoa_vs_monitor_step(&m, (aoa_vs_real)vane[k], (aoa_vs_real)vs[k], &o);
+            printf("%d %d %d %ld %ld %.17g %.17g\n", o.alarm, o.test, o.fault_class,
+                   o.alarm_index, o.onset_index, (double)o.variance, (double)o.stuck);
+        }
+        state(&m);
+        aoa_vs_monitor_reset(&m);
+        state(&m);
+    }
+    return 0;
+}
+"""
+
+
+def test_reset_restores_the_initial_state(faults, held):
+    """After a stuck-vane alarm, reset clears the ring and the rest: the state reads as
+    after init, and the flight run again gives the same outputs sample for sample."""
+    monitor, flights, folder, _ = held
+    src = folder.parent / "reset"
+    src.mkdir()
+    for name in ("aoa_vs_sensor.h", "aoa_vs_sensor.c", "aoa_vs_monitor.h", "aoa_vs_monitor.c"):
+        shutil.copy(folder / name, src / name)
+    (src / "reset_check.c").write_text(RESET_PROGRAM)
+    exe = build(src)
+    _, _, data = next(f for f in flights if f[1] is not None and f[1]["kind"] == "stuck")
+    onboard = OnboardSensor.from_files(faults.models["paper"], monitor)
+    alpha = python_output(onboard, data)["alpha_vs_deg"].to_numpy()
+    ok = np.isfinite(alpha)
+    pairs = np.column_stack([data[VANE_COLUMN].to_numpy()[ok], alpha[ok]])
+    text = "\n".join(f"{v:.17g} {a:.17g}" for v, a in pairs) + "\n"
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    n = len(pairs)
+    assert len(lines) == 2 * (n + 2) + 1
+    init, first = lines[0], lines[1:n + 1]
+    after_alarm, after_reset = lines[n + 1], lines[n + 2]
+    second = lines[n + 3:2 * n + 3]
+    assert first[-1].split()[0] == "1"  # the alarm latched ...
+    assert after_alarm != init
+    assert after_reset == init          # ... and reset cleared it, ring included
+    assert second == first
+    assert lines[-1] == init
