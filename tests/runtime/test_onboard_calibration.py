@@ -143,7 +143,9 @@ def test_monitor_alarm_freezes_the_calibration_at_the_batch_sample(faults):
     model, mspec = load_model(path), load_monitor_spec(faults.monitor)
     cal = calibration_of(model)
     onboard = OnboardSensor.from_files(path, faults.monitor)
-    assert onboard.columns[-1] == "alpha_vane_deg"
+    # After the model's own columns: the vane, then TAS (the vane model's q / V term; the
+    # Mach-pooled fit-paper design does not read TAS itself).
+    assert onboard.columns[-2:] == ("alpha_vane_deg", "tas_kt")
     by = []
     for f in faults.flights("validation"):  # 30 s flights, a stuck, bias or drift fault each
         onboard.reset()

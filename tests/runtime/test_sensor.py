@@ -40,7 +40,7 @@ def test_runtime_equals_batch_simulate_on_every_flight(demo, name):
 
 def test_the_three_models_cover_what_the_runtime_evaluates(demo):
     paper, fb, t1 = (load_spec(demo.models[n]) for n in MODELS)
-    assert paper.max_lag == 15 and paper.degree == 1 and paper.basis == ("1", "tas_kt")
+    assert paper.max_lag == 15 and paper.degree == 1 and paper.basis == ("1", "mach_mach")
     assert paper.regressor_signals[0].expression is not None  # the derived lift regressor
     assert paper.weight_columns == ("gross_weight_fms_lbs",)
     assert fb.feedback and fb.ny == 2 and fb.degree == 2 and fb.weight_columns

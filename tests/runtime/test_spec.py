@@ -18,7 +18,7 @@ def doc(demo):
 def test_spec_of_the_recommended_sensor(demo):
     spec = load_spec(demo.models["paper"])
     assert spec.columns == ("gross_weight_fms_lbs", "az_g", "qbar_psf", "elevator_deg",
-                            "stabilizer_deg", "q_dps", "ax_g", "tas_kt")
+                            "stabilizer_deg", "q_dps", "ax_g", "mach_mach")
     assert spec.target.name == "alpha_true_deg" and not spec.feedback
     assert spec.sample_rate_hz == 50.0 and spec.fingerprint.startswith("sha256:")
     assert spec.coef.shape == (len(spec.terms), 2) and spec.envelope is None
@@ -66,11 +66,12 @@ def test_weight_columns_named_by_the_model_file(doc):
 
 
 def test_envelope_from_a_validate_summary(doc, tmp_path):
-    env = {"signals": {"tas_kt": {"low": 120.0, "high": 140.0}}, "margin_of_span": 0.05}
+    env = {"signals": {"mach_mach": {"low": 0.20, "high": 0.30}}, "margin_of_span": 0.05}
     summary = tmp_path / "summary.json"
     summary.write_text(json.dumps({"envelope": {"landing": {"available": True, **env}}}))
     lim = read_envelope(summary, "landing")
-    assert lim.signals == ("tas_kt",) and lim.lower == (119.0,) and lim.upper == (141.0,)
+    assert lim.signals == ("mach_mach",) and lim.lower == pytest.approx((0.195,)) \
+        and lim.upper == pytest.approx((0.305,))
     with pytest.raises(ModelError, match="no training envelope for regime 'clean'"):
         read_envelope(summary, "clean")
     spec = spec_from_dict(doc).with_envelope(lim)
