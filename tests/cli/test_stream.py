@@ -178,7 +178,7 @@ OUTPUT_XML = """<?xml version="1.0"?>
   <property caption="stabilizer_deg"> fcs/pitch-trim-cmd-norm </property>
   <property caption="q_dps"> velocities/q-rad_sec </property>
   <property caption="ax_g"> accelerations/Nx </property>
-  <property caption="tas_kt"> velocities/vtrue-kts </property>
+  <property caption="mach_mach"> velocities/mach </property>
 </output>
 """
 
