@@ -117,7 +117,8 @@ def _errors(out, campaign, split, lag):
     pairs = []
     for f in load_flights(campaign / "data", "landing", split):
         df = pd.read_parquet(out / "predictions" / "landing" / f"{f.flight_id}.parquet")
-        assert tuple(df.columns) == PREDICTION_COLUMNS
+        # the recommended design carries an in-flight calibration: its column comes last
+        assert tuple(df.columns) == (*PREDICTION_COLUMNS, "alpha_vs_cal_deg")
         assert len(df) == len(f) - lag
         np.testing.assert_array_equal(df["alpha_true_deg"], f.data["alpha_true_deg"].iloc[lag:])
         pairs.append((df["alpha_true_deg"].to_numpy(), df["alpha_vs_deg"].to_numpy()))
