@@ -66,12 +66,12 @@ def test_weight_columns_named_by_the_model_file(doc):
 
 
 def test_envelope_from_a_validate_summary(doc, tmp_path):
-    env = {"signals": {"mach_mach": {"low": 0.20, "high": 0.30}}, "margin_of_span": 0.05}
+    env = {"signals": {"mach_mach": {"low": 0.20, "high": 0.40}}, "margin_of_span": 0.05}
     summary = tmp_path / "summary.json"
     summary.write_text(json.dumps({"envelope": {"landing": {"available": True, **env}}}))
     lim = read_envelope(summary, "landing")
-    assert lim.signals == ("mach_mach",) and lim.lower == pytest.approx((0.195,)) \
-        and lim.upper == pytest.approx((0.305,))
+    assert lim.signals == ("mach_mach",) and lim.lower == pytest.approx((0.19,)) \
+        and lim.upper == pytest.approx((0.41,))
     with pytest.raises(ModelError, match="no training envelope for regime 'clean'"):
         read_envelope(summary, "clean")
     spec = spec_from_dict(doc).with_envelope(lim)
