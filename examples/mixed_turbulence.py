@@ -98,12 +98,18 @@ def candidates(base: FitConfig, cls_values: np.ndarray | None = None) -> dict[st
         raise ConfigError("fit configuration: no derived 'cls_norm' (the lift regressor) to bend")
     nu = {i: base.nu_of(i) for i in base.inputs}
 
-    def extra(terms: Mapping[str, str]) -> FitConfig:
-        return base.replace(inputs=(*base.inputs, *terms),
-                            derived={**base.derived, **terms},
-                            nu={**nu, **{n: 0 for n in terms}})
+    def extra(terms: Mapping[str, str]) -> FitConfig | None:
+        # a term the recipe already has (the recommended design carries cls2_norm) is not added
+        # twice; a candidate with nothing new is no candidate
+        new = {n: e for n, e in terms.items()
+               if n not in base.inputs and e not in base.derived.values()}
+        if not new:
+            return None
+        return base.replace(inputs=(*base.inputs, *new),
+                            derived={**base.derived, **new},
+                            nu={**nu, **{n: 0 for n in new}})
 
-    out = {
+    out: dict[str, FitConfig | None] = {
         RECIPE: base,
         "+ cls_norm^2 (lag 0)": extra({"cls2_norm": f"({expr}) ** 2"}),
         "+ cls_norm^2, cls_norm^3 (lag 0)": extra({"cls2_norm": f"({expr}) ** 2",
@@ -116,7 +122,7 @@ def candidates(base: FitConfig, cls_values: np.ndarray | None = None) -> dict[st
                 {"clsknee_norm": f"max(0, {expr} - {k:.6g}) ** 2"})
     out["+ parameters scheduled on cls_norm (order 1)"] = \
         base.replace(scheduling={**base.scheduling, "cls_norm": 1})
-    return out
+    return {name: cfg for name, cfg in out.items() if cfg is not None}
 
 
 def signal_values(cfg: FitConfig, flights: Sequence[Flight], name: str) -> np.ndarray:

@@ -104,7 +104,17 @@ def test_cv_summary_groups_by_level_and_choose_keeps_the_recipe_within_the_margi
 
 
 def test_candidates_add_lag0_powers_of_the_lift_regressor():
-    base = FitConfig.from_toml(FIT)
+    recipe = FitConfig.from_toml(FIT)
+    # the recommended design already has the square (lags 0..2): only the cube is new
+    c = mt.candidates(recipe)
+    assert "+ cls_norm^2 (lag 0)" not in c
+    cube = c["+ cls_norm^2, cls_norm^3 (lag 0)"]
+    assert cube.inputs == (*recipe.inputs, "cls3_norm") and cube.nu_of("cls3_norm") == 0
+    assert cube.nu_of("cls2_norm") == recipe.nu_of("cls2_norm")
+    # on a recipe without it, the square is added at lag 0
+    base = recipe.replace(inputs=tuple(i for i in recipe.inputs if i != "cls2_norm"),
+                          derived={k: v for k, v in recipe.derived.items() if k != "cls2_norm"},
+                          nu={i: recipe.nu_of(i) for i in recipe.inputs if i != "cls2_norm"})
     c = mt.candidates(base)
     sq = c["+ cls_norm^2 (lag 0)"]
     assert sq.inputs[-1] == "cls2_norm" and sq.nu_of("cls2_norm") == 0
