@@ -37,13 +37,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from aoa_vs.calibration import read_design  # noqa: E402
 from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
 from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
 from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
 from aoa_vs.flightgen.scenario import SplitSpec, load_scenario  # noqa: E402
 from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
 from aoa_vs.monitor.report import monitor_dataset  # noqa: E402
-from aoa_vs.runtime.calibration import read_design  # noqa: E402
 
 REGIMES = ("landing", "takeoff", "clean")
 SEED_STEPS = {"reported": 10_000, "development": 1_000}

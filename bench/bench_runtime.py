@@ -183,8 +183,8 @@ def measure(fn, repeats: int) -> dict:
 
 def calibrated_config():
     """fit-paper.toml, with examples/calibration.toml's design where it has none."""
+    from aoa_vs.calibration import read_design
     from aoa_vs.ident import FitConfig
-    from aoa_vs.runtime.calibration import read_design
 
     cfg = FitConfig.from_toml(ROOT / "scenarios" / "fit-paper.toml")
     if not cfg.calibration:

@@ -17,7 +17,7 @@ Per development seed k (the brief's rule: each scenario file's own seed for k = 
 2. fits the sensor with ``scenarios/fit-paper.toml`` plus the ``[calibration]`` table of
    ``examples/calibration.toml``, which makes the fit learn the calibration's figures on the
    training flights (``aoa_vs.ident.fit_dataset``);
-3. runs the calibration (:func:`aoa_vs.runtime.calibration.calibrate_flight`) on every
+3. runs the calibration (:func:`aoa_vs.calibration.calibrate_flight`) on every
    validation flight of the paper campaign and on every weight-check flight, and on the paper
    validation flights once more with the vane stuck at its first value (a vane stuck from
    t = 0 must be refused).
@@ -69,15 +69,15 @@ from aoa_vs.assess.paper import (  # noqa: E402
     scenario_files,
     seeded,
 )
-from aoa_vs.dataset import load_flights  # noqa: E402
-from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
-from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
-from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
-from aoa_vs.runtime.calibration import (  # noqa: E402
+from aoa_vs.calibration import (  # noqa: E402
     REFUSED,
     calibration_of,
     read_design,
 )
+from aoa_vs.dataset import load_flights  # noqa: E402
+from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
+from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
+from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
 
 #: The issue's goals (validation, light turbulence, worst seed).
 GOALS = {"uncal_pse_deg": 1.1, "cal_pse_deg": 0.5, "cal_mse_deg": 0.10, "weight_rms_pct": 0.3,

@@ -34,11 +34,7 @@ from aoa_vs.assess.baselines import LiftEquationAoA  # noqa: E402
 from aoa_vs.assess.figures import error_vs, save_png, vs_performance  # noqa: E402
 from aoa_vs.assess.loo import finite_or_none, in_sample, leave_one_out  # noqa: E402
 from aoa_vs.assess.metrics import simulation_error  # noqa: E402
-from aoa_vs.dataset import Flight, FlightMeta  # noqa: E402
-from aoa_vs.fileio import write_text_atomic  # noqa: E402
-from aoa_vs.ident import FPNARX, FitConfig  # noqa: E402
-from aoa_vs.ingest.importer import import_logs  # noqa: E402
-from aoa_vs.runtime.calibration import (  # noqa: E402
+from aoa_vs.calibration import (  # noqa: E402
     CalibrationDesign,
     CalibrationSpec,
     calibrate_flight,
@@ -47,6 +43,10 @@ from aoa_vs.runtime.calibration import (  # noqa: E402
     model_sensor,
     read_design,
 )
+from aoa_vs.dataset import Flight, FlightMeta  # noqa: E402
+from aoa_vs.fileio import write_text_atomic  # noqa: E402
+from aoa_vs.ident import FPNARX, FitConfig  # noqa: E402
+from aoa_vs.ingest.importer import import_logs  # noqa: E402
 
 FLIGHTS = ("reference-2019", "b23-2019")
 MAPPING = REPO / "mappings" / "citation.toml"
@@ -196,7 +196,7 @@ KIND_NOTES = {
                   "rate (10-s mean) within 5 ft/s, bank within 5 deg, pitch rate within 1 deg/s",
     "other": "the rest (climb, descent, speed changes, transitions)",
 }
-#: The in-flight calibration (aoa_vs/runtime/calibration.py, docs/calibration.md) of the
+#: The in-flight calibration (aoa_vs/calibration.py, docs/calibration.md) of the
 #: protocol-B sensor on each held-out flight: the recommended design (examples/calibration.toml)
 #: with the Citation's columns. Its window is the first 30 s of the imported part: the sensor is
 #: the clean-configuration one, valid from the flaps-up climb through 3000 ft on, which is when
@@ -745,7 +745,7 @@ def _calibration_lines(cal: dict | None) -> list[str]:
         return [*lines, "Not run."]
     d = calibration_design()
     lines += [
-        f"Protocol B's sensor with the in-flight calibration (`aoa_vs/runtime/calibration.py`, "
+        f"Protocol B's sensor with the in-flight calibration (`aoa_vs/calibration.py`, "
         f"design `examples/calibration.toml`): per-flight weight scale and offset estimated "
         f"from the vane over the first {d.window_s:g} s of the held-out flight's imported part "
         f"(flaps up, climbing through 3000 ft: where this clean-configuration sensor starts), "

@@ -445,8 +445,8 @@ def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], targe
 
 
 def model_calibration(model: Any) -> Any:
-    """The model's :class:`~aoa_vs.runtime.calibration.CalibrationSpec`, None without one."""
-    from ..runtime.calibration import calibration_of
+    """The model's :class:`~aoa_vs.calibration.CalibrationSpec`, None without one."""
+    from ..calibration import calibration_of
 
     return calibration_of(model) if getattr(model, "calibration_", None) else None
 

@@ -1,8 +1,8 @@
 """The in-flight calibrated sensor in the assessment, and the gross-weight check's figures.
 
 Pure functions (no I/O). :func:`calibrated_run` runs a model's calibration
-(:func:`aoa_vs.runtime.calibration.calibrate_flight`, the same numbers as the on-board
-:class:`~aoa_vs.runtime.calibration.Calibrator`) over one flight; ``validate`` scores the
+(:func:`aoa_vs.calibration.calibrate_flight`, the same numbers as the on-board
+:class:`~aoa_vs.calibration.Calibrator`) over one flight; ``validate`` scores the
 calibrated sensor on the samples after the calibration froze only (estimator
 :data:`VS_CAL`), and the uncalibrated one on the same samples (:data:`VS_AFTER`) for the
 comparison. A refused calibration has no calibrated output at all: the column is NaN over the
@@ -24,10 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..dataset import Flight
-from ..flightgen.sensors import FMS_WEIGHT_COLUMN, TRUE_WEIGHT_COLUMN
-from ..flightgen.weight_entry import MANIFEST_COLUMNS as WEIGHT_TRUTH_COLUMNS
-from ..runtime.calibration import (
+from ..calibration import (
     CALIBRATED,
     REFUSED,
     CalibrationSpec,
@@ -35,6 +32,9 @@ from ..runtime.calibration import (
     calibrate_flight,
     weight_sensitivity,
 )
+from ..dataset import Flight
+from ..flightgen.sensors import FMS_WEIGHT_COLUMN, TRUE_WEIGHT_COLUMN
+from ..flightgen.weight_entry import MANIFEST_COLUMNS as WEIGHT_TRUTH_COLUMNS
 
 VS_CAL = "fp-narx-cal"
 VS_AFTER = "fp-narx-after-window"

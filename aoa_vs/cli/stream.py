@@ -73,7 +73,7 @@ def stream(model, monitor, envelope, udp, host, columns, initial_column, idle_ti
 
 
 def calibration_note(st) -> str:
-    """One line on a frozen calibration (:class:`aoa_vs.runtime.calibration.CalibrationState`)."""
+    """One line on a frozen calibration (:class:`aoa_vs.calibration.CalibrationState`)."""
     head = f"calibration {st.status} at t={st.time_s:.2f} s ({st.frozen_by})"
     if st.reason:
         return f"{head}: {st.reason}"

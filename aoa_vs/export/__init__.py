@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from ..calibration import CalibrationSpec
 from ..errors import ModelError
 from ..fileio import staged_directory
-from ..runtime.calibration import CalibrationSpec
 from ..runtime.monitor import load_monitor_spec
 from ..runtime.pipeline import check_monitor, model_calibration
 from ..runtime.spec import read_envelope, read_json, spec_from_dict

@@ -1,7 +1,7 @@
 """C99 source of the in-flight calibration: ``aoa_vs_calibration.h`` and ``.c``.
 
 The operations of :class:`aoa_vs.runtime.onboard_calibration.OnboardCalibrator` (the model
-file's mixture posterior in scalar arithmetic, :mod:`aoa_vs.runtime.calibration` for the
+file's mixture posterior in scalar arithmetic, :mod:`aoa_vs.calibration` for the
 method) in the same order: running sums, unrolled 4x4 Cholesky per hypothesis, mixture,
 weight check, stop rule, freeze (window, stop rule, monitor alarm) and refusal. The prior,
 precomputed in Python (Sigma^-1, Sigma^-1 mu, log|Sigma|, mu' Sigma^-1 mu, log pi of each
@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import math
 
-from ..runtime.calibration import CalibrationSpec
+from ..calibration import CalibrationSpec
 from ..runtime.onboard_calibration import FROZEN_BY, STATUS_CODES, OnboardCalibrator
 from .c_sensor import EXPORT_VERSION, c_float, c_string, comment
 
-#: Refusal reasons, codes 1..4 (0: none), in the order :func:`~aoa_vs.runtime.calibration.
+#: Refusal reasons, codes 1..4 (0: none), in the order :func:`~aoa_vs.calibration.
 #: _frozen` tests them.
 REASONS = ("short window", "residual", "scale", "vane offset")
 
@@ -89,7 +89,7 @@ typedef struct {{
     long k;
     int started, post;
     aoa_vs_cal_real sn, ss, sss, sr, ssr, srr, ly, ls, lq, kstd, kappa_entry;
-    /* the state after the last sample (aoa_vs.runtime.calibration.CalibrationState) */
+    /* the state after the last sample (aoa_vs.calibration.CalibrationState) */
     int status;        /* AOA_VS_CAL_CALIBRATING, _CALIBRATED, _REFUSED */
     int frozen_by;     /* AOA_VS_CAL_BY_*: window, stop rule, monitor alarm (0: not frozen) */
     int reason;        /* AOA_VS_CAL_REFUSED_*: why it was refused (0: not refused) */
@@ -322,7 +322,7 @@ static void posterior(aoa_vs_cal_state *c)
     c->p_vane = w[2];
 }}
 
-/* Freeze on the state known now; refuse (and why) as aoa_vs.runtime.calibration._frozen. */
+/* Freeze on the state known now; refuse (and why) as aoa_vs.calibration._frozen. */
 static void freeze(aoa_vs_cal_state *c, int by, long k)
 {{
     int reason = AOA_VS_CAL_REFUSED_NONE;

@@ -9,7 +9,7 @@ number by number. Exit status 2 with a one-line message on bad input.
 
 from __future__ import annotations
 
-from ..runtime.calibration import CalibrationSpec
+from ..calibration import CalibrationSpec
 from ..runtime.pipeline import VANE_COLUMN, output_columns
 from ..runtime.spec import SensorSpec
 from .c_sensor import EXPORT_VERSION, c_string

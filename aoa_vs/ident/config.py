@@ -101,7 +101,7 @@ class FitConfig:
     terms : a fixed structure, e.g. Table 1's 22 regressors as strings (``"az_g[t-1]"``,
         ``"u[t]*v[t-1]"``, ``"ax_g[t]^2"``, ``"1"``); when given, phase (a) is skipped.
     calibration : the ``[calibration]`` table: in-flight calibration design
-        (:class:`aoa_vs.runtime.calibration.CalibrationDesign`); when given, the fit also
+        (:class:`aoa_vs.calibration.CalibrationDesign`); when given, the fit also
         learns the calibration's figures and the model file records them. ``{}``: none.
     """
 
@@ -139,7 +139,7 @@ class FitConfig:
     def __post_init__(self) -> None:
         _validate(self)  # also normalises: lists to tuples, mappings to dicts, ints to floats
         if self.calibration:
-            from ..runtime.calibration import parse_design
+            from ..calibration import parse_design
 
             object.__setattr__(self, "calibration", parse_design(self.calibration))
 
@@ -207,7 +207,7 @@ class FitConfig:
 
 
 def _calibration(t: Table, key: str) -> dict[str, Any]:
-    from ..runtime.calibration import parse_design
+    from ..calibration import parse_design
 
     return parse_design(t.table(key).data, t.where(key))
 

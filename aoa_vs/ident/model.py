@@ -94,7 +94,7 @@ class FPNARX:
     history_ : list of dict
         Selection history rows (term, ERR, delta NMSE, criterion, cumulative, NMSE).
     calibration_ : dict
-        The in-flight calibration entry (:mod:`aoa_vs.runtime.calibration`) the fit learned
+        The in-flight calibration entry (:mod:`aoa_vs.calibration`) the fit learned
         when the configuration has a ``calibration`` table; ``{}`` otherwise.
     required_columns_, regime_, target_, max_lag_, sample_rate_hz_, training_flights_
         What :class:`aoa_vs.estimator.VirtualSensor` promises.
@@ -447,7 +447,7 @@ class FPNARX:
         err_pct, delta_nmse_pct, criterion, cumulative_err_pct, nmse_pct); ``pooling``
         (estimator, rank, n_columns, dependent_columns, order_table); ``training_flights``
         (structure, estimation ids); ``data_fingerprint``; ``calibration`` (only when the
-        fit learned one: :class:`aoa_vs.runtime.calibration.CalibrationSpec`); ``config`` (every
+        fit learned one: :class:`aoa_vs.calibration.CalibrationSpec`); ``config`` (every
         FitConfig key);
         ``software``. A model is evaluated as ``y = scale_y * sum_i (ell(z_sched) . a_i)
         * prod z_factors``.

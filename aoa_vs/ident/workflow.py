@@ -71,7 +71,7 @@ def fit_dataset(
     model = FPNARX(cfg).fit(struct or est_paths, est_paths or struct, progress=progress,
                             executor=executor, blas_threads=blas_threads, tick=tick)
     if cfg.calibration:
-        from ..runtime.calibration import learn_for_model
+        from ..calibration import learn_for_model
 
         model.calibration_ = learn_for_model(model, root, regime, progress=progress)
     return model

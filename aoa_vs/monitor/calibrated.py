@@ -4,14 +4,14 @@ With a model that carries a calibration entry the monitor's residual is the vane
 sensor the aircraft would use: the uncalibrated estimate while the calibration window runs,
 the frozen calibrated one after it (the uncalibrated one again when the calibration was
 refused). During the window a monitor alarm freezes the calibration at once, on what was
-known before the alarm (:class:`aoa_vs.runtime.calibration.Calibrator`'s rule): a vane fault
+known before the alarm (:class:`aoa_vs.calibration.Calibrator`'s rule): a vane fault
 the monitor sees is never learned as a per-flight offset, and a fault present from the
 start is either caught by the monitor or makes the calibration refuse (its vane and the
 sensor disagree beyond the model's error, or it has too little data before the alarm).
 
 The batch form here gives the same samples as the on-board chain: in the window the
 monitor's residual does not depend on the calibration, so its first alarm is found first and
-handed to :func:`~aoa_vs.runtime.calibration.calibrate_flight` as the alarm flag.
+handed to :func:`~aoa_vs.calibration.calibrate_flight` as the alarm flag.
 """
 
 from __future__ import annotations
@@ -22,10 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..dataset import Flight
-from ..errors import ModelError
-from ..flightgen.faults import FaultSpec, apply_vane_fault
-from ..runtime.calibration import (
+from ..calibration import (
     CALIBRATED,
     REFUSED,
     CalibrationSpec,
@@ -33,6 +30,9 @@ from ..runtime.calibration import (
     calibrate_flight,
     weight_sensitivity,
 )
+from ..dataset import Flight
+from ..errors import ModelError
+from ..flightgen.faults import FaultSpec, apply_vane_fault
 from .calibration import NoiseModel
 from .detector import MonitorConfig, VaneMonitor
 

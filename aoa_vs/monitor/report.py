@@ -138,8 +138,8 @@ def monitor_dataset(
     the monitor must catch or the calibration refuse (``summary.json``:
     ``in_flight_calibration``; ``flights.parquet``: ``cal_*`` columns).
     """
+    from ..calibration import calibration_of
     from ..ident import load_model
-    from ..runtime.calibration import calibration_of
 
     if residuals not in CALIBRATION_RESIDUALS:
         raise ConfigError(f"calibration residuals must be one of "

@@ -31,7 +31,7 @@ from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
 
-from .calibration import (
+from ..calibration import (
     CALIBRATED,
     CALIBRATING,
     REFUSED,

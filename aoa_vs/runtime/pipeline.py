@@ -30,9 +30,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
+from ..calibration import CalibrationSpec
 from ..errors import ModelError
 from ..monitor.detector import MonitorState, VaneMonitor
-from .calibration import CalibrationSpec
 from .monitor import MonitorSpec, load_monitor_spec
 from .onboard_calibration import OnboardCalibrator
 from .sensor import Estimate, StreamingSensor

@@ -29,12 +29,12 @@ from aoa_vs.assess.calibrated import (
 )
 from aoa_vs.assess.metrics import flight_metrics
 from aoa_vs.assess.validate import write_report
+from aoa_vs.calibration import read_design
 from aoa_vs.dataset import flight_path, list_flight_files, read_flight, write_flight
 from aoa_vs.flightgen.campaign import run_campaign
 from aoa_vs.flightgen.faults import FaultSpec, apply_vane_fault
 from aoa_vs.flightgen.scenario import load_scenario
 from aoa_vs.ident import FitConfig, fit_dataset
-from aoa_vs.runtime.calibration import read_design
 
 ROOT = Path(__file__).parents[2]
 SCENARIO = ROOT / "scenarios" / "weight-check-landing.toml"

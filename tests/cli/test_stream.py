@@ -91,7 +91,7 @@ def test_stdin_line_by_line_equals_batch(demo):  # noqa: F811
 
 
 def test_stdin_with_a_calibrated_model_equals_the_batch_calibration(demo):  # noqa: F811
-    from aoa_vs.runtime.calibration import (
+    from aoa_vs.calibration import (
         calibrate_flight,
         calibration_of,
         estimate_and_sensitivity,

@@ -17,6 +17,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from aoa_vs.calibration import (
+    REFUSED,
+    calibrate_flight,
+    calibration_of,
+    read_design,
+    weight_sensitivity,
+)
 from aoa_vs.cli import main
 from aoa_vs.dataset import list_flight_files, read_flight
 from aoa_vs.ident import FitConfig, fit_dataset, load_model
@@ -28,13 +35,6 @@ from aoa_vs.monitor.calibrated import (
 )
 from aoa_vs.monitor.evaluate import fault_of, model_virtual_sensor, monitor_flight
 from aoa_vs.monitor.report import load_monitor
-from aoa_vs.runtime.calibration import (
-    REFUSED,
-    calibrate_flight,
-    calibration_of,
-    read_design,
-    weight_sensitivity,
-)
 
 ROOT = Path(__file__).parents[2]
 

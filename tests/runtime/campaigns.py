@@ -27,10 +27,10 @@ from pathlib import Path
 
 import pytest
 
+from aoa_vs.calibration import read_design
 from aoa_vs.cli import main
 from aoa_vs.dataset import PAPER_INPUTS, list_flight_files, read_flight
 from aoa_vs.ident import FitConfig, fit_dataset
-from aoa_vs.runtime.calibration import read_design
 from tests.cli.test_monitor import SCENARIO as FAULTS
 
 ROOT = Path(__file__).parents[2]

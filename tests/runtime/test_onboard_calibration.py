@@ -9,11 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from aoa_vs.errors import ModelError
-from aoa_vs.ident import load_model
-from aoa_vs.monitor.detector import VaneMonitor
-from aoa_vs.runtime import OnboardSensor, load_monitor_spec, load_spec
-from aoa_vs.runtime.calibration import (
+from aoa_vs.calibration import (
     CALIBRATED,
     REFUSED,
     Calibrator,
@@ -21,10 +17,14 @@ from aoa_vs.runtime.calibration import (
     calibration_of,
     estimate_and_sensitivity,
 )
+from aoa_vs.errors import ModelError
+from aoa_vs.ident import load_model
+from aoa_vs.monitor.detector import VaneMonitor
+from aoa_vs.runtime import OnboardSensor, load_monitor_spec, load_spec
 from aoa_vs.runtime.onboard_calibration import OnboardCalibrator
 from aoa_vs.runtime.pipeline import CALIBRATION_COLUMNS, model_calibration
 
-from .test_calibration import calibration, synthetic
+from ..test_calibration import calibration, synthetic
 
 TRACK = ("kappa", "correction_scale", "correction_deg", "p_entry", "p_vane",
          "residual_rms_deg")

@@ -56,7 +56,7 @@ class Recorder:
     frozen = None
 
     def __init__(self, offset: float):
-        from .test_calibration import calibration
+        from ..test_calibration import calibration
 
         self.offset, self.calls = offset, []
         self.calibration = calibration()  # its design names the columns: vane, q, TAS

@@ -9,10 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from aoa_vs.dataset import FlightMeta, flight_path, write_flight
-from aoa_vs.errors import ConfigError, ModelError
-from aoa_vs.ident import FPNARX, FitConfig, fit_dataset, load_model
-from aoa_vs.runtime.calibration import (
+from aoa_vs.calibration import (
     CALIBRATED,
     REFUSED,
     CalibrationDesign,
@@ -25,6 +22,9 @@ from aoa_vs.runtime.calibration import (
     learn_calibration,
     parse_design,
 )
+from aoa_vs.dataset import FlightMeta, flight_path, write_flight
+from aoa_vs.errors import ConfigError, ModelError
+from aoa_vs.ident import FPNARX, FitConfig, fit_dataset, load_model
 
 RATE = 50.0
 VANE = VaneModel(lag_s=0.05, gain=1.0, q_coef=-20.0)
@@ -280,8 +280,8 @@ def test_fit_learns_the_calibration_and_the_model_file_keeps_it(dataset, tmp_pat
 
 
 def test_learned_calibration_finds_an_entry_error_on_a_new_flight(dataset):
+    from aoa_vs.calibration import estimate_and_sensitivity
     from aoa_vs.dataset import Flight
-    from aoa_vs.runtime.calibration import estimate_and_sensitivity
 
     model = fit_dataset(dataset, "landing", FitConfig.from_dict(
         {**LIFT_CONFIG, "calibration": {}}))
@@ -355,9 +355,9 @@ def test_chain_stage_methods_follow_update():
 def test_read_design_file(tmp_path):
     from pathlib import Path
 
-    from aoa_vs.runtime.calibration import read_design
+    from aoa_vs.calibration import read_design
 
-    shipped = Path(__file__).parents[2] / "examples" / "calibration.toml"
+    shipped = Path(__file__).parents[1] / "examples" / "calibration.toml"
     d = read_design(shipped)
     assert d["window_s"] == 30.0 and d["flag_error"] == 0.04 and d["min_window_s"] == 10.0
     cfg = FitConfig.from_dict(LIFT_CONFIG).replace(calibration=d)

@@ -78,8 +78,8 @@ from typing import Any
 import numpy as np
 from scipy.signal import lfilter
 
-from ..errors import ConfigError, ModelError
-from ..tomlfile import Table, read_toml
+from .errors import ConfigError, ModelError
+from .tomlfile import Table, read_toml
 
 CALIBRATION_SCHEMA = "aoa-vs/calibration"
 CALIBRATION_SCHEMA_VERSION = 1
@@ -678,7 +678,7 @@ def weight_sensitivity(model: Any, flight: Any, column: str, step: float = 0.01)
 
 def _scaled_variants(flight: Any, column: str, step: float) -> list[Any]:
     """``flight`` with ``column`` scaled by ``1 + step`` and by ``1 - step``."""
-    from ..dataset import Flight
+    from .dataset import Flight
 
     data = flight.data
     if column not in data.columns:
@@ -862,7 +862,7 @@ def learn_for_model(model: Any, root: Any, regime: str,
     Reads the model's training flights (every column) and learns with the design of the
     model's configuration; out of fold (``folds >= 2``) refits the model's own class.
     """
-    from ..dataset import list_flight_files, read_flight
+    from .dataset import list_flight_files, read_flight
 
     d = CalibrationDesign.from_dict(model.config_.calibration)
     paths = {p.stem: p for p in list_flight_files(root, regime)}
