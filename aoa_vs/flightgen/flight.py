@@ -293,10 +293,12 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     # The envelope as one chained comparison (NaN fails it too); _check names what failed.
     a_lo, a_hi, v_max, bank = (lim.min_alpha_deg, lim.max_alpha_deg, lim.max_kcas,
                                lim.max_bank_deg)
-    # A list per logged sample, converted once at the end (a numpy row assignment per
-    # sample costs as much as the conversion and is paid inside the loop).
-    rows: list[list[float]] = []
-    log_row = rows.append
+    # The logged samples as one flat list, converted once at the end by np.fromiter (a numpy
+    # row assignment per sample costs as much as the conversion and is paid inside the loop;
+    # np.array of a list of rows takes half as long again as fromiter of the flat list).
+    n_keys = len(keys)
+    logged: list[float] = []
+    log_row = logged.extend
     # The turbulence on the integration grid from the first logged sample on (the vane's
     # frozen-field look-ahead), flat n x 3; the axes follow the heading with flight-path
     # gust axes.
@@ -351,11 +353,11 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
         run()
         if on_step is not None:
             flown = k - n_settle + 1
-            on_step(flown, functools.partial(_recorded, rows, fine, min(flown, n_log), n_log,
-                                             flown * steps, n_fine, len(keys),
+            on_step(flown, functools.partial(_recorded, logged, fine, min(flown, n_log), n_log,
+                                             flown * steps, n_fine, n_keys,
                                              (ix, stab_scale, af, programme)))
-    buf = np.array(rows, dtype=float).reshape(n_log, len(keys))
-    fine = np.array(fine, dtype=float).reshape(-1, 3)
+    buf = np.fromiter(logged, dtype=float, count=n_log * n_keys).reshape(n_log, n_keys)
+    fine = np.fromiter(fine, dtype=float, count=3 * n_fine).reshape(n_fine, 3)
     if not np.isfinite(buf).all():
         col = keys[int(np.argwhere(~np.isfinite(buf))[0][1])]
         return {}, f"diverged: non-finite {col}", n_total
@@ -364,14 +366,14 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     return _raw(buf, fine, ix, stab_scale, af, programme), "", n_total + n_tail
 
 
-def _recorded(rows: list[list[float]], fine: list[float], n_rows: int, n_log: int,
+def _recorded(logged: list[float], fine: list[float], n_rows: int, n_log: int,
               n_fine: int, n_fine_all: int, n_keys: int, how: tuple[Any, ...]
               ) -> dict[str, Any]:
     """The raw record of the first ``n_rows`` logged rows and ``n_fine`` turbulence rows, at
     full length (``n_log`` samples, ``n_fine_all`` turbulence rows): what is not flown yet holds
     the last flown value (see :data:`StepHook`)."""
-    buf = np.array(rows[:n_rows], dtype=float).reshape(n_rows, n_keys)
-    f = np.array(fine[:3 * n_fine], dtype=float).reshape(n_fine, 3)
+    buf = np.fromiter(logged, dtype=float, count=n_rows * n_keys).reshape(n_rows, n_keys)
+    f = np.fromiter(fine, dtype=float, count=3 * n_fine).reshape(n_fine, 3)
     f = np.concatenate([f, np.repeat(f[-1:], n_fine_all - n_fine, axis=0)])
     raw = _raw(buf, f, *how)
     for key in {*how[0], "slat"}:

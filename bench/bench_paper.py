@@ -1,0 +1,150 @@
+"""Benchmark of ``make paper`` for one seed: whole-process wall time and the share of each stage.
+
+``python -m aoa_vs.assess.paper --seeds 0`` (the scenario files' own seeds, the single-run
+table; ``--seeds 1`` the first REPORTED seed) is run as its own process, from interpreter start
+to exit, into a temporary directory (``--results`` there too: ``bench/results/paper.*`` stay
+the paper driver's). The driver is not edited: the stage times come from its own
+``timing_s`` (generate, fit, validate) and, inside validate, from timers wrapped around
+:func:`aoa_vs.assess.assessment.assess` (gather, baselines, simulations, metrics) and
+:func:`aoa_vs.assess.report.write_figures` by a small launcher (``--child``) that then calls
+the driver's ``main``. What is left (interpreter start, imports, scenario checks, the table)
+is "other". The machine is shared: ``--repeats`` runs, the median and the worst (slowest) of
+each quantity, and the load average around each run. Writes bench/results/paper-timing.json.
+
+    python bench/bench_paper.py [--seeds 1|0] [--repeats 3] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "bench" / "results" / "paper-timing.json"
+TARGET_S = 30.0
+
+
+def child(argv: list[str]) -> None:
+    """Run the paper driver in this process with timers around two validate stages."""
+    t_start = time.perf_counter()
+    stages_file = Path(argv[0])
+    acc = {"assess": 0.0, "figures": 0.0}
+
+    from aoa_vs.assess import paper, report
+
+    def timed(fn, key):
+        def wrapper(*a, **k):
+            t = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                acc[key] += time.perf_counter() - t
+        return wrapper
+
+    paper.assess = timed(paper.assess, "assess")
+    report.write_figures = timed(report.write_figures, "figures")
+    # write_report looks write_figures up in its own module's namespace
+    from aoa_vs.assess import validate as validate_mod
+
+    if hasattr(validate_mod, "write_figures"):
+        validate_mod.write_figures = report.write_figures
+    try:
+        paper.main(argv[1:], standalone_mode=False)
+    finally:
+        acc["in_process_s"] = time.perf_counter() - t_start
+        stages_file.write_text(json.dumps(acc))
+
+
+def one_run(seeds: int, jobs: int) -> dict:
+    with tempfile.TemporaryDirectory(prefix="bench-paper-") as tmp:
+        tmp = Path(tmp)
+        stages_file = tmp / "stages.json"
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(stages_file),
+               "--out", str(tmp / "out"), "--results", str(tmp / "results"),
+               "--seeds", str(seeds), "--jobs", str(jobs)]
+        load0 = os.getloadavg()[0]
+        ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        # the whole process tree's CPU (the driver and its pool workers, all reaped by now)
+        cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
+        if proc.returncode != 0:
+            raise SystemExit(f"paper run failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
+        payload = json.loads((tmp / "results" / "paper.json").read_text())
+        extra = json.loads(stages_file.read_text())
+    timing = payload["timing_s"]
+    if "runs" in payload:  # --seeds N: the one run's own timings
+        timing = payload["runs"][0]["timing_s"]
+    gen, fit, val = timing["generate"], timing["fit"], timing["validate"]
+    stages = {
+        "generate": gen,
+        "fit": fit,
+        "validate: assess (baselines, simulations, metrics)": extra["assess"],
+        "validate: figures": extra["figures"],
+        "validate: other writing (predictions, tables, HTML)":
+            val - extra["assess"] - extra["figures"],
+    }
+    stages["other (start, imports, checks, table)"] = wall - sum(stages.values())
+    return {"wall_s": wall, "cpu_s": cpu, "cpu_s_per_core": cpu / (os.cpu_count() or 1),
+            "loadavg_1min": [load0, os.getloadavg()[0]],
+            "stages_s": stages, "share": {k: v / wall for k, v in stages.items()}}
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--child"]:
+        child(argv[1:])
+        return
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=1, choices=(0, 1),
+                    help="1: the first reported seed (default); 0: the scenario files' own seeds")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=2)
+    args = ap.parse_args(argv)
+    runs = []
+    for _ in range(args.repeats):
+        runs.append(one_run(args.seeds, args.jobs))
+        r = runs[-1]
+        print(f"load {r['loadavg_1min'][0]:.1f}: {r['wall_s']:.1f} s wall, "
+              f"{r['cpu_s']:.1f} s CPU; "
+              + ", ".join(f"{k} {v:.1f}" for k, v in r["stages_s"].items()), file=sys.stderr)
+    walls = [r["wall_s"] for r in runs]
+    names = list(runs[0]["stages_s"])
+    out = {
+        "what": f"make paper (python -m aoa_vs.assess.paper --seeds {args.seeds} --jobs "
+                f"{args.jobs}) as one process, interpreter start to exit; stage times from the "
+                "driver's timing_s and timers around assess and write_figures; "
+                f"{args.repeats} repeats",
+        "target_s": TARGET_S,
+        "wall_s": {"median": statistics.median(walls), "worst": max(walls)},
+        # On a loaded machine the wall time measures the other sessions too; the CPU seconds
+        # of the process tree over the cores bound the wall time of an idle machine from below.
+        "cpu_s": {"median": statistics.median(r["cpu_s"] for r in runs),
+                  "worst": max(r["cpu_s"] for r in runs)},
+        "stages_s_median": {k: statistics.median(r["stages_s"][k] for r in runs)
+                            for k in names},
+        "share_median": {k: statistics.median(r["share"][k] for r in runs) for k in names},
+        "runs": runs,
+        "machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0],
+                    "platform": platform.platform(),
+                    "loadavg_1min_range": [min(min(r["loadavg_1min"]) for r in runs),
+                                           max(max(r["loadavg_1min"]) for r in runs)]},
+    }
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(out, indent=2) + "\n")
+    print(json.dumps(out["wall_s"]) + f" -> {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
