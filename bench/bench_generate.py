@@ -6,7 +6,9 @@ turbulence switched on, then ``fdm.run()`` in a loop for the flight's whole simu
 (settling, logged window and the tail the vane's gust lead needs) at the same rate: no pilot,
 no reads, no logging, no sensors, no file. Against it: the full generator (trim, turbulence,
 pilot loop, 50 Hz log, measurement chain, Parquet write, manifest) of the same 40-flight
-campaign with 1 job (in this process) and with 2 local jobs.
+campaign with 1 job (in this process) and with 2 local jobs. A second reference, "bare with
+logged reads", steps the same flights and reads what the loop logs (every logged property at
+50 Hz, the turbulence at every step) with no pilot: the floor of a loop that logs from Python.
 
 The machine is shared: each quantity is measured ``--repeats`` times, interleaved (bare,
 1 job, 2 jobs, bare, ...), and the JSON holds every repeat, their medians, and the load
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import operator
 import os
 import platform
 import statistics
@@ -65,11 +68,19 @@ def _flown_s(sc) -> float:
     return n / LOG_RATE_HZ
 
 
-def bare_stepping(sc) -> dict:
-    """``fdm.run()`` only, for every flight of ``sc`` at its drawn condition (docstring)."""
+def bare_stepping(sc, reads: bool = False) -> dict:
+    """``fdm.run()`` only, for every flight of ``sc`` at its drawn condition (docstring).
+
+    ``reads``: also read what the flight loop logs (every logged property at 50 Hz, the
+    turbulence at every step from the first logged sample), with no pilot and no envelope
+    check: the floor a loop that logs these properties from Python cannot go below.
+    """
     af = _airframe(sc.aircraft)
     eaf, reg = effective_airframe(af, sc), effective_regime(af, sc)
     steps = round(_flown_s(sc) * RATE_HZ)
+    per_log = RATE_HZ // LOG_RATE_HZ
+    n_settle = round(SETTLE_S * LOG_RATE_HZ)
+    call = operator.call
     wall = cpu = 0.0
     n = 0
     for split, spec in sc.splits.items():
@@ -79,9 +90,30 @@ def bare_stepping(sc) -> dict:
                 tr = trim_flight(eaf, sc.regime, flight_mod._condition(draw), RATE_HZ)
             turb.enable_turbulence(tr.fdm, sc.turbulence, draw.turbulence_seed)
             run = tr.fdm.run
+            pm = tr.fdm.get_property_manager()
+            getters = [pm.get_node(name, False).get_double_value
+                       for _, name in flight_mod.logged_properties(eaf)]
+            turb_get = [pm.get_node(name, False).get_double_value
+                        for key, name in flight_mod._COMMON_PROPS
+                        if key in flight_mod._TURB_KEYS]
+            logged: list[float] = []
+            fine: list[float] = []
             t0, c0 = time.perf_counter(), time.process_time()
-            for _ in range(steps):
-                run()
+            if not reads:
+                for _ in range(steps):
+                    run()
+            else:
+                for k in range(steps // per_log):
+                    row = list(map(call, getters))
+                    if k >= n_settle:
+                        logged.extend(row)
+                        for _ in range(per_log - 1):
+                            run()
+                            fine.extend(map(call, turb_get))
+                        run()
+                    else:
+                        for _ in range(per_log):
+                            run()
             wall += time.perf_counter() - t0
             cpu += time.process_time() - c0
             n += 1
@@ -151,14 +183,22 @@ def main(argv: list[str] | None = None) -> None:
     for _ in range(args.repeats):
         load0 = os.getloadavg()[0]
         bare, one, two = bare_stepping(sc), campaign(sc, 1), campaign(sc, 2)
+        floor = bare_stepping(sc, reads=True)
         reps.append({"loadavg_1min": [load0, os.getloadavg()[0]], "bare": bare,
-                     "jobs_1": one, "jobs_2": two,
+                     "bare_with_logged_reads": floor, "jobs_1": one, "jobs_2": two,
                      "overhead_cpu": bare["sim_s_per_cpu_s"] / one["sim_s_per_cpu_s"],
+                     "reads_floor_cpu": bare["sim_s_per_cpu_s"] / floor["sim_s_per_cpu_s"],
+                     # CPU per flight of 2 jobs over 1 job's (1.0: no parallel overhead; the
+                     # idle-machine scaling is 2x this, less the serial planning and manifest)
+                     "cpu_efficiency_2_jobs": one["cpu_s"] / two["cpu_s"],
                      "overhead_wall": bare["sim_s_per_wall_s"] / one["sim_s_per_wall_s"],
                      "speedup_1_to_2_jobs": one["wall_s"] / two["wall_s"]})
-        print(f"load {load0:.1f}: overhead {reps[-1]['overhead_cpu']:.2f}x CPU, "
-              f"{reps[-1]['overhead_wall']:.2f}x wall; 1 -> 2 jobs "
-              f"{reps[-1]['speedup_1_to_2_jobs']:.2f}x", file=sys.stderr)
+        r = reps[-1]
+        print(f"load {load0:.1f}: overhead {r['overhead_cpu']:.2f}x CPU, "
+              f"{r['overhead_wall']:.2f}x wall (reads floor {r['reads_floor_cpu']:.2f}x CPU); "
+              f"1 -> 2 jobs {r['speedup_1_to_2_jobs']:.2f}x (2-job CPU efficiency "
+              f"{r['cpu_efficiency_2_jobs']:.2f}, core share {two['core_share']:.2f})",
+              file=sys.stderr)
     out = {
         "what": "aoa-vs generate vs bare fdm.run() of the same flights (rj90 landing, crew "
                 f"speeds, light Tustin turbulence, realistic chain), {args.flights} flights of "
@@ -167,6 +207,9 @@ def main(argv: list[str] | None = None) -> None:
         "overhead_vs_bare_cpu": _median(reps, "overhead_cpu"),
         "overhead_vs_bare_wall": _median(reps, "overhead_wall"),
         "speedup_1_to_2_jobs": _median(reps, "speedup_1_to_2_jobs"),
+        "reads_floor_vs_bare_cpu": _median(reps, "reads_floor_cpu"),
+        "cpu_efficiency_2_jobs": _median(reps, "cpu_efficiency_2_jobs"),
+        "core_share_2_jobs": statistics.median(r["jobs_2"]["core_share"] for r in reps),
         "worst": {"overhead_vs_bare_cpu": max(r["overhead_cpu"] for r in reps),
                   "overhead_vs_bare_wall": max(r["overhead_wall"] for r in reps),
                   "speedup_1_to_2_jobs": min(r["speedup_1_to_2_jobs"] for r in reps)},

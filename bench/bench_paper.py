@@ -5,8 +5,9 @@ table; ``--seeds 1`` the first REPORTED seed) is run as its own process, from in
 to exit, into a temporary directory (``--results`` there too: ``bench/results/paper.*`` stay
 the paper driver's). The driver is not edited: the stage times come from its own
 ``timing_s`` (generate, fit, validate) and, inside validate, from timers wrapped around
-:func:`aoa_vs.assess.assessment.assess` (gather, baselines, simulations, metrics) and
-:func:`aoa_vs.assess.report.write_figures` by a small launcher (``--child``) that then calls
+:func:`aoa_vs.assess.assessment.assess` (gather, baselines, simulations, metrics),
+:func:`aoa_vs.assess.diagnostics.diagnostics` and :func:`aoa_vs.assess.report.write_figures`
+by a small launcher (``--child``) that then calls
 the driver's ``main``. What is left (interpreter start, imports, scenario checks, the table)
 is "other". The machine is shared: ``--repeats`` runs, the median and the worst (slowest) of
 each quantity, and the load average around each run. Writes bench/results/paper-timing.json.
@@ -17,6 +18,7 @@ each quantity, and the load average around each run. Writes bench/results/paper-
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import platform
@@ -37,9 +39,10 @@ def child(argv: list[str]) -> None:
     """Run the paper driver in this process with timers around two validate stages."""
     t_start = time.perf_counter()
     stages_file = Path(argv[0])
-    acc = {"assess": 0.0, "figures": 0.0}
+    acc = {"assess": 0.0, "figures": 0.0, "diagnostics": 0.0}
 
-    from aoa_vs.assess import paper, report
+    paper = importlib.import_module("aoa_vs.assess.paper")
+    report = importlib.import_module("aoa_vs.assess.report")
 
     def timed(fn, key):
         def wrapper(*a, **k):
@@ -51,12 +54,11 @@ def child(argv: list[str]) -> None:
         return wrapper
 
     paper.assess = timed(paper.assess, "assess")
-    report.write_figures = timed(report.write_figures, "figures")
-    # write_report looks write_figures up in its own module's namespace
-    from aoa_vs.assess import validate as validate_mod
-
-    if hasattr(validate_mod, "write_figures"):
-        validate_mod.write_figures = report.write_figures
+    # write_report looks write_figures up in its own module's namespace (the package's
+    # ``validate`` attribute is the function, hence import_module)
+    validate_mod = importlib.import_module("aoa_vs.assess.validate")
+    validate_mod.write_figures = timed(report.write_figures, "figures")
+    validate_mod.diagnostics = timed(validate_mod.diagnostics, "diagnostics")
     try:
         paper.main(argv[1:], standalone_mode=False)
     finally:
@@ -84,16 +86,20 @@ def one_run(seeds: int, jobs: int) -> dict:
         payload = json.loads((tmp / "results" / "paper.json").read_text())
         extra = json.loads(stages_file.read_text())
     timing = payload["timing_s"]
-    if "runs" in payload:  # --seeds N: the one run's own timings
+    gen = timing.get("generate")
+    if "runs" in payload:  # --seeds N: the run's own fit and validate; generation's wall
+        # (the per-run "generate" adds up campaigns flown side by side on one pool)
+        gen = timing["generate_wall"]
         timing = payload["runs"][0]["timing_s"]
-    gen, fit, val = timing["generate"], timing["fit"], timing["validate"]
+    fit, val = timing["fit"], timing["validate"]
     stages = {
         "generate": gen,
         "fit": fit,
         "validate: assess (baselines, simulations, metrics)": extra["assess"],
+        "validate: diagnostics (one-input noise-free simulations)": extra["diagnostics"],
         "validate: figures": extra["figures"],
         "validate: other writing (predictions, tables, HTML)":
-            val - extra["assess"] - extra["figures"],
+            val - extra["assess"] - extra["diagnostics"] - extra["figures"],
     }
     stages["other (start, imports, checks, table)"] = wall - sum(stages.values())
     return {"wall_s": wall, "cpu_s": cpu, "cpu_s_per_core": cpu / (os.cpu_count() or 1),

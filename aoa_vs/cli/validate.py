@@ -38,7 +38,9 @@ def _parse_extra(values: tuple[str, ...]) -> dict[str, str]:
 @click.option("--split", "splits", multiple=True,
               type=click.Choice(["structure", "estimation", "validation"]),
               help="Splits to assess, repeatable [default: estimation and validation].")
-@click.option("--figures/--no-figures", default=True, show_default=True)
+@click.option("--figures/--no-figures", default=True, show_default=True,
+              help="Draw the report's figures (most of validate's time); the numbers (summary, "
+                   "flights table, predictions) are the same without them.")
 @jobs_option("fitting the baselines, running the flights and drawing the figures")
 @dask_option("Fit the baselines and run the flights")
 @click.option("--quiet", is_flag=True, help="No progress or notes on stderr.")

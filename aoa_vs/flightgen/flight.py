@@ -243,23 +243,30 @@ def tail_steps(scenario: Scenario) -> int:
     return round(TAIL_S * LOG_RATE_HZ) if scenario.chain.vane_gust_lead else 0
 
 
-def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: FlightDraw,
-          n_settle: int, n_log: int, speed_band: tuple[float, float],
-          on_step: StepHook | None = None) -> tuple[dict[str, np.ndarray], str, int]:
-    fdm = tr.fdm
-    pm = fdm.get_property_manager()
+def logged_properties(af: Airframe) -> list[tuple[str, str]]:
+    """(key, JSBSim property) of everything the flight loop reads at every logged sample."""
     p = af.properties
-    stab_prop, stab_scale = af.stabilizer_property
     props = list(_COMMON_PROPS) + [
         ("elevator", p.elevator_pos_deg), ("aileron", p.aileron_pos_deg),
         ("rudder", p.rudder_pos_deg), ("flap", p.flap_pos), ("gear", p.gear_pos_norm),
-        ("stab", stab_prop),
+        ("stab", af.stabilizer_property[0]),
         # The commands in effect during the step that produced this state.
         ("stick", p.elevator_cmd), ("wheel", p.aileron_cmd), ("pedal", p.rudder_cmd),
         ("throttle", f"{p.throttle_cmd}[0]"),
     ]
     if af.has_slats:
         props.append(("slat", p.slat_pos_deg))
+    return props
+
+
+def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: FlightDraw,
+          n_settle: int, n_log: int, speed_band: tuple[float, float],
+          on_step: StepHook | None = None) -> tuple[dict[str, np.ndarray], str, int]:
+    fdm = tr.fdm
+    pm = fdm.get_property_manager()
+    p = af.properties
+    stab_scale = af.stabilizer_property[1]
+    props = logged_properties(af)
     keys = [k for k, _ in props]
     getters = [_node(pm, name).get_double_value for _, name in props]
     ix = {k: i for i, k in enumerate(keys)}
