@@ -36,4 +36,5 @@ nav:
   - Vane monitor: monitor.md
   - On board: onboard.md
   - Python API: api.md
+  - Performance: performance.md
   - Repository layout: layout.md
