@@ -271,6 +271,69 @@ def aggregate(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+#: The calibrated sensor's estimator key in validate's rows (the samples after the window).
+VS_CAL = "fp-narx-cal"
+#: The paper's Table-1 configuration, fitted on the same flights (a study row of validate).
+TABLE1 = "table1"
+#: Issue 11's goals over seeds, validation flights in light turbulence: the uncalibrated
+#: sensor's worst-seed max PSE within the paper's bar; the calibrated one's (after the window).
+CAL_GOAL_PSE_DEG = 0.5
+CAL_GOAL_MSE_DEG = 0.10
+#: What the goals table shows, in order: estimator key, label, (max MSE, max PSE) goal or None.
+GOAL_ROWS = (
+    (VS, "uncalibrated (fp-narx)", (None, PAPER_PSE_DEG)),
+    (VS_CAL, "in-flight calibrated (fp-narx-cal)", (CAL_GOAL_MSE_DEG, CAL_GOAL_PSE_DEG)),
+    (TABLE1, "paper Table-1 configuration (table1)", None),
+)
+
+
+def goal_table(agg: Sequence[Mapping[str, Any]], main: str,
+               regimes: Sequence[str]) -> list[dict[str, Any]]:
+    """Per regime and :data:`GOAL_ROWS` estimator, the validation flights of the main
+    (light-turbulence) data set: median and worst seed of max MSE and max PSE and whether the
+    worst seed meets the goal. An estimator absent from every seed's rows (e.g. the calibrated
+    sensor of a model without a ``[calibration]`` table, or before validate reports it) gets
+    ``available = False``."""
+    out = []
+    for regime in regimes:
+        for key, label, goal in GOAL_ROWS:
+            e = next((x for x in agg if x["dataset"] == main and x["regime"] == regime
+                      and x["split"] == "validation" and x["estimator"] == key), None)
+            row: dict[str, Any] = {"regime": regime, "estimator": key, "label": label,
+                                   "available": e is not None}
+            if e is not None:
+                row |= {m: e[m] for m in METRICS} | {"n_seeds": e["n_seeds"]}
+                if goal is not None:
+                    mse_goal, pse_goal = goal
+                    row["goal"] = {"max_mean_abs_error_deg": mse_goal,
+                                   "max_peak_abs_error_deg": pse_goal}
+                    row["met"] = all(lim is None or e[m]["worst"] <= lim
+                                     for m, lim in zip(METRICS, goal, strict=True))
+            out.append(row)
+    return out
+
+
+def goal_markdown(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The goals table of :func:`goal_table` (``not available`` for a missing estimator)."""
+    lines = ["| regime | sensor | max MSE median | max MSE worst | max PSE median | "
+             "max PSE worst | goal (worst seed) | met |",
+             "|---|---|---:|---:|---:|---:|---|:---:|"]
+    for r in rows:
+        if not r["available"]:
+            lines.append(f"| {r['regime']} | {r['label']} | not available | | | | | |")
+            continue
+        m, p = (r[k] for k in METRICS)
+        goal = r.get("goal")
+        text = "-" if goal is None else " and ".join(
+            f"{name} <= {goal[k]}" for k, name in zip(METRICS, ("MSE", "PSE"), strict=True)
+            if goal[k] is not None)
+        met = "-" if goal is None else ("yes" if r["met"] else "no")
+        lines.append(f"| {r['regime']} | {r['label']} | {_fmt(m['median'])} | "
+                     f"{_fmt(m['worst'])} (k={m['worst_k']}) | {_fmt(p['median'])} | "
+                     f"{_fmt(p['worst'])} (k={p['worst_k']}) | {text} | {met} |")
+    return lines
+
+
 # ----------------------------------------------------------------------------- driver
 
 
@@ -295,10 +358,16 @@ def _fit_and_assess(run: SeedRun, regimes: Sequence[str], turbulence: Sequence[s
 
 
 def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Path]],
-                   jobs: int, reuse_data: bool, log) -> dict[int, float]:
+                   jobs: int, reuse_data: bool, log,
+                   failed: dict[tuple[int, str], str] | None = None) -> dict[int, float]:
     """Fly every seed's campaigns (label -> scenario files, into ``<run root>/data/<label>``)
     on one process pool: the campaigns queue side by side, so the pool never idles at a
-    campaign's tail. Return the wall time spent per seed (s)."""
+    campaign's tail. Return the wall time spent per seed (s).
+
+    A validation-only campaign (any label but ``light``) that cannot be flown (e.g. a flight
+    whose every draw stalls in severe turbulence) is recorded in ``failed`` ((k, label) ->
+    the error) and its rows left out of that seed; without ``failed``, or for ``light``, the
+    error stops the experiment."""
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     from ..flightgen.campaign import run_campaign
@@ -317,7 +386,14 @@ def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Pat
 
     def fly(item: tuple[SeedRun, str, list[Any], Path]) -> None:
         run, label, scs, root = item
-        summary = run_campaign(scs, root, executor=pool)
+        try:
+            summary = run_campaign(scs, root, executor=pool)
+        except AoaVsError as exc:
+            if failed is None or label == "light":
+                raise
+            failed[(run.k, label)] = str(exc)
+            log(f"k={run.k}: {label} campaign not flown, its rows left out: {exc}")
+            return
         spent[run.k] += summary.wall_s
         log(f"k={run.k}: generated {label} ({', '.join(f'{s.name} {s.seed}' for s in scs)}): "
             f"{summary.generated} flight(s), {summary.rejected} rejected and replaced, "
@@ -369,20 +445,22 @@ def run_paper(
     t0 = time.perf_counter()
     log(f"generating {len(runs)} seed(s) x {sum(map(len, campaigns.values()))} campaign(s) "
         f"on {jobs} job(s)")
-    t_gen = generate_seeds(runs, campaigns, jobs, reuse_data, log)
+    failed: dict[tuple[int, str], str] = {}
+    t_gen = generate_seeds(runs, campaigns, jobs, reuse_data, log, failed)
+    levels = {run.k: [t for t in turbulence if (run.k, t) not in failed] for run in runs}
     wall_gen = time.perf_counter() - t0
     log(f"generated in {wall_gen:.0f} s; fitting and assessing {len(runs)} seed(s)")
     done: dict[int, dict[str, Any]] = {}
     workers = max(1, min(jobs, len(runs)))
     if workers == 1:
         for run in runs:
-            done[run.k] = _fit_and_assess(run, regimes, turbulence, fit_config)
+            done[run.k] = _fit_and_assess(run, regimes, levels[run.k], fit_config)
             log(f"k={run.k}: fitted and assessed in {sum(done[run.k]['timing_s'].values()):.0f} s")
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futs = {pool.submit(_fit_and_assess, run, regimes, turbulence, fit_config): run
+            futs = {pool.submit(_fit_and_assess, run, regimes, levels[run.k], fit_config): run
                     for run in runs}
             for fut in as_completed(futs):
                 run = futs[fut]
@@ -420,12 +498,16 @@ def run_paper(
                       "light": {sc.name: [r["seeds"][sc.name] for r in run_rows]
                                 for sc in seeded(light, 0)}},
             "aggregate": aggregate(run_rows),
+            "goals": goal_table(aggregate(run_rows), first["main_dataset"],
+                                list(first["regimes"])),
             "regimes": list(first["regimes"]), "goal": first["goal"],
             "paper_pse_deg": PAPER_PSE_DEG,
             "runs": run_rows,
             "timing_s": {"total": total, "generate_wall": wall_gen,
                          "per_seed": total / len(runs)},
             "machine": host, "fit_config": str(fit_config) if fit_config else "default",
+            "campaigns_not_flown": [{"k": k, "dataset": label, "error": err}
+                                    for (k, label), err in sorted(failed.items())],
         }
         table = markdown_seeds(payload, first, aircraft)
     for name, text in ((f"{stem}.md", table), (f"{stem}.json", json_text(payload))):
@@ -439,7 +521,9 @@ def _run_payload(summary: Mapping[str, Any]) -> dict[str, Any]:
     """What paper.json keeps of one run's summary."""
     return {"rows": summary["rows"], "regimes": summary["regimes"], "extra": summary["extra"],
             "goal": summary["goal"], "diagnostics": summary["diagnostics"],
-            "models": summary["models"]}
+            "models": summary["models"],
+            # validate's in-flight calibration counts (calibrated / refused / frozen), if any
+            "calibration": (summary.get("calibration") or {}).get("per_regime")}
 
 
 def markdown_seeds(payload: Mapping[str, Any], first: Mapping[str, Any],
@@ -482,17 +566,19 @@ def markdown_seeds(payload: Mapping[str, Any], first: Mapping[str, Any],
         lines.append(f"| {e['regime']} | {e['split']} | {max(e['n_flights'])} | {mse_med} | "
                      f"{mse_w} | {pse_med} | {pse_w} | "
                      f"{'yes' if pse <= PAPER_PSE_DEG else 'no'} | {goal} |")
+    lines += ["", "Goals over the seeds (issue 11), validation flights, light turbulence; the "
+              "calibrated sensor on the samples after its calibration window, flights where "
+              "it refused to calibrate left out:", "", *goal_markdown(payload["goals"])]
     lines += ["", "Each seed, validation flights, FP-NARX virtual sensor (max MSE / max PSE):",
               "", "| regime | " + " | ".join(f"k={r['k']}" for r in runs) + " |",
               "|---|" + "---:|" * n]
-    for regime in payload["regimes"]:
-        vals = []
-        for r in runs:
-            row = next((x for x in r["rows"] if x["dataset"] == main and x["regime"] == regime
-                        and x["split"] == "validation" and x["estimator"] == VS), None)
-            vals.append("-" if row is None else
-                        f"{_fmt(row[METRICS[0]])} / {_fmt(row[METRICS[1]])}")
-        lines.append(f"| {regime} | " + " | ".join(vals) + " |")
+    lines += _per_seed_rows(runs, payload["regimes"], main, VS)
+    if any(g["estimator"] == VS_CAL and g["available"] for g in payload["goals"]):
+        lines += ["", "Each seed, validation flights, in-flight calibrated sensor after the "
+                      "window (max MSE / max PSE; flights refused by the calibration):", "",
+                  "| regime | " + " | ".join(f"k={r['k']}" for r in runs) + " |",
+                  "|---|" + "---:|" * n]
+        lines += _per_seed_rows(runs, payload["regimes"], main, VS_CAL)
     extra = [e for e in agg if e["dataset"] != main and e["estimator"] == VS]
     if extra:
         lines += ["", "Same models (trained in light turbulence) on other turbulence levels:",
@@ -515,11 +601,33 @@ def markdown_seeds(payload: Mapping[str, Any], first: Mapping[str, Any],
         lines += ["", f"{title} (seed k={runs[0]['k']}; every seed's in paper.json):", "",
                   "| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
+    for miss in payload.get("campaigns_not_flown", []):
+        lines += ["", f"Not flown: the {miss['dataset']} campaigns of seed k={miss['k']} "
+                      f"(their rows are left out of that seed): {miss['error']}"]
     t = payload["timing_s"]
     lines += ["", f"Run time {t['total'] / 60:.1f} min for {n} seeds ({t['per_seed'] / 60:.1f} min "
                   f"per seed; generation of all seeds {t['generate_wall']:.0f} s on one process "
                   f"pool) on {payload['machine']}.", ""]
     return "\n".join(lines)
+
+
+def _per_seed_rows(runs: Sequence[Mapping[str, Any]], regimes: Sequence[str], main: str,
+                   estimator: str) -> list[str]:
+    """One table line per regime: each seed's max MSE / max PSE of ``estimator`` (with the
+    calibration's refusals for the calibrated sensor)."""
+    lines = []
+    for regime in regimes:
+        vals = []
+        for r in runs:
+            row = next((x for x in r["rows"] if x["dataset"] == main and x["regime"] == regime
+                        and x["split"] == "validation" and x["estimator"] == estimator), None)
+            cell = "-" if row is None else f"{_fmt(row[METRICS[0]])} / {_fmt(row[METRICS[1]])}"
+            cal = (r.get("calibration") or {}).get(regime)
+            if estimator == VS_CAL and cal is not None:
+                cell += f" ({cal['refused']} refused)"
+            vals.append(cell)
+        lines.append(f"| {regime} | " + " | ".join(vals) + " |")
+    return lines
 
 
 @click.command()
