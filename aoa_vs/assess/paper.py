@@ -338,8 +338,9 @@ def goal_markdown(rows: Sequence[Mapping[str, Any]]) -> list[str]:
 
 
 def _fit_and_assess(run: SeedRun, regimes: Sequence[str], turbulence: Sequence[str],
-                    fit_config: Path | None) -> dict[str, Any]:
-    """Fit and assess one seed's campaigns (a process-pool task); return its summary."""
+                    fit_config: Path | None, executor: Any = None) -> dict[str, Any]:
+    """Fit and assess one seed's campaigns (a process-pool task, or in this process mapping
+    its flights over ``executor``); return its summary."""
     from ..ident import FitConfig, fit_dataset
 
     t0 = time.perf_counter()
@@ -347,12 +348,12 @@ def _fit_and_assess(run: SeedRun, regimes: Sequence[str], turbulence: Sequence[s
     data = run.root / "data"
     models = []
     for regime in regimes:
-        model = fit_dataset(data / "light", regime, cfg)
+        model = fit_dataset(data / "light", regime, cfg, executor=executor)
         models.append(model.save(run.root / "models" / f"{regime}.json"))
     t_fit = time.perf_counter() - t0
     a = assess(models, data / "light", extra_data={t: data / t for t in turbulence},
-               main_label="light", studies=True)
-    summary = write_report(a, run.root / "report")
+               main_label="light", studies=True, executor=executor)
+    summary = write_report(a, run.root / "report", executor=executor)
     return {"summary": summary, "timing_s": {"fit": t_fit,
                                              "validate": time.perf_counter() - t0 - t_fit}}
 
@@ -452,10 +453,16 @@ def run_paper(
     log(f"generated in {wall_gen:.0f} s; fitting and assessing {len(runs)} seed(s)")
     done: dict[int, dict[str, Any]] = {}
     workers = max(1, min(jobs, len(runs)))
-    if workers == 1:
-        for run in runs:
-            done[run.k] = _fit_and_assess(run, regimes, levels[run.k], fit_config)
-            log(f"k={run.k}: fitted and assessed in {sum(done[run.k]['timing_s'].values()):.0f} s")
+    if workers == 1:  # one seed: its flights, not the seeds, share the jobs
+        import contextlib
+        from concurrent.futures import ProcessPoolExecutor
+
+        with (ProcessPoolExecutor(max_workers=jobs) if jobs > 1
+              else contextlib.nullcontext()) as pool:
+            for run in runs:
+                done[run.k] = _fit_and_assess(run, regimes, levels[run.k], fit_config, pool)
+                log(f"k={run.k}: fitted and assessed in "
+                    f"{sum(done[run.k]['timing_s'].values()):.0f} s")
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
