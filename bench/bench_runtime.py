@@ -75,6 +75,7 @@ HARNESS = r"""
 
 static aoa_vs_real in[NMAX][AOA_VS_N_INPUTS];
 static aoa_vs_real vane[NMAX];
+static aoa_vs_real tas[NMAX];  /* the calibration's vane model reads TAS, a sensor input or not */
 
 static double now(void)
 {
@@ -109,6 +110,8 @@ int main(void)
         }
         if (scanf("%lf", &v) != 1) return 2;
         vane[i] = (aoa_vs_real)v;
+        if (scanf("%lf", &v) != 1) return 2;
+        tas[i] = (aoa_vs_real)v;
     }
     t0 = now();
     c0 = clock();
@@ -132,7 +135,7 @@ int main(void)
                 check += (double)mo.mean_up;
             }
             aoa_vs_cal_step(&c, o.alpha_deg, o.dalpha_dlnw_deg, vane[i],
-                            in[i][AOA_VS_IN_Q_DPS], in[i][AOA_VS_IN_TAS_KT], mo.alarm);
+                            in[i][AOA_VS_IN_Q_DPS], tas[i], mo.alarm);
             check += frozen ? (double)alpha : 0.0;
 #else
             if (aoa_vs_sensor_step(&s, in[i], &o) == AOA_VS_OK) {
@@ -262,11 +265,14 @@ def main() -> None:
         onboard = OnboardSensor.from_files(model_path, monitor, calibrate=False)
         calibrated = OnboardSensor.from_files(model_path, monitor)
         learning = OnboardSensor.from_files(model_path)
-        assert calibrated.columns == onboard.columns == learning.columns
-        rows = [f.data[list(onboard.columns)].to_numpy().tolist() for f in flights]
+        def rows_of(columns) -> list[list[list[float]]]:  # each object reads its own columns
+            return [f.data[list(columns)].to_numpy().tolist() for f in flights]
+
+        rows, cal_rows = rows_of(onboard.columns), rows_of(calibrated.columns)
+        sensor_rows = rows_of(sensor.columns)
         n_window = round(calibrated.calibration.calibration.design.window_s
                          * load_spec(model_path).sample_rate_hz) - 1  # before the freeze
-        window_rows = [fl[:n_window] for fl in rows]
+        window_rows = [fl[:n_window] for fl in rows_of(learning.columns)]
 
         def timed(run, n: int = n_samples) -> tuple[float, float]:
             t0, c0 = time.perf_counter(), time.process_time()
@@ -288,14 +294,14 @@ def main() -> None:
 
         uptime = [_uptime()]
         results = {"batch_simulate": measure(batch, args.repeats),
-                   "python_sensor": measure(lambda: python(sensor), args.repeats),
+                   "python_sensor": measure(lambda: python(sensor, sensor_rows), args.repeats),
                    "python_sensor_monitor": measure(lambda: python(onboard), args.repeats),
                    "python_sensor_calibration_monitor":
-                       measure(lambda: python(calibrated), args.repeats),
+                       measure(lambda: python(calibrated, cal_rows), args.repeats),
                    "python_sensor_calibration_window":
                        measure(lambda: python(learning, window_rows), args.repeats)}
         frozen = []
-        for fl in rows:  # how the calibration ended on each flight (with the monitor)
+        for fl in cal_rows:  # how the calibration ended on each flight (with the monitor)
             calibrated.reset()
             for r in fl:
                 calibrated.step(r)
@@ -305,7 +311,8 @@ def main() -> None:
         n_max = max(len(f) for f in flights)
         exes = c_builds(work, model_path, monitor, n_max)
         inputs = []
-        for fl in rows:  # one flight per harness run: the inputs of a validation flight
+        c_columns = [*load_spec(model_path).columns, "alpha_vane_deg", "tas_kt"]
+        for fl in rows_of(c_columns):  # one flight per harness run: a validation flight
             lines = [str(len(fl))] + [" ".join(repr(v) for v in r) for r in fl]
             inputs.append("\n".join(lines) + "\n")
 
