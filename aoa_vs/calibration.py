@@ -263,21 +263,22 @@ def _as_calibration(calibration: CalibrationSpec | Mapping[str, Any]) -> Calibra
 # ----------------------------------------------------------------------------- numerics
 
 
-def _lag_coef(tau_s: float, rate_hz: float) -> float:
+def lag_coefficient(tau_s: float, rate_hz: float) -> float:
+    """The per-sample pole of a first-order lag of ``tau_s`` at ``rate_hz`` (0: no lag)."""
     return math.exp(-1.0 / (rate_hz * tau_s)) if tau_s > 0 else 0.0
 
 
 def lagged(x: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
     """First-order lag ``y_k = a y_(k-1) + (1 - a) x_k``, at rest at ``x[0]`` (the vane's)."""
     x = np.asarray(x, dtype=float)
-    a = _lag_coef(tau_s, rate_hz)
+    a = lag_coefficient(tau_s, rate_hz)
     if a == 0.0 or len(x) == 0:
         return x.copy()
     return lfilter([1.0 - a], [1.0, -a], x, zi=[a * x[0]])[0]
 
 
 @dataclass(frozen=True)
-class _Prior:
+class Prior:
     """The mixture prior, precomputed per hypothesis (O, E, V): Sigma^-1, Sigma^-1 mu,
     log|Sigma|, mu' Sigma^-1 mu and log pi; the vane gain and 1 / sigma^2."""
 
@@ -290,7 +291,8 @@ class _Prior:
     inv_var: float
 
 
-def _prior(cal: CalibrationSpec) -> _Prior:
+def prior_of(cal: CalibrationSpec) -> Prior:
+    """The mixture prior of a learned calibration, precomputed (shared with the runtime)."""
     d = cal.design
     mu = np.asarray(cal.mean, dtype=float)
     base = np.asarray(cal.cov, dtype=float)
@@ -304,7 +306,7 @@ def _prior(cal: CalibrationSpec) -> _Prior:
                     d.vane_offset_prior])
     with np.errstate(divide="ignore"):
         log_pi = np.log(pis)
-    return _Prior(prec=prec, prec_mu=prec_mu, logdet=np.linalg.slogdet(covs)[1],
+    return Prior(prec=prec, prec_mu=prec_mu, logdet=np.linalg.slogdet(covs)[1],
                   quad=prec_mu @ mu, log_pi=log_pi, gain=cal.vane.gain,
                   inv_var=1.0 / cal.noise_var_deg2)
 
@@ -341,7 +343,7 @@ class _Posterior:
     n: np.ndarray             # (T,) samples used
 
 
-def _posterior(stats: np.ndarray, pr: _Prior) -> _Posterior:
+def _posterior(stats: np.ndarray, pr: Prior) -> _Posterior:
     """The mixture posterior (module docstring), vectorised over rows of running sums."""
     F, g, m = _information(stats, pr.gain)
     lam = pr.prec[None] + F[:, None] * pr.inv_var          # (T, 3, 4, 4)
@@ -438,7 +440,8 @@ def _flag_record(post: _Posterior, i: int, t_s: float) -> dict[str, Any]:
             "weight_flag_error": float(_weight_errors(post.kappa_entry[i:i + 1])[0])}
 
 
-def _frozen(base: CalibrationState, t_s: float, by: str, cal: CalibrationSpec) -> CalibrationState:
+def frozen_state(base: CalibrationState, t_s: float, by: str, cal: CalibrationSpec
+                 ) -> CalibrationState:
     """The state at a freeze at ``t_s`` (by window, stop rule or alarm), refused or not."""
     d = cal.design
     reason = ""
@@ -467,7 +470,8 @@ def calibrated_value(state: CalibrationState, estimate: float | np.ndarray,
     return estimate - state.correction_scale * sensitivity - state.correction_deg
 
 
-def _window_samples(cal: CalibrationSpec) -> int:
+def window_samples(cal: CalibrationSpec) -> int:
+    """Samples in the calibration window (at least one)."""
     return max(1, round(cal.design.window_s * cal.rate_hz))
 
 
@@ -482,9 +486,9 @@ class Calibrator:
     def __init__(self, calibration: CalibrationSpec | Mapping[str, Any]):
         cal = _as_calibration(calibration)
         self.calibration = cal
-        self._prior = _prior(cal)
-        self._a = _lag_coef(cal.vane.lag_s, cal.rate_hz)
-        self._n_window = _window_samples(cal)
+        self._prior = prior_of(cal)
+        self._a = lag_coefficient(cal.vane.lag_s, cal.rate_hz)
+        self._n_window = window_samples(cal)
         self._stats = np.zeros(6)
         self._lag: np.ndarray | None = None  # L[y], L[s], L[q/V]
         self._post: _Posterior | None = None
@@ -508,7 +512,7 @@ class Calibrator:
             return replace(self._frozen, time_s=t_s, calibrated_deg=float(
                 calibrated_value(self._frozen, estimate, sensitivity)))
         if alarm:  # freeze on what was known before this sample
-            self._frozen = _frozen(self._last, t_s, "monitor alarm", cal)
+            self._frozen = frozen_state(self._last, t_s, "monitor alarm", cal)
             return self._frozen
         x = np.array([estimate, sensitivity, q_dps / tas_kt if tas_kt else math.nan])
         if np.isfinite(x).all() and math.isfinite(vane):
@@ -529,7 +533,7 @@ class Calibrator:
             st = CalibrationState(time_s=t_s)
         self._last = replace(st, **self._flag)
         if stop or k >= self._n_window - 1:
-            self._frozen = _frozen(self._last, t_s, "stop rule" if stop else "window", cal)
+            self._frozen = frozen_state(self._last, t_s, "stop rule" if stop else "window", cal)
             return self._frozen
         return self._last
 
@@ -589,7 +593,7 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
                        (estimate, sensitivity, vane, q_dps, tas_kt))
     n_all = len(y)
     t = np.arange(n_all) / cal.rate_hz
-    n_window = _window_samples(cal)
+    n_window = window_samples(cal)
     al = np.zeros(n_all, bool) if alarm is None else np.asarray(alarm, bool)
     k_alarm = int(np.argmax(al)) if al.any() else n_all
     # the samples used: valid, inside the window, before the first alarm
@@ -604,7 +608,7 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
     inc = np.zeros((n_all, 6))
     inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r], axis=1)
     first = int(idx[0]) if len(idx) else n_use  # posterior rows: samples first .. n_use-1
-    post = _posterior(np.cumsum(inc, axis=0)[first:n_use], _prior(cal)) \
+    post = _posterior(np.cumsum(inc, axis=0)[first:n_use], prior_of(cal)) \
         if n_use > first else None
     flag = stop = np.zeros(0, bool)
     if post is not None:
@@ -622,7 +626,7 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
         last = replace(_state_of(post, k_last - first, float(t[k_last])), **flag_kw)
     else:
         last = CalibrationState(time_s=float(t[k_last]) if k_last >= 0 else 0.0, **flag_kw)
-    final = _frozen(last, float(k_freeze / cal.rate_hz), by, cal) if k_freeze < n_all else last
+    final = frozen_state(last, float(k_freeze / cal.rate_hz), by, cal) if k_freeze < n_all else last
     # per-sample arrays: defaults before the first valid sample, the posterior until the
     # freeze, the frozen values from the freeze on
     arrays: dict[str, np.ndarray] = {}

@@ -37,12 +37,14 @@ without any such file is skipped), and the tables go to ``RESULTS/paper-NAME.md/
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import subprocess
 import sys
 import time
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -369,8 +371,6 @@ def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Pat
     whose every draw stalls in severe turbulence) is recorded in ``failed`` ((k, label) ->
     the error) and its rows left out of that seed; without ``failed``, or for ``light``, the
     error stops the experiment."""
-    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-
     from ..flightgen.campaign import run_campaign
 
     todo = []
@@ -454,9 +454,6 @@ def run_paper(
     done: dict[int, dict[str, Any]] = {}
     workers = max(1, min(jobs, len(runs)))
     if workers == 1:  # one seed: its flights, not the seeds, share the jobs
-        import contextlib
-        from concurrent.futures import ProcessPoolExecutor
-
         with (ProcessPoolExecutor(max_workers=jobs) if jobs > 1
               else contextlib.nullcontext()) as pool:
             for run in runs:
@@ -464,8 +461,6 @@ def run_paper(
                 log(f"k={run.k}: fitted and assessed in "
                     f"{sum(done[run.k]['timing_s'].values()):.0f} s")
     else:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
         with ProcessPoolExecutor(max_workers=workers) as pool:
             futs = {pool.submit(_fit_and_assess, run, regimes, levels[run.k], fit_config): run
                     for run in runs}

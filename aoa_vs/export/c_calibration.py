@@ -24,7 +24,7 @@ from ..runtime.onboard_calibration import FROZEN_BY, STATUS_CODES, OnboardCalibr
 from .c_sensor import EXPORT_VERSION, c_float, c_string, comment
 
 #: Refusal reasons, codes 1..4 (0: none), in the order :func:`~aoa_vs.calibration.
-#: _frozen` tests them.
+#: frozen_state` tests them.
 REASONS = ("short window", "residual", "scale", "vane offset")
 
 

@@ -37,10 +37,10 @@ from ..calibration import (
     REFUSED,
     CalibrationSpec,
     CalibrationState,
-    _frozen,
-    _lag_coef,
-    _prior,
-    _window_samples,
+    frozen_state,
+    lag_coefficient,
+    prior_of,
+    window_samples,
 )
 
 #: Status codes of :attr:`OnboardCalibrator.status` (the C export's enum, in this order).
@@ -71,7 +71,7 @@ class OnboardCalibrator:
         cal = _spec(calibration)
         self.calibration = cal
         d = cal.design
-        pr = _prior(cal)
+        pr = prior_of(cal)
         # per hypothesis: the 10 distinct entries of Sigma^-1 (row-major upper triangle),
         # Sigma^-1 mu, log|Sigma| + mu' Sigma^-1 mu (summed as _posterior sums them) and log pi
         self._hyp = tuple(
@@ -81,8 +81,8 @@ class OnboardCalibrator:
             for h in range(3))
         self._gain, self._iv = cal.vane.gain, pr.inv_var
         self._q_coef = cal.vane.q_coef
-        self._a = _lag_coef(cal.vane.lag_s, cal.rate_hz)
-        self._n_window = _window_samples(cal)
+        self._a = lag_coefficient(cal.vane.lag_s, cal.rate_hz)
+        self._n_window = window_samples(cal)
         self._n_min = max(1, round(d.min_window_s * cal.rate_hz))
         self._flag_error, self._entry_max = d.flag_error, d.entry_error_max
         self._flag_p, self._refuse_p = d.flag_probability, d.refuse_probability
@@ -256,7 +256,7 @@ class OnboardCalibrator:
         self.p_entry, self.p_vane = w1, w2
 
     def _freeze(self, t_s: float, by: str, k: int) -> None:
-        st = _frozen(self._snapshot(t_s), t_s, by, self.calibration)
+        st = frozen_state(self._snapshot(t_s), t_s, by, self.calibration)
         self.frozen, self.frozen_index, self.status = st, k, st.status
         self.calibrated_deg = math.nan
 
