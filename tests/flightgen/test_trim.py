@@ -73,9 +73,10 @@ def test_too_slow_fails_cleanly(fokker100) -> None:
 
 
 def test_post_stall_root_is_rejected(fokker100) -> None:
-    # flaps 42, light and fast: the stock lift table cannot trim, JSBSim finds AoA ~15 deg
-    with pytest.raises(TrimError, match="AoA 1[4-6].* deg outside"):
-        trim_flight(fokker100, "landing", Condition(72000, 20, 1500, 150), 100)
+    # flaps 25, light and fast: the lift CL(AoA 0) gives is already too much and the stock
+    # table is flat below 0, so JSBSim finds the post-stall root at AoA ~16 deg
+    with pytest.raises(TrimError, match="AoA 1[4-8].* deg outside"):
+        trim_flight(fokker100, "landing", Condition(72000, 20, 1500, 175), 100)
 
 
 def test_above_limit_speed_fails_before_simulating(fokker100) -> None:
