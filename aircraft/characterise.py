@@ -162,12 +162,20 @@ def crew_speed_rows(af: Airframe) -> list[str]:
             factor, label, adds = cond.V2_FACTOR, "V2", (10.0, 20.0)
         w3 = (reg.gross_weight_lbs.lo, _mid(reg.gross_weight_lbs), reg.gross_weight_lbs.hi)
         for add in (0.0, *adds):
-            trims = []
+            trims, n = [], 0
             for w, cg in itertools.product(w3, (reg.cg_pct_mac.lo, reg.cg_pct_mac.hi)):
                 v = factor * cond.stall_speed_kcas(reg.wing_area_ft2, w, reg.cl_max) + add
-                trims.append(trim_flight(af, reg.name, Condition(w, cg, reg.altitude_ft.lo, v),
-                                         100.0))
-            out.append(f"| {reg.name} | {label} + {add:g} kt | "
+                n += 1
+                try:  # JSBSim's trim fails erratically at some CGs of the stock models
+                    trims.append(trim_flight(af, reg.name,
+                                             Condition(w, cg, reg.altitude_ft.lo, v), 100.0))
+                except AoaVsError:
+                    pass
+            if not trims:
+                out.append(f"| {reg.name} | {label} + {add:g} kt (0/{n} trim) | | | |")
+                continue
+            count = "" if len(trims) == n else f" ({len(trims)}/{n} trim)"
+            out.append(f"| {reg.name} | {label} + {add:g} kt{count} | "
                        f"{_span([t.kcas for t in trims], '{:.0f}')} | "
                        f"{_span([t.alpha_deg for t in trims])} | "
                        f"{_span([t.theta_deg for t in trims])} |")

@@ -192,7 +192,7 @@ def test_bad_speed_programme_keys_are_named(tmp_path, regime, extra, key, words)
 def test_programme_the_aircraft_cannot_fly_is_refused_before_any_flight(tmp_path):
     p = tmp_path / "f100.toml"
     p.write_text(CREW.format(regime="landing", extra='speed = "crew"').replace('"rj90"',
-                                                                              '"fokker100"'))
+                                                                              '"737"'))
     sc = load_scenario(p)
     with pytest.raises(ConfigError, match=r"f100.toml.*'conditions.speed'.*cl_max"):
         check_scenarios([sc])
@@ -206,8 +206,8 @@ def test_default_programme_follows_what_the_scenario_and_aircraft_give(tmp_path)
     assert programme(sc, reg) == "uniform"
     assert all(125 <= draw_flight(sc, reg, "structure", i).kcas <= 135 for i in range(20))
     p = tmp_path / "f100.toml"
-    p.write_text(CREW.format(regime="landing", extra="").replace('"rj90"', '"fokker100"'))
+    p.write_text(CREW.format(regime="landing", extra="").replace('"rj90"', '"737"'))
     sc = load_scenario(p)
-    reg = load_airframe("fokker100").regime("landing")
-    assert programme(sc, reg) == "uniform"  # no stall data in the stock descriptions
+    reg = load_airframe("737").regime("landing")
+    assert programme(sc, reg) == "uniform"  # no stall data in the 737's description
     check_scenarios([sc])
