@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import statistics
 import sys
@@ -123,6 +124,30 @@ def effective_age(frames: list[Any], cfg: FitConfig) -> dict[str, Any]:
     return {"best_shift_ms": best, "by_shift_ms": rows}
 
 
+def level_floor(frames: list[Any], cfg: FitConfig) -> dict[str, float]:
+    """Bound 3: the vane's per-flight bias, in % of weight through the sensor's sensitivity.
+
+    The sensitivity ``s`` (deg per % of weight) is that of the recommended design fitted by
+    least squares on the same flights: its estimate with the weight column 1 % up, minus its
+    estimate, averaged over each flight. The vane bias is the per-flight mean of
+    ``alpha_vane_deg - alpha_vane_true_deg``; ``std(bias) / s`` is what a calibration that
+    reads the weight error from the level of the vane-minus-sensor residual cannot resolve.
+    """
+    blocks = [design_matrix(f, cfg) for f in frames]
+    X = np.vstack([b[30:] for b in blocks])
+    y = np.concatenate([f["alpha_true_deg"].to_numpy()[30:] for f in frames])
+    theta = np.linalg.lstsq(X, y, rcond=None)[0]
+    sens, bias = [], []
+    for f, b in zip(frames, blocks, strict=True):
+        up = f.copy()
+        up["gross_weight_fms_lbs"] = up["gross_weight_fms_lbs"] * 1.01
+        sens.append(float(np.mean(design_matrix(up, cfg) @ theta - b @ theta)))
+        bias.append(float(np.mean(f["alpha_vane_deg"] - f["alpha_vane_true_deg"])))
+    s_pct = abs(statistics.median(sens))
+    return {"sensitivity_deg_per_pct": s_pct, "vane_bias_std_deg": float(np.std(bias)),
+            "vane_bias_floor_pct": float(np.std(bias)) / s_pct}
+
+
 def qbar_scale_floor(frames: list[Any], weight_column: str) -> dict[str, float]:
     """Bound 2: per-flight relative qbar error, and the FMS weight error, % (std over flights)."""
     q = [100 * (f["qbar_psf"].mean() / f["qbar_true_psf"].mean() - 1) for f in frames]
@@ -147,7 +172,8 @@ def one(regime: str, k: int, out: Path, jobs: int, cfg: FitConfig) -> dict[str, 
     return {"regime": regime, "k": k, "seed": seed, "flights": len(frames),
             "delay_bound": {str(ms): delay_bound(frames, ms) for ms in DELAYS_MS},
             "effective_age": effective_age(frames, cfg),
-            "scale": qbar_scale_floor(frames, "gross_weight_fms_lbs")}
+            "scale": qbar_scale_floor(frames, "gross_weight_fms_lbs"),
+            "level": level_floor(frames, cfg)}
 
 
 def med_worst(values: list[float]) -> str:
@@ -196,6 +222,23 @@ def markdown(rows: list[dict[str, Any]], ks: list[int]) -> str:
         out.append(f"| {regime} | {med_worst([x['qbar_error_std_pct'] for x in s])} | "
                    f"{statistics.median([x['qbar_error_mean_pct'] for x in s]):+.3f} | "
                    f"{med_worst([x['weight_entry_error_std_pct'] for x in s])} |")
+    out += ["", "## 3. Level: the vane's own per-flight bias", "",
+            "A calibration that reads the weight error from the level of the vane-minus-sensor "
+            "residual meets the vane's per-flight bias in the same level. Sensitivity = the "
+            "recommended design's estimate change for +1 % weight (least squares on the same "
+            "flights); floor = bias std / sensitivity; combined = root sum of squares with the "
+            "qbar floor:", "",
+            "| regime | sensitivity (deg per %) | vane per-flight bias std (deg) | floor (% of "
+            "weight) | combined with qbar (%) |", "|---|---:|---:|---:|---:|"]
+    for regime in REGIMES:
+        rs = [r for r in rows if r["regime"] == regime]
+        lv = [r["level"] for r in rs]
+        comb = [math.hypot(r["level"]["vane_bias_floor_pct"], r["scale"]["qbar_error_std_pct"])
+                for r in rs]
+        sens = statistics.median([x["sensitivity_deg_per_pct"] for x in lv])
+        out.append(f"| {regime} | {sens:.3f} | "
+                   f"{med_worst([x['vane_bias_std_deg'] for x in lv])} | "
+                   f"{med_worst([x['vane_bias_floor_pct'] for x in lv])} | {med_worst(comb)} |")
     out += ["", "The per-flight qbar error std is a floor for the RMS of any weight-error "
             "estimate made from the lift (a constant mean can be learned on training flights; "
             "the spread cannot).", "", f"Machine: {platform.machine()}, "
