@@ -104,10 +104,53 @@ def solve_triangular_ls(r: np.ndarray, rank_tol: float) -> tuple[np.ndarray, int
     u, s_full, vt = np.linalg.svd(r11)
     inv = np.where(s_full > rank_tol * smax, 1.0 / np.where(s_full > 0, s_full, 1.0), 0.0)
     coef = vt.T @ (inv * (u.T @ z))
-    import scipy.linalg  # only to name the dependent columns (pivoted QR): rank-deficient fits
+    return coef, rank, sorted(int(c) for c in pivot_order(r11)[rank:]), s
 
-    _, _, piv = scipy.linalg.qr(r11, pivoting=True, mode="economic")
-    return coef, rank, sorted(int(c) for c in piv[rank:]), s
+
+def pivot_order(a: np.ndarray) -> np.ndarray:
+    """Column order of a QR with column pivoting (Businger-Golub, as LAPACK ``geqp2``).
+
+    At each step the column of largest remaining norm comes next (the first of equals), the
+    norms downdated and recomputed when cancellation sets in, as LAPACK does, so that the
+    same columns come last. Only the order is returned: it names the dependent columns of a
+    rank-deficient fit (those pivoted last). ``n`` vector steps for ``n`` columns (numpy has no
+    pivoted QR, and importing SciPy's costs more than the whole pooled solve).
+    """
+    w = np.array(a, dtype=np.float64, order="F")
+    m, n = w.shape
+    piv = np.arange(n)
+    vn1 = np.linalg.norm(w, axis=0)
+    vn2 = vn1.copy()
+    tol3z = np.sqrt(np.finfo(np.float64).eps)
+    for i in range(min(m, n)):
+        j = i + int(np.argmax(vn1[i:]))
+        if j != i:
+            w[:, [i, j]] = w[:, [j, i]]
+            piv[[i, j]] = piv[[j, i]]
+            vn1[j], vn2[j] = vn1[i], vn2[i]
+        x = w[i:, i]
+        norm = float(np.linalg.norm(x))
+        if norm != 0.0:  # Householder reflector of column i applied to the rest (larfg, larf)
+            beta = -norm if x[0] >= 0 else norm
+            v = x / (x[0] - beta)
+            v[0] = 1.0
+            tau = (beta - x[0]) / beta
+            rest = w[i:, i + 1:]
+            rest -= np.outer(tau * v, v @ rest)
+            w[i, i] = beta
+            w[i + 1:, i] = 0.0
+        js = np.arange(i + 1, n)
+        live = vn1[js] != 0.0
+        js = js[live]
+        temp = np.maximum(0.0, 1.0 - (np.abs(w[i, js]) / vn1[js]) ** 2)
+        temp2 = temp * (vn1[js] / vn2[js]) ** 2
+        again = temp2 <= tol3z
+        vn1[js[~again]] *= np.sqrt(temp[~again])
+        if again.any():
+            fresh = np.linalg.norm(w[i + 1:, js[again]], axis=0)
+            vn1[js[again]] = fresh
+            vn2[js[again]] = fresh
+    return piv
 
 
 def block_rss(blocks: Sequence[np.ndarray], coef: np.ndarray, cols: np.ndarray | None = None

@@ -4,7 +4,7 @@ import pytest
 from aoa_vs.errors import ConfigError
 from aoa_vs.ident import FPNARX, FitConfig
 from aoa_vs.ident.model import describe
-from aoa_vs.ident.pooling import basis_names, kron_rows, solve_triangular_ls
+from aoa_vs.ident.pooling import basis_names, kron_rows, pivot_order, solve_triangular_ls
 from aoa_vs.ident.synthetic import make_flights
 
 from .helpers import FP_TERMS, LEVELS, fp_flights, fp_theta
@@ -77,6 +77,23 @@ def test_rank_deficiency_is_detected_named_and_solved_without_wild_coefficients(
     assert theta["stabilizer_deg[t-1]"] == pytest.approx(0.25, abs=1e-6)
     y = flights[0].data["alpha_vane_deg"].to_numpy()[1:]
     np.testing.assert_allclose(m.simulate(flights[0]), y, atol=1e-9)
+
+
+def test_pivot_order_is_lapacks_column_pivoting():
+    """The dependent columns are named by the same pivoted QR as SciPy's (LAPACK geqp3):
+    triangular factors of rank-deficient matrices with column scales over 6 decades."""
+    import scipy.linalg
+
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        n = int(rng.integers(2, 60))
+        rank = int(rng.integers(1, n + 1))
+        a = rng.normal(size=(3 * n, rank)) @ rng.normal(size=(rank, n))
+        a *= np.logspace(0, 6 * (trial % 2), n)[rng.permutation(n)]
+        r = np.linalg.qr(a, mode="r")
+        _, _, want = scipy.linalg.qr(r, pivoting=True, mode="economic")
+        np.testing.assert_array_equal(pivot_order(r)[:rank], want[:rank])
+        assert sorted(pivot_order(r)[rank:]) == sorted(want[rank:])
 
 
 def test_rank_revealing_solve_full_rank_matches_lstsq():
