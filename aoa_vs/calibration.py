@@ -70,13 +70,13 @@ code, so they give the same numbers.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .errors import ConfigError, ModelError
 from .tomlfile import Table, read_toml
@@ -274,7 +274,45 @@ def lagged(x: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
     a = lag_coefficient(tau_s, rate_hz)
     if a == 0.0 or len(x) == 0:
         return x.copy()
-    return lfilter([1.0 - a], [1.0, -a], x, zi=[a * x[0]])[0]
+    return _first_order(x, a)
+
+
+#: Samples per block of :func:`_first_order`.
+_BLOCK = 64
+
+
+def _first_order(x: np.ndarray, a: float) -> np.ndarray:
+    """``y_k = a y_(k-1) + (1 - a) x_k`` from ``y_(-1) = x_0``, for ``0 < a < 1``.
+
+    In blocks of :data:`_BLOCK` samples: each block's response from rest is a product with
+    the lower-triangular Toeplitz matrix ``(1 - a) a^(j-i)``, and the block ends carry the
+    state on by the same recursion one level up (pole ``a^L``). A few matrix products
+    instead of a Python loop over samples, equal to the sequential recursion to rounding
+    (numpy has no recursive filter, and SciPy's ``lfilter`` costs a 1 s import to a fit).
+    """
+    n = len(x)
+    size = min(n, _BLOCK)
+    nb = -(-n // size)
+    xb = np.zeros(nb * size)
+    xb[:n] = x
+    z = xb.reshape(nb, size) @ _toeplitz(a, size, 1.0 - a).T  # each block from rest
+    # state at each block's end: c_m = a^L c_(m-1) + z[m, -1], c_(-1) = x_0
+    carry = _toeplitz(a, size + 1, 1.0)[1:, 0]  # a^1 .. a^L
+    ends = _toeplitz(carry[-1], nb + 1, 1.0)
+    c = ends[1:, 1:] @ z[:, -1] + x[0] * ends[1:, 0]
+    prev = np.concatenate([[x[0]], c[:-1]])
+    y = z + prev[:, None] * carry
+    return y.ravel()[:n]
+
+
+@functools.lru_cache(maxsize=64)
+def _toeplitz(a: float, n: int, gain: float) -> np.ndarray:
+    """``T[j, i] = gain a^(j - i)`` for ``i <= j``, else 0 (read-only: cached per lag)."""
+    k = np.arange(n)
+    d = k[:, None] - k[None, :]
+    t = np.where(d >= 0, gain * a ** np.maximum(d, 0), 0.0)
+    t.flags.writeable = False
+    return t
 
 
 @dataclass(frozen=True)
@@ -668,7 +706,7 @@ def estimate_and_sensitivity(model: Any, flight: Any, column: str,
     flight's samples, NaN for the model's first ``max_lag_`` samples.
     """
     y, up, down = model.simulate_many([flight, *_scaled_variants(flight, column, step)])
-    pad = np.full(len(flight.data) - len(y), np.nan)
+    pad = np.full(_table(flight)[1] - len(y), np.nan)
     return np.concatenate([pad, y]), np.concatenate([pad, (up - down) / (2.0 * step)])
 
 
@@ -676,7 +714,7 @@ def weight_sensitivity(model: Any, flight: Any, column: str, step: float = 0.01)
     """The sensitivity of :func:`estimate_and_sensitivity` alone, for a caller that already
     has the estimate (two simulations instead of three)."""
     up, down = model.simulate_many(_scaled_variants(flight, column, step))
-    pad = np.full(len(flight.data) - len(up), np.nan)
+    pad = np.full(_table(flight)[1] - len(up), np.nan)
     return np.concatenate([pad, (up - down) / (2.0 * step)])
 
 
@@ -684,15 +722,28 @@ def _scaled_variants(flight: Any, column: str, step: float) -> list[Any]:
     """``flight`` with ``column`` scaled by ``1 + step`` and by ``1 - step``."""
     from .dataset import Flight
 
-    data = flight.data
-    if column not in data.columns:
+    data, _ = _table(flight)
+    if column not in data:
         raise ModelError(f"{flight.source}: no column {column!r} to calibrate the scale of")
+    x = np.asarray(data[column], dtype=float)
     out = []
     for f in (1.0 + step, 1.0 - step):
+        if hasattr(flight, "columns"):  # an ArrayFlight: the other arrays are shared
+            out.append(replace(flight, columns={**flight.columns, column: x * f}))
+            continue
         d = data.copy()
-        d[column] = data[column].to_numpy(dtype=float) * f
+        d[column] = x * f
         out.append(Flight(data=d, meta=flight.meta, path=flight.path))
     return out
+
+
+def _table(flight: Any) -> tuple[Any, int]:
+    """A flight's columns and its number of samples: a :class:`~aoa_vs.dataset.Flight`'s
+    frame, or the arrays of an :class:`aoa_vs.ident.flights.ArrayFlight` (no DataFrame)."""
+    cols = getattr(flight, "columns", None)
+    if cols is not None:
+        return cols, len(next(iter(cols.values()), ()))
+    return flight.data, len(flight.data)
 
 
 def model_sensor(model: Any, column: str) -> Sensor:
@@ -714,13 +765,12 @@ class _Training:
 
 def _training(flight: Any, sensor: Sensor, d: CalibrationDesign, target: str) -> _Training:
     y, s = sensor(flight)
-    data = flight.data
-    cols = (target, d.vane_column, d.pitch_rate_column, d.airspeed_column, d.weight_column,
-            d.true_weight_column)
-    missing = [c for c in cols if c not in data.columns]
+    data, _ = _table(flight)
+    cols = _training_columns(d, target)
+    missing = [c for c in cols if c not in data]
     if missing:
         raise ModelError(f"{flight.source}: calibration needs column(s) {', '.join(missing)}")
-    alpha, vane, q, tas, w, w_true = (data[c].to_numpy(dtype=float) for c in cols)
+    alpha, vane, q, tas, w, w_true = (np.asarray(data[c], dtype=float) for c in cols)
     with np.errstate(divide="ignore", invalid="ignore"):
         qv = q / tas
     ok = np.isfinite(y) & np.isfinite(s) & np.isfinite(alpha) & np.isfinite(vane) & \
@@ -728,6 +778,12 @@ def _training(flight: Any, sensor: Sensor, d: CalibrationDesign, target: str) ->
     eps = float(np.median(w / w_true)) - 1.0
     return _Training(y=y[ok], s=s[ok], alpha=alpha[ok], vane=vane[ok], qv=qv[ok],
                      kappa=eps / (1.0 + eps))
+
+
+def _training_columns(d: CalibrationDesign, target: str) -> tuple[str, ...]:
+    """The columns the learning reads beside the model's inputs."""
+    return (target, d.vane_column, d.pitch_rate_column, d.airspeed_column, d.weight_column,
+            d.true_weight_column)
 
 
 def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
@@ -863,18 +919,21 @@ def learn_for_model(model: Any, root: Any, regime: str,
                     progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """The ``calibration`` entry of a model just fitted on dataset ``root`` (``fit_dataset``).
 
-    Reads the model's training flights (every column) and learns with the design of the
-    model's configuration; out of fold (``folds >= 2``) refits the model's own class.
+    Reads the columns it needs of the model's training flights, as arrays (no DataFrame:
+    ``aoa_vs.ident.flights.ArrayFlight``), and learns with the design of the model's
+    configuration; out of fold (``folds >= 2``) refits the model's own class.
     """
-    from .dataset import list_flight_files, read_flight
+    from .dataset import list_flight_files
+    from .ident.flights import ArrayFlight
 
     d = CalibrationDesign.from_dict(model.config_.calibration)
     paths = {p.stem: p for p in list_flight_files(root, regime)}
     missing = [f for f in model.training_flights_ if f not in paths]
     if missing:
         raise ModelError(f"{root}: training flight(s) {', '.join(missing[:3])} not found")
-    structure = [read_flight(paths[f]) for f in model.structure_flights_]
-    estimation = [read_flight(paths[f]) for f in model.estimation_flights_
+    cols = list(dict.fromkeys([*model.config_.columns, *_training_columns(d, model.target_)]))
+    structure = [ArrayFlight.read(paths[f], cols) for f in model.structure_flights_]
+    estimation = [ArrayFlight.read(paths[f], cols) for f in model.estimation_flights_
                   if f not in set(model.structure_flights_)]
 
     def refit(s: Sequence[Any], e: Sequence[Any]) -> Sensor:

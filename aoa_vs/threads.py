@@ -1,4 +1,5 @@
-"""How many threads the BLAS/LAPACK kernels of a stage may use.
+"""How many threads the BLAS/LAPACK kernels of a stage may use, and how their arrays are
+allocated.
 
 The identification kernels are small matrix products (a few thousand rows, ~100 columns) run
 once per flight. Multi-threaded OpenBLAS buys nothing there and, on a loaded machine, costs a
@@ -18,8 +19,10 @@ CPU for the same flights.)
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import os
+import sys
 import threading
 from collections.abc import Iterator
 
@@ -82,3 +85,33 @@ def _controller():  # noqa: ANN202 - threadpoolctl.ThreadpoolController
     from threadpoolctl import ThreadpoolController
 
     return ThreadpoolController()
+
+
+#: glibc ``mallopt`` parameters (malloc.h) and the values :func:`reuse_freed_memory` sets.
+_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+_MMAP_THRESHOLD = 32 * 2**20  # glibc's largest
+_TRIM_THRESHOLD = 128 * 2**20
+_TOP_PAD = 16 * 2**20
+
+
+@functools.cache
+def reuse_freed_memory() -> bool:
+    """Let glibc's malloc keep freed arrays of up to 32 MB for reuse (once per process).
+
+    A fit builds and drops arrays of a few MB per flight (lagged signals, monomials, the
+    Kronecker work array). By default glibc maps each such block from the kernel and unmaps
+    it when freed, so every flight's arrays are page-faulted and zeroed anew: a third of the
+    CPU of a paper-size fit with the calibration, measured in system time (0.32 of 1.76 s;
+    0.10 s with this, ``bench/results/fit.json``). The peak resident memory is unchanged (it
+    is the high-water mark either way). Returns whether the allocator was tuned (glibc only).
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):  # not glibc (musl has no mallopt)
+        return False
+    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+    return all(mallopt(p, v) == 1 for p, v in ((_M_MMAP_THRESHOLD, _MMAP_THRESHOLD),
+                                                (_M_TRIM_THRESHOLD, _TRIM_THRESHOLD),
+                                                (_M_TOP_PAD, _TOP_PAD)))

@@ -40,7 +40,9 @@ def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int
     from .. import progress
     from ..ident import FitConfig, fit_dataset
     from ..resources import fit_config_path
-    from ..threads import requested_threads
+    from ..threads import requested_threads, reuse_freed_memory
+
+    reuse_freed_memory()
 
     cfg = FitConfig.from_toml(fit_config_path(config)) if config is not None else FitConfig()
     threads = requested_threads(blas_threads)

@@ -21,7 +21,7 @@ from ..dataset import Flight, FlightMeta
 from ..threads import blas_threads
 from .candidates import Lagged, Monomial, Scaling, lagged_matrix, max_lag, monomial_matrix
 from .config import FitConfig
-from .flights import FlightSignals, digest, load_signals
+from .flights import ArrayFlight, FlightSignals, digest, load_signals
 from .kernel import NO_SCHEDULE, Schedule, flight_block
 from .pooling import basis_matrix
 
@@ -98,7 +98,7 @@ def pooled_block(sig: FlightSignals, spec: BlockSpec, lag: int) -> np.ndarray:
     return flight_block(phi, p, spec.monos, ell, schedule, s[cfg.target][lag:], free)
 
 
-def estimation_block(flight: Flight | pd.DataFrame | str | Path, spec: BlockSpec
+def estimation_block(flight: Flight | ArrayFlight | pd.DataFrame | str | Path, spec: BlockSpec
                      ) -> BlockResult:
     """Phase (b) work of one flight (a pure function of the flight: runs anywhere)."""
     cfg = spec.config

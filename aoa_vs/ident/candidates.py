@@ -178,9 +178,10 @@ def signal_arrays(
 
 def lagged_matrix(scaled: Mapping[str, np.ndarray], signals: Sequence[Lagged], lag: int
                   ) -> np.ndarray:
-    """``Phi`` (N - lag, n_signals): row ``r`` holds the signals at ``t = lag + r``."""
+    """``Phi`` (N - lag, n_signals): row ``r`` holds the signals at ``t = lag + r``
+    (Fortran-ordered: each signal one contiguous column, as the monomials read them)."""
     n = len(next(iter(scaled.values())))
-    out = np.empty((n - lag, len(signals)))
+    out = np.empty((n - lag, len(signals)), order="F")
     for j, (name, k) in enumerate(signals):
         out[:, j] = scaled[name][lag - k: n - k]
     return out

@@ -15,6 +15,7 @@ tell a heavy slow flight from a light fast one, and scores 4-5x worse on the rj9
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -235,8 +236,15 @@ def parsed_derived(derived: Mapping[str, str]) -> dict[str, Any]:
     ``derived.<name>``)."""
     if not derived:
         return {}
+    return dict(_parsed(tuple(derived.items())))
+
+
+@functools.lru_cache(maxsize=32)
+def _parsed(items: tuple[tuple[str, str], ...]) -> tuple[tuple[str, Any], ...]:
+    # every flight a model reads or simulates asks again: parse (and compile) once
     from ..ingest.expr import parse_expression
 
+    derived = dict(items)
     out = {}
     for name, text in derived.items():
         key = f"derived.{name}"
@@ -249,7 +257,7 @@ def parsed_derived(derived: Mapping[str, str]) -> dict[str, Any]:
             raise FieldError(key, f"refers to {bad[0]!r} (use data column names; derived "
                                   "signals cannot use each other)", "FitConfig")
         out[name] = expr
-    return out
+    return tuple(out.items())
 
 
 def expand_derived(names: Sequence[str], derived: Mapping[str, str]) -> tuple[str, ...]:

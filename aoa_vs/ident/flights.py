@@ -1,10 +1,12 @@
-"""Flights as the identification code takes them: Flight objects, DataFrames or file paths.
+"""Flights as the identification code takes them: Flight objects, DataFrames, file paths or
+:class:`ArrayFlight` (some columns of a flight file as arrays).
 
 Inside a fit a flight is a :class:`FlightSignals`: its metadata and the float64 signals the
 fit configuration needs. Flight files are read column-selectively into arrays
 (:func:`aoa_vs.dataset.read_columns`), so fitting from a dataset never builds a DataFrame (nor
-imports pandas). Also the data digest shared by the fit (structure flights) and the per-flight
-pooling reduction (:mod:`.blocks`, possibly on another process).
+imports pandas); an :class:`ArrayFlight` serves the same way wherever a Flight does (fit,
+simulation, the calibration's learning). Also the data digest shared by the fit (structure
+flights) and the per-flight pooling reduction (:mod:`.blocks`, possibly on another process).
 """
 
 from __future__ import annotations
@@ -26,7 +28,35 @@ from .config import FitConfig
 if TYPE_CHECKING:
     import pandas as pd
 
-FlightLike: TypeAlias = "Flight | pd.DataFrame"
+FlightLike: TypeAlias = "Flight | pd.DataFrame | ArrayFlight"
+
+
+@dataclass(frozen=True)
+class ArrayFlight:
+    """Some data columns of one flight as float64 arrays (a flight file read for them only).
+
+    Accepted wherever a :class:`~aoa_vs.dataset.Flight` is (its ``columns`` stand for the
+    frame), for stages that need numbers only: no DataFrame is built, pandas is not imported.
+    """
+
+    meta: FlightMeta
+    source: str
+    columns: dict[str, np.ndarray]  # time_s first
+
+    @property
+    def flight_id(self) -> str:
+        return self.meta.flight_id
+
+    @property
+    def n_samples(self) -> int:
+        return len(next(iter(self.columns.values()), ()))
+
+    @classmethod
+    def read(cls, path: str | Path, columns: Sequence[str]) -> ArrayFlight:
+        """``columns`` (and ``time_s``) of a flight file, checked as :func:`read_columns`
+        checks them."""
+        meta, arrays = read_columns(path, columns)
+        return cls(meta, str(path), arrays)
 
 
 @dataclass(frozen=True)
@@ -48,22 +78,28 @@ def is_frame(obj: Any) -> bool:
     return pd is not None and isinstance(obj, pd.DataFrame)
 
 
-def as_item(f: FlightLike | str | Path, i: int) -> Flight | str | Path:
+def as_item(f: FlightLike | str | Path, i: int) -> Flight | ArrayFlight | str | Path:
     """Estimation items: paths stay paths (read where they are reduced), frames get a meta."""
-    if isinstance(f, str | Path):
+    if isinstance(f, str | Path | ArrayFlight):
         return f
     return as_flights([f], index0=i)[0]
 
 
-def load_signals(item: Flight | pd.DataFrame | str | Path, cfg: FitConfig, lag: int,
-                 index: int = 0) -> FlightSignals:
+def table_of(f: Flight | ArrayFlight) -> tuple[Any, int]:
+    """A flight's columns (its frame, or column -> array) and its number of samples."""
+    if isinstance(f, ArrayFlight):
+        return f.columns, f.n_samples
+    return f.data, len(f.data)
+
+
+def load_signals(item: Flight | ArrayFlight | pd.DataFrame | str | Path, cfg: FitConfig,
+                 lag: int, index: int = 0) -> FlightSignals:
     """The configuration's signals of one flight (a file is read for its columns only)."""
     if isinstance(item, str | Path):
-        meta, table = read_columns(item, cfg.columns)
-        source = str(item)
-    else:
-        f = as_flights([item], index0=index)[0]
-        meta, table, source = f.meta, f.data, f.source
+        item = ArrayFlight.read(item, cfg.columns)
+    f = item if isinstance(item, ArrayFlight) else as_flights([item], index0=index)[0]
+    table, _ = table_of(f)
+    meta, source = f.meta, f.source
     arrays = signal_arrays(table, cfg.signal_names, source, DataError, cfg.derived)
     n = len(arrays[cfg.target])
     if n <= lag + 1:
@@ -72,14 +108,17 @@ def load_signals(item: Flight | pd.DataFrame | str | Path, cfg: FitConfig, lag: 
 
 
 def as_flights(flights: Sequence[FlightLike | str | Path], rate: float | None = None,
-               columns: Sequence[str] | None = None, index0: int = 0) -> list[Flight]:
-    """Flights from Flight objects, DataFrames or flight-file paths (reading ``columns``);
-    checks the sample rate against ``rate``."""
-    out = []
+               columns: Sequence[str] | None = None, index0: int = 0
+               ) -> list[Flight | ArrayFlight]:
+    """Flights from Flight objects, DataFrames, ArrayFlights or flight-file paths (reading
+    ``columns``); checks the sample rate against ``rate``."""
+    out: list[Flight | ArrayFlight] = []
     for i, f in enumerate(flights, start=index0):
         if isinstance(f, str | Path):
             f = read_flight(f, columns)
-        if is_frame(f):
+        if isinstance(f, ArrayFlight):
+            pass
+        elif is_frame(f):
             hz = rate_of(f)
             meta = FlightMeta(flight_id=f"frame{i}", regime="unknown", split="unknown",
                               sample_rate_hz=hz if hz is not None else (rate or 0.0),

@@ -45,7 +45,16 @@ from .candidates import (
     term_name,
 )
 from .config import FitConfig, expand_derived
-from .flights import FlightLike, FlightSignals, as_flights, as_item, digest, load_signals
+from .flights import (
+    ArrayFlight,
+    FlightLike,
+    FlightSignals,
+    as_flights,
+    as_item,
+    digest,
+    load_signals,
+    table_of,
+)
 from .frols import select_terms
 from .grouped import select_blocks
 from .pooling import (
@@ -57,7 +66,7 @@ from .pooling import (
     pooled_fit,
     within_flight,
 )
-from .simulate import CandidateSimulator, coefficient_series, recurse, split_terms
+from .simulate import CandidateSimulator, pooled_coefficient_series, recurse, split_terms
 
 MODEL_SCHEMA = "aoa-vs/fp-narx"
 MODEL_SCHEMA_VERSION = 1
@@ -142,7 +151,7 @@ class FPNARX:
                      enumerate(estimation_flights or structure_flights or [])]
         if not struct:
             raise DataError("fit: no flights given")
-        _check_all(struct, est_items, cfg, lag)
+        est_items = _check_all(struct, est_items, cfg, lag, keep=executor is None)
         say = progress or (lambda _msg: None)
 
         series = {f.flight_id: f.arrays for f in struct}
@@ -348,8 +357,8 @@ class FPNARX:
         cm = np.zeros((nm, t_max, nb))
         ny = self.split_.ny
         y_init = np.zeros((ny, nb))
-        for b, (pu, theta, yhist) in enumerate(parts):
-            a0, am = coefficient_series(pu, theta[:, :, None], self.split_, self.ucols_)
+        for b, (pu, ell, yhist) in enumerate(parts):
+            a0, am = pooled_coefficient_series(pu, ell, self.coef_, self.split_, self.ucols_)
             c0[: lengths[b], b] = a0[:, 0]
             cm[:, : lengths[b], b] = am[:, :, 0]
             y_init[:, b] = yhist
@@ -357,7 +366,8 @@ class FPNARX:
         out = []
         for b, f in enumerate(fl):
             if bad[b] >= 0 and bad[b] < lengths[b]:
-                t = f.data["time_s"].iloc[self.max_lag_ + bad[b]] if "time_s" in f.data \
+                table, _ = table_of(f)
+                t = np.asarray(table["time_s"])[self.max_lag_ + bad[b]] if "time_s" in table \
                     else bad[b]
                 raise SimulationDivergedError(
                     f"{f.source}: free-run simulation diverged at time_s={t:.6g} "
@@ -397,33 +407,36 @@ class FPNARX:
                           for m in self.monos_])
         return theta * self.scaling_.scale[self.target_] / scale
 
-    def _scaled(self, f: Flight, with_target: bool) -> dict[str, np.ndarray]:
+    def _scaled(self, f: Flight | ArrayFlight, with_target: bool) -> dict[str, np.ndarray]:
         cols = list(self.required_signals_)
-        if len(f.data) <= self.max_lag_:
-            raise ModelError(f"{f.source}: {len(f.data)} samples, shorter than the model's "
+        table, n_rows = table_of(f)
+        if n_rows <= self.max_lag_:
+            raise ModelError(f"{f.source}: {n_rows} samples, shorter than the model's "
                              f"lags ({self.max_lag_} samples)")
-        arr = signal_arrays(f.data, cols, f.source, ModelError, self.config_.derived)
+        arr = signal_arrays(table, cols, f.source, ModelError, self.config_.derived)
         s = {n: self.scaling_.apply(n, arr[n]) for n in self.scaling_.center if n in arr}
         for name, _ in self.signals_:
             if name not in s:  # a signal no selected regressor uses
-                s[name] = np.zeros(len(f.data))
+                s[name] = np.zeros(n_rows)
         lag = self.max_lag_
-        s["\0rows"] = np.zeros(len(f.data) - lag)
+        s["\0rows"] = np.zeros(n_rows - lag)
         s["\0sched"] = {n: self.sched_scaling_.apply(n, arr[n][lag:]) for n in self.scheduling_}
         return s
 
-    def _theta(self, s: dict) -> np.ndarray:
+    def _ell(self, s: dict) -> np.ndarray:
         n = len(next(iter(s["\0sched"].values()), s["\0rows"]))
-        ell = basis_matrix(s["\0sched"], self.scheduling_, n)
-        return ell @ self.coef_.T  # (T, n_terms): parameters of eq. (7) at every sample
+        return basis_matrix(s["\0sched"], self.scheduling_, n)  # (T, n_basis), eq. (10)
 
-    def _series(self, f: Flight) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _theta(self, s: dict) -> np.ndarray:
+        return self._ell(s) @ self.coef_.T  # (T, n_terms): parameters of eq. (7) at every sample
+
+    def _series(self, f: Flight | ArrayFlight) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s = self._scaled(f, with_target=bool(self.split_.ymonos))
         phi = lagged_matrix(s, self.signals_, self.max_lag_)
         pu = monomial_matrix(phi, self.umonos_)
         ny = self.split_.ny
         yhist = s[self.target_][self.max_lag_ - ny: self.max_lag_] if ny else np.zeros(0)
-        return pu, self._theta(s), yhist
+        return pu, self._ell(s), yhist
 
     def _bound_phys(self) -> float:
         return self.bound_ * self.scaling_.scale[self.target_]
@@ -576,21 +589,38 @@ class FPNARX:
             raise ModelError(f"{source}: lacks the model's input column(s) {', '.join(missing)}")
 
 
+#: Estimation files read by the checks are kept as arrays up to this size (reduced in this
+#: process: not read twice); beyond it, and for an executor, they are read again where they
+#: are reduced, so memory stays flat however many flights a campaign has.
+KEEP_BYTES = 128 * 2**20
+
+
 def _check_all(struct: Sequence[FlightSignals], est_items: Sequence[Any], cfg: FitConfig,
-               lag: int) -> None:
+               lag: int, keep: bool = False) -> list[Any]:
     """Check every estimation flight (columns, finite values, length) and that all flights
     share one sample rate, before phase (a): a bad 30th flight must not cost a structure
-    selection. Estimation files are read here for their columns and again where they are
-    reduced (memory stays flat); reading them twice costs little against that."""
+    selection. Returns the estimation items to reduce: with ``keep``, the files read here as
+    :class:`ArrayFlight` while they fit in :data:`KEEP_BYTES`, the other items as given."""
     seen = [(f.source, f.meta) for f in struct]
-    seen += [(_source(item), load_signals(item, cfg, lag, i).meta)
-             for i, item in enumerate(est_items)]
+    items, kept = [], 0
+    for i, item in enumerate(est_items):
+        if isinstance(item, str | Path):
+            af = ArrayFlight.read(item, cfg.columns)
+            size = sum(a.nbytes for a in af.columns.values())
+            if keep and kept + size <= KEEP_BYTES:
+                kept += size
+                item = af
+            seen.append((af.source, load_signals(af, cfg, lag, i).meta))
+        else:
+            seen.append((_source(item), load_signals(item, cfg, lag, i).meta))
+        items.append(item)
     rate0 = float(seen[0][1].sample_rate_hz)
     for source, meta in seen:
         if float(meta.sample_rate_hz) != rate0:
             raise DataError(f"{source}: sampled at {float(meta.sample_rate_hz):g} Hz, "
                             f"{seen[0][0]} at {rate0:g} Hz: the flights have different sample "
                             "rates; resample them to one rate first")
+    return items
 
 
 def _source(item: Any) -> str:

@@ -173,22 +173,25 @@ class CandidateSimulator:
         return out
 
 
-def coefficient_series(
+def pooled_coefficient_series(
     p: np.ndarray,
-    theta: np.ndarray,
+    ell: np.ndarray,
+    coef: np.ndarray,
     split: TermSplit,
     ucols: Sequence[int],
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``c0`` (T, B) and ``cm`` (n_m, T, B) of one flight for a batch of parameter vectors.
+    """``c0`` (T, 1) and ``cm`` (n_m, T, 1) of one flight for the pooled parameters of eq. (7),
+    ``theta_i[t] = ell[t] . a_i``, without forming them: ``sum_i u_i theta_i = sum_j ell_j
+    (U a_j)``, a product with the (n_terms, n_basis) coefficients ``coef`` instead of a
+    (T, n_terms) parameter series.
 
-    ``p`` (T, n_p) holds the measured-signal monomials; regressor ``i`` without output lag is the
-    column ``ucols[i]`` of ``p``, and for one with output lags ``ucols[i]`` is its u-part column.
-    ``theta`` is (n_terms, B) or (T, n_terms, B) for time-varying (pooled, eq. 7) parameters.
+    ``p`` (T, n_p) holds the measured-signal monomials; regressor ``i`` without output lag is
+    the column ``ucols[i]`` of ``p``, and for one with output lags ``ucols[i]`` is its u-part
+    column. ``ell`` (T, n_basis) is the scheduling basis (eq. 10).
     """
     t_len = p.shape[0]
-    batch = theta.shape[-1]
-    c0 = np.zeros((t_len, batch))
-    cm = np.zeros((len(split.ymonos), t_len, batch))
+    c0 = np.zeros((t_len, 1))
+    cm = np.zeros((len(split.ymonos), t_len, 1))
     groups = np.asarray(split.group)
     cols = np.asarray(ucols)
     for g in range(-1, len(split.ymonos)):
@@ -196,9 +199,7 @@ def coefficient_series(
         if sel.size == 0:
             continue
         out = c0 if g < 0 else cm[g]
-        u = p[:, cols[sel]]
-        if theta.ndim == 2:
-            out += u @ theta[sel]
-        else:
-            out += np.einsum("ti,tib->tb", u, theta[:, sel])
+        c = cols[sel]
+        u = p if c.size == p.shape[1] and (c == np.arange(c.size)).all() else p[:, c]
+        out[:, 0] += np.einsum("tj,tj->t", u @ coef[sel], ell)
     return c0, cm
