@@ -82,7 +82,15 @@ def candidate_block(scaled: Mapping[str, np.ndarray], target: str, signals: Sequ
     phi = lagged_matrix(scaled, signals, lag)
     p = monomial_matrix(phi, monos)
     ones = np.ones((len(p), 1))
-    return p, flight_block(phi, p, monos, ones, NO_SCHEDULE, scaled[target][lag:])
+    return p, flight_block(phi, p, monos, ones, NO_SCHEDULE, scaled[target][lag:],
+                           lag_pairs=lag_pairs(signals))
+
+
+def lag_pairs(signals: Sequence[Lagged]) -> tuple[tuple[int, int], ...]:
+    """``(j, i)`` for every lagged signal ``j`` that is the lag after ``i`` of one signal."""
+    index = {s: k for k, s in enumerate(signals)}
+    return tuple((j, index[(name, k - 1)]) for j, (name, k) in enumerate(signals)
+                 if (name, k - 1) in index)
 
 
 def pooled_block(sig: FlightSignals, spec: BlockSpec, lag: int) -> np.ndarray:

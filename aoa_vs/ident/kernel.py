@@ -237,16 +237,24 @@ def data_relations(phi: np.ndarray, free: np.ndarray | None = None
 
 # --------------------------------------------------------------------------- the kernel
 def flight_block(phi: np.ndarray, p: np.ndarray, monos: Sequence[Monomial], ell: np.ndarray,
-                 schedule: Schedule, y: np.ndarray, free: np.ndarray | None = None
-                 ) -> np.ndarray:
+                 schedule: Schedule, y: np.ndarray, free: np.ndarray | None = None,
+                 lag_pairs: Sequence[tuple[int, int]] = ()) -> np.ndarray:
     """One flight's factor ``B`` of ``[P kron ell | y]``, square (rows padded with zeros).
 
     ``phi`` (N, n_signals) lagged signals, ``p`` (N, n_terms) their monomials ``monos``,
     ``ell`` (N, n_basis) the scheduling basis (``NO_SCHEDULE`` and a column of ones for
     phase (a)), ``y`` (N,) the target, ``free`` the scheduling signals that are not regressors.
     The Kronecker product is written straight into the one work array the factor is
-    computed from.
+    computed from. ``lag_pairs`` ``(j, i)``: ``phi_j`` is the lag after ``phi_i`` of the same
+    signal; for a candidate set (:func:`differenced_factor`) they make the factor
+    well-conditioned enough for CholeskyQR2.
     """
+    if lag_pairs and ell.shape[1] == 1:
+        constants, twins = data_relations(phi, free)
+        if not constants and not twins:
+            r = differenced_factor(phi, monos, y, lag_pairs)
+            if r is not None:
+                return r
     n, n_terms = p.shape
     nb = ell.shape[1]
     n_cols = n_terms * nb
@@ -268,3 +276,94 @@ def flight_block(phi: np.ndarray, p: np.ndarray, monos: Sequence[Monomial], ell:
     out = np.zeros((n_cols + 1, n_cols + 1))
     out[: len(cols)] = r @ t
     return out
+
+
+# --------------------------------------------------------------------------- differences
+def differenced_factor(phi: np.ndarray, monos: Sequence[Monomial], y: np.ndarray,
+                       lag_pairs: Sequence[tuple[int, int]]) -> np.ndarray | None:
+    """Factor of ``[P | y]`` computed on the lag differences; ``None`` if not applicable.
+
+    Successive lags of a 50 Hz signal are nearly equal, so that ``P``'s monomials
+    (``u[t]^2``, ``u[t] u[t-1]``, ``u[t-1]^2``, ...) are nearly collinear: condition numbers of
+    1e7-1e8, past what CholeskyQR2 resolves, and Householder QR costs 2-3 times as much. In
+    the variables ``v_j = phi_j - phi_i`` (``(j, i)`` in ``lag_pairs``) the same monomials
+    span the same space with condition ~1e5 once the columns are equilibrated: ``P = P_v T``
+    with ``T`` unit upper triangular (each monomial expands into monomials of no later
+    index, :func:`difference_map`), so ``R = R_v T`` is the factor of ``[P | y]``. Applies to a
+    monomial set closed under the expansion (phase (a)'s candidates); ``None`` when it is not
+    or when ``P_v`` is still too ill-conditioned (the caller falls back).
+    """
+    t = difference_map(tuple(monos), phi.shape[1], tuple(lag_pairs))
+    if t is None:
+        return None
+    v = np.array(phi, order="F")
+    for j, i in lag_pairs:
+        v[:, j] = phi[:, j] - phi[:, i]
+    from .candidates import monomial_matrix  # candidates imports nothing of the kernel
+
+    n_terms = len(monos)
+    a = np.empty((len(y), n_terms + 1), order="F")
+    a[:, :n_terms] = monomial_matrix(v, monos)
+    a[:, n_terms] = y
+    r = _equilibrated_cholesky_qr2(a)
+    if r is None:
+        return None
+    r[:, :n_terms] = r[:, :n_terms] @ t
+    return r
+
+
+def _equilibrated_cholesky_qr2(a: np.ndarray) -> np.ndarray | None:
+    """CholeskyQR2 of ``a`` with unit-norm columns (its accuracy is that of the scaled
+    matrix); ``None`` beyond condition ~1e7 or for a zero column."""
+    if a.shape[0] < 4 * a.shape[1]:
+        return None
+    gram = a.T @ a
+    d = np.sqrt(np.diag(gram))
+    if not np.all(d > 0) or not np.all(np.isfinite(d)):
+        return None
+    r1 = _upper_cholesky(gram / np.outer(d, d))
+    if r1 is None:
+        return None
+    dr = np.abs(np.diag(r1))
+    if not np.all(np.isfinite(dr)) or dr.min() <= CHOLQR_DIAG_RATIO * dr.max():
+        return None
+    w = np.linalg.inv(r1) / d[:, None]  # (A D^-1) R1^-1 = A (D^-1 R1^-1)
+    q1 = a @ w
+    r2 = _upper_cholesky(q1.T @ q1)
+    if r2 is None:  # pragma: no cover - q1 is well conditioned here
+        return None
+    return (r2 @ r1) * d[None, :]
+
+
+@functools.lru_cache(maxsize=16)
+def difference_map(monos: tuple[Monomial, ...], n_signals: int,
+                   lag_pairs: tuple[tuple[int, int], ...]) -> np.ndarray | None:
+    """``T`` with ``P(phi) = P(v) T``, ``v_j = phi_j - phi_i`` for ``(j, i)`` in ``lag_pairs``.
+
+    Column ``c`` holds monomial ``c`` of ``phi`` expanded in the monomials of ``v``
+    (``phi_j = v_j + phi_i``, recursively along a signal's lags): integer coefficients, unit
+    upper triangular. ``None`` when an expansion needs a monomial outside ``monos``.
+    """
+    prev = dict(lag_pairs)
+
+    @functools.cache
+    def var(j: int) -> tuple[tuple[tuple[int, ...], float], ...]:
+        out: Poly = {(j,): 1.0}
+        if j in prev:
+            for m, c in var(prev[j]):
+                out[m] = out.get(m, 0.0) + c
+        return tuple(out.items())
+
+    index = {m: k for k, m in enumerate(monos)}
+    t = np.zeros((len(monos), len(monos)))
+    for c, mono in enumerate(monos):
+        poly: Poly = {(): 1.0}
+        for j in mono:
+            poly = _mul(poly, dict(var(j)))
+        for m, val in poly.items():
+            k = index.get(m)
+            if k is None or k > c:
+                return None
+            t[k, c] = val
+    t.flags.writeable = False
+    return t
