@@ -84,3 +84,38 @@ def test_cholesky_qr2_is_as_accurate_as_householder(cond):
     ref = np.linalg.qr(a, mode="r")
     ref *= np.sign(np.diag(ref))[:, None]
     np.testing.assert_allclose(r, ref, atol=1e-13 * cond)
+
+
+def test_difference_map_expands_monomials_exactly():
+    rng = np.random.default_rng(4)
+    phi = _flight(rng)  # x0[t], x1[t], x2[t], x0[t-1]: pair (3, 0)
+    monos = monomials(phi.shape[1], 2)
+    t = kernel.difference_map(tuple(monos), phi.shape[1], ((3, 0),))
+    assert np.array_equal(np.triu(t), t) and np.array_equal(np.diag(t), np.ones(len(monos)))
+    v = phi.copy()
+    v[:, 3] = phi[:, 3] - phi[:, 0]
+    np.testing.assert_allclose(monomial_matrix(v, monos) @ t, monomial_matrix(phi, monos),
+                               rtol=1e-12, atol=1e-12)
+    # a set not closed under the expansion (x0[t-1]^2 without x0[t]^2) has no such map
+    assert kernel.difference_map(((3, 3),), phi.shape[1], ((3, 0),)) is None
+
+
+def test_lagged_candidates_of_condition_1e8_get_the_householder_factor(monkeypatch):
+    """Degree-2 monomials of slowly varying signals and their next lag: Householder's factor,
+    without Householder."""
+    rng = np.random.default_rng(5)
+    n = 3000
+    x = np.cumsum(rng.normal(size=(n + 1, 3)), axis=0) / 10000 + [1.0, -2.0, 3.0]
+    phi = np.column_stack([x[1:, 0], x[:-1, 0], x[1:, 1], x[:-1, 1], x[1:, 2], x[:-1, 2]])
+    monos = monomials(phi.shape[1], 2)
+    p = monomial_matrix(phi, monos)
+    y = p @ rng.normal(size=len(monos)) + rng.normal(size=n)
+    a = np.column_stack([p, y])
+    ref = np.linalg.qr(a, mode="r")
+    ref *= np.sign(np.diag(ref))[:, None]
+    d = np.abs(np.diag(ref))
+    assert d.min() < 1e-7 * d.max()  # beyond plain CholeskyQR2
+    _no_householder(monkeypatch)
+    r = flight_block(phi, p, monos, np.ones((n, 1)), NO_SCHEDULE, y,
+                     lag_pairs=((1, 0), (3, 2), (5, 4)))
+    np.testing.assert_allclose(r, ref, atol=1e-9 * np.abs(ref).max())
