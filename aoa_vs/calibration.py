@@ -269,7 +269,9 @@ def lag_coefficient(tau_s: float, rate_hz: float) -> float:
 
 
 def lagged(x: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
-    """First-order lag ``y_k = a y_(k-1) + (1 - a) x_k``, at rest at ``x[0]`` (the vane's)."""
+    """First-order lag ``y_k = a y_(k-1) + (1 - a) x_k``, at rest at ``x[0]`` (the vane's).
+
+    ``x`` (n,) or (n, k): each column its own signal, lagged along the samples."""
     x = np.asarray(x, dtype=float)
     a = lag_coefficient(tau_s, rate_hz)
     if a == 0.0 or len(x) == 0:
@@ -282,7 +284,7 @@ _BLOCK = 64
 
 
 def _first_order(x: np.ndarray, a: float) -> np.ndarray:
-    """``y_k = a y_(k-1) + (1 - a) x_k`` from ``y_(-1) = x_0``, for ``0 < a < 1``.
+    """``y_k = a y_(k-1) + (1 - a) x_k`` from ``y_(-1) = x_0``, for ``0 < a < 1``, along axis 0.
 
     In blocks of :data:`_BLOCK` samples: each block's response from rest is a product with
     the lower-triangular Toeplitz matrix ``(1 - a) a^(j-i)``, and the block ends carry the
@@ -291,18 +293,19 @@ def _first_order(x: np.ndarray, a: float) -> np.ndarray:
     (numpy has no recursive filter, and SciPy's ``lfilter`` costs a 1 s import to a fit).
     """
     n = len(x)
+    cols = x.reshape(n, -1)
     size = min(n, _BLOCK)
     nb = -(-n // size)
-    xb = np.zeros(nb * size)
-    xb[:n] = x
-    z = xb.reshape(nb, size) @ _toeplitz(a, size, 1.0 - a).T  # each block from rest
+    xb = np.zeros((nb * size, cols.shape[1]))
+    xb[:n] = cols
+    z = _toeplitz(a, size, 1.0 - a) @ xb.reshape(nb, size, -1)  # each block from rest
     # state at each block's end: c_m = a^L c_(m-1) + z[m, -1], c_(-1) = x_0
     carry = _toeplitz(a, size + 1, 1.0)[1:, 0]  # a^1 .. a^L
     ends = _toeplitz(carry[-1], nb + 1, 1.0)
-    c = ends[1:, 1:] @ z[:, -1] + x[0] * ends[1:, 0]
-    prev = np.concatenate([[x[0]], c[:-1]])
-    y = z + prev[:, None] * carry
-    return y.ravel()[:n]
+    c = ends[1:, 1:] @ z[:, -1] + ends[1:, :1] * cols[0]
+    prev = np.concatenate([cols[:1], c[:-1]])
+    y = z + prev[:, None, :] * carry[None, :, None]
+    return y.reshape(nb * size, -1)[:n].reshape(x.shape)
 
 
 @functools.lru_cache(maxsize=64)
@@ -790,20 +793,34 @@ def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
               ) -> tuple[VaneModel, float]:
     """Vane model by least squares with one offset per flight; the lag on a 0.01 s grid."""
     best: tuple[float, VaneModel] | None = None
+    signals = [np.stack([f.alpha, f.qv], axis=1) for f in flights]
+    z = np.concatenate([f.vane - f.vane.mean() for f in flights])
     for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01):
-        cols, rhs = [], []
-        for f in flights:
-            x = np.stack([lagged(f.alpha, tau, rate_hz), lagged(f.qv, tau, rate_hz)], axis=1)
+        cols = []
+        for x in signals:
+            x = lagged(x, tau, rate_hz)
             cols.append(x - x.mean(axis=0))
-            rhs.append(f.vane - f.vane.mean())
-        X, z = np.concatenate(cols), np.concatenate(rhs)
-        coef, *_ = np.linalg.lstsq(X, z, rcond=None)
+        X = np.concatenate(cols)
+        coef = _least_squares_2(X, z)
         sse = float(np.sum((z - X @ coef) ** 2))
         if best is None or sse < best[0]:
             best = (sse, VaneModel(lag_s=round(float(tau), 2), gain=float(coef[0]),
                                    q_coef=float(coef[1])))
     assert best is not None
     return best[1], math.sqrt(best[0] / sum(len(f.y) for f in flights))
+
+
+def _least_squares_2(X: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Least squares of ``z`` on the two columns of ``X`` by the column-equilibrated normal
+    equations: as accurate as ``lstsq``'s SVD (the scaled condition number is ~1, not 1e2)
+    at a tenth of its cost on 10^5 rows; ``lstsq`` if they are singular."""
+    d = np.sqrt(np.einsum("ij,ij->j", X, X))
+    if not np.all(d > 0):
+        return np.linalg.lstsq(X, z, rcond=None)[0]
+    try:
+        return np.linalg.solve((X.T @ X) / np.outer(d, d), (X.T @ z) / d) / d
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(X, z, rcond=None)[0]
 
 
 def _sensors(d: CalibrationDesign, structure: Sequence[Any], estimation: Sequence[Any],
