@@ -14,7 +14,10 @@ median, with the spread (min, max) and the load average around each run:
   SDC selection of 22 terms on the 10 structure flights, pooled on ax (1) and TAS (1, 2) over
   the 30 estimation flights: 88 coefficients), BLAS limited to 1 thread (the default) and with
   2 BLAS threads (`--blas-threads 2`), and with `--jobs 2`;
-- `aoa-vs fit --config scenarios/fit-paper.toml` (the recommended design), 1 BLAS thread;
+- `aoa-vs fit --config scenarios/fit-paper.toml` (the recommended design, the default
+  `FitConfig()`: 38 candidates, all taken, pooled on Mach (1): 76 coefficients, and the
+  in-flight calibration learned on the 40 training flights), 1 BLAS thread; and the same
+  design without its `[calibration]` table (the fit alone);
 - the reference (`--sysidentpy`, this file run as a script): read the same 40 flights
   (pyarrow), build the same 120 candidates per flight (so no lag crosses flights), let
   SysIdentPy's FROLS (`error_reduction_ratio`, its ERR core) select 22 of them on all 40
@@ -22,8 +25,12 @@ median, with the spread (min, max) and the load average around each run:
   BLAS thread and with the library's default.
 
 The ratio is the reference's median wall time (its faster setting) over ours. Also the peak
-memory against the size of the candidate matrix (40 flights x 4,499 rows x 120 columns), and,
-in-process, the numeric work alone (tracemalloc peak of the fit, phases timed apart).
+memory against the size of the candidate matrix of each design (all 40 flights' regression
+rows x its candidates: 120 for Table 1, 38 for the recommended design; and the pooled
+regressor matrix of the estimation flights, 88 and 76 columns), against the resident memory
+of a process that only imports numpy, pyarrow and the package (the floor: libarrow alone maps
+~55 MB), and, in-process, the numeric work alone (tracemalloc peak of the fit, phases timed
+apart).
 
 Usage: python bench/bench_fit.py [--repeats N]   (`make bench` installs SysIdentPy --no-deps)
 """
@@ -139,24 +146,52 @@ def summary(rows: list[dict[str, float]]) -> dict[str, object]:
 def in_process(config_path: Path) -> dict[str, object]:
     """The fit's numeric work alone: phases timed, tracemalloc peak of the whole fit."""
     import tracemalloc
+    import warnings
 
     from aoa_vs.dataset import list_flight_files
     from aoa_vs.ident import FPNARX, FitConfig
+    from aoa_vs.threads import blas_threads
 
-    cfg = FitConfig.from_toml(config_path)
+    cfg = FitConfig.from_toml(config_path).replace(calibration={})
     struct = list_flight_files(DATA, "landing", "structure")
     est = list_flight_files(DATA, "landing", "estimation")
-    t0 = time.perf_counter()
-    a = FPNARX(cfg.replace(scheduling={})).fit(struct, struct[:1])
-    t1 = time.perf_counter()
-    FPNARX(cfg.replace(terms=tuple(a.terms_))).fit(est[:1], est)
-    t2 = time.perf_counter()
-    tracemalloc.start()
-    FPNARX(cfg).fit(struct, est)
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
+    with blas_threads(1), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the Table-1 pooled matrix is rank-deficient
+        FPNARX(cfg).fit(struct, est)  # warm
+        t0 = time.perf_counter()
+        a = FPNARX(cfg.replace(scheduling={})).fit(struct, struct[:1])
+        t1 = time.perf_counter()
+        FPNARX(cfg.replace(terms=tuple(a.terms_))).fit(est[:1], est)
+        t2 = time.perf_counter()
+        tracemalloc.start()
+        FPNARX(cfg).fit(struct, est)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
     return {"phase_a_s": round(t1 - t0, 3), "phase_b_s": round(t2 - t1, 3),
             "traced_peak_mb": round(peak / 2**20, 1)}
+
+
+def matrix_sizes(config_path: Path) -> dict[str, float]:
+    """MB of the design's candidate matrix (every flight's regression rows x its candidates)
+    and of its pooled regressor matrix (estimation flights x terms x basis), float64."""
+    from aoa_vs.dataset import list_flight_files, read_columns
+    from aoa_vs.ident import FitConfig
+    from aoa_vs.ident.candidates import lagged_signals, max_lag, monomials
+    from aoa_vs.ident.pooling import basis_names
+
+    cfg = FitConfig.from_toml(config_path)
+    signals = lagged_signals(cfg)
+    lag = max_lag(signals)
+    n_cand = len(monomials(len(signals), cfg.degree, constant=cfg.constant))
+    n_terms = cfg.max_terms if cfg.selection != "all" else n_cand
+    rows = {split: sum(len(read_columns(p, ["time_s"])[1]["time_s"]) - lag
+                       for p in list_flight_files(DATA, "landing", split))
+            for split in ("structure", "estimation")}
+    n_pooled = n_terms * len(basis_names(cfg.scheduling))
+    return {"candidates": n_cand, "candidate_matrix_mb": round(
+                (rows["structure"] + rows["estimation"]) * n_cand * 8 / 2**20, 1),
+            "pooled_columns": n_pooled,
+            "pooled_matrix_mb": round(rows["estimation"] * n_pooled * 8 / 2**20, 1)}
 
 
 def main() -> None:
@@ -169,6 +204,10 @@ def main() -> None:
     WORK.mkdir(parents=True, exist_ok=True)
     table1 = WORK / "table1.toml"
     table1.write_text(TABLE1)
+    recommended = ROOT / "scenarios" / "fit-paper.toml"
+    no_cal = WORK / "fit-paper-no-calibration.toml"  # the same design, the fit alone
+    text = recommended.read_text()
+    no_cal.write_text(text[: text.index("\n[calibration]")] + "\n")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE",
                                                               "OPENBLAS_NUM_THREADS",
                                                               "OMP_NUM_THREADS",
@@ -180,14 +219,17 @@ def main() -> None:
         "aoa_vs_table1_blas1": (aoa + ["--config", str(table1)], env),
         "aoa_vs_table1_blas2": (aoa + ["--config", str(table1), "--blas-threads", "2"], env),
         "aoa_vs_table1_jobs2": (aoa + ["--config", str(table1), "--jobs", "2"], env),
-        "aoa_vs_recommended_blas1": (aoa + ["--config", str(ROOT / "scenarios" /
-                                                          "fit-paper.toml")], env),
+        "aoa_vs_recommended_blas1": (aoa + ["--config", str(recommended)], env),
+        "aoa_vs_recommended_fit_only_blas1": (aoa + ["--config", str(no_cal)], env),
+        "imports_only": ([sys.executable, "-c", "import numpy, pyarrow.parquet, click, "
+                          "aoa_vs.ident, aoa_vs.dataset"], env),
         "sysidentpy_blas1": ([sys.executable, __file__, "--sysidentpy", str(DATA),
                               str(WORK / "sysidentpy.json")], one),
         "sysidentpy_blas_default": ([sys.executable, __file__, "--sysidentpy", str(DATA),
                                      str(WORK / "sysidentpy.json")], env),
     }
     rows: dict[str, list[dict[str, float]]] = {k: [] for k in settings}
+    uptime0 = os.getloadavg()
     for cmd, e in settings.values():  # warm-up: bytecode and page caches
         run(cmd, e)
     for k in range(repeats):
@@ -199,10 +241,23 @@ def main() -> None:
                    key=lambda n: res[n]["wall_s"]["median"])
     ref = res[ref_name]["wall_s"]["median"]
     ref_cpu = res[ref_name]["cpu_s"]["median"]
-    candidate_mb = 40 * 4499 * 120 * 8 / 2**20
+    sizes = {"table1": matrix_sizes(table1), "recommended": matrix_sizes(recommended)}
+    candidate_mb = sizes["table1"]["candidate_matrix_mb"]
     ratios = {name: {"wall": round(ref / res[name]["wall_s"]["median"], 1),
                      "cpu": round(ref_cpu / res[name]["cpu_s"]["median"], 1)}
               for name in settings if name.startswith("aoa_vs")}
+    floor = res["imports_only"]["peak_rss_mb"]["median"]
+    memory = {}
+    for name in settings:
+        if name == "imports_only":
+            continue
+        design = sizes["recommended" if "recommended" in name else "table1"]
+        rss = res[name]["peak_rss_mb"]["median"]
+        memory[name] = {"peak_rss_mb": rss, "above_import_floor_mb": round(rss - floor, 1),
+                        "over_table1_candidate_matrix": round(rss / candidate_mb, 2),
+                        "over_own_candidate_matrix": round(rss / design["candidate_matrix_mb"],
+                                                           2),
+                        "over_own_pooled_matrix": round(rss / design["pooled_matrix_mb"], 2)}
     doc = {
         "what": "aoa-vs fit, whole process (start to model file), paper size, vs SysIdentPy "
                 "0.9.0 FROLS selecting 22 of the same 120 candidates on the same 40 flights",
@@ -214,14 +269,16 @@ def main() -> None:
                              "validation split dropped", "structure_flights": 10,
                  "estimation_flights": 30, "duration_s": 90, "rate_hz": 50},
         "repeats": repeats,
-        "candidate_matrix_mb": round(candidate_mb, 1),
+        "load_1min_start_end": [round(uptime0[0], 2), round(os.getloadavg()[0], 2)],
+        "candidate_matrix_mb": candidate_mb,
+        "matrices": sizes,
+        "import_floor_rss_mb": floor,
         "settings": res,
         "reference": ref_name,
         "speedup_vs_sysidentpy": ratios,
-        "peak_rss_over_candidate_matrix": {
-            name: round(res[name]["peak_rss_mb"]["median"] / candidate_mb, 2)
-            for name in settings},
+        "memory": memory,
         "in_process_table1_blas1": in_process(table1),
+        "in_process_recommended_fit_blas1": in_process(recommended),
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(doc, indent=1) + "\n")
