@@ -293,19 +293,21 @@ def _first_order(x: np.ndarray, a: float) -> np.ndarray:
     (numpy has no recursive filter, and SciPy's ``lfilter`` costs a 1 s import to a fit).
     """
     n = len(x)
-    cols = x.reshape(n, -1)
+    cols = x.reshape(n, -1).T  # (k, n): one signal per row
+    k = cols.shape[0]
     size = min(n, _BLOCK)
     nb = -(-n // size)
-    xb = np.zeros((nb * size, cols.shape[1]))
-    xb[:n] = cols
-    z = _toeplitz(a, size, 1.0 - a) @ xb.reshape(nb, size, -1)  # each block from rest
+    xb = np.zeros((k, nb * size))
+    xb[:, :n] = cols
+    z = xb.reshape(k * nb, size) @ _toeplitz(a, size, 1.0 - a).T  # each block from rest
+    z = z.reshape(k, nb, size)
     # state at each block's end: c_m = a^L c_(m-1) + z[m, -1], c_(-1) = x_0
     carry = _toeplitz(a, size + 1, 1.0)[1:, 0]  # a^1 .. a^L
     ends = _toeplitz(carry[-1], nb + 1, 1.0)
-    c = ends[1:, 1:] @ z[:, -1] + ends[1:, :1] * cols[0]
-    prev = np.concatenate([cols[:1], c[:-1]])
-    y = z + prev[:, None, :] * carry[None, :, None]
-    return y.reshape(nb * size, -1)[:n].reshape(x.shape)
+    c = z[:, :, -1] @ ends[1:, 1:].T + cols[:, :1] * ends[1:, 0]
+    prev = np.concatenate([cols[:, :1], c[:, :-1]], axis=1)
+    y = z + prev[:, :, None] * carry
+    return y.reshape(k, nb * size)[:, :n].T.reshape(x.shape)
 
 
 @functools.lru_cache(maxsize=64)

@@ -8,6 +8,8 @@ from typing import Any
 
 from ..dataset import list_flight_files, regimes_present
 from ..errors import DataError
+from ..threads import blas_threads as limit_blas
+from ..threads import requested_threads
 from .config import FitConfig
 from .model import FPNARX
 
@@ -73,5 +75,8 @@ def fit_dataset(
     if cfg.calibration:
         from ..calibration import learn_for_model
 
-        model.calibration_ = learn_for_model(model, root, regime, progress=progress)
+        # its small products run single-threaded too (multi-threaded OpenBLAS spun 20x
+        # longer on the vane model's 142 x 64 blocks on a loaded 2-core machine)
+        with limit_blas(requested_threads(blas_threads)):
+            model.calibration_ = learn_for_model(model, root, regime, progress=progress)
     return model
