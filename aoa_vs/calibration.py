@@ -710,7 +710,8 @@ def estimate_and_sensitivity(model: Any, flight: Any, column: str,
     model affine in the column, as a degree-1 lift regressor is); both arrays are over the
     flight's samples, NaN for the model's first ``max_lag_`` samples.
     """
-    y, up, down = model.simulate_many([flight, *_scaled_variants(flight, column, step)])
+    y, up, down = model.simulate_many(
+        [flight, *_scaled_variants(flight, column, step, _model_columns(model))])
     pad = np.full(_table(flight)[1] - len(y), np.nan)
     return np.concatenate([pad, y]), np.concatenate([pad, (up - down) / (2.0 * step)])
 
@@ -718,28 +719,32 @@ def estimate_and_sensitivity(model: Any, flight: Any, column: str,
 def weight_sensitivity(model: Any, flight: Any, column: str, step: float = 0.01) -> np.ndarray:
     """The sensitivity of :func:`estimate_and_sensitivity` alone, for a caller that already
     has the estimate (two simulations instead of three)."""
-    up, down = model.simulate_many(_scaled_variants(flight, column, step))
+    up, down = model.simulate_many(_scaled_variants(flight, column, step,
+                                                    _model_columns(model)))
     pad = np.full(_table(flight)[1] - len(up), np.nan)
     return np.concatenate([pad, (up - down) / (2.0 * step)])
 
 
-def _scaled_variants(flight: Any, column: str, step: float) -> list[Any]:
-    """``flight`` with ``column`` scaled by ``1 + step`` and by ``1 - step``."""
-    from .dataset import Flight
+def _scaled_variants(flight: Any, column: str, step: float,
+                     columns: Sequence[str] | None = None) -> list[Any]:
+    """``flight`` with ``column`` scaled by ``1 + step`` and by ``1 - step``: ArrayFlights
+    of ``columns`` (the model's, default all) that share every array but the scaled one (no
+    copy of a wide frame per variant)."""
+    from .ident.flights import ArrayFlight
 
     data, _ = _table(flight)
     if column not in data:
         raise ModelError(f"{flight.source}: no column {column!r} to calibrate the scale of")
-    x = np.asarray(data[column], dtype=float)
-    out = []
-    for f in (1.0 + step, 1.0 - step):
-        if hasattr(flight, "columns"):  # an ArrayFlight: the other arrays are shared
-            out.append(replace(flight, columns={**flight.columns, column: x * f}))
-            continue
-        d = data.copy()
-        d[column] = x * f
-        out.append(Flight(data=d, meta=flight.meta, path=flight.path))
-    return out
+    names = list(dict.fromkeys(["time_s", *(data if columns is None else columns), column]))
+    arrays = {c: np.asarray(data[c], dtype=float) for c in names if c in data}
+    x = arrays[column]
+    return [ArrayFlight(flight.meta, flight.source, {**arrays, column: x * f})
+            for f in (1.0 + step, 1.0 - step)]
+
+
+def _model_columns(model: Any) -> list[str] | None:
+    cols = getattr(model, "required_columns_", None)
+    return None if cols is None else list(cols)
 
 
 def _table(flight: Any) -> tuple[Any, int]:

@@ -134,7 +134,7 @@ class Assessment:
 
 
 
-def _simulate(model, flight: Flight) -> np.ndarray:
+def _simulate(model, flight: Any) -> np.ndarray:
     y = np.asarray(model.simulate(flight), dtype=float)
     expected = len(flight) - model.max_lag_
     if y.shape != (expected,):
@@ -151,12 +151,27 @@ def _aligned(model, flight: Flight, start: int) -> np.ndarray:
     return _simulate(model, flight)[start - model.max_lag_ :]
 
 
-def noise_free_view(flight: Flight, columns: Sequence[str]) -> Flight | None:
-    """The flight with each measured input replaced by its noise-free ``_true`` column."""
+def noise_free_view(flight: Flight, columns: Sequence[str], model: Any = None
+                    ) -> Any:
+    """The flight with each measured input replaced by its noise-free ``_true`` column.
+
+    Given the model that will run on it (an FPNARX), only the model's columns, as an
+    :class:`~aoa_vs.ident.flights.ArrayFlight` sharing the flight's arrays (no copy of the
+    whole frame per view); else a Flight. ``None`` when no column has a ``_true`` twin.
+    """
     swaps = {c: true_name(c) for c in columns}
     swaps = {c: t for c, t in swaps.items() if t in flight.data.columns}
     if not swaps:
         return None
+    from ..ident import FPNARX
+
+    if isinstance(model, FPNARX):
+        from ..ident.flights import ArrayFlight
+
+        names = dict.fromkeys(["time_s", *model.required_columns_])
+        arrays = {c: flight.data[swaps.get(c, c)].to_numpy(dtype=float) for c in names
+                  if c in flight.data.columns}
+        return ArrayFlight(flight.meta, flight.source, arrays)
     data = flight.data.copy()
     for c, t in swaps.items():
         data[c] = data[t]
@@ -411,7 +426,7 @@ def _estimates(model, f: Flight, preds: Mapping[str, Any], target: str, noise_st
     notes: list[str] = []
     estimates = {VS: _aligned(model, f, start)}
     if noise_study:
-        clean = noise_free_view(f, model.required_columns_)
+        clean = noise_free_view(f, model.required_columns_, model)
         if clean is not None:
             estimates[VS_NOISE_FREE] = _aligned(model, clean, start)
     if target != "alpha_vane_deg":

@@ -106,7 +106,7 @@ def one_input_noise_free(a: Assessment, regime: str, sel) -> dict[str, dict[str,
     for col in model.required_columns_:
         if col == model.target_:
             continue
-        views = [noise_free_view(r.flight, [col]) for r in sel]
+        views = [noise_free_view(r.flight, [col], model) for r in sel]
         if any(v is None for v in views):
             continue
         mae, peak = [], []

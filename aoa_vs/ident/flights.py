@@ -51,6 +51,9 @@ class ArrayFlight:
     def n_samples(self) -> int:
         return len(next(iter(self.columns.values()), ()))
 
+    def __len__(self) -> int:
+        return self.n_samples
+
     @classmethod
     def read(cls, path: str | Path, columns: Sequence[str]) -> ArrayFlight:
         """``columns`` (and ``time_s``) of a flight file, checked as :func:`read_columns`
