@@ -730,7 +730,7 @@ def _scaled_variants(flight: Any, column: str, step: float,
     """``flight`` with ``column`` scaled by ``1 + step`` and by ``1 - step``: ArrayFlights
     of ``columns`` (the model's, default all) that share every array but the scaled one (no
     copy of a wide frame per variant)."""
-    from .ident.flights import ArrayFlight
+    from .dataset import ArrayFlight
 
     data, _ = _table(flight)
     if column not in data:
@@ -749,7 +749,7 @@ def _model_columns(model: Any) -> list[str] | None:
 
 def _table(flight: Any) -> tuple[Any, int]:
     """A flight's columns and its number of samples: a :class:`~aoa_vs.dataset.Flight`'s
-    frame, or the arrays of an :class:`aoa_vs.ident.flights.ArrayFlight` (no DataFrame)."""
+    frame, or the arrays of an :class:`~aoa_vs.dataset.ArrayFlight` (no DataFrame)."""
     cols = getattr(flight, "columns", None)
     if cols is not None:
         return cols, len(next(iter(cols.values()), ()))
@@ -944,11 +944,10 @@ def learn_for_model(model: Any, root: Any, regime: str,
     """The ``calibration`` entry of a model just fitted on dataset ``root`` (``fit_dataset``).
 
     Reads the columns it needs of the model's training flights, as arrays (no DataFrame:
-    ``aoa_vs.ident.flights.ArrayFlight``), and learns with the design of the model's
+    ``aoa_vs.dataset.ArrayFlight``), and learns with the design of the model's
     configuration; out of fold (``folds >= 2``) refits the model's own class.
     """
-    from .dataset import list_flight_files
-    from .ident.flights import ArrayFlight
+    from .dataset import ArrayFlight, list_flight_files
 
     d = CalibrationDesign.from_dict(model.config_.calibration)
     paths = {p.stem: p for p in list_flight_files(root, regime)}

@@ -406,6 +406,39 @@ def read_flight(
     return Flight(data=df, meta=meta, path=path)
 
 
+@dataclass(frozen=True)
+class ArrayFlight:
+    """Some data columns of one flight as float64 arrays (a flight file read for them only).
+
+    Accepted wherever a :class:`Flight` is by the identification code and the calibration's
+    learning (its ``columns`` stand for the frame), for stages that need numbers only: no
+    DataFrame is built, pandas is not imported.
+    """
+
+    meta: FlightMeta
+    source: str
+    columns: dict[str, np.ndarray]  # time_s first
+
+    @property
+    def flight_id(self) -> str:
+        return self.meta.flight_id
+
+    @property
+    def n_samples(self) -> int:
+        return len(next(iter(self.columns.values()), ()))
+
+    def __len__(self) -> int:
+        return self.n_samples
+
+    @classmethod
+    def read(cls, path: str | Path, columns: Sequence[str]) -> ArrayFlight:
+        """``columns`` (and ``time_s``) of a flight file, checked as :func:`read_columns`
+        checks them."""
+        meta, arrays = read_columns(path, columns)
+        return cls(meta, str(path), arrays)
+
+
+
 def read_columns(path: str | Path, columns: Iterable[str]
                  ) -> tuple[FlightMeta, dict[str, np.ndarray]]:
     """Read some columns of one flight file as float64 arrays, without building a frame.

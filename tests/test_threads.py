@@ -30,3 +30,14 @@ def test_requested_threads_reads_the_environment(monkeypatch):
     monkeypatch.setenv(ENV_VAR, "0")
     with pytest.raises(ConfigError, match=ENV_VAR):
         requested_threads()
+
+
+def test_freed_arrays_are_kept_for_reuse_on_glibc():
+    import platform
+    import sys
+
+    from aoa_vs.threads import reuse_freed_memory
+
+    glibc = sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc"
+    assert reuse_freed_memory() is glibc
+    assert reuse_freed_memory() is glibc  # once per process, idempotent

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..dataset import Flight
+from ..dataset import ArrayFlight, Flight
 from ..errors import AoaVsError, ModelError
 from ..estimator import AoAEstimator, VirtualSensor
 from ..flightgen.sensors import true_name
@@ -156,7 +156,7 @@ def noise_free_view(flight: Flight, columns: Sequence[str], model: Any = None
     """The flight with each measured input replaced by its noise-free ``_true`` column.
 
     Given the model that will run on it (an FPNARX), only the model's columns, as an
-    :class:`~aoa_vs.ident.flights.ArrayFlight` sharing the flight's arrays (no copy of the
+    :class:`~aoa_vs.dataset.ArrayFlight` sharing the flight's arrays (no copy of the
     whole frame per view); else a Flight. ``None`` when no column has a ``_true`` twin.
     """
     swaps = {c: true_name(c) for c in columns}
@@ -166,8 +166,6 @@ def noise_free_view(flight: Flight, columns: Sequence[str], model: Any = None
     from ..ident import FPNARX
 
     if isinstance(model, FPNARX):
-        from ..ident.flights import ArrayFlight
-
         names = dict.fromkeys(["time_s", *model.required_columns_])
         arrays = {c: flight.data[swaps.get(c, c)].to_numpy(dtype=float) for c in names
                   if c in flight.data.columns}

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 
-from ..dataset import Flight, FlightMeta, read_columns, read_flight
+from ..dataset import ArrayFlight, Flight, FlightMeta, read_flight
 from ..errors import DataError, ModelError
 from .candidates import signal_arrays
 from .config import FitConfig
@@ -29,37 +29,6 @@ if TYPE_CHECKING:
     import pandas as pd
 
 FlightLike: TypeAlias = "Flight | pd.DataFrame | ArrayFlight"
-
-
-@dataclass(frozen=True)
-class ArrayFlight:
-    """Some data columns of one flight as float64 arrays (a flight file read for them only).
-
-    Accepted wherever a :class:`~aoa_vs.dataset.Flight` is (its ``columns`` stand for the
-    frame), for stages that need numbers only: no DataFrame is built, pandas is not imported.
-    """
-
-    meta: FlightMeta
-    source: str
-    columns: dict[str, np.ndarray]  # time_s first
-
-    @property
-    def flight_id(self) -> str:
-        return self.meta.flight_id
-
-    @property
-    def n_samples(self) -> int:
-        return len(next(iter(self.columns.values()), ()))
-
-    def __len__(self) -> int:
-        return self.n_samples
-
-    @classmethod
-    def read(cls, path: str | Path, columns: Sequence[str]) -> ArrayFlight:
-        """``columns`` (and ``time_s``) of a flight file, checked as :func:`read_columns`
-        checks them."""
-        meta, arrays = read_columns(path, columns)
-        return cls(meta, str(path), arrays)
 
 
 @dataclass(frozen=True)

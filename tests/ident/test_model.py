@@ -178,3 +178,21 @@ def test_estimation_flights_as_paths_on_an_executor_match_in_memory(flights, tmp
     with ThreadPoolExecutor(2) as pool:
         m = FPNARX(CFG).fit(flights[:2], paths, executor=pool)
     assert m.to_dict() == ref.to_dict()
+
+
+def test_an_array_flight_simulates_as_its_flight_and_fits_the_same(model, flights):
+    """ArrayFlight (some columns of a flight as arrays, no frame) wherever a Flight is."""
+    from aoa_vs.dataset import ArrayFlight
+
+    def arrays(f):  # what a fit reads (the target too), as `aoa-vs fit` reads a file
+        return ArrayFlight(f.meta, f.source, {c: f.data[c].to_numpy(dtype=float)
+                                              for c in ["time_s", *model.config_.columns]})
+
+    for f in flights:
+        np.testing.assert_array_equal(model.simulate(arrays(f)), model.simulate(f))
+    assert len(arrays(flights[0])) == len(flights[0])
+    refit = FPNARX(model.config_).fit([arrays(f) for f in flights[:2]],
+                                      [arrays(f) for f in flights[2:]])
+    again = FPNARX(model.config_).fit(flights[:2], flights[2:])
+    np.testing.assert_array_equal(refit.coef_, again.coef_)
+    assert refit.terms_ == again.terms_
