@@ -939,12 +939,21 @@ def _noise_variance(tr: Sequence[_Training], per: Sequence[tuple[float, ...]], v
     return block * float(np.mean(np.concatenate(means) ** 2))
 
 
+def calibration_columns(config: Any) -> list[str]:
+    """The data columns :func:`learn_for_model` reads of each training flight: the fit
+    configuration's and the calibration's (reference, vane, pitch rate, airspeed, weights)."""
+    d = CalibrationDesign.from_dict(config.calibration)
+    return list(dict.fromkeys([*config.columns, *_training_columns(d, config.target)]))
+
+
 def learn_for_model(model: Any, root: Any, regime: str,
-                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+                    progress: Callable[[str], None] | None = None,
+                    flights: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The ``calibration`` entry of a model just fitted on dataset ``root`` (``fit_dataset``).
 
     Reads the columns it needs of the model's training flights, as arrays (no DataFrame:
-    ``aoa_vs.dataset.ArrayFlight``), and learns with the design of the model's
+    ``aoa_vs.dataset.ArrayFlight``), unless ``flights`` (flight id -> ArrayFlight with
+    :func:`calibration_columns`) has them already, and learns with the design of the model's
     configuration; out of fold (``folds >= 2``) refits the model's own class.
     """
     from .dataset import ArrayFlight, list_flight_files
@@ -954,9 +963,14 @@ def learn_for_model(model: Any, root: Any, regime: str,
     missing = [f for f in model.training_flights_ if f not in paths]
     if missing:
         raise ModelError(f"{root}: training flight(s) {', '.join(missing[:3])} not found")
-    cols = list(dict.fromkeys([*model.config_.columns, *_training_columns(d, model.target_)]))
-    structure = [ArrayFlight.read(paths[f], cols) for f in model.structure_flights_]
-    estimation = [ArrayFlight.read(paths[f], cols) for f in model.estimation_flights_
+    cols = calibration_columns(model.config_)
+    given = flights or {}
+
+    def read(fid: str) -> Any:
+        return given[fid] if fid in given else ArrayFlight.read(paths[fid], cols)
+
+    structure = [read(f) for f in model.structure_flights_]
+    estimation = [read(f) for f in model.estimation_flights_
                   if f not in set(model.structure_flights_)]
 
     def refit(s: Sequence[Any], e: Sequence[Any]) -> Sensor:

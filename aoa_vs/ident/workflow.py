@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..dataset import list_flight_files, regimes_present
+from ..dataset import ArrayFlight, list_flight_files, regimes_present
 from ..errors import DataError
 from ..threads import blas_threads as limit_blas
 from ..threads import requested_threads
@@ -70,13 +70,25 @@ def fit_dataset(
     if progress is not None:
         progress(f"{regime}: {len(struct)} structure and {len(est_paths)} estimation flight(s)"
                  + ("" if struct else "; estimation flights serve for structure"))
-    model = FPNARX(cfg).fit(struct or est_paths, est_paths or struct, progress=progress,
-                            executor=executor, blas_threads=blas_threads, tick=tick)
+    read: dict[Path, ArrayFlight] = {}
+    if cfg.calibration and executor is None:
+        # the calibration's learning reads the same flights again: one read of the columns
+        # both need (estimation flights on an executor are read where they are reduced)
+        from ..calibration import calibration_columns
+
+        cols = calibration_columns(cfg)
+        read = {p: ArrayFlight.read(p, cols) for p in dict.fromkeys([*struct, *est_paths])}
+    fit_struct = [read.get(p, p) for p in struct or est_paths]
+    fit_est = [read.get(p, p) for p in est_paths or struct]
+    model = FPNARX(cfg).fit(fit_struct, fit_est, progress=progress, executor=executor,
+                            blas_threads=blas_threads, tick=tick)
     if cfg.calibration:
         from ..calibration import learn_for_model
 
         # its small products run single-threaded too (multi-threaded OpenBLAS spun 20x
         # longer on the vane model's 142 x 64 blocks on a loaded 2-core machine)
         with limit_blas(requested_threads(blas_threads)):
-            model.calibration_ = learn_for_model(model, root, regime, progress=progress)
+            model.calibration_ = learn_for_model(
+                model, root, regime, progress=progress,
+                flights={f.flight_id: f for f in read.values()})
     return model
