@@ -70,13 +70,13 @@ code, so they give the same numbers.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .errors import ConfigError, ModelError
 from .tomlfile import Table, read_toml
@@ -269,12 +269,55 @@ def lag_coefficient(tau_s: float, rate_hz: float) -> float:
 
 
 def lagged(x: np.ndarray, tau_s: float, rate_hz: float) -> np.ndarray:
-    """First-order lag ``y_k = a y_(k-1) + (1 - a) x_k``, at rest at ``x[0]`` (the vane's)."""
+    """First-order lag ``y_k = a y_(k-1) + (1 - a) x_k``, at rest at ``x[0]`` (the vane's).
+
+    ``x`` (n,) or (n, k): each column its own signal, lagged along the samples."""
     x = np.asarray(x, dtype=float)
     a = lag_coefficient(tau_s, rate_hz)
     if a == 0.0 or len(x) == 0:
         return x.copy()
-    return lfilter([1.0 - a], [1.0, -a], x, zi=[a * x[0]])[0]
+    return _first_order(x, a)
+
+
+#: Samples per block of :func:`_first_order`.
+_BLOCK = 64
+
+
+def _first_order(x: np.ndarray, a: float) -> np.ndarray:
+    """``y_k = a y_(k-1) + (1 - a) x_k`` from ``y_(-1) = x_0``, for ``0 < a < 1``, along axis 0.
+
+    In blocks of :data:`_BLOCK` samples: each block's response from rest is a product with
+    the lower-triangular Toeplitz matrix ``(1 - a) a^(j-i)``, and the block ends carry the
+    state on by the same recursion one level up (pole ``a^L``). A few matrix products
+    instead of a Python loop over samples, equal to the sequential recursion to rounding
+    (numpy has no recursive filter, and SciPy's ``lfilter`` costs a 1 s import to a fit).
+    """
+    n = len(x)
+    cols = x.reshape(n, -1).T  # (k, n): one signal per row
+    k = cols.shape[0]
+    size = min(n, _BLOCK)
+    nb = -(-n // size)
+    xb = np.zeros((k, nb * size))
+    xb[:, :n] = cols
+    z = xb.reshape(k * nb, size) @ _toeplitz(a, size, 1.0 - a).T  # each block from rest
+    z = z.reshape(k, nb, size)
+    # state at each block's end: c_m = a^L c_(m-1) + z[m, -1], c_(-1) = x_0
+    carry = _toeplitz(a, size + 1, 1.0)[1:, 0]  # a^1 .. a^L
+    ends = _toeplitz(carry[-1], nb + 1, 1.0)
+    c = z[:, :, -1] @ ends[1:, 1:].T + cols[:, :1] * ends[1:, 0]
+    prev = np.concatenate([cols[:, :1], c[:, :-1]], axis=1)
+    y = z + prev[:, :, None] * carry
+    return y.reshape(k, nb * size)[:, :n].T.reshape(x.shape)
+
+
+@functools.lru_cache(maxsize=64)
+def _toeplitz(a: float, n: int, gain: float) -> np.ndarray:
+    """``T[j, i] = gain a^(j - i)`` for ``i <= j``, else 0 (read-only: cached per lag)."""
+    k = np.arange(n)
+    d = k[:, None] - k[None, :]
+    t = np.where(d >= 0, gain * a ** np.maximum(d, 0), 0.0)
+    t.flags.writeable = False
+    return t
 
 
 @dataclass(frozen=True)
@@ -667,32 +710,50 @@ def estimate_and_sensitivity(model: Any, flight: Any, column: str,
     model affine in the column, as a degree-1 lift regressor is); both arrays are over the
     flight's samples, NaN for the model's first ``max_lag_`` samples.
     """
-    y, up, down = model.simulate_many([flight, *_scaled_variants(flight, column, step)])
-    pad = np.full(len(flight.data) - len(y), np.nan)
+    y, up, down = model.simulate_many(
+        [flight, *_scaled_variants(flight, column, step, _model_columns(model))])
+    pad = np.full(_table(flight)[1] - len(y), np.nan)
     return np.concatenate([pad, y]), np.concatenate([pad, (up - down) / (2.0 * step)])
 
 
 def weight_sensitivity(model: Any, flight: Any, column: str, step: float = 0.01) -> np.ndarray:
     """The sensitivity of :func:`estimate_and_sensitivity` alone, for a caller that already
     has the estimate (two simulations instead of three)."""
-    up, down = model.simulate_many(_scaled_variants(flight, column, step))
-    pad = np.full(len(flight.data) - len(up), np.nan)
+    up, down = model.simulate_many(_scaled_variants(flight, column, step,
+                                                    _model_columns(model)))
+    pad = np.full(_table(flight)[1] - len(up), np.nan)
     return np.concatenate([pad, (up - down) / (2.0 * step)])
 
 
-def _scaled_variants(flight: Any, column: str, step: float) -> list[Any]:
-    """``flight`` with ``column`` scaled by ``1 + step`` and by ``1 - step``."""
-    from .dataset import Flight
+def _scaled_variants(flight: Any, column: str, step: float,
+                     columns: Sequence[str] | None = None) -> list[Any]:
+    """``flight`` with ``column`` scaled by ``1 + step`` and by ``1 - step``: ArrayFlights
+    of ``columns`` (the model's, default all) that share every array but the scaled one (no
+    copy of a wide frame per variant)."""
+    from .dataset import ArrayFlight
 
-    data = flight.data
-    if column not in data.columns:
+    data, _ = _table(flight)
+    if column not in data:
         raise ModelError(f"{flight.source}: no column {column!r} to calibrate the scale of")
-    out = []
-    for f in (1.0 + step, 1.0 - step):
-        d = data.copy()
-        d[column] = data[column].to_numpy(dtype=float) * f
-        out.append(Flight(data=d, meta=flight.meta, path=flight.path))
-    return out
+    names = list(dict.fromkeys(["time_s", *(data if columns is None else columns), column]))
+    arrays = {c: np.asarray(data[c], dtype=float) for c in names if c in data}
+    x = arrays[column]
+    return [ArrayFlight(flight.meta, flight.source, {**arrays, column: x * f})
+            for f in (1.0 + step, 1.0 - step)]
+
+
+def _model_columns(model: Any) -> list[str] | None:
+    cols = getattr(model, "required_columns_", None)
+    return None if cols is None else list(cols)
+
+
+def _table(flight: Any) -> tuple[Any, int]:
+    """A flight's columns and its number of samples: a :class:`~aoa_vs.dataset.Flight`'s
+    frame, or the arrays of an :class:`~aoa_vs.dataset.ArrayFlight` (no DataFrame)."""
+    cols = getattr(flight, "columns", None)
+    if cols is not None:
+        return cols, len(next(iter(cols.values()), ()))
+    return flight.data, len(flight.data)
 
 
 def model_sensor(model: Any, column: str) -> Sensor:
@@ -714,13 +775,12 @@ class _Training:
 
 def _training(flight: Any, sensor: Sensor, d: CalibrationDesign, target: str) -> _Training:
     y, s = sensor(flight)
-    data = flight.data
-    cols = (target, d.vane_column, d.pitch_rate_column, d.airspeed_column, d.weight_column,
-            d.true_weight_column)
-    missing = [c for c in cols if c not in data.columns]
+    data, _ = _table(flight)
+    cols = _training_columns(d, target)
+    missing = [c for c in cols if c not in data]
     if missing:
         raise ModelError(f"{flight.source}: calibration needs column(s) {', '.join(missing)}")
-    alpha, vane, q, tas, w, w_true = (data[c].to_numpy(dtype=float) for c in cols)
+    alpha, vane, q, tas, w, w_true = (np.asarray(data[c], dtype=float) for c in cols)
     with np.errstate(divide="ignore", invalid="ignore"):
         qv = q / tas
     ok = np.isfinite(y) & np.isfinite(s) & np.isfinite(alpha) & np.isfinite(vane) & \
@@ -730,24 +790,44 @@ def _training(flight: Any, sensor: Sensor, d: CalibrationDesign, target: str) ->
                      kappa=eps / (1.0 + eps))
 
 
+def _training_columns(d: CalibrationDesign, target: str) -> tuple[str, ...]:
+    """The columns the learning reads beside the model's inputs."""
+    return (target, d.vane_column, d.pitch_rate_column, d.airspeed_column, d.weight_column,
+            d.true_weight_column)
+
+
 def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
               ) -> tuple[VaneModel, float]:
     """Vane model by least squares with one offset per flight; the lag on a 0.01 s grid."""
     best: tuple[float, VaneModel] | None = None
+    signals = [np.stack([f.alpha, f.qv], axis=1) for f in flights]
+    z = np.concatenate([f.vane - f.vane.mean() for f in flights])
     for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01):
-        cols, rhs = [], []
-        for f in flights:
-            x = np.stack([lagged(f.alpha, tau, rate_hz), lagged(f.qv, tau, rate_hz)], axis=1)
+        cols = []
+        for x in signals:
+            x = lagged(x, tau, rate_hz)
             cols.append(x - x.mean(axis=0))
-            rhs.append(f.vane - f.vane.mean())
-        X, z = np.concatenate(cols), np.concatenate(rhs)
-        coef, *_ = np.linalg.lstsq(X, z, rcond=None)
+        X = np.concatenate(cols)
+        coef = _least_squares_2(X, z)
         sse = float(np.sum((z - X @ coef) ** 2))
         if best is None or sse < best[0]:
             best = (sse, VaneModel(lag_s=round(float(tau), 2), gain=float(coef[0]),
                                    q_coef=float(coef[1])))
     assert best is not None
     return best[1], math.sqrt(best[0] / sum(len(f.y) for f in flights))
+
+
+def _least_squares_2(X: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Least squares of ``z`` on the two columns of ``X`` by the column-equilibrated normal
+    equations: as accurate as ``lstsq``'s SVD (the scaled condition number is ~1, not 1e2)
+    at a tenth of its cost on 10^5 rows; ``lstsq`` if they are singular."""
+    d = np.sqrt(np.einsum("ij,ij->j", X, X))
+    if not np.all(d > 0):
+        return np.linalg.lstsq(X, z, rcond=None)[0]
+    try:
+        return np.linalg.solve((X.T @ X) / np.outer(d, d), (X.T @ z) / d) / d
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(X, z, rcond=None)[0]
 
 
 def _sensors(d: CalibrationDesign, structure: Sequence[Any], estimation: Sequence[Any],
@@ -859,22 +939,38 @@ def _noise_variance(tr: Sequence[_Training], per: Sequence[tuple[float, ...]], v
     return block * float(np.mean(np.concatenate(means) ** 2))
 
 
+def calibration_columns(config: Any) -> list[str]:
+    """The data columns :func:`learn_for_model` reads of each training flight: the fit
+    configuration's and the calibration's (reference, vane, pitch rate, airspeed, weights)."""
+    d = CalibrationDesign.from_dict(config.calibration)
+    return list(dict.fromkeys([*config.columns, *_training_columns(d, config.target)]))
+
+
 def learn_for_model(model: Any, root: Any, regime: str,
-                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+                    progress: Callable[[str], None] | None = None,
+                    flights: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The ``calibration`` entry of a model just fitted on dataset ``root`` (``fit_dataset``).
 
-    Reads the model's training flights (every column) and learns with the design of the
-    model's configuration; out of fold (``folds >= 2``) refits the model's own class.
+    Reads the columns it needs of the model's training flights, as arrays (no DataFrame:
+    ``aoa_vs.dataset.ArrayFlight``), unless ``flights`` (flight id -> ArrayFlight with
+    :func:`calibration_columns`) has them already, and learns with the design of the model's
+    configuration; out of fold (``folds >= 2``) refits the model's own class.
     """
-    from .dataset import list_flight_files, read_flight
+    from .dataset import ArrayFlight, list_flight_files
 
     d = CalibrationDesign.from_dict(model.config_.calibration)
     paths = {p.stem: p for p in list_flight_files(root, regime)}
     missing = [f for f in model.training_flights_ if f not in paths]
     if missing:
         raise ModelError(f"{root}: training flight(s) {', '.join(missing[:3])} not found")
-    structure = [read_flight(paths[f]) for f in model.structure_flights_]
-    estimation = [read_flight(paths[f]) for f in model.estimation_flights_
+    cols = calibration_columns(model.config_)
+    given = flights or {}
+
+    def read(fid: str) -> Any:
+        return given[fid] if fid in given else ArrayFlight.read(paths[fid], cols)
+
+    structure = [read(f) for f in model.structure_flights_]
+    estimation = [read(f) for f in model.estimation_flights_
                   if f not in set(model.structure_flights_)]
 
     def refit(s: Sequence[Any], e: Sequence[Any]) -> Sensor:

@@ -21,7 +21,7 @@ from ..dataset import Flight, FlightMeta
 from ..threads import blas_threads
 from .candidates import Lagged, Monomial, Scaling, lagged_matrix, max_lag, monomial_matrix
 from .config import FitConfig
-from .flights import FlightSignals, digest, load_signals
+from .flights import ArrayFlight, FlightSignals, digest, load_signals
 from .kernel import NO_SCHEDULE, Schedule, flight_block
 from .pooling import basis_matrix
 
@@ -82,7 +82,15 @@ def candidate_block(scaled: Mapping[str, np.ndarray], target: str, signals: Sequ
     phi = lagged_matrix(scaled, signals, lag)
     p = monomial_matrix(phi, monos)
     ones = np.ones((len(p), 1))
-    return p, flight_block(phi, p, monos, ones, NO_SCHEDULE, scaled[target][lag:])
+    return p, flight_block(phi, p, monos, ones, NO_SCHEDULE, scaled[target][lag:],
+                           lag_pairs=lag_pairs(signals))
+
+
+def lag_pairs(signals: Sequence[Lagged]) -> tuple[tuple[int, int], ...]:
+    """``(j, i)`` for every lagged signal ``j`` that is the lag after ``i`` of one signal."""
+    index = {s: k for k, s in enumerate(signals)}
+    return tuple((j, index[(name, k - 1)]) for j, (name, k) in enumerate(signals)
+                 if (name, k - 1) in index)
 
 
 def pooled_block(sig: FlightSignals, spec: BlockSpec, lag: int) -> np.ndarray:
@@ -98,7 +106,7 @@ def pooled_block(sig: FlightSignals, spec: BlockSpec, lag: int) -> np.ndarray:
     return flight_block(phi, p, spec.monos, ell, schedule, s[cfg.target][lag:], free)
 
 
-def estimation_block(flight: Flight | pd.DataFrame | str | Path, spec: BlockSpec
+def estimation_block(flight: Flight | ArrayFlight | pd.DataFrame | str | Path, spec: BlockSpec
                      ) -> BlockResult:
     """Phase (b) work of one flight (a pure function of the flight: runs anywhere)."""
     cfg = spec.config
