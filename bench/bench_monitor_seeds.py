@@ -43,6 +43,7 @@ from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
 from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
 from aoa_vs.flightgen.scenario import SplitSpec, load_scenario  # noqa: E402
 from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
+from aoa_vs.monitor.detector import MonitorConfig  # noqa: E402
 from aoa_vs.monitor.report import monitor_dataset  # noqa: E402
 
 REGIMES = ("landing", "takeoff", "clean")
@@ -90,14 +91,36 @@ def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> 
     if not model_path.is_file():
         fit_dataset(data, regime, fit_config()).save(model_path)
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        out = {"seed": sc.seed, "calibrated": monitor_dataset(
-            model_path, data, root / "monitor-calibrated", figures=False, executor=pool)}
+        def run(name: str, **kw: Any) -> dict[str, Any]:
+            done = finished(root / name, data)
+            return done if done is not None else monitor_dataset(
+                model_path, data, root / name, figures=False, executor=pool, **kw)
+
+        out = {"seed": sc.seed, "calibrated": run("monitor-calibrated")}
         if compare:
-            out["uncalibrated"] = monitor_dataset(
-                model_path, data, root / "monitor-uncalibrated", figures=False,
-                in_flight_calibration=False, executor=pool)
+            out["uncalibrated"] = run("monitor-uncalibrated", in_flight_calibration=False)
     log(f"{sc.name} seed {sc.seed}: monitored in {time.perf_counter() - t0:.0f} s")
     return out
+
+
+def finished(report: Path, data: Path) -> dict[str, Any] | None:
+    """The summary of a monitor report already written for ``data`` with today's default
+    monitor design (a cell run earlier, e.g. while the other campaigns were flown), else None."""
+    import json
+    from dataclasses import asdict
+
+    path = report / "summary.json"
+    if not path.is_file():
+        return None
+    s = json.loads(path.read_text())
+    split = data / f"regime={s.get('regime')}" / "split=validation"
+    n = sum(1 for _ in split.glob("*.parquet"))
+    # the calibration window is the model's (monitor_dataset sets it)
+    design = {k: v for k, v in json.loads(json_text(asdict(MonitorConfig()))).items()
+              if k != "calibrated_after_s"}
+    used = {k: v for k, v in s.get("config", {}).items() if k != "calibrated_after_s"}
+    same = design == used and s.get("flights", {}).get("total") == n
+    return s if same else None
 
 
 def seed_row(s: dict[str, Any]) -> dict[str, Any]:

@@ -1,7 +1,8 @@
 """C99 source of the vane monitor: ``aoa_vs_monitor.h`` and ``aoa_vs_monitor.c``.
 
 The same sequential tests as :class:`aoa_vs.monitor.detector.VaneMonitor` (AR(1) whitening,
-two-sided mean CUSUM, variance and stuck-vane CUSUMs, latched alarm, the fault class named
+two-sided mean CUSUM with its calibrated-phase reference from ``CAL_FROM`` samples after the
+start or reset on, variance and stuck-vane CUSUMs, latched alarm, the fault class named
 ``classify_window_s`` after it from the buffered residual), step by step in the same order.
 Thresholds and constants are designed in Python (:func:`aoa_vs.monitor.detector.
 design_thresholds`) and written as literals. The residual buffer of ``buffer_s`` seconds and
@@ -31,6 +32,8 @@ def _constants(m: MonitorSpec) -> dict[str, str]:
         "SIGMA_E_DEG": nm.sigma_e_deg,
         "K_MEAN": th.k_mean,
         "H_MEAN": th.h_mean,
+        "K_MEAN_CAL": th.k_mean_calibrated,
+        "H_MEAN_CAL": th.h_mean_calibrated,
         "VAR_C0": v0,
         "VAR_C1": v1,
         "VAR_CLIP": cfg.variance_clip,
@@ -43,6 +46,9 @@ def _constants(m: MonitorSpec) -> dict[str, str]:
     out = {k: f"R({c_float(v)})" for k, v in values.items()}
     for name, h in (("H_VARIANCE", th.h_variance), ("H_STUCK", th.h_stuck)):
         out[name] = f"R({c_float(h)})" if math.isfinite(h) else "R(0.0) /* test off */"
+    # the mean test's calibrated-phase reference from this sample on (-1: never)
+    start = mon.calibrated_from
+    out["CAL_FROM"] = f"{-1 if start is None else start}L"
     return out
 
 
@@ -260,12 +266,15 @@ int aoa_vs_monitor_step(aoa_vs_monitor_state *m, aoa_vs_real vane_deg, aoa_vs_re
     m->r_prev = r;
     x = e / SIGMA_E_DEG;
     if (TEST_MEAN_ON) {{
-        cusum(&m->s_mean_up, &m->zero_mean_up, x - K_MEAN, m->i);
-        cusum(&m->s_mean_down, &m->zero_mean_down, -x - K_MEAN, m->i);
-        if (m->s_mean_up > H_MEAN) {{
+        /* the calibrated sensor's tighter residual: the smaller design shift */
+        int cal = CAL_FROM >= 0 && m->i >= CAL_FROM;
+        aoa_vs_real k = cal ? K_MEAN_CAL : K_MEAN, h = cal ? H_MEAN_CAL : H_MEAN;
+        cusum(&m->s_mean_up, &m->zero_mean_up, x - k, m->i);
+        cusum(&m->s_mean_down, &m->zero_mean_down, -x - k, m->i);
+        if (m->s_mean_up > h) {{
             hit = AOA_VS_TEST_MEAN;
             hit_zero = m->zero_mean_up;
-        }} else if (m->s_mean_down > H_MEAN) {{
+        }} else if (m->s_mean_down > h) {{
             hit = AOA_VS_TEST_MEAN;
             hit_zero = m->zero_mean_down;
         }}

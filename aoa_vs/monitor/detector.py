@@ -67,6 +67,18 @@ class MonitorConfig:
     running mean over ``variance_center_s`` (an EWMA), so a flight's own small bias, or a step
     that the mean test is there to catch, does not read as a variance increase.
 
+    ``calibrated_after_s`` (None: never) is the in-flight calibration's window: from that
+    many seconds after the monitor's start on, the residual is the frozen calibrated
+    sensor's, tighter than the uncalibrated one (no per-flight weight offset), and the mean
+    test's design shift becomes ``bias_calibrated_deg``. The smaller shift starts the
+    CUSUM sooner on a ramp (:meth:`Thresholds.predicted_drift_delay_s`): a 1 deg/s drift on
+    the landing residual is found in ~1.6 s instead of ~2.0 s. Inside the window (and in a
+    monitor without calibration) the uncalibrated residual's per-flight offsets and model
+    error plateaus made that shift raise false alarms on development seeds, so it keeps
+    ``bias_deg``. The two phases do not overlap in time, so each has the test's whole share
+    of the false-alarm budget. :func:`aoa_vs.monitor.report.monitor_dataset` sets the window
+    from the model's calibration design.
+
     With the defaults, the on-board (FMS-weight) virtual sensor and the extreme-value
     inflation, the rj90 fault campaigns (peak error ~0.5-0.7 deg) meet the stuck, drift and
     no-false-alarm targets in every regime (README, "Vane fault monitor"). A design shift
@@ -75,6 +87,8 @@ class MonitorConfig:
 
     far_per_hour: float = 1e-3
     bias_deg: float = 3.0
+    bias_calibrated_deg: float = 2.0
+    calibrated_after_s: float | None = None
     variance_ratio: float = 3.0
     variance_clip: float = 9.0
     variance_center_s: float = 2.0
@@ -87,6 +101,9 @@ class MonitorConfig:
         checks = [
             ("far_per_hour", self.far_per_hour > 0),
             ("bias_deg", self.bias_deg > 0),
+            ("bias_calibrated_deg", self.bias_calibrated_deg > 0),
+            ("calibrated_after_s", self.calibrated_after_s is None
+             or self.calibrated_after_s >= 0),
             ("variance_ratio", self.variance_ratio > 1),
             ("variance_clip", self.variance_clip > 1),
             ("variance_center_s", self.variance_center_s > 0),
@@ -109,6 +126,8 @@ class Thresholds:
     arl0_samples: float  # per test
     k_mean: float
     h_mean: float
+    k_mean_calibrated: float  # after the calibration window (MonitorConfig.calibrated_after_s)
+    h_mean_calibrated: float
     h_variance: float
     h_stuck: float
     predicted_far_per_hour: float
@@ -118,6 +137,28 @@ class Thresholds:
         mu = (1.0 - noise.phi) * abs(shift_deg) / noise.sigma_e_deg
         return siegmund_arl(self.h_mean, self.k_mean, mu) / noise.rate_hz
 
+    def predicted_drift_delay_s(self, rate_dps: float, noise: NoiseModel,
+                                calibrated: bool = False) -> float:
+        """Delay of the mean test for a noise-free residual ramp of ``rate_dps`` (deg/s),
+        with the reference of the uncalibrated phase or (``calibrated``) of the calibrated one.
+
+        n samples after the onset the ramp's standardised innovation is a n + c, with
+        a = (1 - phi) v dt / sigma_e and c = phi v dt / sigma_e (r[t] - phi r[t-1]); the
+        CUSUM gains from n1 = (k - c) / a on, by a (n - n1) per sample, so it crosses h after
+        n1 + sqrt(2 h / a) samples (continuous limit; within a sample of the discrete one).
+        The reference trades the two terms: a smaller design shift starts sooner (n1) and
+        needs a larger threshold (h grows as k falls, Siegmund's ARL0).
+        """
+        dt = 1.0 / noise.rate_hz
+        v = abs(rate_dps) * dt / noise.sigma_e_deg
+        a, c = (1.0 - noise.phi) * v, noise.phi * v
+        if a <= 0:
+            return math.inf
+        k, h = ((self.k_mean_calibrated, self.h_mean_calibrated) if calibrated
+                else (self.k_mean, self.h_mean))
+        n1 = max((k - c) / a, 0.0)
+        return (n1 + math.sqrt(2.0 * h / a)) * dt
+
 
 def design_thresholds(noise: NoiseModel, config: MonitorConfig) -> Thresholds:
     """Thresholds meeting ``config.far_per_hour`` for the residual described by ``noise``."""
@@ -125,6 +166,7 @@ def design_thresholds(noise: NoiseModel, config: MonitorConfig) -> Thresholds:
     arl0 = arl0_total * len(config.tests)
     k = (1.0 - noise.phi) * config.bias_deg / (2.0 * noise.sigma_e_deg)
     h_mean = siegmund_threshold(arl0, k, two_sided=True)
+    k_cal = (1.0 - noise.phi) * config.bias_calibrated_deg / (2.0 * noise.sigma_e_deg)
     v0, v1 = variance_llr(config.variance_ratio)
     s0, s1 = variance_llr(config.stuck_ratio)
     step = max(1, int(noise.dvane_step))  # the stuck test sees one sample in `step`
@@ -132,6 +174,8 @@ def design_thresholds(noise: NoiseModel, config: MonitorConfig) -> Thresholds:
         arl0_samples=arl0,
         k_mean=k,
         h_mean=h_mean,
+        k_mean_calibrated=k_cal,
+        h_mean_calibrated=siegmund_threshold(arl0, k_cal, two_sided=True),
         h_variance=(chi2_llr_threshold(arl0, v0, v1, config.variance_clip)
                     if "variance" in config.tests else math.inf),
         h_stuck=chi2_llr_threshold(arl0 / step, s0, s1) if "stuck" in config.tests
@@ -195,7 +239,17 @@ class VaneMonitor:
         c0, c1 = variance_llr(self.config.stuck_ratio)
         self._stuck_c0, self._stuck_c1 = c0, c1 / noise.sigma_dvane_deg**2
         self._m = max(1, int(noise.dvane_step))
+        after = self.config.calibrated_after_s
+        #: first sample of the calibrated phase (counted from the start or the last reset)
+        self.calibrated_from = None if after is None else int(round(after * noise.rate_hz))
         self.reset()
+
+    def mean_reference(self, i: int) -> tuple[float, float]:
+        """(k, h) of the mean test at sample ``i`` (since the start or the last reset)."""
+        th = self.thresholds_
+        if self.calibrated_from is not None and i >= self.calibrated_from:
+            return th.k_mean_calibrated, th.h_mean_calibrated
+        return th.k_mean, th.h_mean
 
     def reset(self) -> None:
         """Clear the statistics and the latched alarm (e.g. after maintenance)."""
@@ -234,11 +288,12 @@ class VaneMonitor:
         s = self._s
         hit: list[str] = []
         if self._on["mean"]:
-            self._step("mean_up", x - th.k_mean, i)
-            self._step("mean_down", -x - th.k_mean, i)
-            if s["mean_up"] > th.h_mean:
+            k, h = self.mean_reference(i)
+            self._step("mean_up", x - k, i)
+            self._step("mean_down", -x - k, i)
+            if s["mean_up"] > h:
                 hit.append("mean_up")
-            if s["mean_down"] > th.h_mean:
+            if s["mean_down"] > h:
                 hit.append("mean_down")
         if self._on["variance"]:
             xc = x - self._xm

@@ -151,6 +151,9 @@ def monitor_dataset(
     vs = model_virtual_sensor(model)
     need = list(model.required_columns_)
     cal_spec = calibration_of(model) if in_flight_calibration and model.calibration_ else None
+    # the mean test's calibrated-phase reference applies once the sensor's window is over
+    config = replace(config, calibrated_after_s=None if cal_spec is None
+                     else float(cal_spec.design.window_s))
     if cal_spec is not None:
         d = cal_spec.design
         need += [c for c in (d.vane_column, d.pitch_rate_column, d.airspeed_column,
@@ -229,6 +232,9 @@ def monitor_dataset(
         "thresholds": asdict(thresholds),
         "predicted_mean_test_delay_s": {
             f"{b:g}deg": thresholds.predicted_mean_delay_s(b, noise) for b in (0.5, 1.0, 2.0, 4.0)
+        },
+        "predicted_drift_delay_s": {
+            f"{v:g}dps": thresholds.predicted_drift_delay_s(v, noise) for v in (0.5, 1.0, 2.0)
         },
         **summarize(sdf),
     }

@@ -192,3 +192,38 @@ def test_reset_restores_the_initial_state(faults, held):
     assert after_reset == init          # ... and reset cleared it, ring included
     assert second == first
     assert lines[-1] == init
+
+
+def test_calibrated_phase_reference_alarms_at_the_same_samples(faults, builds, tmp_path):
+    """A monitor whose mean test takes the calibrated-phase reference from 10 s on
+    (``MonitorConfig.calibrated_after_s``, as ``aoa-vs monitor`` sets it for a model with an
+    in-flight calibration): the C build switches at the same sample as the Python one, and
+    the switch changes the statistic (the plain monitor's differs after 10 s)."""
+    doc = json.loads(Path(faults.monitor).read_text())
+    doc["config"]["calibrated_after_s"] = 10.0
+    monitor = tmp_path / "monitor-cal.json"
+    monitor.write_text(json.dumps(doc))
+    folder = tmp_path / "export"
+    export(faults.models["paper"], folder, monitor)
+    assert "#define CAL_FROM 500L" in (folder / "aoa_vs_monitor.c").read_text()
+    exes = build(folder), build(folder, single=True)
+    onboard = OnboardSensor.from_files(faults.models["paper"], monitor)
+    plain = OnboardSensor.from_files(faults.models["paper"], faults.monitor)
+    assert onboard.monitor.calibrated_from == 500
+    changed = 0
+    for f in faults.flights("estimation", "validation"):
+        py = python_output(onboard, f.data)
+        for k, exe in enumerate(exes):
+            c = run_check(exe, f.data)
+            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], f.flight_id)
+            assert (c["alarm_test"] == py["alarm_test"]).all(), f.flight_id
+            assert (c["fault_class"] == py["fault_class"]).all(), f.flight_id
+            if k == 0:
+                for s in STATS:
+                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+        before = python_output(plain, f.data)
+        n = 500 + int(np.argmax(np.isfinite(py["alpha_vs_deg"].to_numpy())))  # first sample
+        np.testing.assert_array_equal(before["cusum_mean_up_norm"][:n],
+                                      py["cusum_mean_up_norm"][:n])
+        changed += not np.allclose(before["cusum_mean_up_norm"][n:], py["cusum_mean_up_norm"][n:])
+    assert changed >= 10

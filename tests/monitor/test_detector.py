@@ -95,6 +95,92 @@ def test_step_delay_matches_siegmund_in_white_noise():
         siegmund_arl(th.h_mean, th.k_mean, mu) / RATE)
 
 
+def _mean_only(bias_deg: float, far_per_hour: float = 1e-3) -> MonitorConfig:
+    return MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg, tests=("mean",),
+                         classify_window_s=0.0, buffer_s=1.0)
+
+
+def _first_alarm(r: np.ndarray, nm: NoiseModel, cfg: MonitorConfig) -> int | None:
+    mon = VaneMonitor(nm, cfg)
+    return next((i for i, x in enumerate(r) if mon.update(x, 0.0).alarm), None)
+
+
+@pytest.mark.parametrize("phi, sigma_e, bias_deg, rate_dps",
+                         [(0.75, 0.2, 2.0, 1.0), (0.78, 0.26, 3.0, 1.0), (0.78, 0.26, 2.0, 1.0),
+                          (0.5, 0.1, 1.0, -0.5), (0.0, 0.3, 2.0, 2.0)])
+def test_noise_free_drift_alarms_at_the_computed_sample(phi, sigma_e, bias_deg, rate_dps):
+    """A residual ramp r = v (t - t0): the mean test crosses h at the sample the ramp's
+    closed form gives (Thresholds.predicted_drift_delay_s), within one sample."""
+    nm, cfg = _noise(phi=phi, sigma_e=sigma_e), _mean_only(bias_deg)
+    n0, n = 500, 2000
+    ramp = np.r_[np.zeros(n0), rate_dps * np.arange(n - n0) / RATE]
+    k = _first_alarm(ramp, nm, cfg)
+    pred = design_thresholds(nm, cfg).predicted_drift_delay_s(rate_dps, nm)
+    assert k is not None and abs((k - n0) / RATE - pred) <= 1.0 / RATE, ((k - n0) / RATE, pred)
+
+
+def test_drift_delay_in_ar1_noise_and_the_design_shift_that_speeds_it():
+    """With the design's AR(1) noise the CUSUM's reflection at 0 lets noise only advance the
+    crossing on average: the median delay is at most the noise-free one, and within 15 %
+    of it. The smaller design shift is faster for the 1 deg/s target drift (the landing
+    residual's phi and deviation), as the closed form says."""
+    phi, sigma_e, n0, n = 0.78, 0.26, 500, 1000
+    rng = np.random.default_rng(21)
+    nm = _noise(phi=phi, sigma_e=sigma_e)
+    ramp = np.r_[np.zeros(n0), np.arange(n - n0) / RATE]
+    median = {}
+    for b in (3.0, 2.0):
+        cfg = _mean_only(b)
+        pred = design_thresholds(nm, cfg).predicted_drift_delay_s(1.0, nm)
+        d = [(_first_alarm(ramp + ar1(n, phi, sigma_e / math.sqrt(1 - phi**2), rng), nm, cfg)
+              - n0) / RATE for _ in range(150)]
+        median[b] = float(np.median(d))
+        assert 0.85 * pred <= median[b] <= pred, (b, median[b], pred)
+    assert median[2.0] < median[3.0] - 0.2
+    p = {b: design_thresholds(nm, _mean_only(b)).predicted_drift_delay_s(1.0, nm)
+         for b in (3.0, 2.0)}
+    assert p[2.0] < 2.0 < p[3.0]
+
+
+def test_offset_below_half_the_design_shift_never_alarms_above_it_at_the_computed_sample():
+    """A constant residual offset D seen through the AR(1) whitening: one innovation D at its
+    onset, then (1 - phi) D per sample. Below half the design shift the increment stays
+    under the reference and the statistic at 0 (no alarm in an hour); above it the alarm
+    comes at the first N with (D / s - k) + (N - 1) ((1 - phi) D / s - k) > h."""
+    nm, cfg = _noise(phi=0.7, sigma_e=0.2), _mean_only(2.0)
+    th = design_thresholds(nm, cfg)
+    n0 = 100
+    below = np.r_[np.zeros(n0), np.full(int(3600 * RATE), 0.95)]
+    mon = VaneMonitor(nm, cfg)
+    assert not any(mon.update(x, 0.0).alarm for x in below)
+    assert mon.update(0.95, 0.0).mean_up == 0.0
+    d = 1.2
+    x = (1 - nm.phi) * d / nm.sigma_e_deg - th.k_mean
+    first = d / nm.sigma_e_deg - th.k_mean
+    expect = math.floor((th.h_mean - first) / x) + 1  # samples after the onset one
+    k = _first_alarm(np.r_[np.zeros(n0), np.full(5000, d)], nm, cfg)
+    assert k == n0 + expect
+
+
+def test_default_design_is_silent_on_fault_free_ar1_residuals():
+    """The default monitor on 20 fault-free synthetic flights (100 s, its noise model's
+    own Gaussian AR(1) residual, 0.56 h: 6e-4 false alarms expected at 1e-3 per hour): no
+    alarm, every statistic below its threshold."""
+    nm = _noise(phi=0.78, sigma_e=0.26, sigma_dv=0.1)
+    cfg = MonitorConfig()
+    th = design_thresholds(nm, cfg)
+    rng = np.random.default_rng(33)
+    for _ in range(20):
+        n = int(100 * RATE)
+        vane = np.cumsum(rng.normal(0, 0.1, n))
+        r = ar1(n, nm.phi, nm.sigma_e_deg / math.sqrt(1 - nm.phi**2), rng)
+        mon = VaneMonitor(nm, cfg)
+        for v, y in zip(vane, vane - r, strict=True):
+            s = mon.update(v, y)
+            assert not s.alarm
+            assert max(s.mean_up, s.mean_down) <= th.h_mean and s.variance <= th.h_variance
+
+
 def test_stuck_delay_is_threshold_over_llr_per_sample(calibrated):
     cfg = CFG
     th = design_thresholds(calibrated, cfg)
