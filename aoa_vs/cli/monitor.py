@@ -27,7 +27,12 @@ _D = MonitorConfig()
 @click.option("--far-per-hour", type=float, default=_D.far_per_hour, show_default=True,
               help="Target false alarms per flight hour (all tests together).")
 @click.option("--bias-deg", type=float, default=_D.bias_deg, show_default=True,
-              help="Residual shift the mean test is tuned for.")
+              help="Residual shift the mean test is tuned for (uncalibrated sensor: the "
+                   "calibration window, or the whole flight without in-flight calibration).")
+@click.option("--bias-calibrated-deg", type=float, default=_D.bias_calibrated_deg,
+              show_default=True,
+              help="Residual shift the mean test is tuned for once the in-flight "
+                   "calibration has frozen (after its window).")
 @click.option("--variance-ratio", type=float, default=_D.variance_ratio, show_default=True,
               help="Residual standard-deviation increase the variance test is tuned for.")
 @click.option("--inflation", default="auto", show_default=True,
@@ -50,8 +55,8 @@ _D = MonitorConfig()
 @dask_option("Monitor the flights")
 @click.option("--quiet", is_flag=True, help="No progress on stderr.")
 def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
-            variance_ratio, inflation, residuals, folds, in_flight, figures, jobs,
-            dask_address, quiet) -> None:
+            bias_calibrated_deg, variance_ratio, inflation, residuals, folds, in_flight,
+            figures, jobs, dask_address, quiet) -> None:
     """Detect vane faults in DATA with MODEL's virtual sensor; write alarms and statistics."""
     from .. import progress
     from ..errors import ConfigError
@@ -65,7 +70,7 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
         if not inflation >= 1.0:
             raise ConfigError("--inflation must be 'auto', 'silent' or a number >= 1")
     cfg = MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg,
-                        variance_ratio=variance_ratio)
+                        bias_calibrated_deg=bias_calibrated_deg, variance_ratio=variance_ratio)
     t0 = time.perf_counter()
     say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
     with (flight_executor(jobs, dask_address) as pool,

@@ -115,9 +115,13 @@ def _validation(data):
 def test_monitor_report_carries_the_calibration(pipeline):
     _, data, _, out = pipeline
     s = json.loads((out / "summary.json").read_text())
-    assert json.loads((out / "monitor.json").read_text())["in_flight_calibration"] is True
+    doc = json.loads((out / "monitor.json").read_text())
+    assert doc["in_flight_calibration"] is True
     ifc = s["in_flight_calibration"]
     assert ifc["window_s"] == 30.0
+    # the mean test's calibrated-phase reference starts with the window's end, on board too
+    assert s["config"]["calibrated_after_s"] == doc["config"]["calibrated_after_s"] == 30.0
+    assert load_monitor(out / "monitor.json")[1].calibrated_after_s == 30.0
     flights = pd.read_parquet(out / "flights.parquet")
     assert {"cal_state", "cal_window_s", "cal_weight_error_pct", "cal_offset_deg"} <= set(
         flights.columns)

@@ -142,6 +142,32 @@ def test_drift_delay_in_ar1_noise_and_the_design_shift_that_speeds_it():
     assert p[2.0] < 2.0 < p[3.0]
 
 
+def test_calibrated_phase_takes_the_smaller_shift_from_its_sample_on():
+    """``calibrated_after_s``: the mean test's (k, h) switch at that sample; a ramp starting
+    after it alarms at the calibrated reference's computed delay, one before it (and the
+    same ramp without a calibration phase) at the uncalibrated one's."""
+    from dataclasses import replace
+
+    nm = _noise(phi=0.78, sigma_e=0.26)
+    plain = _mean_only(3.0)
+    cfg = replace(plain, bias_calibrated_deg=2.0, calibrated_after_s=30.0)
+    th = design_thresholds(nm, cfg)
+    mon = VaneMonitor(nm, cfg)
+    assert mon.calibrated_from == 1500
+    assert mon.mean_reference(1499) == (th.k_mean, th.h_mean)
+    assert mon.mean_reference(1500) == (th.k_mean_calibrated, th.h_mean_calibrated)
+    assert th.k_mean_calibrated == pytest.approx(th.k_mean * 2.0 / 3.0)
+    assert th.h_mean_calibrated > th.h_mean  # a smaller reference needs a higher threshold
+    fast = th.predicted_drift_delay_s(1.0, nm, calibrated=True)
+    slow = th.predicted_drift_delay_s(1.0, nm)
+    assert fast < 1.8 < 2.0 < slow
+    for n0, c, expect in ((2000, cfg, fast), (200, cfg, slow), (2000, plain, slow)):
+        n = n0 + 200
+        ramp = np.r_[np.zeros(n0), np.arange(n - n0) / RATE]
+        k = _first_alarm(ramp, nm, c)
+        assert abs((k - n0) / RATE - expect) <= 1.0 / RATE, (n0, c, (k - n0) / RATE, expect)
+
+
 def test_offset_below_half_the_design_shift_never_alarms_above_it_at_the_computed_sample():
     """A constant residual offset D seen through the AR(1) whitening: one innovation D at its
     onset, then (1 - phi) D per sample. Below half the design shift the increment stays
@@ -261,6 +287,7 @@ def test_classify_window_shapes():
 
 
 @pytest.mark.parametrize("kw", [{"far_per_hour": 0}, {"bias_deg": -1}, {"variance_ratio": 1.0},
+                                {"bias_calibrated_deg": 0.0}, {"calibrated_after_s": -1.0},
                                 {"stuck_ratio": 1.5}, {"tests": ("mean", "icing")},
                                 {"buffer_s": 1.0, "classify_window_s": 2.0}])
 def test_bad_monitor_config(kw):
