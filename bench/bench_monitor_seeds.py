@@ -24,10 +24,12 @@ flight's draws depend on the seed, split and index only), and the results say so
 
 from __future__ import annotations
 
+import json
+import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -106,9 +108,6 @@ def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> 
 def finished(report: Path, data: Path) -> dict[str, Any] | None:
     """The summary of a monitor report already written for ``data`` with today's default
     monitor design (a cell run earlier, e.g. while the other campaigns were flown), else None."""
-    import json
-    from dataclasses import asdict
-
     path = report / "summary.json"
     if not path.is_file():
         return None
@@ -191,8 +190,15 @@ def markdown(payload: dict[str, Any]) -> str:
            if payload["validation_flights"] else "")
         + ", sensor `scenarios/fit-monitor.toml` + `examples/calibration.toml`'s "
         "`[calibration]`, `aoa-vs monitor` defaults (5-fold out-of-fold calibration, "
-        "extreme-value inflation) with the in-flight calibrated sensor. Stuck from t = 0: "
-        "every fault-free validation flight again with its vane stuck at its first value.",
+        "extreme-value inflation) with the in-flight calibrated sensor"
+        + (f"; mean test design shift {payload['monitor_config']['bias_deg']:g} deg in the "
+           f"calibration window, {payload['monitor_config']['bias_calibrated_deg']:g} deg "
+           "after it" if "monitor_config" in payload else "")
+        + ". Stuck from t = 0: "
+        "every fault-free validation flight again with its vane stuck at its first value."
+        + (f" Load average (1, 5, 15 min) when written: {payload['load_average']}"
+           " (shared 2-core machine; no timing is claimed)." if "load_average" in payload
+           else ""),
         "",
     ]
     for r, res in payload["results"].items():
@@ -263,8 +269,6 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
         t0 = time.perf_counter()
         where = results if kind == "reported" else out / kind
         if markdown_only:
-            import json
-
             table = markdown(json.loads((where / "monitor-calibrated.json").read_text()))
             write_text_atomic(where / "monitor-calibrated.md", table + "\n")
             click.echo(table)
@@ -278,6 +282,7 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
         payload: dict[str, Any] = {
             "seeds": {"kind": kind, "step": step, "k": k_list},
             "validation_flights": validation_flights, "fit_config": "scenarios/fit-monitor.toml",
+            "monitor_config": json.loads(json_text(asdict(MonitorConfig()))),
             "calibration": "examples/calibration.toml", "results": {}}
         for r in regs:
             res: dict[str, Any] = {"seeds": {}}
@@ -290,6 +295,7 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
             res["combined"] = combine({int(k): v for k, v in res["seeds"].items()})
             payload["results"][r] = res
         # a development run is not a result to quote: it stays with its data
+        payload["load_average"] = [round(x, 2) for x in os.getloadavg()]
         stem = "monitor-calibrated"
         table = markdown(payload)
         write_text_atomic(where / f"{stem}.md", table + "\n")
