@@ -236,6 +236,10 @@ def monitor_dataset(
         "predicted_drift_delay_s": {
             f"{v:g}dps": thresholds.predicted_drift_delay_s(v, noise) for v in (0.5, 1.0, 2.0)
         },
+        "predicted_drift_delay_calibrated_s": {
+            f"{v:g}dps": thresholds.predicted_drift_delay_s(v, noise, calibrated=True)
+            for v in (0.5, 1.0, 2.0)
+        } if config.calibrated_after_s is not None else None,
         **summarize(sdf),
     }
     if cal_spec is not None:
