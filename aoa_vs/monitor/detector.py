@@ -6,7 +6,10 @@ Three log-likelihood-ratio CUSUMs run side by side, one sample at a time:
   (:mod:`.calibration`). A sustained residual shift b shows in the innovation as (1 - phi) b, so
   the reference value is k = (1 - phi) b_design / (2 sigma_e) and the threshold follows from the
   target in-control ARL by Siegmund's approximation (:func:`.theory.siegmund_threshold`).
-  A step additionally shows as one innovation of size b at its onset.
+  A step additionally shows as one innovation of size b at its onset. With an in-flight
+  calibrated sensor the design shift drops to ``bias_calibrated_deg`` once the calibration
+  window is over (:class:`MonitorConfig`): a ramp is found sooner
+  (:meth:`Thresholds.predicted_drift_delay_s`).
 * **variance increase**: on min((x - running mean of x)^2, ``variance_clip``), for a standard
   deviation ``variance_ratio`` times the nominal (noise bursts, oscillation); the cap keeps one
   outlier of the heavy-tailed model error from raising an alarm alone, the centring keeps a
