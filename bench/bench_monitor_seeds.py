@@ -101,6 +101,11 @@ def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> 
         out = {"seed": sc.seed, "calibrated": run("monitor-calibrated")}
         if compare:
             out["uncalibrated"] = run("monitor-uncalibrated", in_flight_calibration=False)
+    # a comparison with the former design (3 deg shift throughout) when one was run on the
+    # same flights (MonitorConfig(bias_calibrated_deg=3.0) into monitor-former-design/)
+    former = root / "monitor-former-design" / "summary.json"
+    if former.is_file():
+        out["former"] = json.loads(former.read_text())
     log(f"{sc.name} seed {sc.seed}: monitored in {time.perf_counter() - t0:.0f} s")
     return out
 
@@ -227,6 +232,12 @@ def markdown(payload: dict[str, Any]) -> str:
                       + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
                                                           for key, _ in TARGETS[:3])
                                   for k, row in res["uncalibrated"].items()), ""]
+        if "former_design" in res:
+            lines += ["The former design (mean test shift 3 deg throughout; the same models "
+                      "and flights, a comparison run after the design was fixed): "
+                      + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
+                                                          for key, _ in TARGETS[:3])
+                                  for k, row in res["former_design"].items()), ""]
         absorbed = {k: row["stuck_from_start_caught_or_refused"]["absorbed"]
                     for k, row in res["seeds"].items()
                     if row.get("stuck_from_start_caught_or_refused", {}).get("absorbed")}
@@ -292,6 +303,8 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                 res["seeds"][str(k)] = {"seed": got["seed"], **seed_row(got["calibrated"])}
                 if compare:
                     res.setdefault("uncalibrated", {})[str(k)] = seed_row(got["uncalibrated"])
+                if "former" in got:
+                    res.setdefault("former_design", {})[str(k)] = seed_row(got["former"])
             res["combined"] = combine({int(k): v for k, v in res["seeds"].items()})
             payload["results"][r] = res
         # a development run is not a result to quote: it stays with its data
