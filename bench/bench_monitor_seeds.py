@@ -24,10 +24,12 @@ flight's draws depend on the seed, split and index only), and the results say so
 
 from __future__ import annotations
 
+import json
+import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +45,7 @@ from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
 from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
 from aoa_vs.flightgen.scenario import SplitSpec, load_scenario  # noqa: E402
 from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
+from aoa_vs.monitor.detector import MonitorConfig  # noqa: E402
 from aoa_vs.monitor.report import monitor_dataset  # noqa: E402
 
 REGIMES = ("landing", "takeoff", "clean")
@@ -90,14 +93,38 @@ def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> 
     if not model_path.is_file():
         fit_dataset(data, regime, fit_config()).save(model_path)
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        out = {"seed": sc.seed, "calibrated": monitor_dataset(
-            model_path, data, root / "monitor-calibrated", figures=False, executor=pool)}
+        def run(name: str, **kw: Any) -> dict[str, Any]:
+            done = finished(root / name, data)
+            return done if done is not None else monitor_dataset(
+                model_path, data, root / name, figures=False, executor=pool, **kw)
+
+        out = {"seed": sc.seed, "calibrated": run("monitor-calibrated")}
         if compare:
-            out["uncalibrated"] = monitor_dataset(
-                model_path, data, root / "monitor-uncalibrated", figures=False,
-                in_flight_calibration=False, executor=pool)
+            out["uncalibrated"] = run("monitor-uncalibrated", in_flight_calibration=False)
+    # a comparison with the former design (3 deg shift throughout) when one was run on the
+    # same flights (MonitorConfig(bias_calibrated_deg=3.0) into monitor-former-design/)
+    former = root / "monitor-former-design" / "summary.json"
+    if former.is_file():
+        out["former"] = json.loads(former.read_text())
     log(f"{sc.name} seed {sc.seed}: monitored in {time.perf_counter() - t0:.0f} s")
     return out
+
+
+def finished(report: Path, data: Path) -> dict[str, Any] | None:
+    """The summary of a monitor report already written for ``data`` with today's default
+    monitor design (a cell run earlier, e.g. while the other campaigns were flown), else None."""
+    path = report / "summary.json"
+    if not path.is_file():
+        return None
+    s = json.loads(path.read_text())
+    split = data / f"regime={s.get('regime')}" / "split=validation"
+    n = sum(1 for _ in split.glob("*.parquet"))
+    # the calibration window is the model's (monitor_dataset sets it)
+    design = {k: v for k, v in json.loads(json_text(asdict(MonitorConfig()))).items()
+              if k != "calibrated_after_s"}
+    used = {k: v for k, v in s.get("config", {}).items() if k != "calibrated_after_s"}
+    same = design == used and s.get("flights", {}).get("total") == n
+    return s if same else None
 
 
 def seed_row(s: dict[str, Any]) -> dict[str, Any]:
@@ -168,8 +195,15 @@ def markdown(payload: dict[str, Any]) -> str:
            if payload["validation_flights"] else "")
         + ", sensor `scenarios/fit-monitor.toml` + `examples/calibration.toml`'s "
         "`[calibration]`, `aoa-vs monitor` defaults (5-fold out-of-fold calibration, "
-        "extreme-value inflation) with the in-flight calibrated sensor. Stuck from t = 0: "
-        "every fault-free validation flight again with its vane stuck at its first value.",
+        "extreme-value inflation) with the in-flight calibrated sensor"
+        + (f"; mean test design shift {payload['monitor_config']['bias_deg']:g} deg in the "
+           f"calibration window, {payload['monitor_config']['bias_calibrated_deg']:g} deg "
+           "after it" if "monitor_config" in payload else "")
+        + ". Stuck from t = 0: "
+        "every fault-free validation flight again with its vane stuck at its first value."
+        + (f" Load average (1, 5, 15 min) when written: {payload['load_average']}"
+           " (shared 2-core machine; no timing is claimed)." if "load_average" in payload
+           else ""),
         "",
     ]
     for r, res in payload["results"].items():
@@ -198,6 +232,12 @@ def markdown(payload: dict[str, Any]) -> str:
                       + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
                                                           for key, _ in TARGETS[:3])
                                   for k, row in res["uncalibrated"].items()), ""]
+        if "former_design" in res:
+            lines += ["The former design (mean test shift 3 deg throughout; the same models "
+                      "and flights, a comparison run after the design was fixed): "
+                      + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
+                                                          for key, _ in TARGETS[:3])
+                                  for k, row in res["former_design"].items()), ""]
         absorbed = {k: row["stuck_from_start_caught_or_refused"]["absorbed"]
                     for k, row in res["seeds"].items()
                     if row.get("stuck_from_start_caught_or_refused", {}).get("absorbed")}
@@ -240,8 +280,6 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
         t0 = time.perf_counter()
         where = results if kind == "reported" else out / kind
         if markdown_only:
-            import json
-
             table = markdown(json.loads((where / "monitor-calibrated.json").read_text()))
             write_text_atomic(where / "monitor-calibrated.md", table + "\n")
             click.echo(table)
@@ -255,6 +293,7 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
         payload: dict[str, Any] = {
             "seeds": {"kind": kind, "step": step, "k": k_list},
             "validation_flights": validation_flights, "fit_config": "scenarios/fit-monitor.toml",
+            "monitor_config": json.loads(json_text(asdict(MonitorConfig()))),
             "calibration": "examples/calibration.toml", "results": {}}
         for r in regs:
             res: dict[str, Any] = {"seeds": {}}
@@ -264,9 +303,12 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                 res["seeds"][str(k)] = {"seed": got["seed"], **seed_row(got["calibrated"])}
                 if compare:
                     res.setdefault("uncalibrated", {})[str(k)] = seed_row(got["uncalibrated"])
+                if "former" in got:
+                    res.setdefault("former_design", {})[str(k)] = seed_row(got["former"])
             res["combined"] = combine({int(k): v for k, v in res["seeds"].items()})
             payload["results"][r] = res
         # a development run is not a result to quote: it stays with its data
+        payload["load_average"] = [round(x, 2) for x in os.getloadavg()]
         stem = "monitor-calibrated"
         table = markdown(payload)
         write_text_atomic(where / f"{stem}.md", table + "\n")
