@@ -119,8 +119,8 @@ def effective_age(frames: list[Any], cfg: FitConfig) -> dict[str, Any]:
     for ms in SHIFTS_MS:
         s = round(ms / 1000 / LOG_DT_S)
         targets = [lag_matrix(f["alpha_true_deg"].to_numpy(), s, 1)[:, 0] for f in frames]
-        rows[ms] = least_squares_errors(blocks, targets, skip=30)
-    best = min(rows, key=lambda ms: rows[ms]["rms_deg"])
+        rows[str(ms)] = least_squares_errors(blocks, targets, skip=30)
+    best = min(SHIFTS_MS, key=lambda ms: rows[str(ms)]["rms_deg"])
     return {"best_shift_ms": best, "by_shift_ms": rows}
 
 
@@ -183,8 +183,10 @@ def med_worst(values: list[float]) -> str:
 def markdown(rows: list[dict[str, Any]], ks: list[int]) -> str:
     out = ["# Information bounds of the realistic measurement chain "
            "(`bench/bench_information_bound.py`)", "",
-           "What no virtual sensor on this chain can beat, whatever its design (the module "
-           "docstring gives the argument). DEVELOPMENT seeds k = "
+           "What a virtual sensor on this chain cannot beat: (1) the best linear predictor "
+           "from the EXACT AoA history as old as the sensor's data (optimal for Gaussian "
+           "turbulence, in-sample, so optimistic), (2)-(3) errors the lift cannot tell from a "
+           "weight error (the module docstring gives the argument). DEVELOPMENT seeds k = "
            f"{', '.join(map(str, ks))} (scenario seed + 1000 k), the 30 estimation flights of "
            "each campaign (light turbulence), median / worst over the seeds, deg.", "",
            "## 1. Data age: the best linear predictor of alpha(t) from the exact AoA and pitch "
@@ -209,7 +211,7 @@ def markdown(rows: list[dict[str, Any]], ks: list[int]) -> str:
         best = [r["effective_age"]["best_shift_ms"] for r in rs]
 
         def at(ms_of, rs=rs):
-            m = [r["effective_age"]["by_shift_ms"][ms_of(r)] for r in rs]
+            m = [r["effective_age"]["by_shift_ms"][str(ms_of(r))] for r in rs]
             return " / ".join(f"{statistics.median([x[key] for x in m]):.3f}"
                               for key in ("rms_deg", "max_mse_deg", "max_pse_deg"))
         out.append(f"| {regime} | {', '.join(map(str, best))} | {at(lambda r: 0)} | "
@@ -252,7 +254,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=REPO / "out" / "bound")
     ap.add_argument("--results", type=Path, default=REPO / "bench" / "results")
+    ap.add_argument("--render", action="store_true",
+                    help="only rewrite the .md from the .json of an earlier run")
     a = ap.parse_args(argv)
+    if a.render:
+        doc = json.loads((a.results / "information-bound.json").read_text(encoding="utf-8"))
+        write_text_atomic(a.results / "information-bound.md", markdown(doc["rows"], doc["k"]))
+        return 0
     ks = [int(x) for x in a.k.split(",")]
     cfg = FitConfig()
     rows = []
