@@ -49,10 +49,12 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from aoa_vs.assess.metrics import max_mean_abs_error, max_peak_abs_error  # noqa: E402
 from aoa_vs.dataset import load_flights  # noqa: E402
 from aoa_vs.fileio import write_text_atomic  # noqa: E402
 from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
 from aoa_vs.flightgen.scenario import load_scenario  # noqa: E402
+from aoa_vs.flightgen.sensors import FMS_WEIGHT_COLUMN, TRUE_WEIGHT_COLUMN  # noqa: E402
 from aoa_vs.ident import FitConfig  # noqa: E402
 from aoa_vs.ident.candidates import signal_arrays  # noqa: E402
 
@@ -61,6 +63,7 @@ LOG_DT_S = 0.02
 DELAYS_MS = (20, 40, 60, 80, 100)
 ALPHA_LAGS, Q_LAGS = 10, 3
 SHIFTS_MS = tuple(range(0, 201, 20))
+DESIGN_SKIP = 30  # samples: the design's longest lag (15) with margin
 DEV_STEP = 1000
 
 
@@ -72,22 +75,18 @@ def lag_matrix(x: np.ndarray, first: int, count: int) -> np.ndarray:
     return np.column_stack([pad[top - lag:top - lag + n] for lag in range(first, top)])
 
 
-def flight_errors(errors: list[np.ndarray]) -> dict[str, float]:
-    """RMS over all samples, max over flights of mean |e| and of peak |e| (eqs. 21-22)."""
-    allv = np.concatenate(errors)
-    return {"rms_deg": float(np.sqrt(np.mean(allv ** 2))),
-            "max_mse_deg": float(max(np.mean(np.abs(e)) for e in errors)),
-            "max_pse_deg": float(max(np.max(np.abs(e)) for e in errors))}
-
-
-def least_squares_errors(blocks: list[np.ndarray], targets: list[np.ndarray],
-                         skip: int) -> dict[str, float]:
-    """In-sample least-squares residuals per flight (first ``skip`` samples dropped)."""
+def least_squares(blocks: list[np.ndarray], targets: list[np.ndarray],
+                  skip: int) -> tuple[np.ndarray, dict[str, float]]:
+    """In-sample least squares over all flights (first ``skip`` samples of each dropped): the
+    parameters, and the residuals' RMS, max MSE (eq. 21) and max PSE (eq. 22)."""
     X = np.vstack([b[skip:] for b in blocks])
     y = np.concatenate([t[skip:] for t in targets])
     theta = np.linalg.lstsq(X, y, rcond=None)[0]
-    sizes = np.cumsum([len(t) - skip for t in targets])[:-1]
-    return flight_errors(np.split(y - X @ theta, sizes))
+    e = y - X @ theta
+    per_flight = np.split(e, np.cumsum([len(t) - skip for t in targets])[:-1])
+    return theta, {"rms_deg": float(np.sqrt(np.mean(e ** 2))),
+                   "max_mse_deg": max_mean_abs_error(per_flight),
+                   "max_pse_deg": max_peak_abs_error(per_flight)}
 
 
 def delay_bound(frames: list[Any], delay_ms: int) -> dict[str, float]:
@@ -99,7 +98,7 @@ def delay_bound(frames: list[Any], delay_ms: int) -> dict[str, float]:
         blocks.append(np.hstack([lag_matrix(a, d, ALPHA_LAGS + 1), lag_matrix(q, d, Q_LAGS + 1),
                                  np.ones((len(a), 1))]))
         targets.append(a)
-    return least_squares_errors(blocks, targets, skip=d + ALPHA_LAGS + 1)
+    return least_squares(blocks, targets, skip=d + ALPHA_LAGS + 1)[1]
 
 
 def design_matrix(frame: Any, cfg: FitConfig) -> np.ndarray:
@@ -112,19 +111,20 @@ def design_matrix(frame: Any, cfg: FitConfig) -> np.ndarray:
     return np.hstack([X] + [X * s for s in sched])
 
 
-def effective_age(frames: list[Any], cfg: FitConfig) -> dict[str, Any]:
-    """The target shift the measured regressors explain best (module docstring)."""
-    blocks = [design_matrix(f, cfg) for f in frames]
+def effective_age(frames: list[Any], blocks: list[np.ndarray]) -> dict[str, Any]:
+    """The target shift the measured regressors (``blocks``, :func:`design_matrix`) explain
+    best (module docstring)."""
     rows = {}
     for ms in SHIFTS_MS:
         s = round(ms / 1000 / LOG_DT_S)
         targets = [lag_matrix(f["alpha_true_deg"].to_numpy(), s, 1)[:, 0] for f in frames]
-        rows[str(ms)] = least_squares_errors(blocks, targets, skip=30)
+        rows[str(ms)] = least_squares(blocks, targets, skip=DESIGN_SKIP)[1]
     best = min(SHIFTS_MS, key=lambda ms: rows[str(ms)]["rms_deg"])
     return {"best_shift_ms": best, "by_shift_ms": rows}
 
 
-def level_floor(frames: list[Any], cfg: FitConfig) -> dict[str, float]:
+def level_floor(frames: list[Any], blocks: list[np.ndarray], cfg: FitConfig
+                ) -> dict[str, float]:
     """Bound 3: the vane's per-flight bias, in % of weight through the sensor's sensitivity.
 
     The sensitivity ``s`` (deg per % of weight) is that of the recommended design fitted by
@@ -133,14 +133,12 @@ def level_floor(frames: list[Any], cfg: FitConfig) -> dict[str, float]:
     ``alpha_vane_deg - alpha_vane_true_deg``; ``std(bias) / s`` is what a calibration that
     reads the weight error from the level of the vane-minus-sensor residual cannot resolve.
     """
-    blocks = [design_matrix(f, cfg) for f in frames]
-    X = np.vstack([b[30:] for b in blocks])
-    y = np.concatenate([f["alpha_true_deg"].to_numpy()[30:] for f in frames])
-    theta = np.linalg.lstsq(X, y, rcond=None)[0]
+    theta, _ = least_squares(blocks, [f["alpha_true_deg"].to_numpy() for f in frames],
+                             skip=DESIGN_SKIP)
     sens, bias = [], []
     for f, b in zip(frames, blocks, strict=True):
         up = f.copy()
-        up["gross_weight_fms_lbs"] = up["gross_weight_fms_lbs"] * 1.01
+        up[FMS_WEIGHT_COLUMN] = up[FMS_WEIGHT_COLUMN] * 1.01
         sens.append(float(np.mean(design_matrix(up, cfg) @ theta - b @ theta)))
         bias.append(float(np.mean(f["alpha_vane_deg"] - f["alpha_vane_true_deg"])))
     s_pct = abs(statistics.median(sens))
@@ -148,10 +146,11 @@ def level_floor(frames: list[Any], cfg: FitConfig) -> dict[str, float]:
             "vane_bias_floor_pct": float(np.std(bias)) / s_pct}
 
 
-def qbar_scale_floor(frames: list[Any], weight_column: str) -> dict[str, float]:
+def qbar_scale_floor(frames: list[Any]) -> dict[str, float]:
     """Bound 2: per-flight relative qbar error, and the FMS weight error, % (std over flights)."""
     q = [100 * (f["qbar_psf"].mean() / f["qbar_true_psf"].mean() - 1) for f in frames]
-    w = [100 * (f[weight_column].iloc[0] / f["gross_weight_lbs"].iloc[0] - 1) for f in frames]
+    w = [100 * (f[FMS_WEIGHT_COLUMN].iloc[0] / f[TRUE_WEIGHT_COLUMN].iloc[0] - 1)
+         for f in frames]
     return {"qbar_error_std_pct": float(np.std(q)), "qbar_error_mean_pct": float(np.mean(q)),
             "weight_entry_error_std_pct": float(np.std(w))}
 
@@ -169,11 +168,12 @@ def campaign(regime: str, k: int, out: Path, jobs: int) -> tuple[int, Path]:
 def one(regime: str, k: int, out: Path, jobs: int, cfg: FitConfig) -> dict[str, Any]:
     seed, root = campaign(regime, k, out, jobs)
     frames = [f.data for f in load_flights(root, regime, "estimation")]
+    blocks = [design_matrix(f, cfg) for f in frames]
     return {"regime": regime, "k": k, "seed": seed, "flights": len(frames),
             "delay_bound": {str(ms): delay_bound(frames, ms) for ms in DELAYS_MS},
-            "effective_age": effective_age(frames, cfg),
-            "scale": qbar_scale_floor(frames, "gross_weight_fms_lbs"),
-            "level": level_floor(frames, cfg)}
+            "effective_age": effective_age(frames, blocks),
+            "scale": qbar_scale_floor(frames),
+            "level": level_floor(frames, blocks, cfg)}
 
 
 def med_worst(values: list[float]) -> str:
