@@ -735,11 +735,9 @@ def _scaled_variants(flight: Any, column: str, step: float,
     data, _ = _table(flight)
     if column not in data:
         raise ModelError(f"{flight.source}: no column {column!r} to calibrate the scale of")
-    names = list(dict.fromkeys(["time_s", *(data if columns is None else columns), column]))
-    arrays = {c: np.asarray(data[c], dtype=float) for c in names if c in data}
-    x = arrays[column]
-    return [ArrayFlight(flight.meta, flight.source, {**arrays, column: x * f})
-            for f in (1.0 + step, 1.0 - step)]
+    x = np.asarray(data[column], dtype=float)
+    names = [*(data if columns is None else columns), column]
+    return [ArrayFlight.view(flight, names, {column: x * f}) for f in (1.0 + step, 1.0 - step)]
 
 
 def _model_columns(model: Any) -> list[str] | None:
@@ -748,12 +746,11 @@ def _model_columns(model: Any) -> list[str] | None:
 
 
 def _table(flight: Any) -> tuple[Any, int]:
-    """A flight's columns and its number of samples: a :class:`~aoa_vs.dataset.Flight`'s
-    frame, or the arrays of an :class:`~aoa_vs.dataset.ArrayFlight` (no DataFrame)."""
-    cols = getattr(flight, "columns", None)
-    if cols is not None:
-        return cols, len(next(iter(cols.values()), ()))
-    return flight.data, len(flight.data)
+    """:func:`aoa_vs.dataset.flight_table`, imported when first needed (the on-board runtime
+    imports this module and does without pyarrow)."""
+    from .dataset import flight_table
+
+    return flight_table(flight)
 
 
 def model_sensor(model: Any, column: str) -> Sensor:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -437,6 +437,23 @@ class ArrayFlight:
         meta, arrays = read_columns(path, columns)
         return cls(meta, str(path), arrays)
 
+    @classmethod
+    def view(cls, flight: Flight | ArrayFlight, columns: Iterable[str],
+             replace: Mapping[str, np.ndarray] | None = None) -> ArrayFlight:
+        """``time_s`` and those of ``columns`` the flight has, as float64 arrays shared with
+        it (no copy of a wide frame), with the arrays of ``replace`` put in their place."""
+        table, _ = flight_table(flight)
+        names = [c for c in dict.fromkeys(["time_s", *columns]) if c in table]
+        arrays = {c: np.asarray(table[c], dtype=float) for c in names}
+        return cls(flight.meta, flight.source, {**arrays, **(replace or {})})
+
+
+def flight_table(flight: Flight | ArrayFlight) -> tuple[Any, int]:
+    """A flight's columns (its frame, or an :class:`ArrayFlight`'s column -> array) and its
+    number of samples."""
+    if isinstance(flight, ArrayFlight):
+        return flight.columns, flight.n_samples
+    return flight.data, len(flight.data)
 
 
 def read_columns(path: str | Path, columns: Iterable[str]

@@ -166,10 +166,9 @@ def noise_free_view(flight: Flight, columns: Sequence[str], model: Any = None
     from ..ident import FPNARX
 
     if isinstance(model, FPNARX):
-        names = dict.fromkeys(["time_s", *model.required_columns_])
-        arrays = {c: flight.data[swaps.get(c, c)].to_numpy(dtype=float) for c in names
-                  if c in flight.data.columns}
-        return ArrayFlight(flight.meta, flight.source, arrays)
+        names = [c for c in model.required_columns_ if c in flight.data.columns]
+        return ArrayFlight.view(flight, names, {c: flight.data[t].to_numpy(dtype=float)
+                                                for c, t in swaps.items() if c in names})
     data = flight.data.copy()
     for c, t in swaps.items():
         data[c] = data[t]

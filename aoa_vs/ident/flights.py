@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 
-from ..dataset import ArrayFlight, Flight, FlightMeta, read_flight
+from ..dataset import ArrayFlight, Flight, FlightMeta, flight_table, read_flight
 from ..errors import DataError, ModelError
 from .candidates import signal_arrays
 from .config import FitConfig
@@ -57,20 +57,13 @@ def as_item(f: FlightLike | str | Path, i: int) -> Flight | ArrayFlight | str | 
     return as_flights([f], index0=i)[0]
 
 
-def table_of(f: Flight | ArrayFlight) -> tuple[Any, int]:
-    """A flight's columns (its frame, or column -> array) and its number of samples."""
-    if isinstance(f, ArrayFlight):
-        return f.columns, f.n_samples
-    return f.data, len(f.data)
-
-
 def load_signals(item: Flight | ArrayFlight | pd.DataFrame | str | Path, cfg: FitConfig,
                  lag: int, index: int = 0) -> FlightSignals:
     """The configuration's signals of one flight (a file is read for its columns only)."""
     if isinstance(item, str | Path):
         item = ArrayFlight.read(item, cfg.columns)
     f = item if isinstance(item, ArrayFlight) else as_flights([item], index0=index)[0]
-    table, _ = table_of(f)
+    table, _ = flight_table(f)
     meta, source = f.meta, f.source
     arrays = signal_arrays(table, cfg.signal_names, source, DataError, cfg.derived)
     n = len(arrays[cfg.target])

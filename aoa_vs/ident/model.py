@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..dataset import Flight, unit_of
+from ..dataset import Flight, flight_table, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
 from ..threads import blas_threads as limit_blas
@@ -53,7 +53,6 @@ from .flights import (
     as_item,
     digest,
     load_signals,
-    table_of,
 )
 from .frols import select_terms
 from .grouped import select_blocks
@@ -366,7 +365,7 @@ class FPNARX:
         out = []
         for b, f in enumerate(fl):
             if bad[b] >= 0 and bad[b] < lengths[b]:
-                table, _ = table_of(f)
+                table, _ = flight_table(f)
                 t = np.asarray(table["time_s"])[self.max_lag_ + bad[b]] if "time_s" in table \
                     else bad[b]
                 raise SimulationDivergedError(
@@ -409,7 +408,7 @@ class FPNARX:
 
     def _scaled(self, f: Flight | ArrayFlight, with_target: bool) -> dict[str, np.ndarray]:
         cols = list(self.required_signals_)
-        table, n_rows = table_of(f)
+        table, n_rows = flight_table(f)
         if n_rows <= self.max_lag_:
             raise ModelError(f"{f.source}: {n_rows} samples, shorter than the model's "
                              f"lags ({self.max_lag_} samples)")
