@@ -123,7 +123,9 @@ def finished(report: Path, data: Path) -> dict[str, Any] | None:
     design = {k: v for k, v in json.loads(json_text(asdict(MonitorConfig()))).items()
               if k != "calibrated_after_s"}
     used = {k: v for k, v in s.get("config", {}).items() if k != "calibrated_after_s"}
-    same = design == used and s.get("flights", {}).get("total") == n
+    # ... and each test's own inflation (summaries before it lack variance_inflation)
+    same = (design == used and s.get("flights", {}).get("total") == n
+            and "variance_inflation" in s.get("noise_model", {}))
     return s if same else None
 
 
@@ -273,9 +275,11 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
         k_list = [int(x) for x in ks.split(",") if x.strip()]
         regs = [r.strip() for r in regimes.split(",") if r.strip()]
         bad = [r for r in regs if r not in REGIMES]
-        if bad or not k_list or min(k_list) < 1:
+        # k = 0 (the scenario's own seed) is a development seed, never a reported one
+        k_min = 1 if kind == "reported" else 0
+        if bad or not k_list or min(k_list) < k_min:
             raise ConfigError(f"--regimes {regimes!r} / --k {ks!r}: regimes of "
-                              f"{', '.join(REGIMES)}, k >= 1")
+                              f"{', '.join(REGIMES)}, k >= {k_min}")
         step = SEED_STEPS[kind]
         t0 = time.perf_counter()
         where = results if kind == "reported" else out / kind

@@ -2,8 +2,9 @@
 
 The same sequential tests as :class:`aoa_vs.monitor.detector.VaneMonitor` (AR(1) whitening,
 two-sided mean CUSUM with its calibrated-phase reference from ``CAL_FROM`` samples after the
-start or reset on, variance and stuck-vane CUSUMs, latched alarm, the fault class named
-``classify_window_s`` after it from the buffered residual), step by step in the same order.
+start or reset on, variance CUSUM on its own scale ``SIGMA_E_VAR_DEG`` and stuck-vane CUSUM,
+latched alarm, the fault class named ``classify_window_s`` after it from the buffered
+residual), step by step in the same order.
 Thresholds and constants are designed in Python (:func:`aoa_vs.monitor.detector.
 design_thresholds`) and written as literals. The residual buffer of ``buffer_s`` seconds and
 the ring of the last ``dvane_step`` vane samples (the stuck test's change vane[t] - vane[t-m],
@@ -30,6 +31,8 @@ def _constants(m: MonitorSpec) -> dict[str, str]:
         "PHI": nm.phi,
         "START_GAIN": math.sqrt(max(1.0 - nm.phi * nm.phi, 0.0)),
         "SIGMA_E_DEG": nm.sigma_e_deg,
+        # the variance test's own extreme-value inflation (NoiseModel.variance_inflation)
+        "SIGMA_E_VAR_DEG": nm.sigma_e_variance_deg,
         "K_MEAN": th.k_mean,
         "H_MEAN": th.h_mean,
         "K_MEAN_CAL": th.k_mean_calibrated,
@@ -280,7 +283,7 @@ int aoa_vs_monitor_step(aoa_vs_monitor_state *m, aoa_vs_real vane_deg, aoa_vs_re
         }}
     }}
     if (TEST_VARIANCE_ON) {{
-        aoa_vs_real xc = x - m->xm, q;
+        aoa_vs_real xc = e / SIGMA_E_VAR_DEG - m->xm, q;  /* its own scale */
         m->xm += XM_GAIN * xc;
         q = xc * xc;
         cusum(&m->s_variance, &m->zero_variance, VAR_C0 + VAR_C1 * (q < VAR_CLIP ? q : VAR_CLIP),

@@ -46,6 +46,12 @@ class NoiseModel:
     :mod:`.crossval`) or ``"in-sample"`` (the fitted model on its own flights).
     ``inflation_rule`` says how ``inflation`` was chosen (``"fixed"``, ``"silent"``,
     ``"extreme-value"``), ``inflation_fit`` records the extreme-value fit (:mod:`.extreme`).
+
+    ``variance_inflation`` is the variance test's own inflation (None: ``inflation``, as
+    monitor files before it and the fixed and silent rules): the extreme-value rule
+    calibrates each test on its own (:func:`aoa_vs.monitor.evaluate.calibrate_on_flights`),
+    so that a residual whose bursts need a wide variance test (clean flight: inflation ~2.2)
+    does not widen the mean test, which needs ~1.5 there, with it.
     """
 
     rate_hz: float
@@ -65,6 +71,14 @@ class NoiseModel:
     inflation_rule: str = "fixed"
     inflation_fit: dict[str, Any] = field(default_factory=dict)
     dvane_step: int = 1
+    variance_inflation: float | None = None
+
+    @property
+    def sigma_e_variance_deg(self) -> float:
+        """The innovation standard deviation the variance test uses."""
+        if self.variance_inflation is None:
+            return self.sigma_e_deg
+        return self.sigma_e_deg * self.variance_inflation / self.inflation
 
     @property
     def long_run_sigma_deg(self) -> float:
@@ -179,9 +193,17 @@ def calibrate(
     )
 
 
-def inflate(noise: NoiseModel, factor: float) -> NoiseModel:
-    """The same noise model with its innovation standard deviation scaled by ``factor``."""
+def inflate(noise: NoiseModel, factor: float, test: str | None = None) -> NoiseModel:
+    """The same noise model with its innovation standard deviation scaled by ``factor``:
+    for every test (``test`` None), or for the ``"mean"`` or the ``"variance"`` test alone
+    (the other keeps its inflation)."""
     from dataclasses import replace
 
+    if test == "variance":
+        return replace(noise, variance_inflation=float(factor))
+    if test not in (None, "mean"):
+        raise ValueError(f"inflate: test must be None, 'mean' or 'variance', got {test!r}")
+    keep = noise.variance_inflation if test == "mean" and noise.variance_inflation is not None \
+        else (noise.inflation if test == "mean" else None)
     return replace(noise, sigma_e_deg=noise.sigma_e_deg * factor / noise.inflation,
-                   inflation=float(factor))
+                   inflation=float(factor), variance_inflation=keep)

@@ -11,7 +11,8 @@ Three log-likelihood-ratio CUSUMs run side by side, one sample at a time:
   window is over (:class:`MonitorConfig`): a ramp is found sooner
   (:meth:`Thresholds.predicted_drift_delay_s`).
 * **variance increase**: on min((x - running mean of x)^2, ``variance_clip``), for a standard
-  deviation ``variance_ratio`` times the nominal (noise bursts, oscillation); the cap keeps one
+  deviation ``variance_ratio`` times the nominal (noise bursts, oscillation), x scaled by the
+  variance test's own innovation deviation (``NoiseModel.sigma_e_variance_deg``); the cap keeps one
   outlier of the heavy-tailed model error from raising an alarm alone, the centring keeps a
   mean shift out of it.
 * **stuck**: variance *decrease* of the vane's own change d[t] = vane[t] - vane[t-m]: a frozen
@@ -73,23 +74,23 @@ class MonitorConfig:
     ``calibrated_after_s`` (None: never) is the in-flight calibration's window: from that
     many seconds after the monitor's start on, the residual is the frozen calibrated
     sensor's, tighter than the uncalibrated one (no per-flight weight offset), and the mean
-    test's design shift becomes ``bias_calibrated_deg``. The smaller shift starts the
-    CUSUM sooner on a ramp (:meth:`Thresholds.predicted_drift_delay_s`): a 1 deg/s drift on
-    the landing residual is found in ~1.6 s instead of ~2.0 s. Inside the window (and in a
-    monitor without calibration) the uncalibrated residual's per-flight offsets and model
-    error plateaus made that shift raise false alarms on development seeds, so it keeps
-    ``bias_deg``. The two phases do not overlap in time, so each has the test's whole share
-    of the false-alarm budget. :func:`aoa_vs.monitor.report.monitor_dataset` sets the window
-    from the model's calibration design.
+    test's design shift becomes ``bias_calibrated_deg``; the two phases do not overlap in
+    time, so each has the test's whole share of the false-alarm budget.
+    :func:`aoa_vs.monitor.report.monitor_dataset` sets the window from the model's
+    calibration design.
 
-    With the defaults, the on-board (FMS-weight) virtual sensor and the extreme-value
-    inflation, the rj90 fault campaigns (peak error ~0.5-0.7 deg) meet the stuck, drift and
-    no-false-alarm targets in every regime (README, "Vane fault monitor"). A design shift
-    below about twice the largest nominal error excursion turns model error into false alarms.
+    Both shifts are 2 deg (chosen on development seeds, docs/monitor.md "Drifts in the
+    calibration window"): a ramp is found sooner with a smaller shift
+    (:meth:`Thresholds.predicted_drift_delay_s`), and once each test has its own
+    extreme-value inflation (:func:`aoa_vs.monitor.evaluate.calibrate_on_flights`) the
+    uncalibrated residual of the window needs no larger one. With the former 3 deg in the
+    window a 1 deg/s drift starting there was found after 2 s in 25-60 % of the flights
+    (development seeds), against ~0.3 % with 2 deg. A design shift below about twice the
+    largest nominal error excursion turns model error into false alarms.
     """
 
     far_per_hour: float = 1e-3
-    bias_deg: float = 3.0
+    bias_deg: float = 2.0
     bias_calibrated_deg: float = 2.0
     calibrated_after_s: float | None = None
     variance_ratio: float = 3.0
@@ -242,6 +243,7 @@ class VaneMonitor:
         c0, c1 = variance_llr(self.config.stuck_ratio)
         self._stuck_c0, self._stuck_c1 = c0, c1 / noise.sigma_dvane_deg**2
         self._m = max(1, int(noise.dvane_step))
+        self._sigma_v = noise.sigma_e_variance_deg
         after = self.config.calibrated_after_s
         #: first sample of the calibrated phase (counted from the start or the last reset)
         self.calibrated_from = None if after is None else int(round(after * noise.rate_hz))
@@ -299,7 +301,8 @@ class VaneMonitor:
             if s["mean_down"] > h:
                 hit.append("mean_down")
         if self._on["variance"]:
-            xc = x - self._xm
+            # the variance test's own scale (its extreme-value inflation, NoiseModel)
+            xc = e / self._sigma_v - self._xm
             self._xm += self._xm_a * xc
             self._step("variance", self._var_c0 + self._var_c1 * min(xc * xc, self._clip), i)
             if s["variance"] > th.h_variance:

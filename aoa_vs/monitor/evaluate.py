@@ -114,11 +114,12 @@ def calibrate_on_flights(
     follows the manoeuvres), so the thresholds the theory gives for the fitted noise model
     alarm more often than designed; the innovation deviation is inflated:
 
-    * ``"auto"`` (extreme value, :mod:`.extreme`): each calibration flight's silencing factor
-      (the smallest inflation under which its mean and variance tests stay silent, with
-      ``config``) is found by bisection, a Gumbel law is fitted to them and the inflation is
-      its quantile at the per-flight false-alarm probability the design allows,
-      ``far_per_hour`` x the median calibration flight duration (never below 1);
+    * ``"auto"`` (extreme value, :mod:`.extreme`), for the mean and the variance test each
+      on its own: each calibration flight's silencing factor (the smallest inflation under
+      which the test stays silent, with ``config``) is found by bisection, a Gumbel law is
+      fitted to them and the test's inflation is its quantile at the test's share of the
+      per-flight false-alarm probability the design allows, ``far_per_hour`` x the median
+      calibration flight duration / the number of tests (never below 1);
     * ``"silent"``: the smallest factor of :data:`AUTO_INFLATION` under which the monitor stays
       silent on every calibration flight (a per-flight false-alarm probability of only
       ~1/n_flights);
@@ -160,41 +161,59 @@ def calibrate_on_flights(
 
 def _extreme_value(noise: NoiseModel, traces: dict[str, pd.DataFrame], config: MonitorConfig,
                    rate: float, source: str) -> NoiseModel:
-    if not set(SIGMA_TESTS) & set(config.tests):
+    """Each test that scales with the innovation deviation gets its own extreme-value
+    inflation, at its share of the per-flight false-alarm probability (the budget is split
+    equally among the tests, as the thresholds split it). One inflation for both made the
+    mean test as wide as the variance test needs: on the clean-flight residual, whose short
+    bursts set the variance test's factor (~2.2 against ~1.5 for the mean test on development
+    seeds), that slowed the detection of drifts."""
+    tests = [t for t in SIGMA_TESTS if t in config.tests]
+    if not tests:
         return replace(noise, inflation_rule="extreme-value",
                        inflation_fit={"note": "no test scales with the innovation deviation"})
-    factors = {
-        k: silencing_factor(lambda f, t=t: not _sigma_alarm(t, inflate(noise, f), config))
-        for k, t in traces.items()
-    }
-    bad = [k for k, f in factors.items() if not math.isfinite(f)]
-    if bad:
-        raise DataError(
-            f"{source}: fault-free calibration flight {bad[0]} alarms even with the innovation "
-            f"deviation inflated {F_HI:g}x (virtual sensor too poor?)"
-        )
     duration_h = float(np.median([len(t) for t in traces.values()])) / rate / 3600.0
-    p = min(config.far_per_hour * duration_h, 0.5)
-    infl, fit = extreme_value_inflation(list(factors.values()), p)
-    record = {
-        **fit.to_dict(),
-        "distribution": "gumbel",
-        "p_per_flight": p,
-        "flight_duration_h": duration_h,
-        "quantile": fit.quantile(p),
-        "tests": [t for t in SIGMA_TESTS if t in config.tests],
-        "censored_at_lower_bound": sum(f <= F_LO for f in factors.values()),
-        "max_factor": max(factors.values()),
-        "factors": dict(sorted(factors.items())),
-    }
-    return replace(inflate(noise, infl), inflation_rule="extreme-value", inflation_fit=record)
+    p = min(config.far_per_hour * duration_h, 0.5) / len(config.tests)
+    infl: dict[str, float] = {}
+    records: dict[str, dict[str, Any]] = {}
+    for test in tests:
+        factors = {
+            k: silencing_factor(lambda f, t=t, test=test: not _sigma_alarm(
+                t, inflate(noise, f, test), config, (test,)))
+            for k, t in traces.items()
+        }
+        bad = [k for k, f in factors.items() if not math.isfinite(f)]
+        if bad:
+            raise DataError(
+                f"{source}: fault-free calibration flight {bad[0]} alarms the {test} test even "
+                f"with the innovation deviation inflated {F_HI:g}x (virtual sensor too poor?)"
+            )
+        infl[test], fit = extreme_value_inflation(list(factors.values()), p)
+        records[test] = {
+            **fit.to_dict(),
+            "distribution": "gumbel",
+            "p_per_flight": p,
+            "flight_duration_h": duration_h,
+            "quantile": fit.quantile(p),
+            "tests": [test],
+            "censored_at_lower_bound": sum(f <= F_LO for f in factors.values()),
+            "max_factor": max(factors.values()),
+            "factors": dict(sorted(factors.items())),
+        }
+    first = tests[0]  # the mean test's when it runs: NoiseModel.inflation
+    out = inflate(noise, infl[first])
+    if first != "variance" and "variance" in infl:
+        out = inflate(out, infl["variance"], "variance")
+    record = {**records[first], "per_test": records}
+    return replace(out, inflation_rule="extreme-value", inflation_fit=record)
 
 
-def _sigma_alarm(trace: pd.DataFrame, noise: NoiseModel, config: MonitorConfig) -> bool:
-    """Does a mean or variance test (the ones inflation acts on) cross its threshold?"""
+def _sigma_alarm(trace: pd.DataFrame, noise: NoiseModel, config: MonitorConfig,
+                 tests: Sequence[str] = SIGMA_TESTS) -> bool:
+    """Does one of ``tests`` (of the ones inflation acts on) cross its threshold?"""
     mon = VaneMonitor(noise, config)
     th = mon.thresholds_
-    use_mean, use_var = "mean" in config.tests, "variance" in config.tests
+    use_mean = "mean" in config.tests and "mean" in tests
+    use_var = "variance" in config.tests and "variance" in tests
     for v, y in zip(trace["alpha_vane_deg"].to_numpy(), trace["alpha_vs_deg"].to_numpy(),
                     strict=True):
         s = mon.update(v, y)

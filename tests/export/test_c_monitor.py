@@ -227,3 +227,42 @@ def test_calibrated_phase_reference_alarms_at_the_same_samples(faults, builds, t
                                       py["cusum_mean_up_norm"][:n])
         changed += not np.allclose(before["cusum_mean_up_norm"][n:], py["cusum_mean_up_norm"][n:])
     assert changed >= 10
+
+
+def test_variance_test_own_scale_alarms_at_the_same_samples(faults, tmp_path):
+    """A monitor whose variance test has its own inflation (``NoiseModel.
+    variance_inflation``, as the extreme-value rule calibrates each test on its own): the C
+    build scales that test by ``SIGMA_E_VAR_DEG`` as the Python one does, the mean test is
+    untouched and the variance statistic differs from a monitor with one inflation."""
+    doc = json.loads(Path(faults.monitor).read_text())
+    nm = doc["noise_model"]
+    nm["variance_inflation"] = 1.3 * nm["inflation"]
+    monitor = tmp_path / "monitor-var.json"
+    monitor.write_text(json.dumps(doc))
+    nm["variance_inflation"] = None
+    same = tmp_path / "monitor-one.json"
+    same.write_text(json.dumps(doc))
+    folder = tmp_path / "export"
+    export(faults.models["paper"], folder, monitor)
+    src = (folder / "aoa_vs_monitor.c").read_text()
+    sigma_e = float(src.split("#define SIGMA_E_DEG R(")[1].split(")")[0])
+    sigma_v = float(src.split("#define SIGMA_E_VAR_DEG R(")[1].split(")")[0])
+    assert sigma_v == pytest.approx(1.3 * sigma_e, rel=1e-12)
+    exes = build(folder), build(folder, single=True)
+    onboard = OnboardSensor.from_files(faults.models["paper"], monitor)
+    one = OnboardSensor.from_files(faults.models["paper"], same)
+    changed = 0
+    for f in faults.flights("estimation", "validation"):
+        py = python_output(onboard, f.data)
+        for k, exe in enumerate(exes):
+            c = run_check(exe, f.data)
+            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], f.flight_id)
+            assert (c["alarm_test"] == py["alarm_test"]).all(), f.flight_id
+            assert (c["fault_class"] == py["fault_class"]).all(), f.flight_id
+            if k == 0:
+                for s in STATS:
+                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+        ref = python_output(one, f.data)
+        np.testing.assert_array_equal(ref["cusum_mean_up_norm"], py["cusum_mean_up_norm"])
+        changed += not np.allclose(ref["cusum_variance_norm"], py["cusum_variance_norm"])
+    assert changed >= 10

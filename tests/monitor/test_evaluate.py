@@ -26,8 +26,12 @@ CFG = MonitorConfig(bias_deg=1.0, variance_ratio=2.0)
 
 
 def _flight(seed: int, fault: FaultSpec | None = None, split: str = "validation",
-            spikes: bool = False) -> Flight:
+            spikes: bool = False, bursts: bool = False) -> Flight:
     t, a, v, vs = flight(seed)
+    if bursts:  # zero-mean bursts of white model error: the variance test's, not the mean's
+        rng = np.random.default_rng(seed + 1000)
+        for c in rng.integers(100, len(t) - 300, 2):
+            vs[c:c + 250] += rng.normal(0.0, 0.2, 250)
     if spikes:  # heavy-tailed model error: short 1 deg excursions the AR(1) fit does not expect
         rng = np.random.default_rng(seed)
         for c in rng.integers(100, len(t) - 100, 6):
@@ -107,7 +111,12 @@ def test_extreme_value_inflation_on_theory_residuals():
     ev = calibrate_on_flights(gauss, _vs, inflation="auto", config=CFG, source="s")
     fit = ev.inflation_fit
     assert ev.inflation_rule == "extreme-value" and fit["method"] == "mle" and fit["n"] == 20
-    assert fit["p_per_flight"] == pytest.approx(1e-3 * 100.0 / 3600.0)
+    # each test at its share of the per-flight false-alarm probability
+    assert fit["p_per_flight"] == pytest.approx(1e-3 * 100.0 / 3600.0 / len(CFG.tests))
+    assert set(fit["per_test"]) == {"mean", "variance"}
+    assert fit["per_test"]["mean"]["quantile"] == fit["quantile"]
+    assert ev.variance_inflation == pytest.approx(
+        max(1.0, fit["per_test"]["variance"]["quantile"]))
     assert 0.9 < fit["quantile"] < 1.1 and 1.0 <= ev.inflation < 1.1
     assert max(fit["factors"].values()) < 1.0  # every flight silent at the design thresholds
     # heavy-tailed model error needs margin, more than "all 10 silent" gives
@@ -120,6 +129,22 @@ def test_extreme_value_inflation_on_theory_residuals():
     assert ev.sigma_e_deg == pytest.approx(plain.sigma_e_deg * ev.inflation)
     with pytest.raises(ConfigError, match="inflation must be a number >= 1 or one of.*'loud'"):
         calibrate_on_flights(heavy, _vs, inflation="loud", config=CFG, source="s")
+
+
+def test_each_test_gets_its_own_inflation():
+    """Zero-mean bursts of model error (what sets the clean-flight residual's inflation):
+    the variance test needs a wide scale, the mean test does not and keeps its own; the
+    variance test runs on sigma_e_variance_deg."""
+    bursty = [_flight(s, split="estimation", bursts=True) for s in range(20)]
+    ev = calibrate_on_flights(bursty, _vs, inflation="auto", config=CFG, source="s")
+    per = ev.inflation_fit["per_test"]
+    assert per["variance"]["max_factor"] > 1.5 > 1.0 > per["mean"]["max_factor"]
+    assert ev.variance_inflation > 1.4 * ev.inflation
+    plain = calibrate_on_flights(bursty, _vs, source="s")
+    assert ev.sigma_e_deg == pytest.approx(plain.sigma_e_deg * ev.inflation)
+    assert ev.sigma_e_variance_deg == pytest.approx(plain.sigma_e_deg * ev.variance_inflation)
+    # the fixed rule keeps one scale for both
+    assert plain.variance_inflation is None and plain.sigma_e_variance_deg == plain.sigma_e_deg
 
 
 def test_calibration_needs_fault_free_flights():
