@@ -2,8 +2,9 @@
 
 The same sequential tests as :class:`aoa_vs.monitor.detector.VaneMonitor` (AR(1) whitening,
 two-sided mean CUSUM with its calibrated-phase reference from ``CAL_FROM`` samples after the
-start or reset on, variance CUSUM on its own scale ``SIGMA_E_VAR_DEG`` and stuck-vane CUSUM,
-latched alarm, the fault class named ``classify_window_s`` after it from the buffered
+start or reset on and, before it, the residual centred on its running mean
+(``CENTRE_WINDOW``), variance CUSUM on its own scale ``SIGMA_E_VAR_DEG`` and stuck-vane
+CUSUM, latched alarm, the fault class named ``classify_window_s`` after it from the buffered
 residual), step by step in the same order.
 Thresholds and constants are designed in Python (:func:`aoa_vs.monitor.detector.
 design_thresholds`) and written as literals. The residual buffer of ``buffer_s`` seconds and
@@ -52,6 +53,8 @@ def _constants(m: MonitorSpec) -> dict[str, str]:
     # the mean test's calibrated-phase reference from this sample on (-1: never)
     start = mon.calibrated_from
     out["CAL_FROM"] = f"{-1 if start is None else start}L"
+    # before CAL_FROM the residual is centred on its running mean (MonitorConfig.centre_window)
+    out["CENTRE_WINDOW"] = str(int(m.config.centre_window and start is not None))
     return out
 
 
@@ -96,7 +99,8 @@ enum {{
 typedef struct {{
     long i;                 /* samples seen (-1: none) */
     int started;            /* a previous sample exists */
-    aoa_vs_real r_prev;
+    aoa_vs_real r_prev;     /* the previous (centred, in the window) residual */
+    aoa_vs_real r_sum;      /* residual sum before CAL_FROM (CENTRE_WINDOW) */
     aoa_vs_real v_hist[AOA_VS_MONITOR_DVANE_STEP];  /* ring of the last m vane samples */
     int v_head, v_len;      /* the oldest (when full), the samples held */
     aoa_vs_real s_mean_up, s_mean_down, s_variance, s_stuck;  /* CUSUM statistics */
@@ -163,6 +167,7 @@ void aoa_vs_monitor_reset(aoa_vs_monitor_state *m)
     m->i = -1;
     m->started = 0;
     m->r_prev = R(0.0);
+    m->r_sum = R(0.0);
     for (k = 0; k < AOA_VS_MONITOR_DVANE_STEP; ++k) {{
         m->v_hist[k] = R(0.0);
     }}
@@ -246,17 +251,22 @@ static long window(const aoa_vs_monitor_state *m)
 int aoa_vs_monitor_step(aoa_vs_monitor_state *m, aoa_vs_real vane_deg, aoa_vs_real vs_deg,
                         aoa_vs_monitor_output *out)
 {{
-    aoa_vs_real r = vane_deg - vs_deg - MEAN_DEG, e, x, dv = R(0.0);
+    aoa_vs_real r = vane_deg - vs_deg - MEAN_DEG, rc, e, x, dv = R(0.0);
     int have_dv = m->v_len == AOA_VS_MONITOR_DVANE_STEP, hit = AOA_VS_TEST_NONE;
     long hit_zero = 0;
     if (!(isfinite(r) && isfinite(vane_deg))) {{
         return -1;
     }}
     m->i += 1;
+    rc = r;
+    if (CENTRE_WINDOW && m->i < CAL_FROM) {{  /* the window: about its running mean */
+        m->r_sum += r;
+        rc = r - m->r_sum / (aoa_vs_real)(m->i + 1);
+    }}
     if (!m->started) {{
-        e = r * START_GAIN;
+        e = rc * START_GAIN;
     }} else {{
-        e = r - PHI * m->r_prev;
+        e = rc - PHI * m->r_prev;
     }}
     if (have_dv) {{  /* the vane's change over m samples (none until m samples are known) */
         dv = vane_deg - m->v_hist[m->v_head];
@@ -266,7 +276,7 @@ int aoa_vs_monitor_step(aoa_vs_monitor_state *m, aoa_vs_real vane_deg, aoa_vs_re
     m->v_hist[m->v_head] = vane_deg;
     m->v_head = (m->v_head + 1) % AOA_VS_MONITOR_DVANE_STEP;
     m->started = 1;
-    m->r_prev = r;
+    m->r_prev = rc;
     x = e / SIGMA_E_DEG;
     if (TEST_MEAN_ON) {{
         /* the calibrated sensor's tighter residual: the smaller design shift */

@@ -90,7 +90,7 @@ class MonitorConfig:
     """
 
     far_per_hour: float = 1e-3
-    bias_deg: float = 2.0
+    bias_deg: float = 2.5
     bias_calibrated_deg: float = 2.0
     calibrated_after_s: float | None = None
     variance_ratio: float = 3.0
@@ -100,6 +100,8 @@ class MonitorConfig:
     classify_window_s: float = 2.0
     buffer_s: float = 30.0
     tests: tuple[str, ...] = TESTS
+    inflation_confidence: float = 0.0
+    centre_window: bool = True
 
     def __post_init__(self) -> None:
         checks = [
@@ -114,6 +116,7 @@ class MonitorConfig:
             ("stuck_ratio", 0 < self.stuck_ratio < 1),
             ("classify_window_s", self.classify_window_s >= 0),
             ("buffer_s", self.buffer_s > self.classify_window_s),
+            ("inflation_confidence", 0.0 <= self.inflation_confidence < 1.0),
         ]
         for key, ok in checks:
             if not ok:
@@ -247,6 +250,7 @@ class VaneMonitor:
         after = self.config.calibrated_after_s
         #: first sample of the calibrated phase (counted from the start or the last reset)
         self.calibrated_from = None if after is None else int(round(after * noise.rate_hz))
+        self._centre = self.config.centre_window and self.calibrated_from is not None
         self.reset()
 
     def mean_reference(self, i: int) -> tuple[float, float]:
@@ -260,6 +264,7 @@ class VaneMonitor:
         """Clear the statistics and the latched alarm (e.g. after maintenance)."""
         self._i = -1
         self._r_prev: float | None = None
+        self._r_sum = 0.0  # residual sum in the window (centre_window)
         self._v_hist: deque[float] = deque(maxlen=self._m)  # the last m vane samples
         self._s = {"mean_up": 0.0, "mean_down": 0.0, "variance": 0.0, "stuck": 0.0}
         self._zero = dict.fromkeys(self._s, 0)
@@ -280,14 +285,20 @@ class VaneMonitor:
         r = float(vane_deg) - float(vs_deg) - nm.mean_deg
         if not (math.isfinite(r) and math.isfinite(vane_deg)):
             raise ValueError(f"sample {i}: vane or virtual sensor is not finite")
+        rc = r
+        if self._centre and i < self.calibrated_from:
+            # the uncalibrated window: the residual about its own running mean (the
+            # per-flight offset the calibration removes at the window's end)
+            self._r_sum += r
+            rc = r - self._r_sum / (i + 1)
         if self._r_prev is None:
-            e = r * math.sqrt(max(1.0 - nm.phi * nm.phi, 0.0))
+            e = rc * math.sqrt(max(1.0 - nm.phi * nm.phi, 0.0))
         else:
-            e = r - nm.phi * self._r_prev
+            e = rc - nm.phi * self._r_prev
         # the vane's change over m samples (None until m samples are known)
         dv = float(vane_deg) - self._v_hist[0] if len(self._v_hist) == self._m else None
         self._v_hist.append(float(vane_deg))
-        self._r_prev = r
+        self._r_prev = rc
         x = e / nm.sigma_e_deg
         th = self.thresholds_
         s = self._s

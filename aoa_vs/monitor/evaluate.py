@@ -187,13 +187,17 @@ def _extreme_value(noise: NoiseModel, traces: dict[str, pd.DataFrame], config: M
                 f"{source}: fault-free calibration flight {bad[0]} alarms the {test} test even "
                 f"with the innovation deviation inflated {F_HI:g}x (virtual sensor too poor?)"
             )
-        infl[test], fit = extreme_value_inflation(list(factors.values()), p)
+        conf = config.inflation_confidence
+        infl[test], fit = extreme_value_inflation(list(factors.values()), p, conf)
         records[test] = {
             **fit.to_dict(),
             "distribution": "gumbel",
             "p_per_flight": p,
             "flight_duration_h": duration_h,
             "quantile": fit.quantile(p),
+            "confidence": conf,
+            "quantile_se": fit.quantile_se(p),
+            "upper_quantile": fit.upper_quantile(p, conf),
             "tests": [test],
             "censored_at_lower_bound": sum(f <= F_LO for f in factors.values()),
             "max_factor": max(factors.values()),

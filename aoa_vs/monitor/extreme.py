@@ -39,6 +39,25 @@ class GumbelFit:
             raise ValueError(f"exceedance probability must be in (0, 1), got {p_exceed!r}")
         return self.loc - self.scale * math.log(-math.log1p(-p_exceed))
 
+    def quantile_se(self, p_exceed: float) -> float:
+        """Asymptotic standard error of the ML quantile at ``p_exceed``: with y the reduced
+        variate, Var = scale^2 / n (1.1087 + 0.5140 y + 0.6079 y^2), from the Gumbel MLE's
+        inverse Fisher information (Var loc 1 + 6 (1 - gamma)^2 / pi^2, Var scale 6 / pi^2,
+        Cov 6 (1 - gamma) / pi^2, each times scale^2 / n)."""
+        y = -math.log(-math.log1p(-p_exceed))
+        c = 6.0 / math.pi**2
+        v = (1.0 + c * (1.0 - EULER_GAMMA) ** 2) + 2.0 * c * (1.0 - EULER_GAMMA) * y + c * y * y
+        return self.scale * math.sqrt(v / self.n)
+
+    def upper_quantile(self, p_exceed: float, confidence: float) -> float:
+        """One-sided upper confidence bound of the quantile (normal approximation)."""
+        from scipy.stats import norm
+
+        if not 0.0 <= confidence < 1.0:
+            raise ValueError(f"confidence must be in [0, 1), got {confidence!r}")
+        z = float(norm.ppf(confidence)) if confidence > 0 else 0.0
+        return self.quantile(p_exceed) + max(z, 0.0) * self.quantile_se(p_exceed)
+
     def to_dict(self) -> dict[str, float | str | int]:
         return asdict(self)
 
@@ -87,8 +106,9 @@ def silencing_factor(silent: Callable[[float], bool], lo: float = F_LO, hi: floa
 
 
 def extreme_value_inflation(
-    factors: Sequence[float], p_exceed: float
+    factors: Sequence[float], p_exceed: float, confidence: float = 0.0
 ) -> tuple[float, GumbelFit]:
-    """(inflation, fit): the Gumbel quantile of ``factors`` at ``p_exceed``, never below 1."""
+    """(inflation, fit): the Gumbel quantile of ``factors`` at ``p_exceed`` (its upper
+    ``confidence`` bound when > 0), never below 1."""
     fit = fit_gumbel(factors)
-    return max(1.0, fit.quantile(p_exceed)), fit
+    return max(1.0, fit.upper_quantile(p_exceed, confidence)), fit

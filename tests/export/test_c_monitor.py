@@ -201,11 +201,13 @@ def test_calibrated_phase_reference_alarms_at_the_same_samples(faults, builds, t
     the switch changes the statistic (the plain monitor's differs after 10 s)."""
     doc = json.loads(Path(faults.monitor).read_text())
     doc["config"]["calibrated_after_s"] = 10.0
+    doc["config"]["centre_window"] = False  # the switch alone (the centring: below)
     monitor = tmp_path / "monitor-cal.json"
     monitor.write_text(json.dumps(doc))
     folder = tmp_path / "export"
     export(faults.models["paper"], folder, monitor)
     assert "#define CAL_FROM 500L" in (folder / "aoa_vs_monitor.c").read_text()
+    assert "#define CENTRE_WINDOW 0" in (folder / "aoa_vs_monitor.c").read_text()
     exes = build(folder), build(folder, single=True)
     onboard = OnboardSensor.from_files(faults.models["paper"], monitor)
     plain = OnboardSensor.from_files(faults.models["paper"], faults.monitor)
@@ -265,4 +267,39 @@ def test_variance_test_own_scale_alarms_at_the_same_samples(faults, tmp_path):
         ref = python_output(one, f.data)
         np.testing.assert_array_equal(ref["cusum_mean_up_norm"], py["cusum_mean_up_norm"])
         changed += not np.allclose(ref["cusum_variance_norm"], py["cusum_variance_norm"])
+    assert changed >= 10
+
+
+def test_centred_window_alarms_at_the_same_samples(faults, tmp_path):
+    """The window's residual centred on its running mean (``MonitorConfig.centre_window``,
+    before ``CAL_FROM``): the C build centres as the Python one does, up to the same sample;
+    the statistics differ from the uncentred monitor's inside the window."""
+    doc = json.loads(Path(faults.monitor).read_text())
+    doc["config"]["calibrated_after_s"] = 10.0
+    doc["config"]["centre_window"] = True
+    monitor = tmp_path / "monitor-centre.json"
+    monitor.write_text(json.dumps(doc))
+    doc["config"]["centre_window"] = False
+    uncentred = tmp_path / "monitor-uncentred.json"
+    uncentred.write_text(json.dumps(doc))
+    folder = tmp_path / "export"
+    export(faults.models["paper"], folder, monitor)
+    assert "#define CENTRE_WINDOW 1" in (folder / "aoa_vs_monitor.c").read_text()
+    exes = build(folder), build(folder, single=True)
+    onboard = OnboardSensor.from_files(faults.models["paper"], monitor)
+    plain = OnboardSensor.from_files(faults.models["paper"], uncentred)
+    changed = 0
+    for f in faults.flights("estimation", "validation"):
+        py = python_output(onboard, f.data)
+        for k, exe in enumerate(exes):
+            c = run_check(exe, f.data)
+            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], f.flight_id)
+            assert (c["alarm_test"] == py["alarm_test"]).all(), f.flight_id
+            assert (c["fault_class"] == py["fault_class"]).all(), f.flight_id
+            if k == 0:
+                for s in STATS:
+                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+        ref = python_output(plain, f.data)
+        n = 500 + int(np.argmax(np.isfinite(py["alpha_vs_deg"].to_numpy())))
+        changed += not np.allclose(ref["cusum_mean_up_norm"][:n], py["cusum_mean_up_norm"][:n])
     assert changed >= 10

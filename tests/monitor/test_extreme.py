@@ -9,6 +9,7 @@ import pytest
 from scipy.stats import gumbel_r
 
 from aoa_vs.monitor.extreme import (
+    GumbelFit,
     extreme_value_inflation,
     fit_gumbel,
     gumbel_moments,
@@ -59,3 +60,28 @@ def test_silencing_factor_bisection():
     assert silencing_factor(lambda f: f >= 1.37) >= 1.37
     assert silencing_factor(lambda f: True) == 0.25
     assert silencing_factor(lambda f: False) == math.inf
+
+
+def test_quantile_standard_error_matches_the_spread_of_ml_fits():
+    """The closed-form asymptotic standard error of the ML quantile (inverse Fisher
+    information) against the spread of the quantile over 400 fits of 40 Gumbel draws, at
+    the monitor's per-flight exceedance probability; the upper bound adds z(confidence) of it."""
+    rng = np.random.default_rng(7)
+    p, n = 1e-5, 40
+    loc, scale = 0.8, 0.1
+    q = [fit_gumbel(loc - scale * np.log(-np.log(rng.uniform(size=n)))).quantile(p)
+         for _ in range(400)]
+    fit = fit_gumbel(loc - scale * np.log(-np.log(rng.uniform(size=n))))
+    true = GumbelFit(loc, scale, "mle", n)
+    assert np.std(q) == pytest.approx(true.quantile_se(p), rel=0.15)
+    # the mean of the fits sits near the true quantile (the MLE is consistent)
+    assert np.mean(q) == pytest.approx(true.quantile(p), rel=0.03)
+    assert fit.upper_quantile(p, 0.0) == fit.quantile(p)
+    assert fit.upper_quantile(p, 0.9) == pytest.approx(
+        fit.quantile(p) + 1.2815516 * fit.quantile_se(p), rel=1e-6)
+    # the bound holds in ~90 % of the fits (normal approximation)
+    cover = np.mean([fit_gumbel(loc - scale * np.log(-np.log(rng.uniform(size=n))))
+                     .upper_quantile(p, 0.9) >= true.quantile(p) for _ in range(200)])
+    assert 0.8 < cover < 0.97
+    with pytest.raises(ValueError, match="confidence"):
+        fit.upper_quantile(p, 1.0)
