@@ -200,7 +200,11 @@ def markdown(payload: dict[str, Any]) -> str:
         "extreme-value inflation) with the in-flight calibrated sensor"
         + (f"; mean test design shift {payload['monitor_config']['bias_deg']:g} deg in the "
            f"calibration window, {payload['monitor_config']['bias_calibrated_deg']:g} deg "
-           "after it" if "monitor_config" in payload else "")
+           "after it" + ("; in the window the residual is centred on its running mean"
+                         if payload["monitor_config"].get("centre_window") else "")
+           + ("; the mean and variance tests each with their own extreme-value inflation"
+              if payload.get("per_test_inflation") else "")
+           if "monitor_config" in payload else "")
         + ". Stuck from t = 0: "
         "every fault-free validation flight again with its vane stuck at its first value."
         + (f" Load average (1, 5, 15 min) when written: {payload['load_average']}"
@@ -240,6 +244,15 @@ def markdown(payload: dict[str, Any]) -> str:
                       + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
                                                           for key, _ in TARGETS[:3])
                                   for k, row in res["former_design"].items()), ""]
+        if "previous_design" in res:
+            pc = res["previous_design"].get("monitor_config") or {}
+            lines += [f"The previous design (mean test shift {pc.get('bias_deg', '?')} deg in "
+                      f"the window, {pc.get('bias_calibrated_deg', '?')} deg after it, one "
+                      "inflation for the mean and variance tests, no centring; the same "
+                      "models and flights): "
+                      + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
+                                                          for key, _ in TARGETS[:3])
+                                  for k, row in res["previous_design"]["seeds"].items()), ""]
         absorbed = {k: row["stuck_from_start_caught_or_refused"]["absorbed"]
                     for k, row in res["seeds"].items()
                     if row.get("stuck_from_start_caught_or_refused", {}).get("absorbed")}
@@ -294,11 +307,18 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                     generate(out / kind / f"{r}-k{k}", campaign(r, k, step, validation_flights),
                              jobs, log)
             return
+        # the results the run replaces, when their design differs: quoted side by side
+        previous = None
+        if (where / "monitor-calibrated.json").is_file():
+            prev = json.loads((where / "monitor-calibrated.json").read_text())
+            if prev.get("monitor_config") != json.loads(json_text(asdict(MonitorConfig()))):
+                previous = prev
         payload: dict[str, Any] = {
             "seeds": {"kind": kind, "step": step, "k": k_list},
             "validation_flights": validation_flights, "fit_config": "scenarios/fit-monitor.toml",
             "monitor_config": json.loads(json_text(asdict(MonitorConfig()))),
-            "calibration": "examples/calibration.toml", "results": {}}
+            "calibration": "examples/calibration.toml", "per_test_inflation": True,
+            "results": {}}
         for r in regs:
             res: dict[str, Any] = {"seeds": {}}
             for k in k_list:
@@ -310,6 +330,9 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                 if "former" in got:
                     res.setdefault("former_design", {})[str(k)] = seed_row(got["former"])
             res["combined"] = combine({int(k): v for k, v in res["seeds"].items()})
+            if previous is not None and r in previous.get("results", {}):
+                res["previous_design"] = {"monitor_config": previous.get("monitor_config"),
+                                          "seeds": previous["results"][r]["seeds"]}
             payload["results"][r] = res
         # a development run is not a result to quote: it stays with its data
         payload["load_average"] = [round(x, 2) for x in os.getloadavg()]

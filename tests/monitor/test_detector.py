@@ -150,7 +150,8 @@ def test_calibrated_phase_takes_the_smaller_shift_from_its_sample_on():
 
     nm = _noise(phi=0.78, sigma_e=0.26)
     plain = _mean_only(3.0)
-    cfg = replace(plain, bias_calibrated_deg=2.0, calibrated_after_s=30.0)
+    # the switch alone (the window's centring: test_centred_window_...)
+    cfg = replace(plain, bias_calibrated_deg=2.0, calibrated_after_s=30.0, centre_window=False)
     th = design_thresholds(nm, cfg)
     mon = VaneMonitor(nm, cfg)
     assert mon.calibrated_from == 1500
@@ -166,6 +167,46 @@ def test_calibrated_phase_takes_the_smaller_shift_from_its_sample_on():
         ramp = np.r_[np.zeros(n0), np.arange(n - n0) / RATE]
         k = _first_alarm(ramp, nm, c)
         assert abs((k - n0) / RATE - expect) <= 1.0 / RATE, (n0, c, (k - n0) / RATE, expect)
+
+
+def test_centred_window_removes_an_offset_and_follows_its_closed_form_on_a_ramp():
+    """``centre_window``: before ``calibrated_after_s`` the mean test sees the residual less
+    its running mean. A constant offset (the uncalibrated sensor's per-flight error) leaves
+    the statistics at exactly 0 in the window, where the uncentred test alarms on it; on a
+    ramp starting in the window the statistic is the CUSUM of the closed-form centred ramp
+    r_c[i] = r[i] - (sum_{j<=i} r[j]) / (i + 1), whitened, sample for sample; from the
+    calibrated phase on the residual is the monitor's own again."""
+    from dataclasses import replace
+
+    from aoa_vs.monitor.theory import cusum_path
+
+    nm = _noise(phi=0.78, sigma_e=0.26)
+    cfg = replace(_mean_only(3.0), bias_calibrated_deg=2.0, calibrated_after_s=30.0)
+    assert cfg.centre_window
+    offset = np.full(1400, 2.0)  # > b / 2: the uncentred window test alarms on it
+    mon = VaneMonitor(nm, cfg)
+    states = [mon.update(x, 0.0) for x in offset]
+    assert all(st.mean_up == 0.0 and st.mean_down == 0.0 and not st.alarm for st in states)
+    assert _first_alarm(offset, nm, replace(cfg, centre_window=False)) is not None
+    n0, n = 1000, 1800
+    r = np.r_[np.zeros(n0), np.arange(n - n0) / RATE] + 0.3
+    i = np.arange(n)
+    rc = np.where(i < 1500, r - np.cumsum(r) / (i + 1), r)
+    e = np.r_[rc[0] * math.sqrt(1 - nm.phi**2), rc[1:] - nm.phi * rc[:-1]]
+    x = e / nm.sigma_e_deg
+    th = design_thresholds(nm, cfg)
+    k = np.where(i < 1500, th.k_mean, th.k_mean_calibrated)
+    h = np.where(i < 1500, th.h_mean, th.h_mean_calibrated)
+    up = cusum_path(x - k)
+    mon = VaneMonitor(nm, cfg)
+    got = np.array([mon.update(v, 0.0).mean_up for v in r])
+    np.testing.assert_allclose(got, up, rtol=1e-12, atol=1e-12)
+    first = int(np.argmax(up > h))
+    assert up[first] > h[first] and _first_alarm(r, nm, cfg) == first
+    # the window's running mean takes little of a ramp 20 s in: within 0.1 s of the
+    # uncentred window test on the same ramp without the offset
+    plain = _first_alarm(r - 0.3, nm, replace(cfg, centre_window=False))
+    assert 0 <= first - plain <= 0.1 * RATE, (first, plain)
 
 
 def test_offset_below_half_the_design_shift_never_alarms_above_it_at_the_computed_sample():
