@@ -33,12 +33,16 @@ _D = MonitorConfig()
               show_default=True,
               help="Residual shift the mean test is tuned for once the in-flight "
                    "calibration has frozen (after its window).")
+@click.option("--centre-window/--no-centre-window", default=_D.centre_window, show_default=True,
+              help="In the calibration window, test the residual about its running mean (the "
+                   "per-flight offset the calibration removes at the window's end).")
 @click.option("--variance-ratio", type=float, default=_D.variance_ratio, show_default=True,
               help="Residual standard-deviation increase the variance test is tuned for.")
 @click.option("--inflation", default="auto", show_default=True,
               help="Factor (>= 1) on the calibrated innovation standard deviation, 'auto' "
-                   "(extreme value: the Gumbel quantile of the calibration flights' silencing "
-                   "factors at the design per-flight false-alarm probability, >= 1) or "
+                   "(extreme value, for the mean and the variance test each: the Gumbel quantile "
+                   "of the calibration flights' silencing factors at the test's share of the "
+                   "design per-flight false-alarm probability, >= 1) or "
                    "'silent' (the smallest that keeps every calibration flight free of alarms).")
 @click.option("--calibration-residuals", "residuals", type=click.Choice(["cv", "in-sample"]),
               default="cv", show_default=True,
@@ -55,8 +59,8 @@ _D = MonitorConfig()
 @dask_option("Monitor the flights")
 @click.option("--quiet", is_flag=True, help="No progress on stderr.")
 def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bias_deg,
-            bias_calibrated_deg, variance_ratio, inflation, residuals, folds, in_flight,
-            figures, jobs, dask_address, quiet) -> None:
+            bias_calibrated_deg, centre_window, variance_ratio, inflation, residuals, folds,
+            in_flight, figures, jobs, dask_address, quiet) -> None:
     """Detect vane faults in DATA with MODEL's virtual sensor; write alarms and statistics."""
     from .. import progress
     from ..errors import ConfigError
@@ -70,7 +74,8 @@ def monitor(model, data, out, calibration, cal_splits, splits, far_per_hour, bia
         if not inflation >= 1.0:
             raise ConfigError("--inflation must be 'auto', 'silent' or a number >= 1")
     cfg = MonitorConfig(far_per_hour=far_per_hour, bias_deg=bias_deg,
-                        bias_calibrated_deg=bias_calibrated_deg, variance_ratio=variance_ratio)
+                        bias_calibrated_deg=bias_calibrated_deg, centre_window=centre_window,
+                        variance_ratio=variance_ratio)
     t0 = time.perf_counter()
     say = (lambda _m: None) if quiet else (lambda m: click.echo(m, err=True))
     with (flight_executor(jobs, dask_address) as pool,

@@ -190,7 +190,7 @@ def monitor_dataset(
         vs = CalibratedSensor(own, cal_spec, noise, config)
     noise = replace(noise, residuals=residuals, folds=folds if residuals == "cv" else 0)
     say(f"innovation deviation {noise.sigma_e_deg:.3f} deg (inflation {noise.inflation:.4g}, "
-        f"{noise.inflation_rule})")
+        f"{noise.inflation_rule}), variance test {noise.sigma_e_variance_deg:.3f} deg")
     thresholds = design_thresholds(noise, config)
     say(f"monitoring {len(flights)} flight(s) of {data}")
     # one flight in memory at a time (per worker); only scores and alarms are kept

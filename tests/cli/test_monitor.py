@@ -231,7 +231,7 @@ DESIGNS = {
     "loose": (["--far-per-hour", "1e-2", "--inflation", "1", "--bias-deg", "2.5",
                "--variance-ratio", "2.5"], 1.0),
     "strict": (["--far-per-hour", "1e-4", "--inflation", "1.5", "--bias-deg", "2.5",
-                "--variance-ratio", "2.5"], 1.5),
+                "--variance-ratio", "2.5", "--no-centre-window"], 1.5),
 }
 
 
@@ -252,6 +252,7 @@ def test_design_options_reach_the_files_and_set_the_thresholds(designs):
         for cfg in (summary["config"], doc["config"]):
             assert (cfg["far_per_hour"], cfg["bias_deg"], cfg["variance_ratio"]) == (
                 far[name], 2.5, 2.5)
+            assert cfg["centre_window"] is (name == "loose")
         nm, th = doc["noise_model"], doc["thresholds"]
         assert th == summary["thresholds"]
         # --inflation N: a fixed factor on the largest per-flight innovation deviation
