@@ -79,19 +79,22 @@ class MonitorConfig:
     :func:`aoa_vs.monitor.report.monitor_dataset` sets the window from the model's
     calibration design.
 
-    Both shifts are 2 deg (chosen on development seeds, docs/monitor.md "Drifts in the
+    Both shifts are 2.5 deg, and in the window the residual is centred on its running mean
+    (``centre_window``; chosen on development seeds, docs/monitor.md "Drifts in the
     calibration window"): a ramp is found sooner with a smaller shift
-    (:meth:`Thresholds.predicted_drift_delay_s`), and once each test has its own
-    extreme-value inflation (:func:`aoa_vs.monitor.evaluate.calibrate_on_flights`) the
-    uncalibrated residual of the window needs no larger one. With the former 3 deg in the
-    window a 1 deg/s drift starting there was found after 2 s in 25-60 % of the flights
-    (development seeds), against ~0.3 % with 2 deg. A design shift below about twice the
-    largest nominal error excursion turns model error into false alarms.
+    (:meth:`Thresholds.predicted_drift_delay_s`), and once the window's per-flight offset is
+    centred away and each test has its own extreme-value inflation
+    (:func:`aoa_vs.monitor.evaluate.calibrate_on_flights`), the window needs no larger one
+    than the calibrated phase. 2 deg (the previous calibrated-phase shift) raised false alarms
+    on clean-flight model-error excursions of ~1.2 deg after the window, the previous 3 deg in
+    the window missed a third to a half of the 1 deg/s drifts starting there (development
+    seeds). A design shift below about twice the largest nominal error excursion turns model
+    error into false alarms.
     """
 
     far_per_hour: float = 1e-3
     bias_deg: float = 2.5
-    bias_calibrated_deg: float = 2.0
+    bias_calibrated_deg: float = 2.5
     calibrated_after_s: float | None = None
     variance_ratio: float = 3.0
     variance_clip: float = 9.0

@@ -201,16 +201,21 @@ def test_calibrated_phase_reference_alarms_at_the_same_samples(faults, builds, t
     the switch changes the statistic (the plain monitor's differs after 10 s)."""
     doc = json.loads(Path(faults.monitor).read_text())
     doc["config"]["calibrated_after_s"] = 10.0
+    # a calibrated-phase shift of its own (the default has both at 2.5 deg)
+    doc["config"]["bias_deg"], doc["config"]["bias_calibrated_deg"] = 3.0, 2.0
     doc["config"]["centre_window"] = False  # the switch alone (the centring: below)
     monitor = tmp_path / "monitor-cal.json"
     monitor.write_text(json.dumps(doc))
+    doc["config"]["calibrated_after_s"] = None  # the same design without the switch
+    no_switch = tmp_path / "monitor-plain.json"
+    no_switch.write_text(json.dumps(doc))
     folder = tmp_path / "export"
     export(faults.models["paper"], folder, monitor)
     assert "#define CAL_FROM 500L" in (folder / "aoa_vs_monitor.c").read_text()
     assert "#define CENTRE_WINDOW 0" in (folder / "aoa_vs_monitor.c").read_text()
     exes = build(folder), build(folder, single=True)
     onboard = OnboardSensor.from_files(faults.models["paper"], monitor)
-    plain = OnboardSensor.from_files(faults.models["paper"], faults.monitor)
+    plain = OnboardSensor.from_files(faults.models["paper"], no_switch)
     assert onboard.monitor.calibrated_from == 500
     changed = 0
     for f in faults.flights("estimation", "validation"):
