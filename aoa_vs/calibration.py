@@ -102,6 +102,10 @@ class CalibrationDesign:
     (the weighed mass of the training flights), ``vane_column``, ``pitch_rate_column`` and
     ``airspeed_column`` (the vane model's ``q / V``); the reference AoA is the model's target.
     ``folds >= 2`` learns on out-of-fold estimates (the model refitted without each fold).
+    ``flag_z > 0`` flags on the z-test of the weight error (module docstring) instead of
+    ``P(E) >= flag_probability``. ``airframe_offset_std_deg`` / ``airframe_slope_std`` (0:
+    off) are the prior spreads of an airframe's vane offset and slope error against the
+    training airframe's, learned over its flights (:class:`AirframeRecord`).
     """
 
     window_s: float = 30.0
@@ -119,6 +123,9 @@ class CalibrationDesign:
     noise_block_s: float = 1.0
     vane_lag_max_s: float = 0.2
     folds: int = 0
+    flag_z: float = 0.0
+    airframe_offset_std_deg: float = 0.0
+    airframe_slope_std: float = 0.0
     weight_column: str = "gross_weight_fms_lbs"
     true_weight_column: str = "gross_weight_lbs"
     vane_column: str = "alpha_vane_deg"
@@ -143,6 +150,9 @@ class CalibrationDesign:
             ("noise_block_s", self.noise_block_s > 0, "> 0"),
             ("vane_lag_max_s", 0 <= self.vane_lag_max_s <= 2, "in [0, 2]"),
             ("folds", self.folds == 0 or self.folds >= 2, "0 (in sample) or >= 2"),
+            ("flag_z", self.flag_z >= 0, ">= 0 (0: the P(E) rule)"),
+            ("airframe_offset_std_deg", self.airframe_offset_std_deg >= 0, ">= 0 (0: off)"),
+            ("airframe_slope_std", self.airframe_slope_std >= 0, ">= 0 (0: off)"),
         )
         for key, ok, rule in checks:
             if not ok:
@@ -332,13 +342,72 @@ class Prior:
     log_pi: np.ndarray
     gain: float
     inv_var: float
+    kappa_mean: float = 0.0
+    kappa_var: float = 0.0
 
 
-def prior_of(cal: CalibrationSpec) -> Prior:
-    """The mixture prior of a learned calibration, precomputed (shared with the runtime)."""
-    d = cal.design
+#: The parameters an airframe shifts for all its flights: the slope error ``g`` and the vane
+#: offset ``beta`` (its vane rigging and gain, its static source; an FMS weight is unbiased).
+AIRFRAME_AXES = (1, 3)
+
+
+@dataclass(frozen=True)
+class AirframeRecord:
+    """What the calibration learned of one airframe over its earlier flights.
+
+    The airframe shifts the ordinary prior's mean by ``U delta`` (``U`` the
+    :data:`AIRFRAME_AXES`), ``delta ~ N(0, S0)`` with ``S0`` the design's
+    ``airframe_slope_std`` and ``airframe_offset_std_deg``. Each calibrated flight adds its
+    evidence on ``delta`` (:func:`airframe_evidence`): ``info`` (2x2) and ``vector`` are the
+    sums of its precision and information vector, so the posterior is
+    ``N((S0^-1 + info)^-1 vector, (S0^-1 + info)^-1)``, exact for Gaussian flights.
+    """
+
+    flights: int = 0
+    info: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
+    vector: tuple[float, float] = (0.0, 0.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"flights": self.flights, "info": [list(r) for r in self.info],
+                "vector": list(self.vector)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> AirframeRecord:
+        return cls(flights=int(d["flights"]),
+                   info=tuple(tuple(float(x) for x in r) for r in d["info"]),  # type: ignore[arg-type]
+                   vector=tuple(float(x) for x in d["vector"]))  # type: ignore[arg-type]
+
+
+def _airframe_spread(d: CalibrationDesign) -> np.ndarray:
+    return np.array([d.airframe_slope_std, d.airframe_offset_std_deg]) ** 2
+
+
+def airframe_shift(cal: CalibrationSpec, airframe: AirframeRecord | None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The ordinary prior's mean and covariance on an airframe with ``airframe``'s record:
+    ``mu + U delta_hat`` and ``Sigma_O + U V U'`` (V the posterior covariance of ``delta``)."""
     mu = np.asarray(cal.mean, dtype=float)
     base = np.asarray(cal.cov, dtype=float)
+    s0 = _airframe_spread(cal.design)
+    on = np.flatnonzero(s0 > 0)
+    if not len(on):
+        return mu, base
+    rec = airframe or AirframeRecord()
+    axes = np.asarray(AIRFRAME_AXES)[on]
+    P = np.asarray(rec.info, dtype=float)[np.ix_(on, on)] + np.diag(1.0 / s0[on])
+    V = np.linalg.inv(P)
+    mu = mu.copy()
+    mu[axes] += V @ np.asarray(rec.vector, dtype=float)[on]
+    base = base.copy()
+    base[np.ix_(axes, axes)] += V
+    return mu, base
+
+
+def prior_of(cal: CalibrationSpec, airframe: AirframeRecord | None = None) -> Prior:
+    """The mixture prior of a learned calibration, precomputed (shared with the runtime), on
+    an airframe with ``airframe``'s record (:func:`airframe_shift`; ``None``: a new one)."""
+    d = cal.design
+    mu, base = airframe_shift(cal, airframe)
     covs = np.stack([base, base, base])
     for h, (i, var) in ((1, (0, d.entry_error_std ** 2)), (2, (3, d.vane_offset_std_deg ** 2))):
         covs[h, i, :] = covs[h, :, i] = 0.0
@@ -350,8 +419,47 @@ def prior_of(cal: CalibrationSpec) -> Prior:
     with np.errstate(divide="ignore"):
         log_pi = np.log(pis)
     return Prior(prec=prec, prec_mu=prec_mu, logdet=np.linalg.slogdet(covs)[1],
-                  quad=prec_mu @ mu, log_pi=log_pi, gain=cal.vane.gain,
-                  inv_var=1.0 / cal.noise_var_deg2)
+                 quad=prec_mu @ mu, log_pi=log_pi, gain=cal.vane.gain,
+                 inv_var=1.0 / cal.noise_var_deg2, kappa_mean=float(mu[0]),
+                 kappa_var=float(base[0, 0]))
+
+
+def airframe_evidence(cal: CalibrationSpec, window_sums: Sequence[float]
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """One flight's evidence on its airframe's shift ``delta`` from its window's running
+    sums: the precision ``U' (S^-1 - S^-1 Lambda^-1 S^-1) U`` and the information vector
+    ``U' S^-1 (theta - mu)`` of its marginal likelihood at ``delta = 0`` (``S = Sigma_O``,
+    ``Lambda = S^-1 + F / sigma^2``, ``theta`` the ordinary posterior mean under ``N(mu, S)``),
+    both over the two :data:`AIRFRAME_AXES` (zero where the design's spread is 0)."""
+    mu = np.asarray(cal.mean, dtype=float)
+    sinv = np.linalg.inv(np.asarray(cal.cov, dtype=float))
+    F, g, _ = _information(np.asarray(window_sums, dtype=float)[None], cal.vane.gain)
+    iv = 1.0 / cal.noise_var_deg2
+    lam_inv = np.linalg.inv(sinv + F[0] * iv)
+    theta = lam_inv @ (sinv @ mu + g[0] * iv)
+    axes = list(AIRFRAME_AXES)
+    prec = (sinv - sinv @ lam_inv @ sinv)[np.ix_(axes, axes)]
+    vec = (sinv @ (theta - mu))[axes]
+    off = _airframe_spread(cal.design) <= 0
+    prec[off, :] = prec[:, off] = 0.0
+    vec[off] = 0.0
+    return prec, vec
+
+
+def airframe_update(cal: CalibrationSpec, record: AirframeRecord | None,
+                    state: CalibrationState, window_sums: Sequence[float]) -> AirframeRecord:
+    """The airframe's record after a flight: its evidence added when the flight is an
+    ordinary one (calibrated, not flagged, ``P(E)`` and ``P(V)`` below one half), else
+    unchanged (a wrong weight or a bad vane says nothing of the airframe)."""
+    rec = record or AirframeRecord()
+    if state.status != CALIBRATED or state.weight_flag or state.p_entry >= 0.5 \
+            or state.p_vane >= 0.5 or not np.any(_airframe_spread(cal.design) > 0):
+        return rec
+    prec, vec = airframe_evidence(cal, window_sums)
+    info = np.asarray(rec.info, dtype=float) + prec
+    return AirframeRecord(flights=rec.flights + 1,
+                          info=tuple(tuple(float(x) for x in r) for r in info),  # type: ignore[arg-type]
+                          vector=tuple(float(x) for x in np.asarray(rec.vector) + vec))  # type: ignore[arg-type]
 
 
 #: Columns of the running sums: n, sum Ls, sum Ls^2, sum r, sum Ls r, sum r^2.
@@ -379,6 +487,7 @@ class _Posterior:
 
     theta: np.ndarray         # (T, 4) mixture mean
     kappa_entry: np.ndarray   # (T,) kappa under E
+    kappa_entry_var: np.ndarray  # (T,) its posterior variance under E
     kappa_std: np.ndarray     # (T,) mixture standard deviation of kappa
     weights: np.ndarray       # (T, 3) posterior probabilities of O, E, V
     residual_rms: np.ndarray  # (T,) RMS of r - phi' theta over the samples so far
@@ -404,7 +513,8 @@ def _posterior(stats: np.ndarray, pr: Prior) -> _Posterior:
     ss = (stats[:, _RR] - 2.0 * np.einsum("ti,ti->t", theta, g)
           + np.einsum("ti,tij,tj->t", theta, F, theta))
     rms = np.where(n > 0, np.sqrt(np.maximum(ss, 0.0) / np.maximum(n, 1.0)), 0.0)
-    return _Posterior(theta=theta, kappa_entry=thetas[:, 1, 0], kappa_std=kstd, weights=w,
+    return _Posterior(theta=theta, kappa_entry=thetas[:, 1, 0], kappa_entry_var=var_k[:, 1],
+                      kappa_std=kstd, weights=w,
                       residual_rms=rms, centre=m, n=n)
 
 
@@ -463,16 +573,24 @@ def _state_of(post: _Posterior, i: int, t_s: float) -> CalibrationState:
         residual_rms_deg=float(post.residual_rms[i]))
 
 
-def _flag_and_stop(post: _Posterior, cal: CalibrationSpec) -> tuple[np.ndarray, np.ndarray]:
+def _flag_and_stop(post: _Posterior, cal: CalibrationSpec, pr: Prior
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """Per posterior row: does the weight check fire, does the stop rule hold (before the
     window's last sample is known)?"""
     d = cal.design
     enough = post.n >= max(1, round(d.min_window_s * cal.rate_hz))
-    eps = np.abs(_weight_errors(post.theta[:, 0]))
-    flag = (enough & (eps >= d.flag_error) & (eps <= d.entry_error_max)
-            & (post.weights[:, 1] >= d.flag_probability)
-            & (post.weights[:, 2] < d.refuse_probability)
-            & (post.residual_rms <= cal.residual_limit_deg))
+    common = (enough & (post.weights[:, 2] < d.refuse_probability)
+              & (post.residual_rms <= cal.residual_limit_deg))
+    if d.flag_z > 0:
+        # z-test of E's estimate against the ordinary spread: a controlled false-flag rate
+        eps = np.abs(_weight_errors(post.kappa_entry))
+        z = np.abs(post.kappa_entry - pr.kappa_mean) / np.sqrt(pr.kappa_var
+                                                                + post.kappa_entry_var)
+        flag = common & (eps >= d.flag_error) & (eps <= d.entry_error_max) & (z >= d.flag_z)
+    else:
+        eps = np.abs(_weight_errors(post.theta[:, 0]))
+        flag = (common & (eps >= d.flag_error) & (eps <= d.entry_error_max)
+                & (post.weights[:, 1] >= d.flag_probability))
     stop = enough & (post.kappa_std <= d.stop_weight_std) if d.stop_weight_std > 0 else \
         np.zeros(len(post.n), bool)
     return flag, stop
@@ -526,10 +644,12 @@ class Calibrator:
     skipped (time still advances).
     """
 
-    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any]):
+    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any],
+                 airframe: AirframeRecord | None = None):
         cal = _as_calibration(calibration)
         self.calibration = cal
-        self._prior = prior_of(cal)
+        self.airframe = airframe
+        self._prior = prior_of(cal, airframe)
         self._a = lag_coefficient(cal.vane.lag_s, cal.rate_hz)
         self._n_window = window_samples(cal)
         self._stats = np.zeros(6)
@@ -567,7 +687,7 @@ class Calibrator:
             self._post = _posterior(self._stats[None], self._prior)
         stop = False
         if self._post is not None:
-            flag, stops = _flag_and_stop(self._post, cal)
+            flag, stops = _flag_and_stop(self._post, cal, self._prior)
             if flag[0] and not self._flag:
                 self._flag = _flag_record(self._post, 0, t_s)
             stop = bool(stops[0]) and k < self._n_window - 1
@@ -598,9 +718,14 @@ class Calibrator:
             q_dps, tas_kt = 0.0, 1.0
         self.update(raw_deg, dalpha_dlnw_deg, vane_deg, q_dps, tas_kt, alarm)
 
-    def reset(self) -> None:
-        """Start again (a new flight)."""
-        self.__init__(self.calibration)  # type: ignore[misc]
+    @property
+    def window_sums(self) -> tuple[float, ...]:
+        """The six running sums of the samples used (:func:`airframe_update`'s input)."""
+        return tuple(float(x) for x in self._stats)
+
+    def reset(self, airframe: AirframeRecord | None = None) -> None:
+        """Start again (a new flight), on an airframe with record ``airframe``."""
+        self.__init__(self.calibration, airframe)  # type: ignore[misc]
 
 
 # ----------------------------------------------------------------------------- batch
@@ -619,19 +744,23 @@ class CalibrationTrack:
     residual_rms_deg: np.ndarray
     calibrated_deg: np.ndarray
     final: CalibrationState
+    window_sums: tuple[float, ...] = (0.0,) * 6
 
 
 def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate: np.ndarray,
                      sensitivity: np.ndarray, vane: np.ndarray, q_dps: np.ndarray,
-                     tas_kt: np.ndarray, alarm: np.ndarray | None = None) -> CalibrationTrack:
+                     tas_kt: np.ndarray, alarm: np.ndarray | None = None,
+                     airframe: AirframeRecord | None = None) -> CalibrationTrack:
     """The :class:`Calibrator` over a whole flight at once: the same numbers, vectorised.
 
     Arrays are per sample from the sensor's start; ``alarm`` is the monitor's alarm flag. The
     per-sample arrays hold the state after each sample (constant from the freeze on);
     ``calibrated_deg`` is NaN up to the freeze sample, the uncalibrated estimate after a
-    refusal.
+    refusal. ``airframe``: the record of the flight's airframe (:class:`AirframeRecord`);
+    ``window_sums`` of the result and the final state update it (:func:`airframe_update`).
     """
     cal = _as_calibration(calibration)
+    pr = prior_of(cal, airframe)
     y, s, v, q, tas = (np.asarray(a, dtype=float) for a in
                        (estimate, sensitivity, vane, q_dps, tas_kt))
     n_all = len(y)
@@ -651,11 +780,11 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
     inc = np.zeros((n_all, 6))
     inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r], axis=1)
     first = int(idx[0]) if len(idx) else n_use  # posterior rows: samples first .. n_use-1
-    post = _posterior(np.cumsum(inc, axis=0)[first:n_use], prior_of(cal)) \
-        if n_use > first else None
+    sums = np.cumsum(inc, axis=0)
+    post = _posterior(sums[first:n_use], pr) if n_use > first else None
     flag = stop = np.zeros(0, bool)
     if post is not None:
-        flag, stop = _flag_and_stop(post, cal)
+        flag, stop = _flag_and_stop(post, cal, pr)
         stop &= np.arange(first, n_use) < n_window - 1
     # the freeze: the first of stop rule, window end and alarm (none in a short flight)
     k_stop = first + int(np.argmax(stop)) if stop.any() else n_all
@@ -691,7 +820,9 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
     if k_freeze < n_all:
         after = slice(k_freeze + 1, None)
         calibrated[after] = calibrated_value(final, y[after], s[after])
-    return CalibrationTrack(time_s=t, calibrated_deg=calibrated, final=final, **arrays)
+    used = tuple(float(x) for x in sums[k_last]) if 0 <= k_last < n_all else (0.0,) * 6
+    return CalibrationTrack(time_s=t, calibrated_deg=calibrated, final=final,
+                            window_sums=used, **arrays)
 
 
 # ----------------------------------------------------------------------------- learning

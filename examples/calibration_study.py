@@ -71,6 +71,8 @@ from aoa_vs.assess.paper import (  # noqa: E402
 )
 from aoa_vs.calibration import (  # noqa: E402
     REFUSED,
+    AirframeRecord,
+    airframe_update,
     calibration_of,
     read_design,
 )
@@ -87,21 +89,24 @@ GOALS = {"uncal_pse_deg": 1.1, "cal_pse_deg": 0.5, "cal_mse_deg": 0.10, "weight_
 # ----------------------------------------------------------------------------- per flight
 
 
-def flight_row(model, cal, flight, stuck: bool = False) -> dict[str, Any]:
+def flight_row(model, cal, flight, stuck: bool = False, airframe: AirframeRecord | None = None
+               ) -> tuple[dict[str, Any], Any]:
     """Uncalibrated and calibrated errors, the weight estimate and the check of one flight
-    (:func:`aoa_vs.assess.calibrated.calibrated_run`, as ``validate`` computes them)."""
+    (:func:`aoa_vs.assess.calibrated.calibrated_run`, as ``validate`` computes them) on an
+    airframe with record ``airframe``; the row and the run."""
     d = flight.data
     y = np.concatenate([np.full(model.max_lag_, np.nan), model.simulate(flight)])
     vane = None
     if stuck:
         vane = d[cal.design.vane_column].to_numpy(dtype=float)
         vane = np.full_like(vane, vane[np.flatnonzero(np.isfinite(y))[0]])
-    run = calibrated_run(model, flight, cal, y, vane=vane)
+    run = calibrated_run(model, flight, cal, y, vane=vane, airframe=airframe)
     st = run.state
     alpha = d[model.target_].to_numpy(dtype=float)
     valid = np.isfinite(y)
     after = np.isfinite(run.estimate_deg)
     row: dict[str, Any] = {"flight_id": flight.flight_id, "status": st.status,
+                           "airframe_flights": 0 if airframe is None else airframe.flights,
                            **flight_columns(run, weight_truth(flight))}
     for name, est, mask in (("uncal", y, valid), ("uncal_after", y, after),
                             ("cal_after", run.estimate_deg, after)):
@@ -111,7 +116,21 @@ def flight_row(model, cal, flight, stuck: bool = False) -> dict[str, Any]:
                                                               m.peak_abs_error_deg)
     if after.any():
         row["cal_bias_deg"] = float(np.mean(run.estimate_deg[after] - alpha[after]))
-    return row
+    return row, run
+
+
+def airframe_rows(model, cal, flights) -> tuple[list[dict[str, Any]], list[Any]]:
+    """:func:`flight_row` over one campaign's flights in their order: one airframe, its
+    record learned flight after flight (:func:`aoa_vs.calibration.airframe_update`); the rows
+    and the record each flight started from."""
+    rec: AirframeRecord | None = None
+    rows, records = [], []
+    for f in flights:
+        records.append(rec)
+        row, run = flight_row(model, cal, f, airframe=rec)
+        rows.append(row)
+        rec = airframe_update(cal, rec, run.state, run.window_sums)
+    return rows, records
 
 
 def fit_config_with(fit_config: Path, calibration: Path | None) -> FitConfig:
@@ -132,13 +151,18 @@ def study_one(root: str, regime: str, cfg: FitConfig) -> dict[str, Any]:
     cal = calibration_of(model)
     val = load_flights(data / "light", regime, "validation")
     wc = load_flights(data / "weight", regime, "validation")
+    # each campaign is one airframe (the chain's installation residuals): the paper
+    # validation flights the training airframe's, the weight-check flights another's
+    val_rows, val_records = airframe_rows(model, cal, val)
+    wc_rows, _ = airframe_rows(model, cal, wc)
     return {"training": dict(cal.training),
             "prior_sd": [float(np.sqrt(cal.cov[i][i])) for i in range(4)],
             "noise_sd_deg": float(np.sqrt(cal.noise_var_deg2)),
             "residual_limit_deg": cal.residual_limit_deg,
-            "validation": [flight_row(model, cal, f) for f in val],
-            "stuck": [flight_row(model, cal, f, stuck=True) for f in val],
-            "weight_check": [flight_row(model, cal, f) for f in wc]}
+            "validation": val_rows,
+            "stuck": [flight_row(model, cal, f, stuck=True, airframe=rec)[0]
+                      for f, rec in zip(val, val_records, strict=True)],
+            "weight_check": wc_rows}
 
 
 # ----------------------------------------------------------------------------- summary

@@ -16,11 +16,17 @@ from aoa_vs.calibration import (
     CalibrationSpec,
     Calibrator,
     VaneModel,
+    _information,
+    _posterior,
+    airframe_evidence,
+    airframe_shift,
+    airframe_update,
     calibrate_flight,
     calibration_of,
     lagged,
     learn_calibration,
     parse_design,
+    prior_of,
 )
 from aoa_vs.dataset import FlightMeta, flight_path, write_flight
 from aoa_vs.errors import ConfigError, ModelError
@@ -64,8 +70,8 @@ def calibration(noise_deg: float = 0.07, sd=(0.01, 0.005, 0.1, 0.05),
                        rate_hz=RATE)
 
 
-def run(cal, f, alarm=None):
-    return calibrate_flight(cal, f["y"], f["s"], f["vane"], f["q"], f["tas"], alarm)
+def run(cal, f, alarm=None, airframe=None):
+    return calibrate_flight(cal, f["y"], f["s"], f["vane"], f["q"], f["tas"], alarm, airframe)
 
 
 def test_known_weight_error_and_offset_are_recovered():
@@ -359,7 +365,8 @@ def test_read_design_file(tmp_path):
 
     shipped = Path(__file__).parents[1] / "examples" / "calibration.toml"
     d = read_design(shipped)
-    assert d["window_s"] == 30.0 and d["flag_error"] == 0.04 and d["min_window_s"] == 10.0
+    assert d["window_s"] == 30.0 and d["flag_error"] == 0.03 and d["min_window_s"] == 10.0
+    assert d["flag_z"] == 4.25 and d["airframe_offset_std_deg"] == 0.3
     cfg = FitConfig.from_dict(LIFT_CONFIG).replace(calibration=d)
     assert cfg.calibration == d
     bad = tmp_path / "c.toml"
@@ -369,3 +376,88 @@ def test_read_design_file(tmp_path):
     bad.write_text("window_s = 3.0\n")
     with pytest.raises(ConfigError, match=r"c\.toml: missing table \[calibration\]"):
         read_design(bad)
+
+
+# ----------------------------------------------------------------------------- airframe
+
+
+AIRFRAME = {"airframe_offset_std_deg": 0.3, "airframe_slope_std": 0.01}
+
+
+def test_airframe_evidence_is_the_derivative_of_the_ordinary_evidence():
+    """The evidence a flight gives on its airframe's shift is the gradient and curvature, at
+    delta = 0, of the ordinary hypothesis's log evidence as its prior mean moves along the
+    slope and vane-offset axes (exactly quadratic: Gaussian flights)."""
+    cal = calibration(**AIRFRAME)
+    tr = run(cal, synthetic(eps=0.01, b=0.05, beta=0.15, seed=11, noise=0.05))
+    prec, vec = airframe_evidence(cal, tr.window_sums)
+    stats = np.asarray(tr.window_sums)[None]
+
+    def log_z(delta):
+        mu = np.array(cal.mean)
+        mu[[1, 3]] += delta
+        shifted = dataclasses.replace(cal, mean=tuple(mu), design=CalibrationDesign())
+        pr = prior_of(shifted)
+        post = _posterior(stats, pr)
+        # the ordinary hypothesis's log evidence (the terms common to all dropped)
+        F, g, _ = _information(stats, pr.gain)
+        lam = pr.prec[0] + F[0] * pr.inv_var
+        eta = pr.prec_mu[0] + g[0] * pr.inv_var
+        assert post.n[0] > 0
+        return -0.5 * (pr.logdet[0] + np.linalg.slogdet(lam)[1] + pr.quad[0]
+                       - eta @ np.linalg.solve(lam, eta))
+
+    h = np.array([1e-3, 1e-2])
+    e = np.eye(2)
+    grad = [(log_z(h[i] * e[i]) - log_z(-h[i] * e[i])) / (2 * h[i]) for i in range(2)]
+    np.testing.assert_allclose(vec, grad, rtol=1e-5, atol=1e-6)
+    hess = [[(log_z(h[i] * e[i] + h[j] * e[j]) - log_z(h[i] * e[i] - h[j] * e[j])
+              - log_z(-h[i] * e[i] + h[j] * e[j]) + log_z(-h[i] * e[i] - h[j] * e[j]))
+             / (4 * h[i] * h[j]) for j in range(2)] for i in range(2)]
+    np.testing.assert_allclose(prec, -np.array(hess), rtol=1e-4)
+
+
+def test_airframe_record_learns_a_vane_offset_and_removes_its_weight_bias():
+    """Twenty ordinary flights of an airframe whose vane reads 0.25 deg high: alone, each
+    flight hands part of the offset to the weight; with the record the prior's vane offset
+    converges on 0.25 deg and the weight errors come out unbiased."""
+    cal = calibration(sd=(0.01, 0.005, 0.05, 0.05), **AIRFRAME)
+    plain = calibration(sd=(0.01, 0.005, 0.05, 0.05))  # no airframe: the training's prior
+    rng = np.random.default_rng(5)
+    rec, alone, learned = None, [], []
+    for i in range(40):
+        eps = 0.01 * rng.standard_normal()
+        f = synthetic(eps=eps, beta=0.25 + 0.05 * rng.standard_normal(), seed=100 + i,
+                      noise=0.05)
+        alone.append(run(plain, f).final.weight_error - eps)
+        tr = run(cal, f, airframe=rec)
+        learned.append(tr.final.weight_error - eps)
+        rec = airframe_update(cal, rec, tr.final, tr.window_sums)
+    assert rec.flights == 40
+    mu, cov = airframe_shift(cal, rec)
+    assert mu[3] == pytest.approx(0.25, abs=0.03) and np.sqrt(cov[3, 3]) < 0.06
+    assert np.mean(alone) < -0.005  # the vane's offset read as a lighter aircraft
+    assert abs(np.mean(learned[20:])) < 0.002
+    assert np.sqrt(np.mean(np.square(learned[20:]))) < 0.6 * np.sqrt(np.mean(np.square(alone)))
+    # a flagged (gross-error) or refused flight teaches the airframe nothing
+    gross = run(cal, synthetic(eps=0.12, beta=0.25, seed=7, noise=0.05), airframe=rec)
+    assert gross.final.weight_flag
+    assert airframe_update(cal, rec, gross.final, gross.window_sums) == rec
+    # without airframe spreads the record is inert
+    assert airframe_update(plain, None, tr.final, tr.window_sums).flights == 0
+
+
+def test_z_rule_flags_by_the_estimates_own_uncertainty():
+    """flag_z: E's estimate against the ordinary spread (1 %) and its own posterior sd."""
+    cal = calibration(flag_z=4.0, flag_error=0.03)
+    gross = run(cal, synthetic(eps=0.08, seed=3, noise=0.05)).final
+    assert gross.weight_flag and 10.0 - 1 / RATE <= gross.weight_flag_time_s < 30.0
+    assert gross.weight_flag_error == pytest.approx(0.08, abs=0.01)
+    # 3.5 %: 3.5 ordinary sds, under the threshold whatever the estimate's precision
+    assert not run(cal, synthetic(eps=0.035, seed=4, noise=0.05)).final.weight_flag
+    # a less certain estimate needs more data or a larger error: later, or not at all
+    assert run(calibration(flag_z=4.0, flag_error=0.03, noise_deg=6.0),
+               synthetic(eps=0.08, seed=3, noise=0.05)).final.weight_flag_time_s > 15.0
+    noisy = calibration(flag_z=4.0, flag_error=0.03, noise_deg=12.0)
+    assert not run(noisy, synthetic(eps=0.08, seed=3, noise=0.05)).final.weight_flag
+    assert run(noisy, synthetic(eps=0.2, seed=3, noise=0.05)).final.weight_flag

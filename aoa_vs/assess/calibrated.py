@@ -27,6 +27,7 @@ import numpy as np
 from ..calibration import (
     CALIBRATED,
     REFUSED,
+    AirframeRecord,
     CalibrationSpec,
     CalibrationState,
     calibrate_flight,
@@ -64,6 +65,7 @@ class CalibratedRun:
 
     estimate_deg: np.ndarray
     state: CalibrationState
+    window_sums: tuple[float, ...] = (0.0,) * 6
 
     @property
     def cal_state(self) -> str:
@@ -75,13 +77,15 @@ class CalibratedRun:
 
 
 def calibrated_run(model: Any, flight: Flight, cal: CalibrationSpec, estimate: np.ndarray,
-                   *, vane: np.ndarray | None = None,
-                   alarm: np.ndarray | None = None) -> CalibratedRun:
+                   *, vane: np.ndarray | None = None, alarm: np.ndarray | None = None,
+                   airframe: AirframeRecord | None = None) -> CalibratedRun:
     """The calibration of ``model``'s estimate on ``flight``.
 
     ``estimate`` is the model's free-run estimate over the flight's samples (NaN or anything
     for the first ``max_lag_``, which are not used); ``vane`` replaces the flight's vane
-    (a study's injected fault); ``alarm`` is the monitor's alarm flag per sample.
+    (a study's injected fault); ``alarm`` is the monitor's alarm flag per sample;
+    ``airframe`` the record of the flight's airframe over its earlier flights
+    (:func:`aoa_vs.calibration.airframe_update` takes the run's state and ``window_sums``).
     """
     d = cal.design
     data = flight.data
@@ -90,9 +94,9 @@ def calibrated_run(model: Any, flight: Flight, cal: CalibrationSpec, estimate: n
     s = weight_sensitivity(model, flight, d.weight_column)
     v = data[d.vane_column].to_numpy(dtype=float) if vane is None else np.asarray(vane, float)
     tr = calibrate_flight(cal, y, s, v, data[d.pitch_rate_column].to_numpy(dtype=float),
-                          data[d.airspeed_column].to_numpy(dtype=float), alarm)
+                          data[d.airspeed_column].to_numpy(dtype=float), alarm, airframe)
     out = tr.calibrated_deg if tr.final.status != REFUSED else np.full(len(y), np.nan)
-    return CalibratedRun(estimate_deg=out, state=tr.final)
+    return CalibratedRun(estimate_deg=out, state=tr.final, window_sums=tr.window_sums)
 
 
 def weight_truth(flight: Flight) -> dict[str, float | None]:

@@ -88,7 +88,7 @@ typedef struct {{
     /* internal: samples seen, running sums, lagged signals, posterior extras */
     long k;
     int started, post;
-    aoa_vs_cal_real sn, ss, sss, sr, ssr, srr, ly, ls, lq, kstd, kappa_entry;
+    aoa_vs_cal_real sn, ss, sss, sr, ssr, srr, ly, ls, lq, kstd, kappa_entry, kappa_entry_var;
     /* the state after the last sample (aoa_vs.calibration.CalibrationState) */
     int status;        /* AOA_VS_CAL_CALIBRATING, _CALIBRATED, _REFUSED */
     int frozen_by;     /* AOA_VS_CAL_BY_*: window, stop rule, monitor alarm (0: not frozen) */
@@ -135,6 +135,7 @@ def calibration_source(cal: CalibrationSpec) -> str:
         "GAIN": cal.vane.gain, "Q_COEF": cal.vane.q_coef, "LAG_A": oc._a,
         "INV_VAR": oc._iv, "FLAG_ERROR": d.flag_error, "ENTRY_MAX": d.entry_error_max,
         "FLAG_P": d.flag_probability, "REFUSE_P": d.refuse_probability,
+        "FLAG_Z": d.flag_z, "KAPPA_MEAN": oc._kappa_mean, "KAPPA_VAR": oc._kappa_var,
         "STOP_STD": d.stop_weight_std, "RESIDUAL_LIMIT": cal.residual_limit_deg,
     }
     defs = "\n".join(f"#define {k} {_lit(v) if math.isfinite(v) else 'HUGE_VAL'}"
@@ -183,7 +184,7 @@ void aoa_vs_cal_reset(aoa_vs_cal_state *c)
     c->started = c->post = 0;
     c->sn = c->ss = c->sss = c->sr = c->ssr = c->srr = CR(0.0);
     c->ly = c->ls = c->lq = CR(0.0);
-    c->kstd = c->kappa_entry = (aoa_vs_cal_real)NAN;
+    c->kstd = c->kappa_entry = c->kappa_entry_var = (aoa_vs_cal_real)NAN;
     c->status = AOA_VS_CAL_CALIBRATING;
     c->frozen_by = AOA_VS_CAL_BY_NONE;
     c->reason = AOA_VS_CAL_REFUSED_NONE;
@@ -306,6 +307,7 @@ static void posterior(aoa_vs_cal_state *c)
     c->post = 1;
     c->kstd = kstd;
     c->kappa_entry = th[1][0];
+    c->kappa_entry_var = vk[1];
     c->samples = (long)n;
     c->kappa = kap;
     c->slope = g;
@@ -384,9 +386,14 @@ int aoa_vs_cal_step(aoa_vs_cal_state *c, aoa_vs_real estimate_deg, aoa_vs_real d
     }}
     if (c->post) {{
         const int enough = c->samples >= N_MIN;
-        const aoa_vs_cal_real eps = CM(fabs)(weight_error_of(c->kappa));
+        /* FLAG_Z > 0: z-test of E's estimate against the ordinary spread; else P(E) */
+        const aoa_vs_cal_real kap = FLAG_Z > CR(0.0) ? c->kappa_entry : c->kappa;
+        const aoa_vs_cal_real eps = CM(fabs)(weight_error_of(kap));
+        const int fires = FLAG_Z > CR(0.0) ?
+            CM(fabs)(kap - KAPPA_MEAN) / CM(sqrt)(KAPPA_VAR + c->kappa_entry_var) >= FLAG_Z :
+            c->p_entry >= FLAG_P;
         if (!c->weight_flag && enough && FLAG_ERROR <= eps && eps <= ENTRY_MAX
-            && c->p_entry >= FLAG_P && c->p_vane < REFUSE_P
+            && fires && c->p_vane < REFUSE_P
             && c->residual_rms_deg <= RESIDUAL_LIMIT) {{
             c->weight_flag = 1;
             c->weight_flag_time_s = t_s;

@@ -35,6 +35,7 @@ from ..calibration import (
     CALIBRATED,
     CALIBRATING,
     REFUSED,
+    AirframeRecord,
     CalibrationSpec,
     CalibrationState,
     frozen_state,
@@ -67,11 +68,13 @@ class OnboardCalibrator:
     ``calibrated_deg`` (this sample's calibrated estimate; NaN up to and including the freeze).
     """
 
-    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any]):
+    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any],
+                 airframe: AirframeRecord | None = None):
         cal = _spec(calibration)
         self.calibration = cal
+        self.airframe = airframe
         d = cal.design
-        pr = prior_of(cal)
+        pr = prior_of(cal, airframe)
         # per hypothesis: the 10 distinct entries of Sigma^-1 (row-major upper triangle),
         # Sigma^-1 mu, log|Sigma| + mu' Sigma^-1 mu (summed as _posterior sums them) and log pi
         self._hyp = tuple(
@@ -86,18 +89,25 @@ class OnboardCalibrator:
         self._n_min = max(1, round(d.min_window_s * cal.rate_hz))
         self._flag_error, self._entry_max = d.flag_error, d.entry_error_max
         self._flag_p, self._refuse_p = d.flag_probability, d.refuse_probability
+        # the z-test (flag_z > 0): the ordinary prior's mean and variance of kappa
+        self._flag_z, self._kappa_mean, self._kappa_var = d.flag_z, pr.kappa_mean, pr.kappa_var
         self._stop_std, self._limit = d.stop_weight_std, cal.residual_limit_deg
         self.reset()
 
+    @property
+    def window_sums(self) -> tuple[float, ...]:
+        """The six running sums of the samples used (``calibration.airframe_update``)."""
+        return (self._sn, self._ss, self._sss, self._sr, self._ssr, self._srr)
+
     def reset(self) -> None:
-        """Start again (a new flight)."""
+        """Start again (a new flight on the same airframe record)."""
         self._k = 0
         self._sn = self._ss = self._sss = self._sr = self._ssr = self._srr = 0.0
         self._ly = self._ls = self._lq = 0.0
         self._started = False  # lagged signals initialised (first valid sample)
         self._post = False  # a posterior exists
         self._kstd = math.nan
-        self._kappa_entry = math.nan
+        self._kappa_entry = self._kappa_entry_var = math.nan
         self.frozen: CalibrationState | None = None
         self.frozen_index = -1  # sample of the freeze
         self.status = CALIBRATING
@@ -164,10 +174,16 @@ class OnboardCalibrator:
         stop = False
         if self._post:
             enough = self.samples >= self._n_min
-            kap = self.kappa
+            if self._flag_z > 0:  # z-test of E's estimate against the ordinary spread
+                kap = self._kappa_entry
+                fires = (abs(kap - self._kappa_mean)
+                         / math.sqrt(self._kappa_var + self._kappa_entry_var) >= self._flag_z)
+            else:
+                kap = self.kappa
+                fires = self.p_entry >= self._flag_p
             eps = abs(kap / (1.0 - kap)) if kap < 1.0 else math.inf
             if (not self.weight_flag and enough and self._flag_error <= eps <= self._entry_max
-                    and self.p_entry >= self._flag_p and self.p_vane < self._refuse_p
+                    and fires and self.p_vane < self._refuse_p
                     and self.residual_rms_deg <= self._limit):
                 ke = self._kappa_entry
                 self.weight_flag = True
@@ -247,7 +263,7 @@ class OnboardCalibrator:
         resid = self._srr - 2.0 * tg + tft
         self.residual_rms_deg = math.sqrt(max(resid, 0.0) / max(n, 1.0)) if n > 0 else 0.0
         self._post = True
-        self._kstd, self._kappa_entry = kstd, b0
+        self._kstd, self._kappa_entry, self._kappa_entry_var = kstd, b0, vb
         self.samples = int(n)
         self.kappa, self.slope, self.offset_deg, self.vane_offset_deg = kap, g, b, beta
         self.correction_scale, self.correction_deg = kap + g, b - g * m

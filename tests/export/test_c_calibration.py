@@ -115,3 +115,20 @@ def test_stuck_vane_is_refused_in_c_as_in_python(demo, sensor_builds):
         name = err[0].split(": refused, ")[1].split(";")[0]
         assert {"short window": "of data", "residual": "residual RMS", "scale": "in scale",
                 "vane offset": "offset by"}[name] in reason
+
+
+def test_gross_weight_entry_is_flagged_in_c_at_the_pythons_sample(demo, sensor_builds):
+    """An entered weight 12 % high: the z-test of the design (examples/calibration.toml)
+    flags it in C at the sample and with the error the Python runtime gives."""
+    onboard = OnboardSensor.from_files(demo.models["calibrated"])
+    assert onboard.calibration.calibration.design.flag_z > 0
+    data = demo.flights("validation")[0].data.copy()
+    data["gross_weight_fms_lbs"] = data["gross_weight_fms_lbs"] * 1.12
+    py = python_output(onboard, data)
+    first = int(np.argmax(py["weight_flag_bool"].to_numpy()))
+    assert py["weight_flag_bool"].iloc[-1] and 10.0 <= first / 50.0 <= 30.0
+    worst = {k: {} for k in sensor_builds}
+    for kind, exe in sensor_builds.items():
+        c = run_check(exe, data, [])
+        _compare(py, c, kind, worst)
+    _check(worst)

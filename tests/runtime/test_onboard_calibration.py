@@ -12,6 +12,7 @@ import pytest
 from aoa_vs.calibration import (
     CALIBRATED,
     REFUSED,
+    AirframeRecord,
     Calibrator,
     calibrate_flight,
     calibration_of,
@@ -30,12 +31,21 @@ TRACK = ("kappa", "correction_scale", "correction_deg", "p_entry", "p_vane",
          "residual_rms_deg")
 
 
+#: An airframe record (a few flights' evidence) for the "airframe" case.
+RECORD = AirframeRecord(flights=3, info=((4.0e4, -2.0e2), (-2.0e2, 6.0e2)), vector=(30.0, 90.0))
+
+
 @pytest.mark.parametrize("case", ["plain", "gaps", "alarm", "stop", "short", "entry",
-                                  "stuck", "offset"])
+                                  "stuck", "offset", "z-entry", "z-ordinary", "airframe"])
 def test_scalar_calibrator_gives_the_numpy_calibrators_states(case):
     """Every field of every sample's state, the decisions and the refusal texts included."""
-    cal = calibration(stop_weight_std=0.008) if case == "stop" else calibration()
-    f = synthetic(n=800 if case == "short" else 1800, eps=0.09 if case == "entry" else 0.01,
+    cal = calibration(stop_weight_std=0.008) if case == "stop" else \
+        calibration(flag_z=4.0, flag_error=0.03) if case.startswith("z-") else \
+        calibration(airframe_offset_std_deg=0.3, airframe_slope_std=0.01, flag_z=4.0) \
+        if case == "airframe" else calibration()
+    rec = RECORD if case == "airframe" else None
+    f = synthetic(n=800 if case == "short" else 1800,
+                  eps=0.09 if case in ("entry", "z-entry", "airframe") else 0.01,
                   b=0.1, beta=3.0 if case == "offset" else 0.0, seed=8, noise=0.03)
     alarm = np.zeros(len(f["y"]), bool)
     if case == "gaps":
@@ -47,7 +57,7 @@ def test_scalar_calibrator_gives_the_numpy_calibrators_states(case):
         alarm[1000:] = True
     if case == "stuck":
         f["vane"][:] = f["vane"][0]
-    ref, mine = Calibrator(cal), OnboardCalibrator(cal)
+    ref, mine = Calibrator(cal, rec), OnboardCalibrator(cal, rec)
     for *x, a in zip(f["y"], f["s"], f["vane"], f["q"], f["tas"], alarm, strict=True):
         want = dataclasses.asdict(ref.update(*x, bool(a)))
         mine.update(*x, bool(a))
@@ -60,10 +70,17 @@ def test_scalar_calibrator_gives_the_numpy_calibrators_states(case):
     assert (mine.frozen is None) == (ref.frozen is None) == (case == "short")
     expected = {"plain": CALIBRATED, "gaps": CALIBRATED, "alarm": CALIBRATED,
                 "stop": CALIBRATED, "short": "calibrating", "entry": CALIBRATED,
-                "stuck": REFUSED, "offset": REFUSED}[case]
-    assert mine.status == expected
-    if case == "entry":
+                "stuck": REFUSED, "offset": REFUSED}
+    expected |= {"z-entry": CALIBRATED, "z-ordinary": CALIBRATED, "airframe": CALIBRATED}
+    assert mine.status == expected[case]
+    if case in ("entry", "z-entry", "airframe"):
         assert mine.weight_flag and mine.weight_flag_error == pytest.approx(0.09, abs=0.02)
+    if case == "z-ordinary":
+        assert not mine.weight_flag
+    batch = calibrate_flight(cal, f["y"], f["s"], f["vane"], f["q"], f["tas"], alarm, rec)
+    np.testing.assert_allclose(mine.window_sums, ref.window_sums, rtol=1e-12)
+    if case != "short":
+        np.testing.assert_allclose(mine.window_sums, batch.window_sums, rtol=1e-9)
     mine.reset()
     assert mine.frozen is None and mine.samples == 0 and mine.correct(1.0, 2.0) == 1.0
 
