@@ -462,8 +462,10 @@ def airframe_update(cal: CalibrationSpec, record: AirframeRecord | None,
                           vector=tuple(float(x) for x in np.asarray(rec.vector) + vec))  # type: ignore[arg-type]
 
 
-#: Columns of the running sums: n, sum Ls, sum Ls^2, sum r, sum Ls r, sum r^2.
-_N, _S, _SS, _R, _SR, _RR = range(6)
+#: Columns of the running sums: n, sum Ls, sum Ls^2, sum r, sum Ls r, sum r^2, and the vane's
+#: sum v, sum v^2 (the stuck-vane test).
+_N, _S, _SS, _R, _SR, _RR, _V, _VV = range(8)
+N_SUMS = 8
 
 
 def _information(stats: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -491,6 +493,7 @@ class _Posterior:
     kappa_std: np.ndarray     # (T,) mixture standard deviation of kappa
     weights: np.ndarray       # (T, 3) posterior probabilities of O, E, V
     residual_rms: np.ndarray  # (T,) RMS of r - phi' theta over the samples so far
+    vane_std: np.ndarray      # (T,) standard deviation of the vane over the samples so far
     centre: np.ndarray        # (T,) m
     n: np.ndarray             # (T,) samples used
 
@@ -513,9 +516,11 @@ def _posterior(stats: np.ndarray, pr: Prior) -> _Posterior:
     ss = (stats[:, _RR] - 2.0 * np.einsum("ti,ti->t", theta, g)
           + np.einsum("ti,tij,tj->t", theta, F, theta))
     rms = np.where(n > 0, np.sqrt(np.maximum(ss, 0.0) / np.maximum(n, 1.0)), 0.0)
+    vm = stats[:, _V] / np.maximum(n, 1.0)
+    vstd = np.sqrt(np.maximum(stats[:, _VV] / np.maximum(n, 1.0) - vm * vm, 0.0))
     return _Posterior(theta=theta, kappa_entry=thetas[:, 1, 0], kappa_entry_var=var_k[:, 1],
-                      kappa_std=kstd, weights=w,
-                      residual_rms=rms, centre=m, n=n)
+                      kappa_std=kstd, weights=w, residual_rms=rms, vane_std=vstd, centre=m,
+                      n=n)
 
 
 def weight_error(kappa: np.ndarray | float) -> np.ndarray | float:
@@ -556,6 +561,7 @@ class CalibrationState:
     p_entry: float = 0.0
     p_vane: float = 0.0
     residual_rms_deg: float = 0.0
+    vane_std_deg: float = 0.0
     weight_flag: bool = False
     weight_flag_time_s: float = math.nan
     weight_flag_error: float = math.nan
@@ -570,7 +576,7 @@ def _state_of(post: _Posterior, i: int, t_s: float) -> CalibrationState:
         weight_error=float(_weight_errors(np.array([kap]))[0]),
         weight_error_std=float(post.kappa_std[i]) / max((1.0 - kap) ** 2, 1e-300),
         p_entry=float(post.weights[i, 1]), p_vane=float(post.weights[i, 2]),
-        residual_rms_deg=float(post.residual_rms[i]))
+        residual_rms_deg=float(post.residual_rms[i]), vane_std_deg=float(post.vane_std[i]))
 
 
 def _flag_and_stop(post: _Posterior, cal: CalibrationSpec, pr: Prior
@@ -580,7 +586,8 @@ def _flag_and_stop(post: _Posterior, cal: CalibrationSpec, pr: Prior
     d = cal.design
     enough = post.n >= max(1, round(d.min_window_s * cal.rate_hz))
     common = (enough & (post.weights[:, 2] < d.refuse_probability)
-              & (post.residual_rms <= cal.residual_limit_deg))
+              & (post.residual_rms <= cal.residual_limit_deg)
+              & (post.vane_std >= post.residual_rms))
     if d.flag_z > 0:
         # z-test of E's estimate against the ordinary spread: a controlled false-flag rate
         eps = np.abs(_weight_errors(post.kappa_entry))
@@ -609,6 +616,10 @@ def frozen_state(base: CalibrationState, t_s: float, by: str, cal: CalibrationSp
     if base.samples < max(1, round(d.min_window_s * cal.rate_hz)):
         reason = (f"{by} at t={t_s:.2f} s after {base.samples / cal.rate_hz:.2f} s of data "
                   f"(< {d.min_window_s:g} s)")
+    elif base.vane_std_deg < base.residual_rms_deg:
+        reason = (f"vane and sensor disagree: the vane does not move with the sensor (sd "
+                  f"{base.vane_std_deg:.3f} deg, less than the residual RMS "
+                  f"{base.residual_rms_deg:.3f} deg)")
     elif base.residual_rms_deg > cal.residual_limit_deg:
         reason = (f"vane and sensor disagree: residual RMS {base.residual_rms_deg:.3f} deg > "
                   f"{cal.residual_limit_deg:.3f} deg allowed by the model's error")
@@ -652,7 +663,7 @@ class Calibrator:
         self._prior = prior_of(cal, airframe)
         self._a = lag_coefficient(cal.vane.lag_s, cal.rate_hz)
         self._n_window = window_samples(cal)
-        self._stats = np.zeros(6)
+        self._stats = np.zeros(N_SUMS)
         self._lag: np.ndarray | None = None  # L[y], L[s], L[q/V]
         self._post: _Posterior | None = None
         self._flag: dict[str, Any] = {}
@@ -683,7 +694,8 @@ class Calibrator:
             self._lag = x if self._lag is None else self._a * self._lag + (1.0 - self._a) * x
             ly, ls, lq = self._lag
             r = vane - vm.gain * ly - vm.q_coef * lq
-            self._stats = self._stats + (1.0, ls, ls * ls, r, ls * r, r * r)
+            self._stats = self._stats + (1.0, ls, ls * ls, r, ls * r, r * r, vane,
+                                         vane * vane)
             self._post = _posterior(self._stats[None], self._prior)
         stop = False
         if self._post is not None:
@@ -720,7 +732,7 @@ class Calibrator:
 
     @property
     def window_sums(self) -> tuple[float, ...]:
-        """The six running sums of the samples used (:func:`airframe_update`'s input)."""
+        """The running sums of the samples used (:func:`airframe_update`'s input)."""
         return tuple(float(x) for x in self._stats)
 
     def reset(self, airframe: AirframeRecord | None = None) -> None:
@@ -744,7 +756,7 @@ class CalibrationTrack:
     residual_rms_deg: np.ndarray
     calibrated_deg: np.ndarray
     final: CalibrationState
-    window_sums: tuple[float, ...] = (0.0,) * 6
+    window_sums: tuple[float, ...] = (0.0,) * N_SUMS
 
 
 def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate: np.ndarray,
@@ -777,8 +789,9 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
     idx = np.flatnonzero(ok)
     ly, ls, lq = (lagged(x[idx], cal.vane.lag_s, cal.rate_hz) for x in (y, s, qv))
     r = v[idx] - cal.vane.gain * ly - cal.vane.q_coef * lq
-    inc = np.zeros((n_all, 6))
-    inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r], axis=1)
+    inc = np.zeros((n_all, N_SUMS))
+    vi = v[idx]
+    inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r, vi, vi * vi], axis=1)
     first = int(idx[0]) if len(idx) else n_use  # posterior rows: samples first .. n_use-1
     sums = np.cumsum(inc, axis=0)
     post = _posterior(sums[first:n_use], pr) if n_use > first else None
@@ -820,7 +833,7 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
     if k_freeze < n_all:
         after = slice(k_freeze + 1, None)
         calibrated[after] = calibrated_value(final, y[after], s[after])
-    used = tuple(float(x) for x in sums[k_last]) if 0 <= k_last < n_all else (0.0,) * 6
+    used = tuple(float(x) for x in sums[k_last]) if 0 <= k_last < n_all else (0.0,) * N_SUMS
     return CalibrationTrack(time_s=t, calibrated_deg=calibrated, final=final,
                             window_sums=used, **arrays)
 

@@ -25,7 +25,7 @@ from .c_sensor import EXPORT_VERSION, c_float, c_string, comment
 
 #: Refusal reasons, codes 1..4 (0: none), in the order :func:`~aoa_vs.calibration.
 #: frozen_state` tests them.
-REASONS = ("short window", "residual", "scale", "vane offset")
+REASONS = ("short window", "vane still", "residual", "scale", "vane offset")
 
 
 def _lit(v: float) -> str:
@@ -88,7 +88,8 @@ typedef struct {{
     /* internal: samples seen, running sums, lagged signals, posterior extras */
     long k;
     int started, post;
-    aoa_vs_cal_real sn, ss, sss, sr, ssr, srr, ly, ls, lq, kstd, kappa_entry, kappa_entry_var;
+    aoa_vs_cal_real sn, ss, sss, sr, ssr, srr, sv, svv, ly, ls, lq, kstd, kappa_entry,
+        kappa_entry_var;
     /* the state after the last sample (aoa_vs.calibration.CalibrationState) */
     int status;        /* AOA_VS_CAL_CALIBRATING, _CALIBRATED, _REFUSED */
     int frozen_by;     /* AOA_VS_CAL_BY_*: window, stop rule, monitor alarm (0: not frozen) */
@@ -100,6 +101,7 @@ typedef struct {{
     aoa_vs_cal_real weight_error, weight_error_std;    /* of the entered weight, fraction */
     aoa_vs_cal_real p_entry, p_vane;   /* posterior probabilities: entry error, vane offset */
     aoa_vs_cal_real residual_rms_deg;  /* vane against the calibrated model, over the window */
+    aoa_vs_cal_real vane_std_deg;      /* the vane's own standard deviation over the window */
     int weight_flag;                   /* the weight check fired (latched) */
     aoa_vs_cal_real weight_flag_time_s, weight_flag_error;  /* when, and by how much */
 }} aoa_vs_cal_state;
@@ -182,7 +184,7 @@ void aoa_vs_cal_reset(aoa_vs_cal_state *c)
 {{
     c->k = 0;
     c->started = c->post = 0;
-    c->sn = c->ss = c->sss = c->sr = c->ssr = c->srr = CR(0.0);
+    c->sn = c->ss = c->sss = c->sr = c->ssr = c->srr = c->sv = c->svv = CR(0.0);
     c->ly = c->ls = c->lq = CR(0.0);
     c->kstd = c->kappa_entry = c->kappa_entry_var = (aoa_vs_cal_real)NAN;
     c->status = AOA_VS_CAL_CALIBRATING;
@@ -194,7 +196,7 @@ void aoa_vs_cal_reset(aoa_vs_cal_state *c)
     c->correction_scale = c->correction_deg = CR(0.0);
     c->weight_error = CR(0.0);
     c->weight_error_std = (aoa_vs_cal_real)NAN;
-    c->p_entry = c->p_vane = c->residual_rms_deg = CR(0.0);
+    c->p_entry = c->p_vane = c->residual_rms_deg = c->vane_std_deg = CR(0.0);
     c->weight_flag = 0;
     c->weight_flag_time_s = c->weight_flag_error = (aoa_vs_cal_real)NAN;
 }}
@@ -304,6 +306,12 @@ static void posterior(aoa_vs_cal_state *c)
     resid = c->srr - CR(2.0) * tg + tft;
     c->residual_rms_deg = n > CR(0.0) ?
         CM(sqrt)((resid > CR(0.0) ? resid : CR(0.0)) / (n > CR(1.0) ? n : CR(1.0))) : CR(0.0);
+    {{
+        const aoa_vs_cal_real nn = n > CR(1.0) ? n : CR(1.0);
+        const aoa_vs_cal_real vm = c->sv / nn;
+        const aoa_vs_cal_real vv = c->svv / nn - vm * vm;
+        c->vane_std_deg = CM(sqrt)(vv > CR(0.0) ? vv : CR(0.0));
+    }}
     c->post = 1;
     c->kstd = kstd;
     c->kappa_entry = th[1][0];
@@ -330,6 +338,8 @@ static void freeze(aoa_vs_cal_state *c, int by, long k)
     int reason = AOA_VS_CAL_REFUSED_NONE;
     if (c->samples < N_MIN) {{
         reason = AOA_VS_CAL_REFUSED_SHORT_WINDOW;
+    }} else if (c->vane_std_deg < c->residual_rms_deg) {{
+        reason = AOA_VS_CAL_REFUSED_VANE_STILL;
     }} else if (c->residual_rms_deg > RESIDUAL_LIMIT) {{
         reason = AOA_VS_CAL_REFUSED_RESIDUAL;
     }} else if (CM(fabs)(weight_error_of(c->kappa)) > ENTRY_MAX) {{
@@ -382,6 +392,8 @@ int aoa_vs_cal_step(aoa_vs_cal_state *c, aoa_vs_real estimate_deg, aoa_vs_real d
         c->sr += r;
         c->ssr += ls * r;
         c->srr += r * r;
+        c->sv += v;
+        c->svv += v * v;
         posterior(c);
     }}
     if (c->post) {{
@@ -394,7 +406,8 @@ int aoa_vs_cal_step(aoa_vs_cal_state *c, aoa_vs_real estimate_deg, aoa_vs_real d
             c->p_entry >= FLAG_P;
         if (!c->weight_flag && enough && FLAG_ERROR <= eps && eps <= ENTRY_MAX
             && fires && c->p_vane < REFUSE_P
-            && c->residual_rms_deg <= RESIDUAL_LIMIT) {{
+            && c->residual_rms_deg <= RESIDUAL_LIMIT
+            && c->vane_std_deg >= c->residual_rms_deg) {{
             c->weight_flag = 1;
             c->weight_flag_time_s = t_s;
             c->weight_flag_error = weight_error_of(c->kappa_entry);

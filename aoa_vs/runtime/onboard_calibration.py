@@ -97,12 +97,14 @@ class OnboardCalibrator:
     @property
     def window_sums(self) -> tuple[float, ...]:
         """The six running sums of the samples used (``calibration.airframe_update``)."""
-        return (self._sn, self._ss, self._sss, self._sr, self._ssr, self._srr)
+        return (self._sn, self._ss, self._sss, self._sr, self._ssr, self._srr, self._sv,
+                self._svv)
 
     def reset(self) -> None:
         """Start again (a new flight on the same airframe record)."""
         self._k = 0
         self._sn = self._ss = self._sss = self._sr = self._ssr = self._srr = 0.0
+        self._sv = self._svv = 0.0
         self._ly = self._ls = self._lq = 0.0
         self._started = False  # lagged signals initialised (first valid sample)
         self._post = False  # a posterior exists
@@ -116,7 +118,7 @@ class OnboardCalibrator:
         self.kappa = self.slope = self.offset_deg = self.vane_offset_deg = 0.0
         self.correction_scale = self.correction_deg = 0.0
         self.weight_error, self.weight_error_std = 0.0, math.nan
-        self.p_entry = self.p_vane = self.residual_rms_deg = 0.0
+        self.p_entry = self.p_vane = self.residual_rms_deg = self.vane_std_deg = 0.0
         self.weight_flag = False
         self.weight_flag_time_s = self.weight_flag_error = math.nan
         self.calibrated_deg = math.nan
@@ -170,6 +172,8 @@ class OnboardCalibrator:
             self._sr += r
             self._ssr += ls * r
             self._srr += r * r
+            self._sv += vane
+            self._svv += vane * vane
             self._posterior()
         stop = False
         if self._post:
@@ -184,7 +188,8 @@ class OnboardCalibrator:
             eps = abs(kap / (1.0 - kap)) if kap < 1.0 else math.inf
             if (not self.weight_flag and enough and self._flag_error <= eps <= self._entry_max
                     and fires and self.p_vane < self._refuse_p
-                    and self.residual_rms_deg <= self._limit):
+                    and self.residual_rms_deg <= self._limit
+                    and self.vane_std_deg >= self.residual_rms_deg):
                 ke = self._kappa_entry
                 self.weight_flag = True
                 self.weight_flag_time_s = t_s
@@ -262,6 +267,8 @@ class OnboardCalibrator:
                + beta * (f03 * kap + f23 * b + f33 * beta))
         resid = self._srr - 2.0 * tg + tft
         self.residual_rms_deg = math.sqrt(max(resid, 0.0) / max(n, 1.0)) if n > 0 else 0.0
+        vm = self._sv / max(n, 1.0)
+        self.vane_std_deg = math.sqrt(max(self._svv / max(n, 1.0) - vm * vm, 0.0))
         self._post = True
         self._kstd, self._kappa_entry, self._kappa_entry_var = kstd, b0, vb
         self.samples = int(n)
@@ -283,6 +290,7 @@ class OnboardCalibrator:
             correction_scale=self.correction_scale, correction_deg=self.correction_deg,
             weight_error=self.weight_error, weight_error_std=self.weight_error_std,
             p_entry=self.p_entry, p_vane=self.p_vane, residual_rms_deg=self.residual_rms_deg,
+            vane_std_deg=self.vane_std_deg,
             weight_flag=self.weight_flag, weight_flag_time_s=self.weight_flag_time_s,
             weight_flag_error=self.weight_flag_error)
 

@@ -113,7 +113,8 @@ def test_stuck_vane_is_refused_in_c_as_in_python(demo, sensor_builds):
         np.testing.assert_array_equal(c["alpha_vs_cal_deg"].isna(), py["alpha_vs_cal_deg"].isna())
         assert ": refused, " in err[0]
         name = err[0].split(": refused, ")[1].split(";")[0]
-        assert {"short window": "of data", "residual": "residual RMS", "scale": "in scale",
+        assert {"short window": "of data", "vane still": "does not move",
+                "residual": "residual RMS", "scale": "in scale",
                 "vane offset": "offset by"}[name] in reason
 
 
