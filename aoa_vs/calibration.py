@@ -356,51 +356,60 @@ class AirframeRecord:
     """What the calibration learned of one airframe over its earlier flights.
 
     The airframe shifts the ordinary prior's mean by ``U delta`` (``U`` the
-    :data:`AIRFRAME_AXES`), ``delta ~ N(0, S0)`` with ``S0`` the design's
-    ``airframe_slope_std`` and ``airframe_offset_std_deg``. Each calibrated flight adds its
-    evidence on ``delta`` (:func:`airframe_evidence`): ``info`` (2x2) and ``vector`` are the
-    sums of its precision and information vector, so the posterior is
-    ``N((S0^-1 + info)^-1 vector, (S0^-1 + info)^-1)``, exact for Gaussian flights.
+    :data:`AIRFRAME_AXES`); ``delta ~ N(mean, cov)``, at first ``N(0, S0)`` with ``S0`` the
+    design's ``airframe_slope_std`` and ``airframe_offset_std_deg`` (``cov`` None). Each
+    calibrated flight updates it (:func:`airframe_update`).
     """
 
     flights: int = 0
-    info: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
-    vector: tuple[float, float] = (0.0, 0.0)
+    mean: tuple[float, float] = (0.0, 0.0)
+    cov: tuple[tuple[float, float], tuple[float, float]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"flights": self.flights, "info": [list(r) for r in self.info],
-                "vector": list(self.vector)}
+        return {"flights": self.flights, "mean": list(self.mean),
+                "cov": None if self.cov is None else [list(r) for r in self.cov]}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> AirframeRecord:
-        return cls(flights=int(d["flights"]),
-                   info=tuple(tuple(float(x) for x in r) for r in d["info"]),  # type: ignore[arg-type]
-                   vector=tuple(float(x) for x in d["vector"]))  # type: ignore[arg-type]
+        cov = d.get("cov")
+        return cls(flights=int(d["flights"]), mean=(float(d["mean"][0]), float(d["mean"][1])),
+                   cov=None if cov is None else ((float(cov[0][0]), float(cov[0][1])),
+                                                 (float(cov[1][0]), float(cov[1][1]))))
 
 
-def _airframe_spread(d: CalibrationDesign) -> np.ndarray:
-    return np.array([d.airframe_slope_std, d.airframe_offset_std_deg]) ** 2
+def _airframe_prior(cal: CalibrationSpec, airframe: AirframeRecord | None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The active axes (indices into :data:`AIRFRAME_AXES`), ``delta``'s mean and covariance
+    on them."""
+    s0 = np.array([cal.design.airframe_slope_std, cal.design.airframe_offset_std_deg]) ** 2
+    on = np.flatnonzero(s0 > 0)
+    rec = airframe or AirframeRecord()
+    if rec.cov is None:
+        return on, np.asarray(rec.mean)[on], np.diag(s0[on])
+    return on, np.asarray(rec.mean)[on], np.asarray(rec.cov)[np.ix_(on, on)]
 
 
 def airframe_shift(cal: CalibrationSpec, airframe: AirframeRecord | None
                    ) -> tuple[np.ndarray, np.ndarray]:
     """The ordinary prior's mean and covariance on an airframe with ``airframe``'s record:
-    ``mu + U delta_hat`` and ``Sigma_O + U V U'`` (V the posterior covariance of ``delta``)."""
-    mu = np.asarray(cal.mean, dtype=float)
-    base = np.asarray(cal.cov, dtype=float)
-    s0 = _airframe_spread(cal.design)
-    on = np.flatnonzero(s0 > 0)
-    if not len(on):
-        return mu, base
-    rec = airframe or AirframeRecord()
+    ``mu + U mean`` and ``Sigma_O + U cov U'``."""
+    mu = np.asarray(cal.mean, dtype=float).copy()
+    base = np.asarray(cal.cov, dtype=float).copy()
+    on, m, V = _airframe_prior(cal, airframe)
     axes = np.asarray(AIRFRAME_AXES)[on]
-    P = np.asarray(rec.info, dtype=float)[np.ix_(on, on)] + np.diag(1.0 / s0[on])
-    V = np.linalg.inv(P)
-    mu = mu.copy()
-    mu[axes] += V @ np.asarray(rec.vector, dtype=float)[on]
-    base = base.copy()
+    mu[axes] += m
     base[np.ix_(axes, axes)] += V
     return mu, base
+
+
+def _hypothesis_covs(cal: CalibrationSpec, base: np.ndarray) -> np.ndarray:
+    """``Sigma_O, Sigma_E, Sigma_V`` from the ordinary covariance ``base``."""
+    d = cal.design
+    covs = np.stack([base, base, base])
+    for h, (i, var) in ((1, (0, d.entry_error_std ** 2)), (2, (3, d.vane_offset_std_deg ** 2))):
+        covs[h, i, :] = covs[h, :, i] = 0.0
+        covs[h, i, i] = var
+    return covs
 
 
 def prior_of(cal: CalibrationSpec, airframe: AirframeRecord | None = None) -> Prior:
@@ -408,10 +417,7 @@ def prior_of(cal: CalibrationSpec, airframe: AirframeRecord | None = None) -> Pr
     an airframe with ``airframe``'s record (:func:`airframe_shift`; ``None``: a new one)."""
     d = cal.design
     mu, base = airframe_shift(cal, airframe)
-    covs = np.stack([base, base, base])
-    for h, (i, var) in ((1, (0, d.entry_error_std ** 2)), (2, (3, d.vane_offset_std_deg ** 2))):
-        covs[h, i, :] = covs[h, :, i] = 0.0
-        covs[h, i, i] = var
+    covs = _hypothesis_covs(cal, base)
     prec = np.linalg.inv(covs)
     prec_mu = prec @ mu
     pis = np.array([1.0 - d.entry_error_prior - d.vane_offset_prior, d.entry_error_prior,
@@ -424,42 +430,56 @@ def prior_of(cal: CalibrationSpec, airframe: AirframeRecord | None = None) -> Pr
                  kappa_var=float(base[0, 0]))
 
 
-def airframe_evidence(cal: CalibrationSpec, window_sums: Sequence[float]
+def airframe_evidence(cal: CalibrationSpec, window_sums: Sequence[float], hypothesis: int = 0
                       ) -> tuple[np.ndarray, np.ndarray]:
-    """One flight's evidence on its airframe's shift ``delta`` from its window's running
-    sums: the precision ``U' (S^-1 - S^-1 Lambda^-1 S^-1) U`` and the information vector
-    ``U' S^-1 (theta - mu)`` of its marginal likelihood at ``delta = 0`` (``S = Sigma_O``,
-    ``Lambda = S^-1 + F / sigma^2``, ``theta`` the ordinary posterior mean under ``N(mu, S)``),
-    both over the two :data:`AIRFRAME_AXES` (zero where the design's spread is 0)."""
+    """One flight's evidence on its airframe's shift ``delta`` under one hypothesis (0, 1, 2:
+    O, E, V) from its window's running sums: the precision ``U' (S^-1 - S^-1 Lambda^-1 S^-1)
+    U`` and the information vector ``U' S^-1 (theta - mu)`` of its marginal likelihood at
+    ``delta = 0`` (``S`` the hypothesis's covariance, ``Lambda = S^-1 + F / sigma^2``,
+    ``theta`` its posterior mean under ``N(mu, S)``), over the two :data:`AIRFRAME_AXES`."""
     mu = np.asarray(cal.mean, dtype=float)
-    sinv = np.linalg.inv(np.asarray(cal.cov, dtype=float))
+    sinv = np.linalg.inv(_hypothesis_covs(cal, np.asarray(cal.cov, dtype=float))[hypothesis])
     F, g, _ = _information(np.asarray(window_sums, dtype=float)[None], cal.vane.gain)
     iv = 1.0 / cal.noise_var_deg2
     lam_inv = np.linalg.inv(sinv + F[0] * iv)
     theta = lam_inv @ (sinv @ mu + g[0] * iv)
     axes = list(AIRFRAME_AXES)
-    prec = (sinv - sinv @ lam_inv @ sinv)[np.ix_(axes, axes)]
-    vec = (sinv @ (theta - mu))[axes]
-    off = _airframe_spread(cal.design) <= 0
-    prec[off, :] = prec[:, off] = 0.0
-    vec[off] = 0.0
-    return prec, vec
+    return (sinv - sinv @ lam_inv @ sinv)[np.ix_(axes, axes)], (sinv @ (theta - mu))[axes]
 
 
 def airframe_update(cal: CalibrationSpec, record: AirframeRecord | None,
                     state: CalibrationState, window_sums: Sequence[float]) -> AirframeRecord:
-    """The airframe's record after a flight: its evidence added when the flight is an
-    ordinary one (calibrated, not flagged, ``P(E)`` and ``P(V)`` below one half), else
-    unchanged (a wrong weight or a bad vane says nothing of the airframe)."""
+    """The airframe's record after a calibrated flight (a refused one, or a design without
+    airframe spreads, leaves it as it is).
+
+    Per hypothesis ``h`` the flight's evidence (:func:`airframe_evidence`) gives a Gaussian
+    posterior of ``delta``; the record becomes their mixture with the flight's posterior
+    probabilities of O, E, V, moment-matched (assumed-density filtering): a flight that is
+    likely a wrong weight or a bad vane moves it little, and no flight is dropped by a hard
+    rule that a wrong record could turn against the ordinary flights.
+    """
     rec = record or AirframeRecord()
-    if state.status != CALIBRATED or state.weight_flag or state.p_entry >= 0.5 \
-            or state.p_vane >= 0.5 or not np.any(_airframe_spread(cal.design) > 0):
+    on, m, V = _airframe_prior(cal, rec)
+    if state.status != CALIBRATED or not len(on):
         return rec
-    prec, vec = airframe_evidence(cal, window_sums)
-    info = np.asarray(rec.info, dtype=float) + prec
-    return AirframeRecord(flights=rec.flights + 1,
-                          info=tuple(tuple(float(x) for x in r) for r in info),  # type: ignore[arg-type]
-                          vector=tuple(float(x) for x in np.asarray(rec.vector) + vec))  # type: ignore[arg-type]
+    v_inv = np.linalg.inv(V)
+    w = np.array([max(1.0 - state.p_entry - state.p_vane, 0.0), state.p_entry, state.p_vane])
+    mean = np.zeros(len(on))
+    second = np.zeros((len(on), len(on)))
+    for h in range(3):
+        if w[h] <= 0.0:
+            continue
+        prec, vec = airframe_evidence(cal, window_sums, h)
+        cov_h = np.linalg.inv(v_inv + prec[np.ix_(on, on)])
+        m_h = cov_h @ (v_inv @ m + vec[on])
+        mean += w[h] * m_h
+        second += w[h] * (cov_h + np.outer(m_h, m_h))
+    full_m, full_c = np.zeros(2), np.zeros((2, 2))
+    full_m[on] = mean
+    full_c[np.ix_(on, on)] = second - np.outer(mean, mean)
+    return AirframeRecord(flights=rec.flights + 1, mean=(float(full_m[0]), float(full_m[1])),
+                          cov=((float(full_c[0, 0]), float(full_c[0, 1])),
+                               (float(full_c[1, 0]), float(full_c[1, 1]))))
 
 
 #: Columns of the running sums: n, sum Ls, sum Ls^2, sum r, sum Ls r, sum r^2, and the vane's

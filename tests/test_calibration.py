@@ -366,7 +366,7 @@ def test_read_design_file(tmp_path):
     shipped = Path(__file__).parents[1] / "examples" / "calibration.toml"
     d = read_design(shipped)
     assert d["window_s"] == 30.0 and d["flag_error"] == 0.03 and d["min_window_s"] == 10.0
-    assert d["flag_z"] == 4.25 and d["airframe_offset_std_deg"] == 0.3
+    assert d["flag_z"] == 4.25 and d["airframe_offset_std_deg"] == 0.1
     cfg = FitConfig.from_dict(LIFT_CONFIG).replace(calibration=d)
     assert cfg.calibration == d
     bad = tmp_path / "c.toml"
@@ -439,10 +439,17 @@ def test_airframe_record_learns_a_vane_offset_and_removes_its_weight_bias():
     assert np.mean(alone) < -0.005  # the vane's offset read as a lighter aircraft
     assert abs(np.mean(learned[20:])) < 0.002
     assert np.sqrt(np.mean(np.square(learned[20:]))) < 0.6 * np.sqrt(np.mean(np.square(alone)))
-    # a flagged (gross-error) or refused flight teaches the airframe nothing
+    # a flight that is a gross weight error (P(E) ~ 1) moves the record little; a refused one
+    # not at all
     gross = run(cal, synthetic(eps=0.12, beta=0.25, seed=7, noise=0.05), airframe=rec)
-    assert gross.final.weight_flag
-    assert airframe_update(cal, rec, gross.final, gross.window_sums) == rec
+    assert gross.final.weight_flag and gross.final.p_entry > 0.99
+    after = airframe_update(cal, rec, gross.final, gross.window_sums)
+    assert abs(after.mean[1] - rec.mean[1]) < 0.01 and after.flights == 41
+    stuck = synthetic(seed=9, noise=0.05)
+    stuck["vane"][:] = stuck["vane"][0]
+    refused = run(cal, stuck, airframe=rec)
+    assert refused.final.status == REFUSED
+    assert airframe_update(cal, rec, refused.final, refused.window_sums) == rec
     # without airframe spreads the record is inert
     assert airframe_update(plain, None, tr.final, tr.window_sums).flights == 0
 

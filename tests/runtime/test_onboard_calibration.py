@@ -32,7 +32,7 @@ TRACK = ("kappa", "correction_scale", "correction_deg", "p_entry", "p_vane",
 
 
 #: An airframe record (a few flights' evidence) for the "airframe" case.
-RECORD = AirframeRecord(flights=3, info=((4.0e4, -2.0e2), (-2.0e2, 6.0e2)), vector=(30.0, 90.0))
+RECORD = AirframeRecord(flights=3, mean=(0.004, 0.12), cov=((2.5e-5, -1.0e-5), (-1.0e-5, 0.004)))
 
 
 @pytest.mark.parametrize("case", ["plain", "gaps", "alarm", "stop", "short", "entry",
