@@ -846,15 +846,16 @@ def _sensors(d: CalibrationDesign, structure: Sequence[Any], estimation: Sequenc
 
 def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
                       structure: Sequence[Any], estimation: Sequence[Any], sensor: Sensor,
-                      target: str, rate_hz: float, refit: Refit | None = None
-                      ) -> CalibrationSpec:
+                      target: str, rate_hz: float, refit: Refit | None = None,
+                      fmap: Callable[..., Any] = map) -> CalibrationSpec:
     """Learn the calibration's figures on the model's training flights.
 
     ``structure``/``estimation`` are the model's training flights (:class:`aoa_vs.dataset.
     Flight` with the reference ``target``, the vane, pitch-rate, airspeed, weight and true
     weight columns); ``sensor`` gives the model's estimate and sensitivity on a flight. With
     ``design.folds >= 2`` and ``refit``, each flight's estimate comes from the model refitted
-    without its fold.
+    without its fold. ``fmap`` maps the per-flight work (an order-keeping map such as
+    :func:`aoa_vs.threads.flight_map`'s; the result does not depend on it).
 
     * vane model: least squares of the vane on the lagged reference and ``q / V`` with one
       offset per flight; ``beta_f`` each flight's offset;
@@ -874,7 +875,7 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
         raise ModelError(f"calibration: {len(flights)} training flight(s); at least 3 are "
                          "needed to learn the spread of per-flight errors")
     sensors = _sensors(d, structure, estimation, sensor, refit)
-    tr = [_training(f, sn, d, target) for f, sn in zip(flights, sensors, strict=True)]
+    tr = list(fmap(lambda f, sn: _training(f, sn, d, target), flights, sensors))
     vm, vane_rms = _fit_vane(tr, d, rate_hz)
     per = []
     for f in tr:
@@ -893,8 +894,9 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
                               noise_var_deg2=noise, residual_limit_deg=math.inf,
                               rate_hz=rate_hz)
     # q / V is already formed: it is passed as q with V = 1
-    finals = [calibrate_flight(provisional, f.y, f.s, f.vane, f.qv, np.ones_like(f.y)).final
-              for f in tr if len(f.y)]
+    finals = list(fmap(lambda f: calibrate_flight(provisional, f.y, f.s, f.vane, f.qv,
+                                                  np.ones_like(f.y)).final,
+                       [f for f in tr if len(f.y)]))
     done = [st for st in finals if st.samples > 0]
     rms = [st.residual_rms_deg for st in done] or [0.0]
     err = [st.kappa - f.kappa for st, f in zip(finals, tr, strict=True) if st.samples > 0]
@@ -945,15 +947,18 @@ def calibration_columns(config: Any) -> list[str]:
 
 def learn_for_model(model: Any, root: Any, regime: str,
                     progress: Callable[[str], None] | None = None,
-                    flights: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                    flights: Mapping[str, Any] | None = None,
+                    workers: int | None = None) -> dict[str, Any]:
     """The ``calibration`` entry of a model just fitted on dataset ``root`` (``fit_dataset``).
 
     Reads the columns it needs of the model's training flights, as arrays (no DataFrame:
     ``aoa_vs.dataset.ArrayFlight``), unless ``flights`` (flight id -> ArrayFlight with
     :func:`calibration_columns`) has them already, and learns with the design of the model's
-    configuration; out of fold (``folds >= 2``) refits the model's own class.
+    configuration; out of fold (``folds >= 2``) refits the model's own class. ``workers``:
+    threads reading and reducing the flights (:func:`aoa_vs.threads.flight_map`).
     """
     from .dataset import ArrayFlight, list_flight_files
+    from .threads import flight_map
 
     d = CalibrationDesign.from_dict(model.config_.calibration)
     paths = {p.stem: p for p in list_flight_files(root, regime)}
@@ -966,16 +971,18 @@ def learn_for_model(model: Any, root: Any, regime: str,
     def read(fid: str) -> Any:
         return given[fid] if fid in given else ArrayFlight.read(paths[fid], cols)
 
-    structure = [read(f) for f in model.structure_flights_]
-    estimation = [read(f) for f in model.estimation_flights_
-                  if f not in set(model.structure_flights_)]
-
     def refit(s: Sequence[Any], e: Sequence[Any]) -> Sensor:
-        return model_sensor(type(model)(model.config_).fit(s, e or s), d.weight_column)
+        return model_sensor(type(model)(model.config_).fit(s, e or s, workers=workers),
+                            d.weight_column)
 
-    if progress is not None:
-        progress(f"{regime}: learning the calibration on {len(structure) + len(estimation)} "
-                 f"training flight(s){f', {d.folds} folds' if d.folds >= 2 else ''}")
-    cal = learn_calibration(d, structure, estimation, model_sensor(model, d.weight_column),
-                            model.target_, model.sample_rate_hz_, refit=refit)
+    with flight_map(workers) as fmap:
+        structure = list(fmap(read, model.structure_flights_))
+        estimation = list(fmap(read, [f for f in model.estimation_flights_
+                                      if f not in set(model.structure_flights_)]))
+        if progress is not None:
+            progress(f"{regime}: learning the calibration on "
+                     f"{len(structure) + len(estimation)} training flight(s)"
+                     f"{f', {d.folds} folds' if d.folds >= 2 else ''}")
+        cal = learn_calibration(d, structure, estimation, model_sensor(model, d.weight_column),
+                                model.target_, model.sample_rate_hz_, refit=refit, fmap=fmap)
     return cal.to_dict()

@@ -18,13 +18,15 @@ CPU for the same flights.)
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import ctypes
 import functools
 import os
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from typing import Any
 
 from .errors import ConfigError
 
@@ -115,3 +117,56 @@ def reuse_freed_memory() -> bool:
     return all(mallopt(p, v) == 1 for p, v in ((_M_MMAP_THRESHOLD, _MMAP_THRESHOLD),
                                                 (_M_TRIM_THRESHOLD, _TRIM_THRESHOLD),
                                                 (_M_TOP_PAD, _TOP_PAD)))
+
+
+def flight_workers() -> int:
+    """Threads a stage maps its flights over in this process: the cores it may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextlib.contextmanager
+def flight_map(workers: int | None = None) -> Iterator[Callable[..., Iterator[Any]]]:
+    """An order-keeping, lazy ``map`` over flights on ``workers`` threads of this process.
+
+    A flight's reduction spends its time in BLAS/LAPACK and in pyarrow's reads, which release
+    the GIL: threads of one process give the cores to the flights without the start-up and
+    the pickling of a process pool, and the results do not depend on their number. At most
+    two flights per thread are in work or waiting to be consumed, so memory does not grow
+    with a campaign's size. Each thread runs under the BLAS limit in force where the map is
+    made (the limit is process-wide; this marks it as in force in the thread, so that a
+    flight's own :func:`blas_threads` block costs nothing). ``workers`` default
+    :func:`flight_workers`; one worker is the builtin ``map``.
+    """
+    n = flight_workers() if workers is None else workers
+    if n < 1:
+        raise ConfigError(f"flight threads must be a positive integer, got {n!r}")
+    if n == 1:
+        yield map
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    active = list(_state.__dict__.get("active", []))
+
+    def inherit() -> None:
+        _state.active = list(active)
+
+    with ThreadPoolExecutor(max_workers=n, initializer=inherit) as pool:
+        yield functools.partial(_bounded_map, pool, 2 * n)
+
+
+def _bounded_map(pool: Any, ahead: int, fn: Callable[..., Any], *iterables: Any
+                 ) -> Iterator[Any]:
+    pending: collections.deque = collections.deque()
+    try:
+        for args in zip(*iterables):  # noqa: B905 - map's own rule: the shortest ends it
+            pending.append(pool.submit(fn, *args))
+            if len(pending) > ahead:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
+    finally:  # a failed flight or an abandoned iteration: nothing left running
+        for f in pending:
+            f.cancel()

@@ -13,11 +13,13 @@ median, with the spread (min, max) and the load average around each run:
 - `aoa-vs fit` with the Table-1 configuration (7 inputs, lags 0..1, degree 2: 120 candidates,
   SDC selection of 22 terms on the 10 structure flights, pooled on ax (1) and TAS (1, 2) over
   the 30 estimation flights: 88 coefficients), BLAS limited to 1 thread (the default) and with
-  2 BLAS threads (`--blas-threads 2`), and with `--jobs 2`;
+  2 BLAS threads (`--blas-threads 2`), and with `--jobs 2`; the flights read and reduced on
+  the default threads of the process (one per core) and, for comparison, on one
+  (`--threads 1`, `*_threads1`);
 - `aoa-vs fit --config scenarios/fit-paper.toml` (the recommended design, the default
   `FitConfig()`: 38 candidates, all taken, pooled on Mach (1): 76 coefficients, and the
-  in-flight calibration learned on the 40 training flights), 1 BLAS thread; and the same
-  design without its `[calibration]` table (the fit alone);
+  in-flight calibration learned on the 40 training flights), 1 BLAS thread, default threads
+  and one; and the same design without its `[calibration]` table (the fit alone);
 - the reference (`--sysidentpy`, this file run as a script): read the same 40 flights
   (pyarrow), build the same 120 candidates per flight (so no lag crosses flights), let
   SysIdentPy's FROLS (`error_reduction_ratio`, its ERR core) select 22 of them on all 40
@@ -219,7 +221,10 @@ def main() -> None:
         "aoa_vs_table1_blas1": (aoa + ["--config", str(table1)], env),
         "aoa_vs_table1_blas2": (aoa + ["--config", str(table1), "--blas-threads", "2"], env),
         "aoa_vs_table1_jobs2": (aoa + ["--config", str(table1), "--jobs", "2"], env),
+        "aoa_vs_table1_threads1": (aoa + ["--config", str(table1), "--threads", "1"], env),
         "aoa_vs_recommended_blas1": (aoa + ["--config", str(recommended)], env),
+        "aoa_vs_recommended_threads1": (aoa + ["--config", str(recommended), "--threads", "1"],
+                                        env),
         "aoa_vs_recommended_fit_only_blas1": (aoa + ["--config", str(no_cal)], env),
         "imports_only": ([sys.executable, "-c", "import numpy, pyarrow.parquet, click, "
                           "aoa_vs.ident, aoa_vs.dataset"], env),

@@ -279,6 +279,13 @@ def test_fit_learns_the_calibration_and_the_model_file_keeps_it(dataset, tmp_pat
         calibration_of(plain)
 
 
+def test_the_learned_calibration_does_not_depend_on_the_flight_threads(dataset):
+    cfg = FitConfig.from_dict({**LIFT_CONFIG, "calibration": {"window_s": 30.0, "folds": 2}},
+                              "fit.toml")
+    one = fit_dataset(dataset, "landing", cfg, workers=1).to_dict()
+    assert fit_dataset(dataset, "landing", cfg, workers=2).to_dict() == one
+
+
 def test_learned_calibration_finds_an_entry_error_on_a_new_flight(dataset):
     from aoa_vs.calibration import estimate_and_sensitivity
     from aoa_vs.dataset import Flight

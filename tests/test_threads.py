@@ -41,3 +41,65 @@ def test_freed_arrays_are_kept_for_reuse_on_glibc():
     glibc = sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc"
     assert reuse_freed_memory() is glibc
     assert reuse_freed_memory() is glibc  # once per process, idempotent
+
+
+def test_flight_map_keeps_order_and_stops_at_the_shortest():
+    from aoa_vs.threads import flight_map
+
+    with flight_map(2) as fmap:
+        assert list(fmap(lambda x, y: x * y, range(50), range(40))) == [x * x for x in range(40)]
+    with flight_map(1) as fmap:
+        assert fmap is map
+
+
+def test_flight_map_holds_few_flights_however_many_there_are():
+    import threading
+
+    from aoa_vs.threads import flight_map
+
+    started, lock = [0], threading.Lock()
+
+    def work(x):
+        with lock:
+            started[0] += 1
+        return x
+
+    with flight_map(2) as fmap:
+        it = fmap(work, range(1000))
+        assert next(it) == 0
+        assert started[0] <= 2 * 2 + 1  # a bounded look-ahead, not 1000 submitted flights
+        assert list(it) == list(range(1, 1000))
+
+
+def test_flight_map_raises_a_flights_error_and_cancels_the_rest():
+    from aoa_vs.threads import flight_map
+
+    done = []
+
+    def work(x):
+        if x == 3:
+            raise ValueError("flight 3 is bad")
+        done.append(x)
+        return x
+
+    with flight_map(2) as fmap, pytest.raises(ValueError, match="flight 3"):
+        list(fmap(work, range(500)))
+    assert len(done) < 20
+    with pytest.raises(ConfigError, match="positive"), flight_map(0):
+        pass
+
+
+def test_flight_threads_run_under_the_limit_of_the_map_without_asking_again(monkeypatch):
+    from aoa_vs import threads
+
+    with blas_threads(1), threads.flight_map(2) as fmap:
+        calls = []
+        monkeypatch.setattr(threads, "_controller",
+                            lambda: calls.append(1) or pytest.fail("limit asked again"))
+
+        def inside(_):
+            with blas_threads(1):  # a flight's own block: already in force, costs nothing
+                return _blas_threads()
+
+        assert list(fmap(inside, range(6))) == [{1}] * 6
+        assert calls == []

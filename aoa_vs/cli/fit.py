@@ -29,9 +29,14 @@ from .executor import dask_option, flight_executor, jobs_option
               help="BLAS threads of the numeric kernels: a number or 'default' (the "
                    "library's own) [default: $AOA_VS_BLAS_THREADS or 1; parallelism belongs "
                    "to --jobs/--dask].")
+@click.option("--threads", "workers", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Threads of this process reading and reducing flights, each with "
+                   "single-threaded kernels [default: the cores available; 1 with "
+                   "--jobs/--dask]. The model does not depend on it.")
 @click.option("--quiet", is_flag=True, help="No progress on stderr.")
 def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int,
-        dask_address: str | None, blas_threads: str | None, quiet: bool) -> None:
+        dask_address: str | None, blas_threads: str | None, workers: int | None,
+        quiet: bool) -> None:
     """Fit FP-NARX virtual sensors on DATA (a dataset written by `aoa-vs generate`).
 
     Structure (phase a) from the 'structure' split, pooling (phase b) from the 'estimation'
@@ -66,7 +71,7 @@ def fit(data: Path, regime: str | None, out: Path, config: str | None, jobs: int
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 models[r] = fit_dataset(data, r, cfg, progress=bar.say, executor=pool,
-                                        blas_threads=threads, tick=bar)
+                                        blas_threads=threads, tick=bar, workers=workers)
             for w in caught:  # e.g. rank-deficient pooled columns: one line, always shown
                 click.echo(f"aoa-vs: warning: {r}: {w.message}", err=True)
     say = progress.Bar(quiet=quiet).say

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import itertools
 import json
 import platform
 import warnings
@@ -23,11 +24,11 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..dataset import Flight, flight_table, unit_of
+from ..dataset import Flight, FlightMeta, flight_table, unit_of
 from ..errors import ConfigError, DataError, ModelError, SimulationDivergedError
 from ..fileio import write_text_atomic
 from ..threads import blas_threads as limit_blas
-from ..threads import requested_threads
+from ..threads import flight_map, requested_threads
 from .blocks import BlockSpec, candidate_block, estimation_block, pooled_block, scaled_signals
 from .candidates import (
     Lagged,
@@ -121,6 +122,7 @@ class FPNARX:
         executor: Any = None,
         blas_threads: int | str | None = None,
         tick: Callable[[], None] | None = None,
+        workers: int | None = None,
     ) -> FPNARX:
         """Phase (a) on ``structure_flights``, phase (b) on ``estimation_flights``.
 
@@ -132,25 +134,31 @@ class FPNARX:
         pool or ``distributed.Client.get_executor()``), so they are reduced where they are.
         ``blas_threads``: BLAS threads of the numeric kernels (default 1, or
         ``$AOA_VS_BLAS_THREADS``; ``"default"`` leaves the library's own; see
-        :mod:`aoa_vs.threads`). ``progress`` receives stage messages; ``tick`` is called
-        once when the structure is chosen and once per estimation flight reduced.
+        :mod:`aoa_vs.threads`). ``workers``: threads of this process that read and reduce
+        the flights (default the cores available, :func:`aoa_vs.threads.flight_map`, or 1
+        with an ``executor``, which reduces the estimation flights); the result does not
+        depend on it. ``progress`` receives stage messages; ``tick`` is called once when
+        the structure is chosen and once per estimation flight reduced.
         """
         threads = requested_threads(blas_threads)
-        with limit_blas(threads):
+        if workers is None and executor is not None:
+            workers = 1  # the executor's processes are the parallelism (and fork no threads)
+        with limit_blas(threads), flight_map(workers) as fmap:
             return self._fit(structure_flights, estimation_flights, progress, executor, threads,
-                             tick or (lambda: None))
+                             tick or (lambda: None), fmap)
 
-    def _fit(self, structure_flights, estimation_flights, progress, executor, threads, tick):
+    def _fit(self, structure_flights, estimation_flights, progress, executor, threads, tick,
+             fmap):
         cfg = self.config
         signals = lagged_signals(cfg)
         lag = max_lag(signals)
-        struct = [load_signals(f, cfg, lag, i)
-                  for i, f in enumerate(structure_flights or estimation_flights or [])]
+        struct = list(fmap(lambda f, i: load_signals(f, cfg, lag, i),
+                           structure_flights or estimation_flights or [], itertools.count()))
         est_items = [as_item(f, i) for i, f in
                      enumerate(estimation_flights or structure_flights or [])]
         if not struct:
             raise DataError("fit: no flights given")
-        est_items = _check_all(struct, est_items, cfg, lag, keep=executor is None)
+        est_items = _check_all(struct, est_items, cfg, lag, keep=executor is None, fmap=fmap)
         say = progress or (lambda _msg: None)
 
         series = {f.flight_id: f.arrays for f in struct}
@@ -174,14 +182,14 @@ class FPNARX:
         self.structure_flights_ = [f.flight_id for f in struct]
 
         say(f"phase (a): structure from {len(struct)} flight(s), selection={cfg.selection}")
-        terms, history = self._select_structure(struct, scaled, say)
+        terms, history = self._select_structure(struct, scaled, say, fmap)
         self.monos_ = terms
         self.terms_ = [term_name(m, signals) for m in terms]
         self.history_ = history
         say(f"phase (b): pooling {len(self.terms_)} term(s) over {len(est_items)} flight(s), "
             f"scheduling {cfg.scheduling or 'none'}")
         spec = BlockSpec(cfg, tuple(signals), tuple(terms), scaling, sched_scaling, threads)
-        mapper = executor.map if executor is not None else map
+        mapper = executor.map if executor is not None else fmap
         tick()
         results = []
         for r in mapper(functools.partial(estimation_block, spec=spec), est_items):
@@ -210,7 +218,7 @@ class FPNARX:
         return self
 
     def _select_structure(self, struct: list[FlightSignals], scaled: dict,
-                          say: Callable[[str], None]
+                          say: Callable[[str], None], fmap: Callable[..., Any] = map
                           ) -> tuple[list[Monomial], list[dict[str, Any]]]:
         cfg, signals, lag = self.config_, self.signals_, self.max_lag_
         if cfg.terms:
@@ -222,13 +230,16 @@ class FPNARX:
             return [m for m, ok in zip(monos, allowed, strict=True) if ok], []
         names = [term_name(m, signals) for m in monos]
         if cfg.selection in ("fp-sdc", "fp-err"):
-            return self._select_pooled(struct, monos, names, allowed, say)
+            return self._select_pooled(struct, monos, names, allowed, say, fmap)
         split = split_terms(monos, signals, cfg.target)
         need_sim = split.ymonos and (cfg.selection == "sdc" or cfg.stop in ("aic", "bic"))
         blocks, n_rows, kept = [], [], []
-        for f in struct:
+
+        def reduce(f: FlightSignals) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
             s = scaled[f.flight_id]
-            p, block = candidate_block(s, cfg.target, signals, monos, lag)
+            return (*candidate_block(s, cfg.target, signals, monos, lag), s)
+
+        for p, block, s in fmap(reduce, struct):
             y = s[cfg.target][lag:]
             blocks.append(block)
             n_rows.append(len(y))
@@ -247,13 +258,15 @@ class FPNARX:
         return [monos[i] for i in sel.terms], [s.to_dict() for s in sel.history]
 
     def _select_pooled(self, struct: list[FlightSignals], monos: list[Monomial],
-                       names: list[str], allowed: np.ndarray, say: Callable[[str], None]
+                       names: list[str], allowed: np.ndarray, say: Callable[[str], None],
+                       fmap: Callable[..., Any] = map
                        ) -> tuple[list[Monomial], list[dict[str, Any]]]:
         """FP-aware selection (:mod:`.grouped`): candidates scored with their pooled blocks."""
         cfg = self.config_
         spec = BlockSpec(cfg, tuple(self.signals_), tuple(monos), self.scaling_,
                          self.sched_scaling_)
-        blocks = [pooled_block(f, spec, self.max_lag_) for f in struct]
+        blocks = list(fmap(functools.partial(pooled_block, spec=spec, lag=self.max_lag_),
+                           struct))
         sel = select_blocks(
             blocks, names, len(basis_names(cfg.scheduling)),
             n_rows=[len(f.arrays[cfg.target]) - self.max_lag_ for f in struct],
@@ -595,23 +608,22 @@ KEEP_BYTES = 128 * 2**20
 
 
 def _check_all(struct: Sequence[FlightSignals], est_items: Sequence[Any], cfg: FitConfig,
-               lag: int, keep: bool = False) -> list[Any]:
+               lag: int, keep: bool = False, fmap: Callable[..., Any] = map) -> list[Any]:
     """Check every estimation flight (columns, finite values, length) and that all flights
     share one sample rate, before phase (a): a bad 30th flight must not cost a structure
     selection. Returns the estimation items to reduce: with ``keep``, the files read here as
-    :class:`ArrayFlight` while they fit in :data:`KEEP_BYTES`, the other items as given."""
+    :class:`ArrayFlight` while they fit in :data:`KEEP_BYTES`, the other items as given.
+    ``fmap`` maps the reads (an order-keeping map, :func:`aoa_vs.threads.flight_map`)."""
     seen = [(f.source, f.meta) for f in struct]
     items, kept = [], 0
-    for i, item in enumerate(est_items):
-        if isinstance(item, str | Path):
-            af = ArrayFlight.read(item, cfg.columns)
+    checked = fmap(functools.partial(_checked, cfg=cfg, lag=lag), est_items, itertools.count())
+    for item, af, meta in checked:
+        if af is not None:
             size = sum(a.nbytes for a in af.columns.values())
             if keep and kept + size <= KEEP_BYTES:
                 kept += size
                 item = af
-            seen.append((af.source, load_signals(af, cfg, lag, i).meta))
-        else:
-            seen.append((_source(item), load_signals(item, cfg, lag, i).meta))
+        seen.append((_source(item) if af is None else af.source, meta))
         items.append(item)
     rate0 = float(seen[0][1].sample_rate_hz)
     for source, meta in seen:
@@ -620,6 +632,13 @@ def _check_all(struct: Sequence[FlightSignals], est_items: Sequence[Any], cfg: F
                             f"{seen[0][0]} at {rate0:g} Hz: the flights have different sample "
                             "rates; resample them to one rate first")
     return items
+
+
+def _checked(item: Any, i: int, cfg: FitConfig, lag: int
+             ) -> tuple[Any, ArrayFlight | None, FlightMeta]:
+    """One estimation item, the ArrayFlight read of it if it is a file, and its meta."""
+    af = ArrayFlight.read(item, cfg.columns) if isinstance(item, str | Path) else None
+    return item, af, load_signals(item if af is None else af, cfg, lag, i).meta
 
 
 def _source(item: Any) -> str:

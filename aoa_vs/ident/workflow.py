@@ -9,7 +9,7 @@ from typing import Any
 from ..dataset import ArrayFlight, list_flight_files, regimes_present
 from ..errors import DataError
 from ..threads import blas_threads as limit_blas
-from ..threads import requested_threads
+from ..threads import flight_map, requested_threads
 from .config import FitConfig
 from .model import FPNARX
 
@@ -22,6 +22,7 @@ def fit_dataset(
     executor: Any = None,
     blas_threads: int | str | None = None,
     tick: Callable[[], None] | None = None,
+    workers: int | None = None,
 ) -> FPNARX:
     """Fit ``regime``'s model: structure split for phase (a), estimation split for phase (b).
 
@@ -46,6 +47,9 @@ def fit_dataset(
         BLAS threads for the numeric kernels (default 1, see :mod:`aoa_vs.threads`).
     tick : callable, optional
         Called once per flight processed (progress bars).
+    workers : int, optional
+        Threads of this process reading and reducing flights (default: the cores available,
+        :func:`aoa_vs.threads.flight_map`); the result does not depend on it.
 
     Returns
     -------
@@ -77,11 +81,14 @@ def fit_dataset(
         from ..calibration import calibration_columns
 
         cols = calibration_columns(cfg)
-        read = {p: ArrayFlight.read(p, cols) for p in dict.fromkeys([*struct, *est_paths])}
+        paths = list(dict.fromkeys([*struct, *est_paths]))
+        with flight_map(workers) as fmap:
+            read = dict(zip(paths, fmap(lambda p: ArrayFlight.read(p, cols), paths),
+                            strict=True))
     fit_struct = [read.get(p, p) for p in struct or est_paths]
     fit_est = [read.get(p, p) for p in est_paths or struct]
     model = FPNARX(cfg).fit(fit_struct, fit_est, progress=progress, executor=executor,
-                            blas_threads=blas_threads, tick=tick)
+                            blas_threads=blas_threads, tick=tick, workers=workers)
     if cfg.calibration:
         from ..calibration import learn_for_model
 
@@ -90,5 +97,5 @@ def fit_dataset(
         with limit_blas(requested_threads(blas_threads)):
             model.calibration_ = learn_for_model(
                 model, root, regime, progress=progress,
-                flights={f.flight_id: f for f in read.values()})
+                flights={f.flight_id: f for f in read.values()}, workers=workers)
     return model

@@ -196,3 +196,13 @@ def test_an_array_flight_simulates_as_its_flight_and_fits_the_same(model, flight
     again = FPNARX(model.config_).fit(flights[:2], flights[2:])
     np.testing.assert_array_equal(refit.coef_, again.coef_)
     assert refit.terms_ == again.terms_
+
+
+def test_the_fit_does_not_depend_on_how_many_threads_reduce_the_flights(flights, tmp_path):
+    from aoa_vs.dataset import flight_path, write_flight
+
+    paths = [write_flight(flight_path(tmp_path, "landing", "estimation", f.flight_id), f.data,
+                          f.meta, required=list(f.data.columns)) for f in flights]
+    one = FPNARX(CFG).fit(paths[:2], paths, workers=1)
+    for n in (2, 3):
+        assert FPNARX(CFG).fit(paths[:2], paths, workers=n).to_dict() == one.to_dict()
