@@ -797,12 +797,20 @@ def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
               ) -> tuple[VaneModel, float]:
     """Vane model by least squares with one offset per flight; the lag on a 0.01 s grid."""
     best: tuple[float, VaneModel] | None = None
-    signals = [np.stack([f.alpha, f.qv], axis=1) for f in flights]
+    # every flight's (alpha, q / V) side by side, zero-padded at the end (the lag is causal:
+    # the padding never reaches a flight's samples), so that one lag filter per trial lag
+    # serves all flights
+    lengths = [len(f.alpha) for f in flights]
+    signals = np.zeros((max(lengths, default=0), 2 * len(flights)))
+    for i, f in enumerate(flights):
+        signals[: lengths[i], 2 * i] = f.alpha
+        signals[: lengths[i], 2 * i + 1] = f.qv
     z = np.concatenate([f.vane - f.vane.mean() for f in flights])
     for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01):
+        lag = lagged(signals, tau, rate_hz)
         cols = []
-        for x in signals:
-            x = lagged(x, tau, rate_hz)
+        for i, n in enumerate(lengths):
+            x = lag[:n, 2 * i: 2 * i + 2]
             cols.append(x - x.mean(axis=0))
         X = np.concatenate(cols)
         coef = _least_squares_2(X, z)
