@@ -35,6 +35,7 @@ from ..calibration import (
     CALIBRATED,
     CALIBRATING,
     REFUSED,
+    AirframeRecord,
     CalibrationSpec,
     CalibrationState,
     frozen_state,
@@ -67,11 +68,13 @@ class OnboardCalibrator:
     ``calibrated_deg`` (this sample's calibrated estimate; NaN up to and including the freeze).
     """
 
-    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any]):
+    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any],
+                 airframe: AirframeRecord | None = None):
         cal = _spec(calibration)
         self.calibration = cal
+        self.airframe = airframe
         d = cal.design
-        pr = prior_of(cal)
+        pr = prior_of(cal, airframe)
         # per hypothesis: the 10 distinct entries of Sigma^-1 (row-major upper triangle),
         # Sigma^-1 mu, log|Sigma| + mu' Sigma^-1 mu (summed as _posterior sums them) and log pi
         self._hyp = tuple(
@@ -86,18 +89,27 @@ class OnboardCalibrator:
         self._n_min = max(1, round(d.min_window_s * cal.rate_hz))
         self._flag_error, self._entry_max = d.flag_error, d.entry_error_max
         self._flag_p, self._refuse_p = d.flag_probability, d.refuse_probability
+        # the z-test (flag_z > 0): the ordinary prior's mean and variance of kappa
+        self._flag_z, self._kappa_mean, self._kappa_var = d.flag_z, pr.kappa_mean, pr.kappa_var
         self._stop_std, self._limit = d.stop_weight_std, cal.residual_limit_deg
         self.reset()
 
+    @property
+    def window_sums(self) -> tuple[float, ...]:
+        """The six running sums of the samples used (``calibration.airframe_update``)."""
+        return (self._sn, self._ss, self._sss, self._sr, self._ssr, self._srr, self._sv,
+                self._svv)
+
     def reset(self) -> None:
-        """Start again (a new flight)."""
+        """Start again (a new flight on the same airframe record)."""
         self._k = 0
         self._sn = self._ss = self._sss = self._sr = self._ssr = self._srr = 0.0
+        self._sv = self._svv = 0.0
         self._ly = self._ls = self._lq = 0.0
         self._started = False  # lagged signals initialised (first valid sample)
         self._post = False  # a posterior exists
         self._kstd = math.nan
-        self._kappa_entry = math.nan
+        self._kappa_entry = self._kappa_entry_var = math.nan
         self.frozen: CalibrationState | None = None
         self.frozen_index = -1  # sample of the freeze
         self.status = CALIBRATING
@@ -106,7 +118,7 @@ class OnboardCalibrator:
         self.kappa = self.slope = self.offset_deg = self.vane_offset_deg = 0.0
         self.correction_scale = self.correction_deg = 0.0
         self.weight_error, self.weight_error_std = 0.0, math.nan
-        self.p_entry = self.p_vane = self.residual_rms_deg = 0.0
+        self.p_entry = self.p_vane = self.residual_rms_deg = self.vane_std_deg = 0.0
         self.weight_flag = False
         self.weight_flag_time_s = self.weight_flag_error = math.nan
         self.calibrated_deg = math.nan
@@ -160,15 +172,24 @@ class OnboardCalibrator:
             self._sr += r
             self._ssr += ls * r
             self._srr += r * r
+            self._sv += vane
+            self._svv += vane * vane
             self._posterior()
         stop = False
         if self._post:
             enough = self.samples >= self._n_min
-            kap = self.kappa
+            if self._flag_z > 0:  # z-test of E's estimate against the ordinary spread
+                kap = self._kappa_entry
+                fires = (abs(kap - self._kappa_mean)
+                         / math.sqrt(self._kappa_var + self._kappa_entry_var) >= self._flag_z)
+            else:
+                kap = self.kappa
+                fires = self.p_entry >= self._flag_p
             eps = abs(kap / (1.0 - kap)) if kap < 1.0 else math.inf
             if (not self.weight_flag and enough and self._flag_error <= eps <= self._entry_max
-                    and self.p_entry >= self._flag_p and self.p_vane < self._refuse_p
-                    and self.residual_rms_deg <= self._limit):
+                    and fires and self.p_vane < self._refuse_p
+                    and self.residual_rms_deg <= self._limit
+                    and self.vane_std_deg >= self.residual_rms_deg):
                 ke = self._kappa_entry
                 self.weight_flag = True
                 self.weight_flag_time_s = t_s
@@ -246,8 +267,10 @@ class OnboardCalibrator:
                + beta * (f03 * kap + f23 * b + f33 * beta))
         resid = self._srr - 2.0 * tg + tft
         self.residual_rms_deg = math.sqrt(max(resid, 0.0) / max(n, 1.0)) if n > 0 else 0.0
+        vm = self._sv / max(n, 1.0)
+        self.vane_std_deg = math.sqrt(max(self._svv / max(n, 1.0) - vm * vm, 0.0))
         self._post = True
-        self._kstd, self._kappa_entry = kstd, b0
+        self._kstd, self._kappa_entry, self._kappa_entry_var = kstd, b0, vb
         self.samples = int(n)
         self.kappa, self.slope, self.offset_deg, self.vane_offset_deg = kap, g, b, beta
         self.correction_scale, self.correction_deg = kap + g, b - g * m
@@ -267,6 +290,7 @@ class OnboardCalibrator:
             correction_scale=self.correction_scale, correction_deg=self.correction_deg,
             weight_error=self.weight_error, weight_error_std=self.weight_error_std,
             p_entry=self.p_entry, p_vane=self.p_vane, residual_rms_deg=self.residual_rms_deg,
+            vane_std_deg=self.vane_std_deg,
             weight_flag=self.weight_flag, weight_flag_time_s=self.weight_flag_time_s,
             weight_flag_error=self.weight_flag_error)
 
