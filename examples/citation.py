@@ -98,8 +98,8 @@ def _rj90_design() -> FitConfig:
     """The rj90's recommended design (scenarios/fit-paper.toml) with the Citation's weight (no
     FMS weight here: ramp mass minus fuel used) and the vane as target."""
     cfg = FitConfig.from_toml(REPO / "scenarios" / "fit-paper.toml")
-    return cfg.replace(target=TARGET,
-                       derived={"cls_norm": "gross_weight_lbs * az_g / qbar_psf / 1000"})
+    return cfg.replace(target=TARGET, derived={
+        k: v.replace("gross_weight_fms_lbs", "gross_weight_lbs") for k, v in cfg.derived.items()})
 
 
 #: label -> configuration, in the order tried. The first is the lift equation as an FP-NARX.
@@ -437,10 +437,14 @@ def lift_baseline(train: Flight, flights: Sequence[Flight]) -> tuple[LiftEquatio
 
 
 def calibration_design() -> CalibrationDesign:
-    """The recommended calibration design with the Citation's columns, learned out of fold."""
+    """The recommended calibration design with the Citation's columns, learned out of fold.
+
+    Both records are flights of one airframe (PH-LAB): the held-out flight's vane and static
+    source are the training flight's, so no airframe shift is expected (spreads 0)."""
     return CalibrationDesign(**{**read_design(CALIBRATION_DESIGN), "folds": CAL_FOLDS,
                                 "weight_column": WEIGHT, "true_weight_column": TRUE_WEIGHT,
-                                "vane_column": TARGET})
+                                "vane_column": TARGET, "airframe_offset_std_deg": 0.0,
+                                "airframe_slope_std": 0.0})
 
 
 def spread(n: int, sd: float, seed: int) -> np.ndarray:

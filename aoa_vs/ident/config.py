@@ -45,7 +45,8 @@ _DERIVED = {"cls_norm": _CLS, "cls2_norm": f"({_CLS}) ** 2",
             "wq_norm": "gross_weight_fms_lbs * q_dps / qbar_psf / 1000"}
 #: Its in-flight calibration design (examples/calibration.toml, docs/calibration.md).
 _CALIBRATION = {"window_s": 30.0, "min_window_s": 10.0, "entry_error_prior": 0.03,
-                "flag_error": 0.04}
+                "flag_error": 0.03, "flag_z": 4.25, "airframe_offset_std_deg": 0.1,
+                "airframe_slope_std": 0.005}
 
 #: Paper Table 1 (landing regime): every field :meth:`FitConfig.paper_table1` sets.
 PAPER_TABLE1: dict[str, Any] = {
