@@ -102,6 +102,10 @@ class CalibrationDesign:
     (the weighed mass of the training flights), ``vane_column``, ``pitch_rate_column`` and
     ``airspeed_column`` (the vane model's ``q / V``); the reference AoA is the model's target.
     ``folds >= 2`` learns on out-of-fold estimates (the model refitted without each fold).
+    ``flag_z > 0`` flags on the z-test of the weight error (module docstring) instead of
+    ``P(E) >= flag_probability``. ``airframe_offset_std_deg`` / ``airframe_slope_std`` (0:
+    off) are the prior spreads of an airframe's vane offset and slope error against the
+    training airframe's, learned over its flights (:class:`AirframeRecord`).
     """
 
     window_s: float = 30.0
@@ -119,6 +123,9 @@ class CalibrationDesign:
     noise_block_s: float = 1.0
     vane_lag_max_s: float = 0.2
     folds: int = 0
+    flag_z: float = 0.0
+    airframe_offset_std_deg: float = 0.0
+    airframe_slope_std: float = 0.0
     weight_column: str = "gross_weight_fms_lbs"
     true_weight_column: str = "gross_weight_lbs"
     vane_column: str = "alpha_vane_deg"
@@ -143,6 +150,9 @@ class CalibrationDesign:
             ("noise_block_s", self.noise_block_s > 0, "> 0"),
             ("vane_lag_max_s", 0 <= self.vane_lag_max_s <= 2, "in [0, 2]"),
             ("folds", self.folds == 0 or self.folds >= 2, "0 (in sample) or >= 2"),
+            ("flag_z", self.flag_z >= 0, ">= 0 (0: the P(E) rule)"),
+            ("airframe_offset_std_deg", self.airframe_offset_std_deg >= 0, ">= 0 (0: off)"),
+            ("airframe_slope_std", self.airframe_slope_std >= 0, ">= 0 (0: off)"),
         )
         for key, ok, rule in checks:
             if not ok:
@@ -332,17 +342,82 @@ class Prior:
     log_pi: np.ndarray
     gain: float
     inv_var: float
+    kappa_mean: float = 0.0
+    kappa_var: float = 0.0
 
 
-def prior_of(cal: CalibrationSpec) -> Prior:
-    """The mixture prior of a learned calibration, precomputed (shared with the runtime)."""
+#: The parameters an airframe shifts for all its flights: the slope error ``g`` and the vane
+#: offset ``beta`` (its vane rigging and gain, its static source; an FMS weight is unbiased).
+AIRFRAME_AXES = (1, 3)
+
+
+@dataclass(frozen=True)
+class AirframeRecord:
+    """What the calibration learned of one airframe over its earlier flights.
+
+    The airframe shifts the ordinary prior's mean by ``U delta`` (``U`` the
+    :data:`AIRFRAME_AXES`); ``delta ~ N(mean, cov)``, at first ``N(0, S0)`` with ``S0`` the
+    design's ``airframe_slope_std`` and ``airframe_offset_std_deg`` (``cov`` None). Each
+    calibrated flight updates it (:func:`airframe_update`).
+    """
+
+    flights: int = 0
+    mean: tuple[float, float] = (0.0, 0.0)
+    cov: tuple[tuple[float, float], tuple[float, float]] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"flights": self.flights, "mean": list(self.mean),
+                "cov": None if self.cov is None else [list(r) for r in self.cov]}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> AirframeRecord:
+        cov = d.get("cov")
+        return cls(flights=int(d["flights"]), mean=(float(d["mean"][0]), float(d["mean"][1])),
+                   cov=None if cov is None else ((float(cov[0][0]), float(cov[0][1])),
+                                                 (float(cov[1][0]), float(cov[1][1]))))
+
+
+def _airframe_prior(cal: CalibrationSpec, airframe: AirframeRecord | None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The active axes (indices into :data:`AIRFRAME_AXES`), ``delta``'s mean and covariance
+    on them."""
+    s0 = np.array([cal.design.airframe_slope_std, cal.design.airframe_offset_std_deg]) ** 2
+    on = np.flatnonzero(s0 > 0)
+    rec = airframe or AirframeRecord()
+    if rec.cov is None:
+        return on, np.asarray(rec.mean)[on], np.diag(s0[on])
+    return on, np.asarray(rec.mean)[on], np.asarray(rec.cov)[np.ix_(on, on)]
+
+
+def airframe_shift(cal: CalibrationSpec, airframe: AirframeRecord | None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The ordinary prior's mean and covariance on an airframe with ``airframe``'s record:
+    ``mu + U mean`` and ``Sigma_O + U cov U'``."""
+    mu = np.asarray(cal.mean, dtype=float).copy()
+    base = np.asarray(cal.cov, dtype=float).copy()
+    on, m, V = _airframe_prior(cal, airframe)
+    axes = np.asarray(AIRFRAME_AXES)[on]
+    mu[axes] += m
+    base[np.ix_(axes, axes)] += V
+    return mu, base
+
+
+def _hypothesis_covs(cal: CalibrationSpec, base: np.ndarray) -> np.ndarray:
+    """``Sigma_O, Sigma_E, Sigma_V`` from the ordinary covariance ``base``."""
     d = cal.design
-    mu = np.asarray(cal.mean, dtype=float)
-    base = np.asarray(cal.cov, dtype=float)
     covs = np.stack([base, base, base])
     for h, (i, var) in ((1, (0, d.entry_error_std ** 2)), (2, (3, d.vane_offset_std_deg ** 2))):
         covs[h, i, :] = covs[h, :, i] = 0.0
         covs[h, i, i] = var
+    return covs
+
+
+def prior_of(cal: CalibrationSpec, airframe: AirframeRecord | None = None) -> Prior:
+    """The mixture prior of a learned calibration, precomputed (shared with the runtime), on
+    an airframe with ``airframe``'s record (:func:`airframe_shift`; ``None``: a new one)."""
+    d = cal.design
+    mu, base = airframe_shift(cal, airframe)
+    covs = _hypothesis_covs(cal, base)
     prec = np.linalg.inv(covs)
     prec_mu = prec @ mu
     pis = np.array([1.0 - d.entry_error_prior - d.vane_offset_prior, d.entry_error_prior,
@@ -350,12 +425,67 @@ def prior_of(cal: CalibrationSpec) -> Prior:
     with np.errstate(divide="ignore"):
         log_pi = np.log(pis)
     return Prior(prec=prec, prec_mu=prec_mu, logdet=np.linalg.slogdet(covs)[1],
-                  quad=prec_mu @ mu, log_pi=log_pi, gain=cal.vane.gain,
-                  inv_var=1.0 / cal.noise_var_deg2)
+                 quad=prec_mu @ mu, log_pi=log_pi, gain=cal.vane.gain,
+                 inv_var=1.0 / cal.noise_var_deg2, kappa_mean=float(mu[0]),
+                 kappa_var=float(base[0, 0]))
 
 
-#: Columns of the running sums: n, sum Ls, sum Ls^2, sum r, sum Ls r, sum r^2.
-_N, _S, _SS, _R, _SR, _RR = range(6)
+def airframe_evidence(cal: CalibrationSpec, window_sums: Sequence[float], hypothesis: int = 0
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """One flight's evidence on its airframe's shift ``delta`` under one hypothesis (0, 1, 2:
+    O, E, V) from its window's running sums: the precision ``U' (S^-1 - S^-1 Lambda^-1 S^-1)
+    U`` and the information vector ``U' S^-1 (theta - mu)`` of its marginal likelihood at
+    ``delta = 0`` (``S`` the hypothesis's covariance, ``Lambda = S^-1 + F / sigma^2``,
+    ``theta`` its posterior mean under ``N(mu, S)``), over the two :data:`AIRFRAME_AXES`."""
+    mu = np.asarray(cal.mean, dtype=float)
+    sinv = np.linalg.inv(_hypothesis_covs(cal, np.asarray(cal.cov, dtype=float))[hypothesis])
+    F, g, _ = _information(np.asarray(window_sums, dtype=float)[None], cal.vane.gain)
+    iv = 1.0 / cal.noise_var_deg2
+    lam_inv = np.linalg.inv(sinv + F[0] * iv)
+    theta = lam_inv @ (sinv @ mu + g[0] * iv)
+    axes = list(AIRFRAME_AXES)
+    return (sinv - sinv @ lam_inv @ sinv)[np.ix_(axes, axes)], (sinv @ (theta - mu))[axes]
+
+
+def airframe_update(cal: CalibrationSpec, record: AirframeRecord | None,
+                    state: CalibrationState, window_sums: Sequence[float]) -> AirframeRecord:
+    """The airframe's record after a calibrated flight (a refused one, or a design without
+    airframe spreads, leaves it as it is).
+
+    Per hypothesis ``h`` the flight's evidence (:func:`airframe_evidence`) gives a Gaussian
+    posterior of ``delta``; the record becomes their mixture with the flight's posterior
+    probabilities of O, E, V, moment-matched (assumed-density filtering): a flight that is
+    likely a wrong weight or a bad vane moves it little, and no flight is dropped by a hard
+    rule that a wrong record could turn against the ordinary flights.
+    """
+    rec = record or AirframeRecord()
+    on, m, V = _airframe_prior(cal, rec)
+    if state.status != CALIBRATED or not len(on):
+        return rec
+    v_inv = np.linalg.inv(V)
+    w = np.array([max(1.0 - state.p_entry - state.p_vane, 0.0), state.p_entry, state.p_vane])
+    mean = np.zeros(len(on))
+    second = np.zeros((len(on), len(on)))
+    for h in range(3):
+        if w[h] <= 0.0:
+            continue
+        prec, vec = airframe_evidence(cal, window_sums, h)
+        cov_h = np.linalg.inv(v_inv + prec[np.ix_(on, on)])
+        m_h = cov_h @ (v_inv @ m + vec[on])
+        mean += w[h] * m_h
+        second += w[h] * (cov_h + np.outer(m_h, m_h))
+    full_m, full_c = np.zeros(2), np.zeros((2, 2))
+    full_m[on] = mean
+    full_c[np.ix_(on, on)] = second - np.outer(mean, mean)
+    return AirframeRecord(flights=rec.flights + 1, mean=(float(full_m[0]), float(full_m[1])),
+                          cov=((float(full_c[0, 0]), float(full_c[0, 1])),
+                               (float(full_c[1, 0]), float(full_c[1, 1]))))
+
+
+#: Columns of the running sums: n, sum Ls, sum Ls^2, sum r, sum Ls r, sum r^2, and the vane's
+#: sum v, sum v^2 (the stuck-vane test).
+_N, _S, _SS, _R, _SR, _RR, _V, _VV = range(8)
+N_SUMS = 8
 
 
 def _information(stats: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -379,9 +509,11 @@ class _Posterior:
 
     theta: np.ndarray         # (T, 4) mixture mean
     kappa_entry: np.ndarray   # (T,) kappa under E
+    kappa_entry_var: np.ndarray  # (T,) its posterior variance under E
     kappa_std: np.ndarray     # (T,) mixture standard deviation of kappa
     weights: np.ndarray       # (T, 3) posterior probabilities of O, E, V
     residual_rms: np.ndarray  # (T,) RMS of r - phi' theta over the samples so far
+    vane_std: np.ndarray      # (T,) standard deviation of the vane over the samples so far
     centre: np.ndarray        # (T,) m
     n: np.ndarray             # (T,) samples used
 
@@ -404,8 +536,11 @@ def _posterior(stats: np.ndarray, pr: Prior) -> _Posterior:
     ss = (stats[:, _RR] - 2.0 * np.einsum("ti,ti->t", theta, g)
           + np.einsum("ti,tij,tj->t", theta, F, theta))
     rms = np.where(n > 0, np.sqrt(np.maximum(ss, 0.0) / np.maximum(n, 1.0)), 0.0)
-    return _Posterior(theta=theta, kappa_entry=thetas[:, 1, 0], kappa_std=kstd, weights=w,
-                      residual_rms=rms, centre=m, n=n)
+    vm = stats[:, _V] / np.maximum(n, 1.0)
+    vstd = np.sqrt(np.maximum(stats[:, _VV] / np.maximum(n, 1.0) - vm * vm, 0.0))
+    return _Posterior(theta=theta, kappa_entry=thetas[:, 1, 0], kappa_entry_var=var_k[:, 1],
+                      kappa_std=kstd, weights=w, residual_rms=rms, vane_std=vstd, centre=m,
+                      n=n)
 
 
 def weight_error(kappa: np.ndarray | float) -> np.ndarray | float:
@@ -446,6 +581,7 @@ class CalibrationState:
     p_entry: float = 0.0
     p_vane: float = 0.0
     residual_rms_deg: float = 0.0
+    vane_std_deg: float = 0.0
     weight_flag: bool = False
     weight_flag_time_s: float = math.nan
     weight_flag_error: float = math.nan
@@ -460,19 +596,28 @@ def _state_of(post: _Posterior, i: int, t_s: float) -> CalibrationState:
         weight_error=float(_weight_errors(np.array([kap]))[0]),
         weight_error_std=float(post.kappa_std[i]) / max((1.0 - kap) ** 2, 1e-300),
         p_entry=float(post.weights[i, 1]), p_vane=float(post.weights[i, 2]),
-        residual_rms_deg=float(post.residual_rms[i]))
+        residual_rms_deg=float(post.residual_rms[i]), vane_std_deg=float(post.vane_std[i]))
 
 
-def _flag_and_stop(post: _Posterior, cal: CalibrationSpec) -> tuple[np.ndarray, np.ndarray]:
+def _flag_and_stop(post: _Posterior, cal: CalibrationSpec, pr: Prior
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """Per posterior row: does the weight check fire, does the stop rule hold (before the
     window's last sample is known)?"""
     d = cal.design
     enough = post.n >= max(1, round(d.min_window_s * cal.rate_hz))
-    eps = np.abs(_weight_errors(post.theta[:, 0]))
-    flag = (enough & (eps >= d.flag_error) & (eps <= d.entry_error_max)
-            & (post.weights[:, 1] >= d.flag_probability)
-            & (post.weights[:, 2] < d.refuse_probability)
-            & (post.residual_rms <= cal.residual_limit_deg))
+    common = (enough & (post.weights[:, 2] < d.refuse_probability)
+              & (post.residual_rms <= cal.residual_limit_deg)
+              & (post.vane_std >= post.residual_rms))
+    if d.flag_z > 0:
+        # z-test of E's estimate against the ordinary spread: a controlled false-flag rate
+        eps = np.abs(_weight_errors(post.kappa_entry))
+        z = np.abs(post.kappa_entry - pr.kappa_mean) / np.sqrt(pr.kappa_var
+                                                                + post.kappa_entry_var)
+        flag = common & (eps >= d.flag_error) & (eps <= d.entry_error_max) & (z >= d.flag_z)
+    else:
+        eps = np.abs(_weight_errors(post.theta[:, 0]))
+        flag = (common & (eps >= d.flag_error) & (eps <= d.entry_error_max)
+                & (post.weights[:, 1] >= d.flag_probability))
     stop = enough & (post.kappa_std <= d.stop_weight_std) if d.stop_weight_std > 0 else \
         np.zeros(len(post.n), bool)
     return flag, stop
@@ -491,6 +636,10 @@ def frozen_state(base: CalibrationState, t_s: float, by: str, cal: CalibrationSp
     if base.samples < max(1, round(d.min_window_s * cal.rate_hz)):
         reason = (f"{by} at t={t_s:.2f} s after {base.samples / cal.rate_hz:.2f} s of data "
                   f"(< {d.min_window_s:g} s)")
+    elif base.vane_std_deg < base.residual_rms_deg:
+        reason = (f"vane and sensor disagree: the vane does not move with the sensor (sd "
+                  f"{base.vane_std_deg:.3f} deg, less than the residual RMS "
+                  f"{base.residual_rms_deg:.3f} deg)")
     elif base.residual_rms_deg > cal.residual_limit_deg:
         reason = (f"vane and sensor disagree: residual RMS {base.residual_rms_deg:.3f} deg > "
                   f"{cal.residual_limit_deg:.3f} deg allowed by the model's error")
@@ -526,13 +675,15 @@ class Calibrator:
     skipped (time still advances).
     """
 
-    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any]):
+    def __init__(self, calibration: CalibrationSpec | Mapping[str, Any],
+                 airframe: AirframeRecord | None = None):
         cal = _as_calibration(calibration)
         self.calibration = cal
-        self._prior = prior_of(cal)
+        self.airframe = airframe
+        self._prior = prior_of(cal, airframe)
         self._a = lag_coefficient(cal.vane.lag_s, cal.rate_hz)
         self._n_window = window_samples(cal)
-        self._stats = np.zeros(6)
+        self._stats = np.zeros(N_SUMS)
         self._lag: np.ndarray | None = None  # L[y], L[s], L[q/V]
         self._post: _Posterior | None = None
         self._flag: dict[str, Any] = {}
@@ -563,11 +714,12 @@ class Calibrator:
             self._lag = x if self._lag is None else self._a * self._lag + (1.0 - self._a) * x
             ly, ls, lq = self._lag
             r = vane - vm.gain * ly - vm.q_coef * lq
-            self._stats = self._stats + (1.0, ls, ls * ls, r, ls * r, r * r)
+            self._stats = self._stats + (1.0, ls, ls * ls, r, ls * r, r * r, vane,
+                                         vane * vane)
             self._post = _posterior(self._stats[None], self._prior)
         stop = False
         if self._post is not None:
-            flag, stops = _flag_and_stop(self._post, cal)
+            flag, stops = _flag_and_stop(self._post, cal, self._prior)
             if flag[0] and not self._flag:
                 self._flag = _flag_record(self._post, 0, t_s)
             stop = bool(stops[0]) and k < self._n_window - 1
@@ -598,9 +750,14 @@ class Calibrator:
             q_dps, tas_kt = 0.0, 1.0
         self.update(raw_deg, dalpha_dlnw_deg, vane_deg, q_dps, tas_kt, alarm)
 
-    def reset(self) -> None:
-        """Start again (a new flight)."""
-        self.__init__(self.calibration)  # type: ignore[misc]
+    @property
+    def window_sums(self) -> tuple[float, ...]:
+        """The running sums of the samples used (:func:`airframe_update`'s input)."""
+        return tuple(float(x) for x in self._stats)
+
+    def reset(self, airframe: AirframeRecord | None = None) -> None:
+        """Start again (a new flight), on an airframe with record ``airframe``."""
+        self.__init__(self.calibration, airframe)  # type: ignore[misc]
 
 
 # ----------------------------------------------------------------------------- batch
@@ -619,19 +776,23 @@ class CalibrationTrack:
     residual_rms_deg: np.ndarray
     calibrated_deg: np.ndarray
     final: CalibrationState
+    window_sums: tuple[float, ...] = (0.0,) * N_SUMS
 
 
 def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate: np.ndarray,
                      sensitivity: np.ndarray, vane: np.ndarray, q_dps: np.ndarray,
-                     tas_kt: np.ndarray, alarm: np.ndarray | None = None) -> CalibrationTrack:
+                     tas_kt: np.ndarray, alarm: np.ndarray | None = None,
+                     airframe: AirframeRecord | None = None) -> CalibrationTrack:
     """The :class:`Calibrator` over a whole flight at once: the same numbers, vectorised.
 
     Arrays are per sample from the sensor's start; ``alarm`` is the monitor's alarm flag. The
     per-sample arrays hold the state after each sample (constant from the freeze on);
     ``calibrated_deg`` is NaN up to the freeze sample, the uncalibrated estimate after a
-    refusal.
+    refusal. ``airframe``: the record of the flight's airframe (:class:`AirframeRecord`);
+    ``window_sums`` of the result and the final state update it (:func:`airframe_update`).
     """
     cal = _as_calibration(calibration)
+    pr = prior_of(cal, airframe)
     y, s, v, q, tas = (np.asarray(a, dtype=float) for a in
                        (estimate, sensitivity, vane, q_dps, tas_kt))
     n_all = len(y)
@@ -648,14 +809,15 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
     idx = np.flatnonzero(ok)
     ly, ls, lq = (lagged(x[idx], cal.vane.lag_s, cal.rate_hz) for x in (y, s, qv))
     r = v[idx] - cal.vane.gain * ly - cal.vane.q_coef * lq
-    inc = np.zeros((n_all, 6))
-    inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r], axis=1)
+    inc = np.zeros((n_all, N_SUMS))
+    vi = v[idx]
+    inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r, vi, vi * vi], axis=1)
     first = int(idx[0]) if len(idx) else n_use  # posterior rows: samples first .. n_use-1
-    post = _posterior(np.cumsum(inc, axis=0)[first:n_use], prior_of(cal)) \
-        if n_use > first else None
+    sums = np.cumsum(inc, axis=0)
+    post = _posterior(sums[first:n_use], pr) if n_use > first else None
     flag = stop = np.zeros(0, bool)
     if post is not None:
-        flag, stop = _flag_and_stop(post, cal)
+        flag, stop = _flag_and_stop(post, cal, pr)
         stop &= np.arange(first, n_use) < n_window - 1
     # the freeze: the first of stop rule, window end and alarm (none in a short flight)
     k_stop = first + int(np.argmax(stop)) if stop.any() else n_all
@@ -691,7 +853,9 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
     if k_freeze < n_all:
         after = slice(k_freeze + 1, None)
         calibrated[after] = calibrated_value(final, y[after], s[after])
-    return CalibrationTrack(time_s=t, calibrated_deg=calibrated, final=final, **arrays)
+    used = tuple(float(x) for x in sums[k_last]) if 0 <= k_last < n_all else (0.0,) * N_SUMS
+    return CalibrationTrack(time_s=t, calibrated_deg=calibrated, final=final,
+                            window_sums=used, **arrays)
 
 
 # ----------------------------------------------------------------------------- learning
@@ -797,12 +961,20 @@ def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
               ) -> tuple[VaneModel, float]:
     """Vane model by least squares with one offset per flight; the lag on a 0.01 s grid."""
     best: tuple[float, VaneModel] | None = None
-    signals = [np.stack([f.alpha, f.qv], axis=1) for f in flights]
+    # every flight's (alpha, q / V) side by side, zero-padded at the end (the lag is causal:
+    # the padding never reaches a flight's samples), so that one lag filter per trial lag
+    # serves all flights
+    lengths = [len(f.alpha) for f in flights]
+    signals = np.zeros((max(lengths, default=0), 2 * len(flights)))
+    for i, f in enumerate(flights):
+        signals[: lengths[i], 2 * i] = f.alpha
+        signals[: lengths[i], 2 * i + 1] = f.qv
     z = np.concatenate([f.vane - f.vane.mean() for f in flights])
     for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01):
+        lag = lagged(signals, tau, rate_hz)
         cols = []
-        for x in signals:
-            x = lagged(x, tau, rate_hz)
+        for i, n in enumerate(lengths):
+            x = lag[:n, 2 * i: 2 * i + 2]
             cols.append(x - x.mean(axis=0))
         X = np.concatenate(cols)
         coef = _least_squares_2(X, z)
@@ -846,15 +1018,16 @@ def _sensors(d: CalibrationDesign, structure: Sequence[Any], estimation: Sequenc
 
 def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
                       structure: Sequence[Any], estimation: Sequence[Any], sensor: Sensor,
-                      target: str, rate_hz: float, refit: Refit | None = None
-                      ) -> CalibrationSpec:
+                      target: str, rate_hz: float, refit: Refit | None = None,
+                      fmap: Callable[..., Any] = map) -> CalibrationSpec:
     """Learn the calibration's figures on the model's training flights.
 
     ``structure``/``estimation`` are the model's training flights (:class:`aoa_vs.dataset.
     Flight` with the reference ``target``, the vane, pitch-rate, airspeed, weight and true
     weight columns); ``sensor`` gives the model's estimate and sensitivity on a flight. With
     ``design.folds >= 2`` and ``refit``, each flight's estimate comes from the model refitted
-    without its fold.
+    without its fold. ``fmap`` maps the per-flight work (an order-keeping map such as
+    :func:`aoa_vs.threads.flight_map`'s; the result does not depend on it).
 
     * vane model: least squares of the vane on the lagged reference and ``q / V`` with one
       offset per flight; ``beta_f`` each flight's offset;
@@ -874,7 +1047,7 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
         raise ModelError(f"calibration: {len(flights)} training flight(s); at least 3 are "
                          "needed to learn the spread of per-flight errors")
     sensors = _sensors(d, structure, estimation, sensor, refit)
-    tr = [_training(f, sn, d, target) for f, sn in zip(flights, sensors, strict=True)]
+    tr = list(fmap(lambda f, sn: _training(f, sn, d, target), flights, sensors))
     vm, vane_rms = _fit_vane(tr, d, rate_hz)
     per = []
     for f in tr:
@@ -893,8 +1066,9 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
                               noise_var_deg2=noise, residual_limit_deg=math.inf,
                               rate_hz=rate_hz)
     # q / V is already formed: it is passed as q with V = 1
-    finals = [calibrate_flight(provisional, f.y, f.s, f.vane, f.qv, np.ones_like(f.y)).final
-              for f in tr if len(f.y)]
+    finals = list(fmap(lambda f: calibrate_flight(provisional, f.y, f.s, f.vane, f.qv,
+                                                  np.ones_like(f.y)).final,
+                       [f for f in tr if len(f.y)]))
     done = [st for st in finals if st.samples > 0]
     rms = [st.residual_rms_deg for st in done] or [0.0]
     err = [st.kappa - f.kappa for st, f in zip(finals, tr, strict=True) if st.samples > 0]
@@ -945,15 +1119,18 @@ def calibration_columns(config: Any) -> list[str]:
 
 def learn_for_model(model: Any, root: Any, regime: str,
                     progress: Callable[[str], None] | None = None,
-                    flights: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                    flights: Mapping[str, Any] | None = None,
+                    workers: int | None = None) -> dict[str, Any]:
     """The ``calibration`` entry of a model just fitted on dataset ``root`` (``fit_dataset``).
 
     Reads the columns it needs of the model's training flights, as arrays (no DataFrame:
     ``aoa_vs.dataset.ArrayFlight``), unless ``flights`` (flight id -> ArrayFlight with
     :func:`calibration_columns`) has them already, and learns with the design of the model's
-    configuration; out of fold (``folds >= 2``) refits the model's own class.
+    configuration; out of fold (``folds >= 2``) refits the model's own class. ``workers``:
+    threads reading and reducing the flights (:func:`aoa_vs.threads.flight_map`).
     """
     from .dataset import ArrayFlight, list_flight_files
+    from .threads import flight_map
 
     d = CalibrationDesign.from_dict(model.config_.calibration)
     paths = {p.stem: p for p in list_flight_files(root, regime)}
@@ -966,16 +1143,18 @@ def learn_for_model(model: Any, root: Any, regime: str,
     def read(fid: str) -> Any:
         return given[fid] if fid in given else ArrayFlight.read(paths[fid], cols)
 
-    structure = [read(f) for f in model.structure_flights_]
-    estimation = [read(f) for f in model.estimation_flights_
-                  if f not in set(model.structure_flights_)]
-
     def refit(s: Sequence[Any], e: Sequence[Any]) -> Sensor:
-        return model_sensor(type(model)(model.config_).fit(s, e or s), d.weight_column)
+        return model_sensor(type(model)(model.config_).fit(s, e or s, workers=workers),
+                            d.weight_column)
 
-    if progress is not None:
-        progress(f"{regime}: learning the calibration on {len(structure) + len(estimation)} "
-                 f"training flight(s){f', {d.folds} folds' if d.folds >= 2 else ''}")
-    cal = learn_calibration(d, structure, estimation, model_sensor(model, d.weight_column),
-                            model.target_, model.sample_rate_hz_, refit=refit)
+    with flight_map(workers) as fmap:
+        structure = list(fmap(read, model.structure_flights_))
+        estimation = list(fmap(read, [f for f in model.estimation_flights_
+                                      if f not in set(model.structure_flights_)]))
+        if progress is not None:
+            progress(f"{regime}: learning the calibration on "
+                     f"{len(structure) + len(estimation)} training flight(s)"
+                     f"{f', {d.folds} folds' if d.folds >= 2 else ''}")
+        cal = learn_calibration(d, structure, estimation, model_sensor(model, d.weight_column),
+                                model.target_, model.sample_rate_hz_, refit=refit, fmap=fmap)
     return cal.to_dict()
