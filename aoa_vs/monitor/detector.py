@@ -11,7 +11,8 @@ Three log-likelihood-ratio CUSUMs run side by side, one sample at a time:
   window is over (:class:`MonitorConfig`): a ramp is found sooner
   (:meth:`Thresholds.predicted_drift_delay_s`).
 * **variance increase**: on min((x - running mean of x)^2, ``variance_clip``), for a standard
-  deviation ``variance_ratio`` times the nominal (noise bursts, oscillation); the cap keeps one
+  deviation ``variance_ratio`` times the nominal (noise bursts, oscillation), x scaled by the
+  variance test's own innovation deviation (``NoiseModel.sigma_e_variance_deg``); the cap keeps one
   outlier of the heavy-tailed model error from raising an alarm alone, the centring keeps a
   mean shift out of it.
 * **stuck**: variance *decrease* of the vane's own change d[t] = vane[t] - vane[t-m]: a frozen
@@ -73,24 +74,27 @@ class MonitorConfig:
     ``calibrated_after_s`` (None: never) is the in-flight calibration's window: from that
     many seconds after the monitor's start on, the residual is the frozen calibrated
     sensor's, tighter than the uncalibrated one (no per-flight weight offset), and the mean
-    test's design shift becomes ``bias_calibrated_deg``. The smaller shift starts the
-    CUSUM sooner on a ramp (:meth:`Thresholds.predicted_drift_delay_s`): a 1 deg/s drift on
-    the landing residual is found in ~1.6 s instead of ~2.0 s. Inside the window (and in a
-    monitor without calibration) the uncalibrated residual's per-flight offsets and model
-    error plateaus made that shift raise false alarms on development seeds, so it keeps
-    ``bias_deg``. The two phases do not overlap in time, so each has the test's whole share
-    of the false-alarm budget. :func:`aoa_vs.monitor.report.monitor_dataset` sets the window
-    from the model's calibration design.
+    test's design shift becomes ``bias_calibrated_deg``; the two phases do not overlap in
+    time, so each has the test's whole share of the false-alarm budget.
+    :func:`aoa_vs.monitor.report.monitor_dataset` sets the window from the model's
+    calibration design.
 
-    With the defaults, the on-board (FMS-weight) virtual sensor and the extreme-value
-    inflation, the rj90 fault campaigns (peak error ~0.5-0.7 deg) meet the stuck, drift and
-    no-false-alarm targets in every regime (README, "Vane fault monitor"). A design shift
-    below about twice the largest nominal error excursion turns model error into false alarms.
+    Both shifts are 2.5 deg, and in the window the residual is centred on its running mean
+    (``centre_window``; chosen on development seeds, docs/monitor.md "Drifts in the
+    calibration window"): a ramp is found sooner with a smaller shift
+    (:meth:`Thresholds.predicted_drift_delay_s`), and once the window's per-flight offset is
+    centred away and each test has its own extreme-value inflation
+    (:func:`aoa_vs.monitor.evaluate.calibrate_on_flights`), the window needs no larger one
+    than the calibrated phase. 2 deg (the previous calibrated-phase shift) raised false alarms
+    on clean-flight model-error excursions of ~1.2 deg after the window, the previous 3 deg in
+    the window missed a third to a half of the 1 deg/s drifts starting there (development
+    seeds). A design shift below about twice the largest nominal error excursion turns model
+    error into false alarms.
     """
 
     far_per_hour: float = 1e-3
-    bias_deg: float = 3.0
-    bias_calibrated_deg: float = 2.0
+    bias_deg: float = 2.5
+    bias_calibrated_deg: float = 2.5
     calibrated_after_s: float | None = None
     variance_ratio: float = 3.0
     variance_clip: float = 9.0
@@ -99,6 +103,8 @@ class MonitorConfig:
     classify_window_s: float = 2.0
     buffer_s: float = 30.0
     tests: tuple[str, ...] = TESTS
+    inflation_confidence: float = 0.0
+    centre_window: bool = True
 
     def __post_init__(self) -> None:
         checks = [
@@ -113,6 +119,7 @@ class MonitorConfig:
             ("stuck_ratio", 0 < self.stuck_ratio < 1),
             ("classify_window_s", self.classify_window_s >= 0),
             ("buffer_s", self.buffer_s > self.classify_window_s),
+            ("inflation_confidence", 0.0 <= self.inflation_confidence < 1.0),
         ]
         for key, ok in checks:
             if not ok:
@@ -242,9 +249,11 @@ class VaneMonitor:
         c0, c1 = variance_llr(self.config.stuck_ratio)
         self._stuck_c0, self._stuck_c1 = c0, c1 / noise.sigma_dvane_deg**2
         self._m = max(1, int(noise.dvane_step))
+        self._sigma_v = noise.sigma_e_variance_deg
         after = self.config.calibrated_after_s
         #: first sample of the calibrated phase (counted from the start or the last reset)
         self.calibrated_from = None if after is None else int(round(after * noise.rate_hz))
+        self._centre = self.config.centre_window and self.calibrated_from is not None
         self.reset()
 
     def mean_reference(self, i: int) -> tuple[float, float]:
@@ -258,6 +267,7 @@ class VaneMonitor:
         """Clear the statistics and the latched alarm (e.g. after maintenance)."""
         self._i = -1
         self._r_prev: float | None = None
+        self._r_sum = 0.0  # residual sum in the window (centre_window)
         self._v_hist: deque[float] = deque(maxlen=self._m)  # the last m vane samples
         self._s = {"mean_up": 0.0, "mean_down": 0.0, "variance": 0.0, "stuck": 0.0}
         self._zero = dict.fromkeys(self._s, 0)
@@ -278,14 +288,20 @@ class VaneMonitor:
         r = float(vane_deg) - float(vs_deg) - nm.mean_deg
         if not (math.isfinite(r) and math.isfinite(vane_deg)):
             raise ValueError(f"sample {i}: vane or virtual sensor is not finite")
+        rc = r
+        if self._centre and i < self.calibrated_from:
+            # the uncalibrated window: the residual about its own running mean (the
+            # per-flight offset the calibration removes at the window's end)
+            self._r_sum += r
+            rc = r - self._r_sum / (i + 1)
         if self._r_prev is None:
-            e = r * math.sqrt(max(1.0 - nm.phi * nm.phi, 0.0))
+            e = rc * math.sqrt(max(1.0 - nm.phi * nm.phi, 0.0))
         else:
-            e = r - nm.phi * self._r_prev
+            e = rc - nm.phi * self._r_prev
         # the vane's change over m samples (None until m samples are known)
         dv = float(vane_deg) - self._v_hist[0] if len(self._v_hist) == self._m else None
         self._v_hist.append(float(vane_deg))
-        self._r_prev = r
+        self._r_prev = rc
         x = e / nm.sigma_e_deg
         th = self.thresholds_
         s = self._s
@@ -299,7 +315,8 @@ class VaneMonitor:
             if s["mean_down"] > h:
                 hit.append("mean_down")
         if self._on["variance"]:
-            xc = x - self._xm
+            # the variance test's own scale (its extreme-value inflation, NoiseModel)
+            xc = e / self._sigma_v - self._xm
             self._xm += self._xm_a * xc
             self._step("variance", self._var_c0 + self._var_c1 * min(xc * xc, self._clip), i)
             if s["variance"] > th.h_variance:
