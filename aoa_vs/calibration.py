@@ -1018,16 +1018,15 @@ def _sensors(d: CalibrationDesign, structure: Sequence[Any], estimation: Sequenc
 
 def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
                       structure: Sequence[Any], estimation: Sequence[Any], sensor: Sensor,
-                      target: str, rate_hz: float, refit: Refit | None = None,
-                      fmap: Callable[..., Any] = map) -> CalibrationSpec:
+                      target: str, rate_hz: float, refit: Refit | None = None
+                      ) -> CalibrationSpec:
     """Learn the calibration's figures on the model's training flights.
 
     ``structure``/``estimation`` are the model's training flights (:class:`aoa_vs.dataset.
     Flight` with the reference ``target``, the vane, pitch-rate, airspeed, weight and true
     weight columns); ``sensor`` gives the model's estimate and sensitivity on a flight. With
     ``design.folds >= 2`` and ``refit``, each flight's estimate comes from the model refitted
-    without its fold. ``fmap`` maps the per-flight work (an order-keeping map such as
-    :func:`aoa_vs.threads.flight_map`'s; the result does not depend on it).
+    without its fold.
 
     * vane model: least squares of the vane on the lagged reference and ``q / V`` with one
       offset per flight; ``beta_f`` each flight's offset;
@@ -1047,7 +1046,7 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
         raise ModelError(f"calibration: {len(flights)} training flight(s); at least 3 are "
                          "needed to learn the spread of per-flight errors")
     sensors = _sensors(d, structure, estimation, sensor, refit)
-    tr = list(fmap(lambda f, sn: _training(f, sn, d, target), flights, sensors))
+    tr = [_training(f, sn, d, target) for f, sn in zip(flights, sensors, strict=True)]
     vm, vane_rms = _fit_vane(tr, d, rate_hz)
     per = []
     for f in tr:
@@ -1066,9 +1065,8 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
                               noise_var_deg2=noise, residual_limit_deg=math.inf,
                               rate_hz=rate_hz)
     # q / V is already formed: it is passed as q with V = 1
-    finals = list(fmap(lambda f: calibrate_flight(provisional, f.y, f.s, f.vane, f.qv,
-                                                  np.ones_like(f.y)).final,
-                       [f for f in tr if len(f.y)]))
+    finals = [calibrate_flight(provisional, f.y, f.s, f.vane, f.qv, np.ones_like(f.y)).final
+              for f in tr if len(f.y)]
     done = [st for st in finals if st.samples > 0]
     rms = [st.residual_rms_deg for st in done] or [0.0]
     err = [st.kappa - f.kappa for st, f in zip(finals, tr, strict=True) if st.samples > 0]
@@ -1147,14 +1145,16 @@ def learn_for_model(model: Any, root: Any, regime: str,
         return model_sensor(type(model)(model.config_).fit(s, e or s, workers=workers),
                             d.weight_column)
 
+    # the reads on threads (pyarrow releases the GIL); the learning itself is many small
+    # numpy operations per flight, slower on threads (bench_fit: 0.92 s serial, 1.03 s on two)
     with flight_map(workers) as fmap:
         structure = list(fmap(read, model.structure_flights_))
         estimation = list(fmap(read, [f for f in model.estimation_flights_
                                       if f not in set(model.structure_flights_)]))
-        if progress is not None:
-            progress(f"{regime}: learning the calibration on "
-                     f"{len(structure) + len(estimation)} training flight(s)"
-                     f"{f', {d.folds} folds' if d.folds >= 2 else ''}")
-        cal = learn_calibration(d, structure, estimation, model_sensor(model, d.weight_column),
-                                model.target_, model.sample_rate_hz_, refit=refit, fmap=fmap)
+    if progress is not None:
+        progress(f"{regime}: learning the calibration on "
+                 f"{len(structure) + len(estimation)} training flight(s)"
+                 f"{f', {d.folds} folds' if d.folds >= 2 else ''}")
+    cal = learn_calibration(d, structure, estimation, model_sensor(model, d.weight_column),
+                            model.target_, model.sample_rate_hz_, refit=refit)
     return cal.to_dict()
