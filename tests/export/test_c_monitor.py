@@ -23,6 +23,26 @@ pytestmark = needs_cc
 STATS = ("cusum_mean_up_norm", "cusum_mean_down_norm", "cusum_variance_norm", "cusum_stuck_norm")
 
 
+def assert_c_matches(exes, onboard, data: pd.DataFrame, name: str
+                     ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Both C builds (double, float) alarm at the same samples, with the same test and class,
+    as the Python monitor on flight ``data``; the double build's statistics equal it to 1e-9.
+    The Python output and the double build's."""
+    py = python_output(onboard, data)
+    outs = []
+    for k, exe in enumerate(exes):
+        c = run_check(exe, data)
+        assert list(c.columns) == list(py.columns)
+        np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], name)
+        assert (c["alarm_test"] == py["alarm_test"]).all(), name
+        assert (c["fault_class"] == py["fault_class"]).all(), name
+        if k == 0:  # double: the statistics themselves
+            for s in STATS:
+                np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+        outs.append(c)
+    return py, outs[0]
+
+
 @pytest.fixture(scope="module")
 def builds(faults, tmp_path_factory):
     folder = tmp_path_factory.mktemp("c-monitor") / "export"
@@ -34,16 +54,7 @@ def test_alarms_at_the_same_samples_in_double_and_float(faults, builds):
     onboard = OnboardSensor.from_files(faults.models["paper"], faults.monitor)
     classes = []
     for f in faults.flights("estimation", "validation"):
-        py = python_output(onboard, f.data)
-        for k, exe in enumerate(builds):
-            c = run_check(exe, f.data)
-            assert list(c.columns) == list(py.columns)
-            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"])
-            assert (c["alarm_test"] == py["alarm_test"]).all()
-            assert (c["fault_class"] == py["fault_class"]).all()
-            if k == 0:  # double: the statistics themselves
-                for s in STATS:
-                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+        py, _ = assert_c_matches(builds, onboard, f.data, f.flight_id)
         faulty = f.meta.extra.get("faults") is not None
         assert bool(py["alarm_bool"].any()) == faulty, f.flight_id
         if faulty:
@@ -96,19 +107,10 @@ def test_held_vane_alarms_at_the_same_samples_in_double_and_float(faults, held):
     h_stuck = onboard.monitor.thresholds_.h_stuck
     n_stuck = 0
     for flight_id, faulty, data in flights:
-        py = python_output(onboard, data)
-        for k, exe in enumerate(builds):
-            c = run_check(exe, data)
-            assert list(c.columns) == list(py.columns)
-            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], flight_id)
-            assert (c["alarm_test"] == py["alarm_test"]).all(), flight_id
-            assert (c["fault_class"] == py["fault_class"]).all(), flight_id
-            if k == 0:  # double: the statistics themselves
-                for s in STATS:
-                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
-                # the stuck statistic moves once every HOLD samples only
-                moves = np.flatnonzero(np.diff(c["cusum_stuck_norm"].to_numpy()))
-                assert moves.size and np.all(np.diff(moves) % HOLD == 0), flight_id
+        py, c = assert_c_matches(builds, onboard, data, flight_id)
+        # the stuck statistic moves once every HOLD samples only
+        moves = np.flatnonzero(np.diff(c["cusum_stuck_norm"].to_numpy()))
+        assert moves.size and np.all(np.diff(moves) % HOLD == 0), flight_id
         assert bool(py["alarm_bool"].any()) == (faulty is not None), flight_id
         if faulty is not None and faulty["kind"] == "stuck":
             # the mean test alarms first on these offsets; the stepped stuck test crosses
@@ -219,15 +221,7 @@ def test_calibrated_phase_reference_alarms_at_the_same_samples(faults, builds, t
     assert onboard.monitor.calibrated_from == 500
     changed = 0
     for f in faults.flights("estimation", "validation"):
-        py = python_output(onboard, f.data)
-        for k, exe in enumerate(exes):
-            c = run_check(exe, f.data)
-            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], f.flight_id)
-            assert (c["alarm_test"] == py["alarm_test"]).all(), f.flight_id
-            assert (c["fault_class"] == py["fault_class"]).all(), f.flight_id
-            if k == 0:
-                for s in STATS:
-                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+        py, _ = assert_c_matches(exes, onboard, f.data, f.flight_id)
         before = python_output(plain, f.data)
         n = 500 + int(np.argmax(np.isfinite(py["alpha_vs_deg"].to_numpy())))  # first sample
         np.testing.assert_array_equal(before["cusum_mean_up_norm"][:n],
@@ -260,15 +254,7 @@ def test_variance_test_own_scale_alarms_at_the_same_samples(faults, tmp_path):
     one = OnboardSensor.from_files(faults.models["paper"], same)
     changed = 0
     for f in faults.flights("estimation", "validation"):
-        py = python_output(onboard, f.data)
-        for k, exe in enumerate(exes):
-            c = run_check(exe, f.data)
-            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], f.flight_id)
-            assert (c["alarm_test"] == py["alarm_test"]).all(), f.flight_id
-            assert (c["fault_class"] == py["fault_class"]).all(), f.flight_id
-            if k == 0:
-                for s in STATS:
-                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+        py, _ = assert_c_matches(exes, onboard, f.data, f.flight_id)
         ref = python_output(one, f.data)
         np.testing.assert_array_equal(ref["cusum_mean_up_norm"], py["cusum_mean_up_norm"])
         changed += not np.allclose(ref["cusum_variance_norm"], py["cusum_variance_norm"])
@@ -295,15 +281,7 @@ def test_centred_window_alarms_at_the_same_samples(faults, tmp_path):
     plain = OnboardSensor.from_files(faults.models["paper"], uncentred)
     changed = 0
     for f in faults.flights("estimation", "validation"):
-        py = python_output(onboard, f.data)
-        for k, exe in enumerate(exes):
-            c = run_check(exe, f.data)
-            np.testing.assert_array_equal(c["alarm_bool"], py["alarm_bool"], f.flight_id)
-            assert (c["alarm_test"] == py["alarm_test"]).all(), f.flight_id
-            assert (c["fault_class"] == py["fault_class"]).all(), f.flight_id
-            if k == 0:
-                for s in STATS:
-                    np.testing.assert_allclose(c[s], py[s], rtol=1e-9, atol=1e-9)
+        py, _ = assert_c_matches(exes, onboard, f.data, f.flight_id)
         ref = python_output(plain, f.data)
         n = 500 + int(np.argmax(np.isfinite(py["alpha_vs_deg"].to_numpy())))
         changed += not np.allclose(ref["cusum_mean_up_norm"][:n], py["cusum_mean_up_norm"][:n])
