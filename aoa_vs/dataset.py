@@ -146,6 +146,21 @@ class FlightMeta:
         }
         return json.dumps(payload, sort_keys=True, default=_json_default).encode("utf-8")
 
+    @property
+    def airframe(self) -> str:
+        """The airframe (tail) the flight was flown on: ``extra["airframe"]`` where a log
+        names it, else ``<aircraft>/<airframe seed>`` for a generated flight (the
+        measurement chain's ``airframe_seed``, by default the scenario's seed: one campaign
+        is one airframe, ``aoa_vs.flightgen.chain.installation``), else the aircraft (an
+        imported log without a tail: all flights of the type are one airframe)."""
+        if self.extra.get("airframe"):
+            return str(self.extra["airframe"])
+        chain = self.extra.get("chain")
+        settings = chain.get("settings", {}) if isinstance(chain, dict) else {}
+        seed = settings.get("airframe_seed") if isinstance(settings, dict) else None
+        seed = self.seed if seed is None else seed
+        return self.aircraft if seed is None else f"{self.aircraft}/{seed}"
+
     @classmethod
     def from_json(cls, raw: bytes, source: str) -> FlightMeta:
         try:

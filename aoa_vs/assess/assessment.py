@@ -469,16 +469,24 @@ def add_calibrated(results: Sequence[FlightResult], models: Mapping[str, Any]) -
     The calibration runs from the sensor's start (the flight's first sample) on the model's
     own estimate; :data:`VS_CAL` (calibrated) and :data:`VS_AFTER` (uncalibrated) are scored
     on the same samples, those after the freeze; a refused flight gets neither (its
-    :data:`VS_CAL` estimate is NaN throughout).
+    :data:`VS_CAL` estimate is NaN throughout). As on board, each airframe
+    (:attr:`~aoa_vs.dataset.FlightMeta.airframe`) carries its record over its flights
+    (:class:`~aoa_vs.calibration.AirframeRecord`), in the order the flights are listed, per
+    dataset and regime (a dataset's report does not depend on the others').
     """
+    from ..calibration import airframe_update
+
     specs = {regime: model_calibration(m) for regime, m in models.items()}
+    records: dict[tuple[str, str, str], Any] = {}
     for r in results:
         cal = specs.get(r.regime)
         if cal is None:
             continue
         model = models[r.regime]
         full = np.concatenate([np.full(r.start, np.nan), r.estimates[VS]])
-        run = calibrated_run(model, r.flight, cal, full)
+        key = (r.dataset, r.regime, r.flight.meta.airframe)
+        run = calibrated_run(model, r.flight, cal, full, airframe=records.get(key))
+        records[key] = airframe_update(cal, records.get(key), run.state, run.window_sums)
         r.calibration = run
         r.weight_truth = weight_truth(r.flight)
         est = run.estimate_deg[r.start:]

@@ -230,3 +230,40 @@ def test_weight_truth_without_an_entry_table_comes_from_the_logged_weights(campa
     got = weight_truth(plain)
     assert got[ENTRY_ERROR_COLUMN] is None
     assert got[FMS_ERROR_COLUMN] == pytest.approx(rec["fms_error_pct"], abs=1e-9)
+
+
+def test_each_airframe_carries_its_record_over_its_flights(campaign):
+    """validate calibrates as on board: the flights of one airframe (here the whole campaign)
+    in their listed order, each with the record its earlier flights left (the same states as
+    a manual sequence of calibrated_run and airframe_update); a flight of another airframe
+    starts from no record."""
+    from dataclasses import replace
+
+    from aoa_vs.assess.assessment import add_calibrated
+    from aoa_vs.assess.calibrated import calibrated_run
+    from aoa_vs.calibration import airframe_update, calibration_of
+    from aoa_vs.dataset import Flight
+
+    _, model, a, _, _ = campaign
+    cal = calibration_of(model)
+    results = [r for r in a.results if r.regime == "landing"]
+    assert len({r.flight.meta.airframe for r in results}) == 1
+    assert results[0].flight.meta.airframe == f"rj90/{results[0].flight.meta.seed}"
+    rec, changed = None, 0
+    for r in results:
+        full = np.concatenate([np.full(r.start, np.nan), r.estimates[VS]])
+        run = calibrated_run(model, r.flight, cal, full, airframe=rec)
+        assert run.state == r.calibration.state, r.flight_id
+        first = calibrated_run(model, r.flight, cal, full)
+        changed += first.state != run.state
+        rec = airframe_update(cal, rec, run.state, run.window_sums)
+    assert rec.flights == sum(r.calibration.state.status == "calibrated" for r in results)
+    assert changed >= len(results) // 2  # the record moves the later flights' estimates
+    # the last flight on an airframe of its own: as a first flight
+    last = results[-1]
+    meta = replace(last.flight.meta, extra={**last.flight.meta.extra, "airframe": "other"})
+    alone = replace(last, flight=Flight(last.flight.data, meta),
+                    estimates=dict(last.estimates), metrics=dict(last.metrics))
+    add_calibrated([results[0], alone], {"landing": model})
+    full = np.concatenate([np.full(last.start, np.nan), last.estimates[VS]])
+    assert alone.calibration.state == calibrated_run(model, last.flight, cal, full).state
