@@ -360,6 +360,19 @@ def _fit_and_assess(run: SeedRun, regimes: Sequence[str], turbulence: Sequence[s
                                              "validate": time.perf_counter() - t0 - t_fit}}
 
 
+def campaign_flown(scenarios: Sequence[Any], root: Path) -> bool:
+    """Does ``root`` hold every flight the campaign plans? (A campaign stopped by a flight it
+    could not fly keeps its manifest of the flights it did: not a campaign to reuse.)"""
+    from ..dataset import read_manifest
+    from ..flightgen.campaign import flight_id, plan
+
+    if not (root / "manifest.parquet").is_file():
+        return False
+    rows = read_manifest(root)
+    have = set(rows.loc[rows["status"] == "ok", "flight_id"])
+    return all(flight_id(t.scenario, t.split, t.index) in have for t in plan(scenarios, root))
+
+
 def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Path]],
                    jobs: int, reuse_data: bool, log,
                    failed: dict[tuple[int, str], str] | None = None) -> dict[int, float]:
@@ -377,10 +390,11 @@ def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Pat
     for run in runs:
         for label, files in campaigns.items():
             root = run.root / "data" / label
-            if reuse_data and (root / "manifest.parquet").is_file():
+            scs = seeded(files, run.offset)
+            if reuse_data and campaign_flown(scs, root):
                 log(f"k={run.k}: reusing {root}")
                 continue
-            todo.append((run, label, seeded(files, run.offset), root))
+            todo.append((run, label, scs, root))
     spent = {run.k: 0.0 for run in runs}
     if not todo:
         return spent

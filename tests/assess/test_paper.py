@@ -351,3 +351,24 @@ def test_goal_table_median_worst_and_not_available():
     assert "| landing | uncalibrated (fp-narx) | 0.400 | 0.500 (k=2) | 1.000 | 1.150 (k=2) | " \
            "PSE <= 1.1 | no |" in md
     assert "MSE <= 0.1 and PSE <= 0.5 | no |" in md
+
+
+def test_a_campaign_is_reused_only_when_every_planned_flight_is_there(tmp_path):
+    """--reuse-data: a campaign stopped by a flight it could not fly keeps a manifest of the
+    flights it did; that one is flown again, not reused as if complete."""
+    from aoa_vs.assess.paper import campaign_flown
+    from aoa_vs.dataset import read_manifest, write_manifest
+    from aoa_vs.flightgen.campaign import run_campaign
+    from aoa_vs.flightgen.scenario import load_scenario
+
+    path = tmp_path / "landing.toml"
+    path.write_text(TINY.format(name="landing", splits=VALIDATION, level="light"))
+    scs = [load_scenario(path)]
+    root = tmp_path / "data"
+    assert not campaign_flown(scs, root)
+    run_campaign(scs, root, jobs=1)
+    assert campaign_flown(scs, root)
+    rows = read_manifest(root)
+    write_manifest(root, rows[rows["flight_id"] != rows["flight_id"].iloc[-1]]
+                   .to_dict("records"))
+    assert not campaign_flown(scs, root)
