@@ -610,14 +610,14 @@ def _flag_and_stop(post: _Posterior, cal: CalibrationSpec, pr: Prior
               & (post.vane_std >= post.residual_rms))
     if d.flag_z > 0:
         # z-test of E's estimate against the ordinary spread: a controlled false-flag rate
-        eps = np.abs(_weight_errors(post.kappa_entry))
-        z = np.abs(post.kappa_entry - pr.kappa_mean) / np.sqrt(pr.kappa_var
-                                                                + post.kappa_entry_var)
-        flag = common & (eps >= d.flag_error) & (eps <= d.entry_error_max) & (z >= d.flag_z)
+        kap = post.kappa_entry
+        fires = np.abs(kap - pr.kappa_mean) / np.sqrt(pr.kappa_var + post.kappa_entry_var) \
+            >= d.flag_z
     else:
-        eps = np.abs(_weight_errors(post.theta[:, 0]))
-        flag = (common & (eps >= d.flag_error) & (eps <= d.entry_error_max)
-                & (post.weights[:, 1] >= d.flag_probability))
+        kap = post.theta[:, 0]
+        fires = post.weights[:, 1] >= d.flag_probability
+    eps = np.abs(_weight_errors(kap))
+    flag = common & fires & (eps >= d.flag_error) & (eps <= d.entry_error_max)
     stop = enough & (post.kappa_std <= d.stop_weight_std) if d.stop_weight_std > 0 else \
         np.zeros(len(post.n), bool)
     return flag, stop
@@ -1149,8 +1149,9 @@ def learn_for_model(model: Any, root: Any, regime: str,
     # numpy operations per flight, slower on threads (bench_fit: 0.92 s serial, 1.03 s on two)
     with flight_map(workers) as fmap:
         structure = list(fmap(read, model.structure_flights_))
+        in_structure = set(model.structure_flights_)
         estimation = list(fmap(read, [f for f in model.estimation_flights_
-                                      if f not in set(model.structure_flights_)]))
+                                      if f not in in_structure]))
     if progress is not None:
         progress(f"{regime}: learning the calibration on "
                  f"{len(structure) + len(estimation)} training flight(s)"

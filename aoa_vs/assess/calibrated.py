@@ -26,6 +26,7 @@ import numpy as np
 
 from ..calibration import (
     CALIBRATED,
+    N_SUMS,
     REFUSED,
     AirframeRecord,
     CalibrationSpec,
@@ -65,7 +66,7 @@ class CalibratedRun:
 
     estimate_deg: np.ndarray
     state: CalibrationState
-    window_sums: tuple[float, ...] = (0.0,) * 6
+    window_sums: tuple[float, ...] = (0.0,) * N_SUMS
 
     @property
     def cal_state(self) -> str:

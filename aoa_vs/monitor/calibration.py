@@ -203,7 +203,8 @@ def inflate(noise: NoiseModel, factor: float, test: str | None = None) -> NoiseM
         return replace(noise, variance_inflation=float(factor))
     if test not in (None, "mean"):
         raise ValueError(f"inflate: test must be None, 'mean' or 'variance', got {test!r}")
-    keep = noise.variance_inflation if test == "mean" and noise.variance_inflation is not None \
-        else (noise.inflation if test == "mean" else None)
+    keep = None  # all tests: one inflation
+    if test == "mean":  # the variance test keeps the inflation it has
+        keep = noise.inflation if noise.variance_inflation is None else noise.variance_inflation
     return replace(noise, sigma_e_deg=noise.sigma_e_deg * factor / noise.inflation,
                    inflation=float(factor), variance_inflation=keep)

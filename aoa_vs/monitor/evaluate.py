@@ -221,9 +221,10 @@ def _sigma_alarm(trace: pd.DataFrame, noise: NoiseModel, config: MonitorConfig,
     for v, y in zip(trace["alpha_vane_deg"].to_numpy(), trace["alpha_vs_deg"].to_numpy(),
                     strict=True):
         s = mon.update(v, y)
-        h_mean = mon.mean_reference(s.index)[1]
-        if use_mean and (s.mean_up > h_mean or s.mean_down > h_mean):
-            return True
+        if use_mean:
+            h_mean = mon.mean_reference(s.index)[1]
+            if s.mean_up > h_mean or s.mean_down > h_mean:
+                return True
         if use_var and s.variance > th.h_variance:
             return True
     return False

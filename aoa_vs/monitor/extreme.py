@@ -14,6 +14,7 @@ under that inflation a fault-free flight alarms with probability p, the design r
 from __future__ import annotations
 
 import math
+import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
@@ -51,11 +52,9 @@ class GumbelFit:
 
     def upper_quantile(self, p_exceed: float, confidence: float) -> float:
         """One-sided upper confidence bound of the quantile (normal approximation)."""
-        from scipy.stats import norm
-
         if not 0.0 <= confidence < 1.0:
             raise ValueError(f"confidence must be in [0, 1), got {confidence!r}")
-        z = float(norm.ppf(confidence)) if confidence > 0 else 0.0
+        z = statistics.NormalDist().inv_cdf(confidence) if confidence > 0 else 0.0
         return self.quantile(p_exceed) + max(z, 0.0) * self.quantile_se(p_exceed)
 
     def to_dict(self) -> dict[str, float | str | int]:

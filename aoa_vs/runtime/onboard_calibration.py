@@ -96,7 +96,8 @@ class OnboardCalibrator:
 
     @property
     def window_sums(self) -> tuple[float, ...]:
-        """The six running sums of the samples used (``calibration.airframe_update``)."""
+        """The running sums of the samples used, in ``calibration.N_SUMS`` order
+        (``calibration.airframe_update``)."""
         return (self._sn, self._ss, self._sss, self._sr, self._ssr, self._srr, self._sv,
                 self._svv)
 
