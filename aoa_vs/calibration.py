@@ -779,6 +779,42 @@ class CalibrationTrack:
     window_sums: tuple[float, ...] = (0.0,) * N_SUMS
 
 
+def _running_sums(cal: CalibrationSpec, y: np.ndarray, s: np.ndarray, v: np.ndarray,
+                  qv: np.ndarray, n_use: int) -> tuple[int, np.ndarray]:
+    """The running sums (:data:`_N` ...) after each sample, (n, N_SUMS), of the valid samples
+    before ``n_use``; and the first valid sample (``n_use`` if none), where the posterior's
+    rows begin."""
+    ok = np.isfinite(y) & np.isfinite(s) & np.isfinite(qv) & np.isfinite(v)
+    ok[n_use:] = False
+    idx = np.flatnonzero(ok)
+    ly, ls, lq = (lagged(x[idx], cal.vane.lag_s, cal.rate_hz) for x in (y, s, qv))
+    r = v[idx] - cal.vane.gain * ly - cal.vane.q_coef * lq
+    inc = np.zeros((len(y), N_SUMS))
+    vi = v[idx]
+    inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r, vi, vi * vi], axis=1)
+    return (int(idx[0]) if len(idx) else n_use), np.cumsum(inc, axis=0)
+
+
+def window_end_state(calibration: CalibrationSpec | Mapping[str, Any], estimate: np.ndarray,
+                     sensitivity: np.ndarray, vane: np.ndarray, q_per_v: np.ndarray
+                     ) -> CalibrationState:
+    """The estimate :func:`calibrate_flight` freezes at the window's end on a flight without
+    alarm, under a design without stop rule: the posterior of that one sample instead of every
+    sample's (the learning needs only it, on every training flight). Not frozen, no flag;
+    ``q_per_v`` is ``q / V`` (deg/s per kt). The same numbers as :func:`calibrate_flight`'s
+    ``final`` (test)."""
+    cal = _as_calibration(calibration)
+    if cal.design.stop_weight_std > 0:
+        raise ValueError("window_end_state: the design has a stop rule; use calibrate_flight")
+    y, s, v, qv = (np.asarray(a, dtype=float) for a in (estimate, sensitivity, vane, q_per_v))
+    k_last = min(window_samples(cal), len(y)) - 1
+    first, sums = _running_sums(cal, y, s, v, qv, k_last + 1)
+    if k_last < first:
+        return CalibrationState(time_s=max(k_last, 0) / cal.rate_hz)
+    post = _posterior(sums[k_last:k_last + 1], prior_of(cal))
+    return _state_of(post, 0, k_last / cal.rate_hz)
+
+
 def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate: np.ndarray,
                      sensitivity: np.ndarray, vane: np.ndarray, q_dps: np.ndarray,
                      tas_kt: np.ndarray, alarm: np.ndarray | None = None,
@@ -804,16 +840,7 @@ def calibrate_flight(calibration: CalibrationSpec | Mapping[str, Any], estimate:
     n_use = min(n_all, n_window, k_alarm)
     with np.errstate(divide="ignore", invalid="ignore"):
         qv = np.where(tas != 0, q / tas, np.nan)
-    ok = np.isfinite(y) & np.isfinite(s) & np.isfinite(qv) & np.isfinite(v)
-    ok[n_use:] = False
-    idx = np.flatnonzero(ok)
-    ly, ls, lq = (lagged(x[idx], cal.vane.lag_s, cal.rate_hz) for x in (y, s, qv))
-    r = v[idx] - cal.vane.gain * ly - cal.vane.q_coef * lq
-    inc = np.zeros((n_all, N_SUMS))
-    vi = v[idx]
-    inc[idx] = np.stack([np.ones_like(r), ls, ls * ls, r, ls * r, r * r, vi, vi * vi], axis=1)
-    first = int(idx[0]) if len(idx) else n_use  # posterior rows: samples first .. n_use-1
-    sums = np.cumsum(inc, axis=0)
+    first, sums = _running_sums(cal, y, s, v, qv, n_use)
     post = _posterior(sums[first:n_use], pr) if n_use > first else None
     flag = stop = np.zeros(0, bool)
     if post is not None:
@@ -960,7 +987,6 @@ def _training_columns(d: CalibrationDesign, target: str) -> tuple[str, ...]:
 def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
               ) -> tuple[VaneModel, float]:
     """Vane model by least squares with one offset per flight; the lag on a 0.01 s grid."""
-    best: tuple[float, VaneModel] | None = None
     # every flight's (alpha, q / V) side by side, zero-padded at the end (the lag is causal:
     # the padding never reaches a flight's samples), so that one lag filter per trial lag
     # serves all flights
@@ -970,7 +996,8 @@ def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
         signals[: lengths[i], 2 * i] = f.alpha
         signals[: lengths[i], 2 * i + 1] = f.qv
     z = np.concatenate([f.vane - f.vane.mean() for f in flights])
-    for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01):
+
+    def trial(tau: float) -> tuple[float, VaneModel]:
         lag = lagged(signals, tau, rate_hz)
         cols = []
         for i, n in enumerate(lengths):
@@ -978,12 +1005,12 @@ def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
             cols.append(x - x.mean(axis=0))
         X = np.concatenate(cols)
         coef = _least_squares_2(X, z)
-        sse = float(np.sum((z - X @ coef) ** 2))
-        if best is None or sse < best[0]:
-            best = (sse, VaneModel(lag_s=round(float(tau), 2), gain=float(coef[0]),
-                                   q_coef=float(coef[1])))
-    assert best is not None
-    return best[1], math.sqrt(best[0] / sum(len(f.y) for f in flights))
+        return float(np.sum((z - X @ coef) ** 2)), VaneModel(
+            lag_s=round(float(tau), 2), gain=float(coef[0]), q_coef=float(coef[1]))
+
+    trials = [trial(tau) for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01)]
+    sse, best = min(trials, key=lambda t: t[0])  # the first of equal ones, as a scan would
+    return best, math.sqrt(sse / sum(len(f.y) for f in flights))
 
 
 def _least_squares_2(X: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -1064,9 +1091,7 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
     provisional = CalibrationSpec(design=d, vane=vm, mean=tuple(mean), cov=tuple(map(tuple, cov)),
                               noise_var_deg2=noise, residual_limit_deg=math.inf,
                               rate_hz=rate_hz)
-    # q / V is already formed: it is passed as q with V = 1
-    finals = [calibrate_flight(provisional, f.y, f.s, f.vane, f.qv, np.ones_like(f.y)).final
-              for f in tr if len(f.y)]
+    finals = [_window_final(provisional, f) for f in tr]
     done = [st for st in finals if st.samples > 0]
     rms = [st.residual_rms_deg for st in done] or [0.0]
     err = [st.kappa - f.kappa for st, f in zip(finals, tr, strict=True) if st.samples > 0]
@@ -1086,6 +1111,16 @@ def learn_calibration(design: CalibrationDesign | Mapping[str, Any],
     }
     return replace(provisional, residual_limit_deg=d.residual_margin * max(rms),
                    training=training)
+
+
+def _window_final(cal: CalibrationSpec, f: _Training) -> CalibrationState:
+    """What the calibrator finds on a training flight's window (no alarm on training data)."""
+    if not len(f.y):
+        return CalibrationState(time_s=0.0)
+    if cal.design.stop_weight_std > 0:
+        # q / V is already formed: it is passed as q with V = 1
+        return calibrate_flight(cal, f.y, f.s, f.vane, f.qv, np.ones_like(f.y)).final
+    return window_end_state(cal, f.y, f.s, f.vane, f.qv)
 
 
 def _noise_variance(tr: Sequence[_Training], per: Sequence[tuple[float, ...]], vm: VaneModel,
@@ -1145,8 +1180,8 @@ def learn_for_model(model: Any, root: Any, regime: str,
         return model_sensor(type(model)(model.config_).fit(s, e or s, workers=workers),
                             d.weight_column)
 
-    # the reads on threads (pyarrow releases the GIL); the learning itself is many small
-    # numpy operations per flight, slower on threads (bench_fit: 0.92 s serial, 1.03 s on two)
+    # the reads on threads (pyarrow releases the GIL); the learning itself stays on one: on
+    # two it measured slower (bench_fit, loaded and idle)
     with flight_map(workers) as fmap:
         structure = list(fmap(read, model.structure_flights_))
         in_structure = set(model.structure_flights_)

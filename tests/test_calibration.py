@@ -27,6 +27,7 @@ from aoa_vs.calibration import (
     learn_calibration,
     parse_design,
     prior_of,
+    window_end_state,
 )
 from aoa_vs.dataset import FlightMeta, flight_path, write_flight
 from aoa_vs.errors import ConfigError, ModelError
@@ -196,6 +197,24 @@ def test_per_sample_and_batch_agree(case):
     assert tr.final.frozen_by == expected
     if case == "entry":
         assert tr.final.weight_flag
+
+
+@pytest.mark.parametrize("case", ["plain", "gaps", "short", "entry"])
+def test_window_end_state_is_the_batch_final_state(case):
+    """The learning's one-row posterior gives what calibrate_flight freezes at the window."""
+    cal = calibration()
+    f = synthetic(n=800 if case == "short" else 1800, eps=0.09 if case == "entry" else 0.01,
+                  b=0.1, seed=9, noise=0.03)
+    if case == "gaps":
+        f["y"][:15] = np.nan
+        f["vane"][400:410] = np.nan
+    final = run(cal, f).final
+    st = window_end_state(cal, f["y"], f["s"], f["vane"], f["q"] / f["tas"])
+    for key in ("samples", "kappa", "slope", "offset_deg", "vane_offset_deg", "p_entry",
+                "p_vane", "residual_rms_deg", "vane_std_deg", "weight_error"):
+        assert getattr(st, key) == getattr(final, key), key
+    with pytest.raises(ValueError, match="stop rule"):
+        window_end_state(calibration(stop_weight_std=0.008), f["y"], f["s"], f["vane"], f["q"])
 
 
 @pytest.mark.parametrize(("table", "key"), [
