@@ -300,12 +300,12 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     # The envelope as one chained comparison (NaN fails it too); _check names what failed.
     a_lo, a_hi, v_max, bank = (lim.min_alpha_deg, lim.max_alpha_deg, lim.max_kcas,
                                lim.max_bank_deg)
-    # The logged samples as one flat list, converted once at the end by np.fromiter (a numpy
-    # row assignment per sample costs as much as the conversion and is paid inside the loop;
-    # np.array of a list of rows takes half as long again as fromiter of the flat list).
+    # The logged samples go straight into a preallocated array, row by row. Alone, a numpy
+    # row assignment costs about what extending a flat list and one np.fromiter at the end
+    # do; between JSBSim steps it is 0.1-0.15x of bare stepping cheaper: the list keeps
+    # every sample's floats alive (5-6 MB per 100 s flight), evicting JSBSim's working set.
     n_keys = len(keys)
-    logged: list[float] = []
-    log_row = logged.extend
+    buf = np.empty((n_log, n_keys))
     # The turbulence on the integration grid from the first logged sample on (the vane's
     # frozen-field look-ahead), flat n x 3; the axes follow the heading with flight-path
     # gust axes.
@@ -352,7 +352,7 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
                 run()
             continue
         if k < n_total:
-            log_row(row)
+            buf[k - n_settle] = row
         fine_add((row[i_tn], row[i_te], row[i_td]))
         for _ in range(steps - 1):
             run()
@@ -360,10 +360,9 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
         run()
         if on_step is not None:
             flown = k - n_settle + 1
-            on_step(flown, functools.partial(_recorded, logged, fine, min(flown, n_log), n_log,
-                                             flown * steps, n_fine, n_keys,
+            on_step(flown, functools.partial(_recorded, buf, fine, min(flown, n_log),
+                                             flown * steps, n_fine,
                                              (ix, stab_scale, af, programme)))
-    buf = np.fromiter(logged, dtype=float, count=n_log * n_keys).reshape(n_log, n_keys)
     fine = np.fromiter(fine, dtype=float, count=3 * n_fine).reshape(n_fine, 3)
     if not np.isfinite(buf).all():
         col = keys[int(np.argwhere(~np.isfinite(buf))[0][1])]
@@ -373,13 +372,13 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     return _raw(buf, fine, ix, stab_scale, af, programme), "", n_total + n_tail
 
 
-def _recorded(logged: list[float], fine: list[float], n_rows: int, n_log: int,
-              n_fine: int, n_fine_all: int, n_keys: int, how: tuple[Any, ...]
-              ) -> dict[str, Any]:
+def _recorded(logged: np.ndarray, fine: list[float], n_rows: int, n_fine: int,
+              n_fine_all: int, how: tuple[Any, ...]) -> dict[str, Any]:
     """The raw record of the first ``n_rows`` logged rows and ``n_fine`` turbulence rows, at
-    full length (``n_log`` samples, ``n_fine_all`` turbulence rows): what is not flown yet holds
-    the last flown value (see :data:`StepHook`)."""
-    buf = np.fromiter(logged, dtype=float, count=n_rows * n_keys).reshape(n_rows, n_keys)
+    full length (``len(logged)`` samples, ``n_fine_all`` turbulence rows): what is not flown
+    yet holds the last flown value (see :data:`StepHook`)."""
+    n_log = len(logged)
+    buf = logged[:n_rows]
     f = np.fromiter(fine, dtype=float, count=3 * n_fine).reshape(n_fine, 3)
     f = np.concatenate([f, np.repeat(f[-1:], n_fine_all - n_fine, axis=0)])
     raw = _raw(buf, f, *how)
