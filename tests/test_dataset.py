@@ -1,4 +1,5 @@
 import numpy as np
+import pyarrow as pa
 import pytest
 
 from aoa_vs import dataset
@@ -21,6 +22,17 @@ def test_same_flight_gives_same_bytes(tmp_path, frame, meta):
     a = dataset.write_flight(tmp_path / "a.parquet", frame, meta)
     b = dataset.write_flight(tmp_path / "b.parquet", frame, meta)
     assert a.read_bytes() == b.read_bytes()
+
+
+def test_one_block_frame_gives_the_arrays_of_the_column_by_column_path(frame):
+    # write_flight takes the columns of a single-dtype frame as views of its block, a frame
+    # with another dtype among them column by column: the arrays (so the bytes) are the same.
+    mixed = frame.assign(gear_norm=np.ones(len(frame), dtype=np.int64))
+    assert len(set(frame.dtypes)) == 1 and len(set(mixed.dtypes)) == 2
+    for df in (frame, mixed):
+        fast = dataset._arrow_columns(df)
+        slow = [pa.array(df.iloc[:, i], from_pandas=True) for i in range(df.shape[1])]
+        assert all(x.type == y.type and x.equals(y) for x, y in zip(fast, slow, strict=True))
 
 
 def test_units_come_from_column_names():
