@@ -25,8 +25,8 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +79,10 @@ class TaskResult:
     wall_s: float
     skipped: bool = False
     cpu_s: float = 0.0
+    #: The written file's manifest rows, keyed by its path under the root (POSIX), as
+    #: :func:`manifest_rows` would read them back: the worker's metadata, not a re-read of
+    #: the file by the campaign's process at the end (serial work after the pool).
+    written: tuple[str, tuple[dict[str, Any], ...]] | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -182,7 +186,7 @@ def _run_task(task: FlightTask) -> TaskResult:
                                             "duration_s": task.duration_s})
             write_flight(task.path, res.frame, meta)
             return TaskResult(task.flight_id, len(rejected), simulated, wall,
-                              cpu_s=time.process_time() - c0)
+                              cpu_s=time.process_time() - c0, written=_written(task, meta))
         rejected.append({"attempt": attempt, "reason": res.reason, **draw.conditions(),
                          "seeds": draw.seeds()})
     last = rejected[-1]["reason"]
@@ -191,6 +195,17 @@ def _run_task(task: FlightTask) -> TaskResult:
     error = TrimError if last.startswith("trim: ") else ConfigError
     raise error(f"{sc.source}: flight {task.flight_id}: all {sc.simulation.max_attempts} "
                 f"attempts rejected; last: {last}")
+
+
+def _written(task: FlightTask, meta: FlightMeta) -> tuple[str, tuple[dict[str, Any], ...]]:
+    """(path under the root, manifest rows) of the flight just written with ``meta``.
+
+    The rows come from the metadata's JSON round trip, which is what :func:`read_meta` of
+    the file gives (the units it also stores are not part of :class:`FlightMeta`).
+    """
+    rel = task.path.relative_to(task.root)
+    as_read = FlightMeta.from_json(meta.to_json({}), str(task.path))
+    return rel.as_posix(), tuple(_rows(as_read, rel))
 
 
 _QUIET_LOCK = threading.Lock()
@@ -294,11 +309,21 @@ def _foreign(path: Path, sc: Scenario, is_planned: bool) -> str:
     return ""
 
 
-def manifest_rows(root: str | Path) -> list[dict[str, Any]]:
-    """One row per attempt of every flight under ``root``, from the files' metadata."""
+def manifest_rows(root: str | Path,
+                  known: Mapping[str, Sequence[dict[str, Any]]] | None = None
+                  ) -> list[dict[str, Any]]:
+    """One row per attempt of every flight under ``root``, from the files' metadata.
+
+    ``known``: rows of files this run wrote, by path under ``root`` (:attr:`TaskResult.written`),
+    taken instead of reading those files back; every other file on disk is read.
+    """
+    known = known or {}
     rows: list[dict[str, Any]] = []
     for path in list_flight_files(root):
         rel = path.relative_to(root)
+        if rel.as_posix() in known:
+            rows.extend(known[rel.as_posix()])
+            continue
         try:
             meta = read_meta(path)
         except DataError as exc:  # listed, not dropped: the next run of its scenario redoes it
@@ -388,7 +413,8 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
                 _drain(pool, tasks, done)
     finally:
         # Also after an error or Ctrl-C: the manifest then lists what is on disk.
-        manifest = write_manifest(root, manifest_rows(root))
+        written = dict(r.written for r in results if r.written is not None)
+        manifest = write_manifest(root, manifest_rows(root, written))
     generated = [r for r in results if not r.skipped]
     return CampaignSummary(
         planned=len(tasks), generated=len(generated), skipped=len(results) - len(generated),
@@ -402,7 +428,10 @@ def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int =
 
 def _drain(executor: cf.Executor, tasks: Sequence[FlightTask],
            done: Callable[[TaskResult], None]) -> None:
-    futures = [executor.submit(run_task, t) for t in tasks]
+    # Longest flights first (stable: plan order among equals), so that the last flights to
+    # finish are short ones and the workers run out of work together; the bytes of a flight
+    # do not depend on when it is flown.
+    futures = [executor.submit(run_task, t) for t in sorted(tasks, key=_by_length)]
     try:
         for fut in cf.as_completed(futures):
             done(fut.result())
@@ -411,3 +440,6 @@ def _drain(executor: cf.Executor, tasks: Sequence[FlightTask],
             f.cancel()
         raise
 
+
+def _by_length(task: FlightTask) -> float:
+    return -task.duration_s

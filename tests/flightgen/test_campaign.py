@@ -11,9 +11,9 @@ import time
 import pandas as pd
 import pytest
 
-from aoa_vs.dataset import list_flight_files, read_flight, read_manifest
+from aoa_vs.dataset import list_flight_files, read_flight, read_manifest, write_manifest
 from aoa_vs.errors import ConfigError, TrimError
-from aoa_vs.flightgen.campaign import run_campaign
+from aoa_vs.flightgen.campaign import manifest_rows, run_campaign
 from aoa_vs.flightgen.scenario import load_scenario
 
 from .scenarios import write_scenario
@@ -119,6 +119,10 @@ def test_rejected_draws_are_replaced_and_listed(tmp_path):
     for fid in rej.flight_id:
         ok = man[(man.flight_id == fid) & (man.status == "ok")]
         assert len(ok) == 1 and ok.attempt.iloc[0] > rej[rej.flight_id == fid].attempt.max()
+    # The run's manifest takes the rows of the flights it wrote from their metadata: the
+    # same bytes as a manifest read back from the files.
+    again = write_manifest(tmp_path / "again", manifest_rows(tmp_path / "out"))
+    assert again.read_bytes() == (tmp_path / "out" / "manifest.parquet").read_bytes()
 
 
 def test_untrimmable_scenario_names_flight_conditions_and_reason(tmp_path):
