@@ -15,7 +15,10 @@ The machine is shared: each quantity is measured ``--repeats`` times, interleave
 average around each. The overhead is given per CPU second (``process_time`` of the flights)
 and per wall second; the scaling is the 1-job wall time over the 2-job wall time.
 A breakdown of the 1-job CPU time by stage (trim, pilot loop, measurement chain and frame,
-Parquet write) comes from one extra instrumented campaign. Writes bench/results/generate.json.
+Parquet write) comes from one extra instrumented campaign. A last pass measures the 1-job
+CPU overhead flight by flight (:func:`paired`: each flight generated next to its bare stepping),
+which a shared machine's load disturbs far less than the 40-flight blocks. Writes
+bench/results/generate.json.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import time
 from pathlib import Path
 
 import jsbsim
+import numpy as np
 
 from aoa_vs.flightgen import campaign as campaign_mod
 from aoa_vs.flightgen import flight as flight_mod
@@ -68,8 +72,9 @@ def _flown_s(sc) -> float:
     return n / LOG_RATE_HZ
 
 
-def bare_stepping(sc, reads: bool = False) -> dict:
-    """``fdm.run()`` only, for every flight of ``sc`` at its drawn condition (docstring).
+def bare_flight(sc, split: str, index: int, reads: bool = False) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``fdm.run()`` only for one flight of ``sc`` at its drawn
+    condition (docstring; the trim is not timed).
 
     ``reads``: also read what the flight loop logs (every logged property at 50 Hz, the
     turbulence at every step from the first logged sample), with no pilot and no envelope
@@ -81,46 +86,76 @@ def bare_stepping(sc, reads: bool = False) -> dict:
     per_log = RATE_HZ // LOG_RATE_HZ
     n_settle = round(SETTLE_S * LOG_RATE_HZ)
     call = operator.call
-    wall = cpu = 0.0
-    n = 0
-    for split, spec in sc.splits.items():
-        for i in range(spec.flights):
-            draw = draw_flight(sc, reg, split, i, 0)
-            with quiet_native_stdout():
-                tr = trim_flight(eaf, sc.regime, flight_mod._condition(draw), RATE_HZ)
-            turb.enable_turbulence(tr.fdm, sc.turbulence, draw.turbulence_seed)
-            run = tr.fdm.run
-            pm = tr.fdm.get_property_manager()
-            getters = [pm.get_node(name, False).get_double_value
-                       for _, name in flight_mod.logged_properties(eaf)]
-            turb_get = [pm.get_node(name, False).get_double_value
-                        for key, name in flight_mod._COMMON_PROPS
-                        if key in flight_mod._TURB_KEYS]
-            logged: list[float] = []
-            fine: list[float] = []
-            t0, c0 = time.perf_counter(), time.process_time()
-            if not reads:
-                for _ in range(steps):
+    draw = draw_flight(sc, reg, split, index, 0)
+    with quiet_native_stdout():
+        tr = trim_flight(eaf, sc.regime, flight_mod._condition(draw), RATE_HZ)
+    turb.enable_turbulence(tr.fdm, sc.turbulence, draw.turbulence_seed)
+    run = tr.fdm.run
+    pm = tr.fdm.get_property_manager()
+    getters = [pm.get_node(name, False).get_double_value
+               for _, name in flight_mod.logged_properties(eaf)]
+    turb_get = [pm.get_node(name, False).get_double_value
+                for key, name in flight_mod._COMMON_PROPS if key in flight_mod._TURB_KEYS]
+    # Stored as the flight loop stores them (rows of a preallocated array; the turbulence
+    # in a flat list).
+    logged = np.empty((steps // per_log - n_settle, len(getters)))
+    fine: list[float] = []
+    t0, c0 = time.perf_counter(), time.process_time()
+    if not reads:
+        for _ in range(steps):
+            run()
+    else:
+        for k in range(steps // per_log):
+            row = list(map(call, getters))
+            if k >= n_settle:
+                logged[k - n_settle] = row
+                for _ in range(per_log - 1):
                     run()
+                    fine.extend(map(call, turb_get))
+                run()
             else:
-                for k in range(steps // per_log):
-                    row = list(map(call, getters))
-                    if k >= n_settle:
-                        logged.extend(row)
-                        for _ in range(per_log - 1):
-                            run()
-                            fine.extend(map(call, turb_get))
-                        run()
-                    else:
-                        for _ in range(per_log):
-                            run()
-            wall += time.perf_counter() - t0
-            cpu += time.process_time() - c0
-            n += 1
-            del tr
+                for _ in range(per_log):
+                    run()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def _flights(sc) -> list[tuple[str, int]]:
+    return [(split, i) for split, spec in sc.splits.items() for i in range(spec.flights)]
+
+
+def bare_stepping(sc, reads: bool = False) -> dict:
+    """:func:`bare_flight` of every flight of ``sc``, summed."""
+    times = [bare_flight(sc, split, i, reads) for split, i in _flights(sc)]
+    wall, cpu = sum(t[0] for t in times), sum(t[1] for t in times)
+    n, steps = len(times), round(_flown_s(sc) * RATE_HZ)
     sim = n * steps / RATE_HZ
     return {"flights": n, "steps": n * steps, "simulated_s": sim, "wall_s": wall,
             "cpu_s": cpu, "sim_s_per_wall_s": sim / wall, "sim_s_per_cpu_s": sim / cpu}
+
+
+def paired(sc) -> dict:
+    """CPU overhead of one job measured flight by flight: each flight generated (trim, loop,
+    chain, write: ``run_task`` in this process) next to its bare stepping, the order
+    alternating. Load that comes and goes within seconds falls on both sides of a pair;
+    the block-by-block figures (40 flights of one kind, then the other) are at its mercy."""
+    gen = bare = 0.0
+    ratios = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tasks = {(t.split, t.index): t for t in campaign_mod.plan([sc], Path(tmp) / "out")}
+        for n, key in enumerate(_flights(sc)):
+            def one(_t=tasks[key]) -> float:
+                c0 = time.process_time()
+                with quiet_native_stdout():
+                    campaign_mod.run_task(_t)
+                return time.process_time() - c0
+            if n % 2:
+                g, b = one(), bare_flight(sc, *key)[1]
+            else:
+                b, g = bare_flight(sc, *key)[1], one()
+            gen, bare = gen + g, bare + b
+            ratios.append(g / b)
+    return {"overhead_cpu": gen / bare, "overhead_cpu_median_flight": statistics.median(ratios),
+            "worst_flight": max(ratios), "generate_cpu_s": gen, "bare_cpu_s": bare}
 
 
 def campaign(sc, jobs: int) -> dict:
@@ -214,6 +249,7 @@ def main(argv: list[str] | None = None) -> None:
                   "overhead_vs_bare_wall": max(r["overhead_wall"] for r in reps),
                   "speedup_1_to_2_jobs": min(r["speedup_1_to_2_jobs"] for r in reps)},
         "breakdown_1_job": breakdown(sc),
+        "paired_1_job": paired(sc),
         "repeats": reps,
         "machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0],
                     "platform": platform.platform(), "jsbsim": jsbsim.__version__,
@@ -222,8 +258,10 @@ def main(argv: list[str] | None = None) -> None:
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(out, indent=2) + "\n")
-    print(json.dumps({k: out[k] for k in ("overhead_vs_bare_cpu", "overhead_vs_bare_wall",
-                                          "speedup_1_to_2_jobs")}) + f" -> {RESULTS}")
+    print(json.dumps({**{k: out[k] for k in ("overhead_vs_bare_cpu", "overhead_vs_bare_wall",
+                                             "speedup_1_to_2_jobs")},
+                      "paired_overhead_cpu": out["paired_1_job"]["overhead_cpu"]})
+          + f" -> {RESULTS}")
 
 
 if __name__ == "__main__":
