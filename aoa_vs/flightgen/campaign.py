@@ -40,7 +40,7 @@ from ..dataset import (
     write_manifest,
 )
 from ..errors import ConfigError, DataError, TrimError
-from ..threads import blas_threads, requested_threads
+from ..threads import blas_threads, requested_threads, reuse_freed_memory
 from . import weight_entry
 from .airframe import Airframe, find_airframe, load_airframe
 from .conditions import check_conditions, draw_flight
@@ -160,6 +160,9 @@ def existing_is_valid(task: FlightTask) -> bool:
 
 def run_task(task: FlightTask) -> TaskResult:
     """Produce one flight (or keep a valid existing one); raise if every attempt is rejected."""
+    # A flight allocates and drops the same few MB as the one before (the log, the frame, the
+    # Parquet buffer): kept for reuse instead of page-faulted anew (aoa_vs.threads).
+    reuse_freed_memory()
     # Single-threaded BLAS (aoa_vs.threads): parallelism belongs to the flights.
     with blas_threads(requested_threads()):
         return _run_task(task)
