@@ -106,7 +106,7 @@ def reuse_freed_memory() -> bool:
     CPU of a paper-size fit with the calibration, measured in system time (0.32 of 1.76 s;
     0.10 s with this, ``bench/results/fit.json``). The flight generator likewise (the log,
     the frame and the Parquet buffer of each flight: some 1,700 page faults per 100 s flight,
-    3-4 % of its CPU). The peak resident memory is unchanged (it is the high-water mark
+    2-4 % of its CPU). The peak resident memory is unchanged (it is the high-water mark
     either way). Returns whether the allocator was tuned (glibc only).
     """
     if not sys.platform.startswith("linux"):

@@ -302,8 +302,9 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
                                lim.max_bank_deg)
     # The logged samples go straight into a preallocated array, row by row. Alone, a numpy
     # row assignment costs about what extending a flat list and one np.fromiter at the end
-    # do; between JSBSim steps it is 0.1-0.15x of bare stepping cheaper: the list keeps
-    # every sample's floats alive (5-6 MB per 100 s flight), evicting JSBSim's working set.
+    # do, but between JSBSim steps the loop measured 0.91x the CPU with it: the flat list
+    # kept every sample's floats alive (some 225,000 objects, 5-6 MB per 100 s flight), in
+    # all likelihood at the cost of JSBSim's data in the caches.
     n_keys = len(keys)
     buf = np.empty((n_log, n_keys))
     # The turbulence on the integration grid from the first logged sample on (the vane's
