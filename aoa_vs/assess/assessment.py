@@ -17,13 +17,22 @@ from typing import Any
 
 import numpy as np
 
+from ..calibration import weight_sensitivity
 from ..dataset import ArrayFlight, Flight
 from ..errors import AoaVsError, ModelError
 from ..estimator import AoAEstimator, VirtualSensor
 from ..flightgen.sensors import true_name
 from ..threads import blas_threads, requested_threads
 from . import baselines as bl
-from .calibrated import VS_AFTER, VS_CAL, CalibratedRun, calibrated_run, weight_truth
+from .calibrated import (
+    VS_AFTER,
+    VS_CAL,
+    CalibratedRun,
+    CalibrationInputs,
+    calibrate_airframe,
+    calibration_inputs,
+    weight_truth,
+)
 from .envelope import Envelope, FlightEnvelope, envelope_of, flight_envelope
 from .inputs import DEFAULT_SPLITS, Inputs, gather
 from .metrics import FlightMetrics, flight_metrics
@@ -71,6 +80,9 @@ class FlightResult:
     calibration: CalibratedRun | None = None
     #: The weight-entry truth (:func:`.calibrated.weight_truth`), with the calibration.
     weight_truth: dict[str, float | None] | None = None
+    #: The model's weight sensitivity over the flight, computed with the estimates for the
+    #: calibration (None: not computed, :func:`add_calibrated` computes it).
+    sensitivity: np.ndarray | None = None
 
     @property
     def regime(self) -> str:
@@ -244,24 +256,48 @@ def fit_baselines(
 def _fit_all(jobs: Sequence[tuple[VirtualSensor, Sequence[Flight], Sequence[Flight], list[str]]],
              studies: bool, executor: Any) -> list[dict[str, AoAEstimator]]:
     """:func:`fit_baselines` of several models at once, one task per baseline; each job's
-    notes go to its own list, in the order a serial fit gives them."""
+    notes go to its own list, in the order a serial fit gives them.
+
+    With an executor, only the identified baselines go there (they read the columns they
+    need from the files themselves); the simple ones (lift equations, kinematic) are fitted
+    here on the flights already in memory while the executor works: a least-squares fit of
+    a few columns costs less than a worker's reading of every training flight in full.
+    """
     tasks = []
-    for i, (model, structure, estimation, notes) in enumerate(jobs):
-        # Files travel better than frames: a worker reads what it needs.
-        s, e = list(structure), list(estimation)
-        if executor is not None and all(f.path is not None for f in (*s, *e)):
-            s, e = [f.path for f in s], [f.path for f in e]
-        tasks += [(i, (model.regime_, key, spec, s, e))
-                  for key, spec in baseline_specs(model, notes, studies)]
-    mapper = executor.map if executor is not None else map
-    args = list(zip(*[t[1] for t in tasks], strict=True)) if tasks else [()] * 5
+    for i, (model, _, _, notes) in enumerate(jobs):
+        tasks += [(i, key, spec) for key, spec in baseline_specs(model, notes, studies)]
+    remote = [n for n, t in enumerate(tasks) if executor is not None and _identified(t[2])]
+    args = [(jobs[i][0].regime_, key, spec, *_training_files(jobs[i]))
+            for i, key, spec in (tasks[n] for n in remote)]
+    # submitted at once, the results come back in submission order, i.e. task order
+    pending = iter(executor.map(fit_baseline, *zip(*args, strict=True)) if args else ())
+    fits = {n: fit_baseline(jobs[i][0].regime_, key, spec, jobs[i][1], jobs[i][2])
+            for n, (i, key, spec) in enumerate(tasks) if n not in remote}
     out: list[dict[str, AoAEstimator]] = [{} for _ in jobs]
-    for (i, (_, key, *_rest)), (fitted, msgs) in zip(tasks, mapper(fit_baseline, *args),
-                                                     strict=True):
+    for n, (i, key, _) in enumerate(tasks):
+        fitted, msgs = fits[n] if n in fits else next(pending)
         jobs[i][3].extend(msgs)
         if fitted is not None:
             out[i][key] = fitted
     return out
+
+
+def _identified(spec: Any) -> bool:
+    """Is the baseline an identification (a fit configuration) rather than a simple one?"""
+    from ..ident import FitConfig
+
+    return isinstance(spec, FitConfig)
+
+
+def _training_files(job: tuple[Any, Sequence[Flight], Sequence[Flight], list[str]]
+                    ) -> tuple[list[Any], list[Any]]:
+    """A job's (structure, estimation) flights for a worker: their files when every flight
+    has one (files travel better than frames: a worker reads what it needs), else the
+    flights."""
+    s, e = list(job[1]), list(job[2])
+    if all(f.path is not None for f in (*s, *e)):
+        return [f.path for f in s], [f.path for f in e]
+    return s, e
 
 
 def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
@@ -307,7 +343,7 @@ def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
         env = envelopes[r.regime]
         if env is not None:
             r.envelope = flight_envelope(env, r.flight)
-    add_calibrated(results, inputs.models)
+    add_calibrated(results, inputs.models, executor)
 
     model_info = {r: _model_info(m) for r, m in inputs.models.items()}
     for regime, preds in fitted.items():
@@ -401,19 +437,47 @@ def _assess_all(inputs: Inputs, fitted: Mapping[str, Mapping[str, Any]], noise_s
                         [target] * len(chunks), [noise_study] * len(chunks))
     results: list[FlightResult] = []
     for (_, idx), outs in zip(chunks, runs, strict=True):
-        for i, (start, estimates, msgs) in zip(idx, outs, strict=True):
+        for i, est in zip(idx, outs, strict=True):
             label, _, f = items[i]
-            results.append(_result(label, f, target, start, estimates))
-            notes.extend(msgs)
+            results.append(_result(label, f, est))
+            notes.extend(est.notes)
             tick()
     return results
 
 
+@dataclass
+class Estimated:
+    """One flight's estimates and their metrics, computed where the flight is (here or in a
+    worker of :func:`compute`'s executor) so that only arrays and numbers travel back."""
+
+    start: int
+    target: np.ndarray
+    estimates: dict[str, np.ndarray]
+    metrics: dict[str, FlightMetrics]
+    notes: list[str]
+    #: d(estimate)/d(weight scale) over the flight (:func:`aoa_vs.calibration
+    #: .weight_sensitivity`), for the calibration; None when the model has none.
+    sensitivity: np.ndarray | None = None
+
+
 def estimate_flights(model, preds: Mapping[str, Any], flights: Sequence[Flight], target: str,
-                     noise_study: bool) -> list[tuple[int, dict[str, np.ndarray], list[str]]]:
-    """(start, estimates, notes) of each flight (a task of :func:`compute`'s executor)."""
+                     noise_study: bool) -> list[Estimated]:
+    """:func:`estimate_flight` of each flight (a task of :func:`compute`'s executor)."""
     with blas_threads(requested_threads()):
-        return [_estimates(model, f, preds, target, noise_study) for f in flights]
+        return [estimate_flight(model, f, preds, target, noise_study) for f in flights]
+
+
+def estimate_flight(model, f: Flight, preds: Mapping[str, Any], target: str,
+                    noise_study: bool) -> Estimated:
+    """Every estimator's output on one flight from the common start sample, each scored
+    against the target, and the weight sensitivity the model's calibration will need."""
+    start, estimates, notes = _estimates(model, f, preds, target, noise_study)
+    y = f.data[target].to_numpy(dtype=float)[start:]
+    cal = model_calibration(model)
+    sens = None if cal is None else weight_sensitivity(model, f, cal.design.weight_column)
+    return Estimated(start=start, target=y, estimates=estimates,
+                     metrics={k: flight_metrics(y, v) for k, v in estimates.items()},
+                     notes=notes, sensitivity=sens)
 
 
 def _estimates(model, f: Flight, preds: Mapping[str, Any], target: str, noise_study: bool
@@ -436,12 +500,10 @@ def _estimates(model, f: Flight, preds: Mapping[str, Any], target: str, noise_st
     return start, estimates, notes
 
 
-def _result(label: str, f: Flight, target: str, start: int,
-            estimates: dict[str, np.ndarray]) -> FlightResult:
-    y = f.data[target].to_numpy(dtype=float)[start:]
-    res = FlightResult(flight=f, dataset=label, start=start, target=y, estimates=estimates)
-    res.metrics = {k: flight_metrics(y, v) for k, v in estimates.items()}
-    return res
+def _result(label: str, f: Flight, est: Estimated) -> FlightResult:
+    return FlightResult(flight=f, dataset=label, start=est.start, target=est.target,
+                        estimates=est.estimates, metrics=est.metrics,
+                        sensitivity=est.sensitivity)
 
 
 def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], target: str,
@@ -451,9 +513,9 @@ def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], targe
     All outputs start at the same sample (the largest lag among them) so they are compared on
     the same instants.
     """
-    start, estimates, msgs = _estimates(model, f, preds, target, noise_study)
-    notes.extend(msgs)
-    return _result(label, f, target, start, estimates)
+    est = estimate_flight(model, f, preds, target, noise_study)
+    notes.extend(est.notes)
+    return _result(label, f, est)
 
 
 def model_calibration(model: Any) -> Any:
@@ -463,7 +525,8 @@ def model_calibration(model: Any) -> Any:
     return calibration_of(model) if getattr(model, "calibration_", None) else None
 
 
-def add_calibrated(results: Sequence[FlightResult], models: Mapping[str, Any]) -> None:
+def add_calibrated(results: Sequence[FlightResult], models: Mapping[str, Any],
+                   executor: Any = None) -> None:
     """The calibrated sensor of every flight whose model has a calibration entry.
 
     The calibration runs from the sensor's start (the flight's first sample) on the model's
@@ -472,29 +535,40 @@ def add_calibrated(results: Sequence[FlightResult], models: Mapping[str, Any]) -
     :data:`VS_CAL` estimate is NaN throughout). As on board, each airframe
     (:attr:`~aoa_vs.dataset.FlightMeta.airframe`) carries its record over its flights
     (:class:`~aoa_vs.calibration.AirframeRecord`), in the order the flights are listed, per
-    dataset and regime (a dataset's report does not depend on the others').
+    dataset and regime (a dataset's report does not depend on the others'). The airframes
+    are independent: ``executor`` (``concurrent.futures``-style) runs them side by side.
     """
-    from ..calibration import airframe_update
-
     specs = {regime: model_calibration(m) for regime, m in models.items()}
-    records: dict[tuple[str, str, str], Any] = {}
+    chains: dict[tuple[str, str, str], list[FlightResult]] = {}
     for r in results:
-        cal = specs.get(r.regime)
-        if cal is None:
-            continue
-        model = models[r.regime]
-        full = np.concatenate([np.full(r.start, np.nan), r.estimates[VS]])
-        key = (r.dataset, r.regime, r.flight.meta.airframe)
-        run = calibrated_run(model, r.flight, cal, full, airframe=records.get(key))
-        records[key] = airframe_update(cal, records.get(key), run.state, run.window_sums)
-        r.calibration = run
-        r.weight_truth = weight_truth(r.flight)
-        est = run.estimate_deg[r.start:]
-        r.estimates[VS_CAL] = est
-        after = np.isfinite(est)
-        if after.any():
-            r.metrics[VS_CAL] = flight_metrics(r.target[after], est[after])
-            r.metrics[VS_AFTER] = flight_metrics(r.target[after], r.estimates[VS][after])
+        if specs.get(r.regime) is not None:
+            chains.setdefault((r.dataset, r.regime, r.flight.meta.airframe), []).append(r)
+    cals = [specs[regime] for _, regime, _ in chains]
+    inputs = [[_calibration_inputs(r, models[r.regime], specs[r.regime]) for r in chain]
+              for chain in chains.values()]
+    mapper = executor.map if executor is not None else map
+    for chain, runs in zip(chains.values(), mapper(calibrate_airframe, cals, inputs),
+                           strict=True):
+        for r, run in zip(chain, runs, strict=True):
+            _score_calibrated(r, run)
+
+
+def _calibration_inputs(r: FlightResult, model: Any, cal: Any) -> CalibrationInputs:
+    """The calibration's inputs of an assessed flight, from the sensor's start."""
+    full = np.concatenate([np.full(r.start, np.nan), r.estimates[VS]])
+    return calibration_inputs(model, r.flight, cal, full, sensitivity=r.sensitivity)
+
+
+def _score_calibrated(r: FlightResult, run: CalibratedRun) -> None:
+    """Attach a flight's calibration and score it on the samples after the window."""
+    r.calibration = run
+    r.weight_truth = weight_truth(r.flight)
+    est = run.estimate_deg[r.start:]
+    r.estimates[VS_CAL] = est
+    after = np.isfinite(est)
+    if after.any():
+        r.metrics[VS_CAL] = flight_metrics(r.target[after], est[after])
+        r.metrics[VS_AFTER] = flight_metrics(r.target[after], r.estimates[VS][after])
 
 
 def _model_info(m: VirtualSensor) -> dict[str, Any]:

@@ -31,6 +31,7 @@ from ..calibration import (
     AirframeRecord,
     CalibrationSpec,
     CalibrationState,
+    airframe_update,
     calibrate_flight,
     weight_sensitivity,
 )
@@ -77,27 +78,78 @@ class CalibratedRun:
         return st.status
 
 
+@dataclass(frozen=True)
+class CalibrationInputs:
+    """What the calibration reads of one flight, per sample over the whole flight: the
+    model's estimate (NaN for its first ``max_lag_`` samples), its weight sensitivity, the
+    vane, the pitch rate and the airspeed. Arrays only, so a chain of them travels to a
+    worker cheaply (:func:`calibrate_airframe`)."""
+
+    estimate: np.ndarray
+    sensitivity: np.ndarray
+    vane: np.ndarray
+    q_dps: np.ndarray
+    tas_kt: np.ndarray
+
+
+def calibration_inputs(model: Any, flight: Flight, cal: CalibrationSpec, estimate: np.ndarray,
+                       *, vane: np.ndarray | None = None,
+                       sensitivity: np.ndarray | None = None) -> CalibrationInputs:
+    """The :class:`CalibrationInputs` of ``model`` on ``flight`` (see :func:`calibrated_run`);
+    ``sensitivity`` is the model's :func:`~aoa_vs.calibration.weight_sensitivity` on the
+    flight when the caller has it already (two simulations fewer)."""
+    d = cal.design
+    data = flight.data
+    y = np.asarray(estimate, dtype=float).copy()
+    y[: model.max_lag_] = np.nan
+    s = weight_sensitivity(model, flight, d.weight_column) if sensitivity is None \
+        else sensitivity
+    v = data[d.vane_column].to_numpy(dtype=float) if vane is None else np.asarray(vane, float)
+    return CalibrationInputs(y, s, v, data[d.pitch_rate_column].to_numpy(dtype=float),
+                             data[d.airspeed_column].to_numpy(dtype=float))
+
+
+def run_calibration(cal: CalibrationSpec, x: CalibrationInputs, *,
+                    alarm: np.ndarray | None = None,
+                    airframe: AirframeRecord | None = None) -> CalibratedRun:
+    """The calibration of one flight's :class:`CalibrationInputs` (see
+    :func:`calibrated_run`)."""
+    tr = calibrate_flight(cal, x.estimate, x.sensitivity, x.vane, x.q_dps, x.tas_kt, alarm,
+                          airframe)
+    out = tr.calibrated_deg if tr.final.status != REFUSED \
+        else np.full(len(x.estimate), np.nan)
+    return CalibratedRun(estimate_deg=out, state=tr.final, window_sums=tr.window_sums)
+
+
 def calibrated_run(model: Any, flight: Flight, cal: CalibrationSpec, estimate: np.ndarray,
                    *, vane: np.ndarray | None = None, alarm: np.ndarray | None = None,
-                   airframe: AirframeRecord | None = None) -> CalibratedRun:
+                   airframe: AirframeRecord | None = None,
+                   sensitivity: np.ndarray | None = None) -> CalibratedRun:
     """The calibration of ``model``'s estimate on ``flight``.
 
     ``estimate`` is the model's free-run estimate over the flight's samples (NaN or anything
     for the first ``max_lag_``, which are not used); ``vane`` replaces the flight's vane
     (a study's injected fault); ``alarm`` is the monitor's alarm flag per sample;
     ``airframe`` the record of the flight's airframe over its earlier flights
-    (:func:`aoa_vs.calibration.airframe_update` takes the run's state and ``window_sums``).
+    (:func:`aoa_vs.calibration.airframe_update` takes the run's state and ``window_sums``);
+    ``sensitivity`` the model's weight sensitivity on the flight, if already computed.
     """
-    d = cal.design
-    data = flight.data
-    y = np.asarray(estimate, dtype=float).copy()
-    y[: model.max_lag_] = np.nan
-    s = weight_sensitivity(model, flight, d.weight_column)
-    v = data[d.vane_column].to_numpy(dtype=float) if vane is None else np.asarray(vane, float)
-    tr = calibrate_flight(cal, y, s, v, data[d.pitch_rate_column].to_numpy(dtype=float),
-                          data[d.airspeed_column].to_numpy(dtype=float), alarm, airframe)
-    out = tr.calibrated_deg if tr.final.status != REFUSED else np.full(len(y), np.nan)
-    return CalibratedRun(estimate_deg=out, state=tr.final, window_sums=tr.window_sums)
+    x = calibration_inputs(model, flight, cal, estimate, vane=vane, sensitivity=sensitivity)
+    return run_calibration(cal, x, alarm=alarm, airframe=airframe)
+
+
+def calibrate_airframe(cal: CalibrationSpec, flights: Sequence[CalibrationInputs]
+                       ) -> list[CalibratedRun]:
+    """The flights of one airframe in their order, as on board: each calibrated with the
+    record its earlier flights left (:func:`aoa_vs.calibration.airframe_update`); the first
+    starts from no record. A pure function of arrays (a task of an executor)."""
+    runs: list[CalibratedRun] = []
+    record = None
+    for x in flights:
+        run = run_calibration(cal, x, airframe=record)
+        record = airframe_update(cal, record, run.state, run.window_sums)
+        runs.append(run)
+    return runs
 
 
 def weight_truth(flight: Flight) -> dict[str, float | None]:
