@@ -8,14 +8,15 @@ columns, sample rate, length. Bad input therefore fails before any simulation, n
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..dataset import Flight, load_flights, regimes_present
+from ..dataset import Flight, list_flight_files, read_flight, regimes_present
 from ..errors import ConfigError, ModelError
 from ..estimator import VirtualSensor
+from ..threads import flight_map
 
 #: ``against`` choice -> (column, description).
 TARGETS = {
@@ -132,7 +133,9 @@ def _training_flights(
 
     def read(split: str) -> list[Flight]:
         hit = loaded.get((model.regime_, split))
-        return hit if hit is not None else load_flights(root, model.regime_, split)
+        if hit is not None:
+            return hit
+        return list(read_flights(list_flight_files(root, model.regime_, split)))
 
     s_ids, e_ids = model.structure_flights_, model.estimation_flights_
     if not e_ids:
@@ -144,10 +147,19 @@ def _training_flights(
 
 
 
+def read_flights(paths: Sequence[Path]) -> Iterator[Flight]:
+    """:func:`~aoa_vs.dataset.read_flight` of each file, in order, read ahead on the threads
+    of :func:`~aoa_vs.threads.flight_map` (pyarrow's decoding releases the GIL); a file that
+    cannot be read raises when its turn comes, as in a loop."""
+    with flight_map() as fmap:
+        yield from fmap(read_flight, paths)
+
+
 def _load_checked(data: Mapping[str, Path], by_regime: Mapping[str, Any],
                   splits: Sequence[str], target: str, notes: list[str]):
-    """Every (label, model, flight) to assess, each checked before any output exists."""
-    out: list[tuple[str, Any, Flight]] = []
+    """Every (label, model, flight) to assess, each checked before any output exists, in
+    the listed order (the first bad flight is the one named)."""
+    plan: list[tuple[str, Any, Path]] = []
     for label, droot in data.items():
         here = regimes_present(droot)
         for regime, m in by_regime.items():
@@ -155,9 +167,9 @@ def _load_checked(data: Mapping[str, Path], by_regime: Mapping[str, Any],
                 notes.append(f"{label}: no {regime} flights")
                 continue
             for split in splits:
-                for f in load_flights(droot, regime, split):
-                    check_flight(m, f, target)
-                    out.append((label, m, f))
+                plan += [(label, m, p) for p in list_flight_files(droot, regime, split)]
+    out: list[tuple[str, Any, Flight]] = []
+    for (label, m, _), f in zip(plan, read_flights([p for *_, p in plan]), strict=True):
+        check_flight(m, f, target)
+        out.append((label, m, f))
     return out
-
-
