@@ -6,7 +6,7 @@ import base64
 import html
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from .assessment import (
 from .calibrated import FMS_ERROR_COLUMN, VS_AFTER, VS_CAL
 from .diagnostics import limit_tables
 from .summary import flights_table
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def _figure_split(a: Assessment, regime: str) -> str | None:
@@ -47,12 +50,14 @@ def _desc(r) -> str:
 
 
 def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path,
-                  executor: Any = None) -> dict[str, str]:
+                  executor: Any = None, *, flights: pd.DataFrame | None = None
+                  ) -> dict[str, str]:
     """Draw every figure into ``out``; return {file name: caption} in display order.
 
     Each figure is a pure function of arrays (:mod:`.figures`), drawn and saved by
     :func:`render_figure`; ``executor`` (``concurrent.futures``-style) draws them side by
-    side, with the same bytes.
+    side, with the same bytes. ``flights``: :func:`~.summary.flights_table` of ``a`` if the
+    caller has it.
     """
     made: dict[str, str] = {}
     jobs: list[tuple[Any, tuple, dict, Path]] = []
@@ -194,7 +199,7 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path,
             "datasets.png",
             "The same models on other data sets (e.g. moderate and severe turbulence).",
         )
-    for fig, name, caption in calibration_figures(a, summary, later):
+    for fig, name, caption in calibration_figures(a, summary, later, flights):
         save(fig, name, caption)
     mapper = executor.map if executor is not None else map
     for _ in mapper(render_figure, *zip(*jobs, strict=True)) if jobs else ():
@@ -202,14 +207,14 @@ def write_figures(a: Assessment, summary: Mapping[str, Any], out: Path,
     return made
 
 
-def calibration_figures(a: Assessment, summary: Mapping[str, Any], later: Any
-                        ) -> list[tuple[Any, str, str]]:
+def calibration_figures(a: Assessment, summary: Mapping[str, Any], later: Any,
+                        flights: pd.DataFrame | None = None) -> list[tuple[Any, str, str]]:
     """The gross-weight check's figure (to draw later), when the summary has a
     ``weight_check``: [(figure, file name, caption)]."""
     check = summary.get("weight_check")
     if not check:
         return []
-    ft = flights_table(a)
+    ft = _flights(a, flights)
     ft = ft[(ft["dataset"] == a.main_label) & (ft["split"] == "validation")
             & ft[FMS_ERROR_COLUMN].notna()]
     pts = {r: (g[FMS_ERROR_COLUMN].to_numpy(float), g["cal_weight_error_pct"].to_numpy(float),
@@ -275,7 +280,8 @@ def _metric_rows(rows, keys) -> list[list[str]]:
                    else str(r[k])) for k in keys] for r in rows]
 
 
-def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out: Path) -> str:
+def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out: Path,
+         flights: pd.DataFrame | None = None) -> str:
     tl = summary["target_description"]
     parts = [
         "<!DOCTYPE html><html><head><meta charset='utf-8'>",
@@ -342,7 +348,7 @@ def page(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str], out
         parts.append(_table(["data set", *heads],
                             _metric_rows(extra, ["dataset", *keys]), left=3))
 
-    ft = flights_table(a)
+    ft = _flights(a, flights)
     val = ft[(ft["dataset"] == summary["main_dataset"])]
     if len(val):
         worst = val.sort_values(["peak_abs_error_deg", "flight_id"], ascending=[False, True])
@@ -488,5 +494,10 @@ def _ok(flag: bool) -> str:
 
 
 def write_html(a: Assessment, summary: Mapping[str, Any], pngs: Mapping[str, str],
-               path: Path) -> None:
-    path.write_text(page(a, summary, pngs, path.parent), encoding="utf-8")
+               path: Path, *, flights: pd.DataFrame | None = None) -> None:
+    path.write_text(page(a, summary, pngs, path.parent, flights), encoding="utf-8")
+
+
+def _flights(a: Assessment, flights: pd.DataFrame | None) -> pd.DataFrame:
+    """The caller's :func:`~.summary.flights_table` of ``a``, else a new one."""
+    return flights_table(a) if flights is None else flights

@@ -21,6 +21,7 @@ flights more than 5 % outside).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -39,8 +40,8 @@ from .summary import build_summary, flights_table
 PREDICTION_COLUMNS = ("time_s", "alpha_true_deg", "alpha_vane_deg", "alpha_vs_deg")
 
 
-def _write_prediction(path: Path, r: FlightResult) -> None:
-    table = pa.table(
+def _prediction_table(r: FlightResult) -> pa.Table:
+    return pa.table(
         {
             "time_s": r.time_s,
             "alpha_true_deg": r.column("alpha_true_deg"),
@@ -49,8 +50,12 @@ def _write_prediction(path: Path, r: FlightResult) -> None:
             **({CAL_COLUMN: r.estimates[VS_CAL]} if VS_CAL in r.estimates else {}),
         }
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    pq.write_table(table, path, compression="zstd")
+
+
+def _write_tables(tables: Sequence[tuple[Path, pa.Table]]) -> None:
+    for path, table in tables:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        pq.write_table(table, path, compression="zstd")
 
 
 def prediction_path(report_dir: Path, r: FlightResult, main_label: str) -> Path:
@@ -62,20 +67,23 @@ def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True,
                  executor: Any = None) -> dict[str, Any]:
     """Write the whole report directory atomically; return the summary.
 
-    ``executor`` (``concurrent.futures``-style) draws the figures side by side.
+    ``executor`` (``concurrent.futures``-style) runs the diagnostics' simulations and draws
+    the figures side by side. Meanwhile a thread of this process compresses and writes the
+    prediction files (arrays gathered here first: the thread touches no frame).
     """
     summary = build_summary(a)
-    summary["diagnostics"] = diagnostics(a)
-    with staged_directory(out_dir) as tmp:
-        for r in a.results:
-            _write_prediction(prediction_path(tmp, r, a.main_label), r)
-        flights_table(a).to_parquet(tmp / "flights.parquet", index=False, compression="zstd")
-        pngs = write_figures(a, summary, tmp, executor) if figures else {}
+    with staged_directory(out_dir) as tmp, ThreadPoolExecutor(max_workers=1) as writer:
+        predictions = writer.submit(_write_tables, [
+            (prediction_path(tmp, r, a.main_label), _prediction_table(r)) for r in a.results])
+        summary["diagnostics"] = diagnostics(a, executor)
+        table = flights_table(a)
+        table.to_parquet(tmp / "flights.parquet", index=False, compression="zstd")
+        pngs = write_figures(a, summary, tmp, executor, flights=table) if figures else {}
         summary["figures"] = sorted(pngs)
         (tmp / "summary.json").write_text(json_text(summary))
-        write_html(a, summary, pngs, tmp / "report.html")
+        write_html(a, summary, pngs, tmp / "report.html", flights=table)
+        predictions.result()  # its error, if any, before the directory is moved into place
     return summary
-
 
 
 def validate(
