@@ -11,7 +11,7 @@ squared error, so it is called ``max_mean_abs_error_deg`` here; its "PSE" (eq. 2
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -44,7 +44,12 @@ class FlightMetrics:
     alpha_max_deg: float
 
     def as_dict(self) -> dict[str, float | int]:
-        return asdict(self)
+        # the fields are plain numbers: no need for asdict's recursive deep copy, which cost
+        # a second of a paper run (thousands of flights x estimators, summary and table)
+        return {name: getattr(self, name) for name in _METRIC_FIELDS}
+
+
+_METRIC_FIELDS = tuple(f.name for f in fields(FlightMetrics))
 
 
 def simulation_error(y: np.ndarray, y_sim: np.ndarray) -> np.ndarray:
