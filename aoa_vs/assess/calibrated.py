@@ -162,7 +162,9 @@ def weight_truth(flight: Flight) -> dict[str, float | None]:
         out[FMS_ERROR_COLUMN] = _num(rec.get("fms_error_pct"))
     cols = flight.data.columns
     if out[FMS_ERROR_COLUMN] is None and FMS_WEIGHT_COLUMN in cols and TRUE_WEIGHT_COLUMN in cols:
-        ratio = flight.data[FMS_WEIGHT_COLUMN] / flight.data[TRUE_WEIGHT_COLUMN]
+        # arrays, not Series: the same quotients at a fraction of pandas' cost per flight
+        ratio = (flight.data[FMS_WEIGHT_COLUMN].to_numpy(dtype=float)
+                 / flight.data[TRUE_WEIGHT_COLUMN].to_numpy(dtype=float))
         out[FMS_ERROR_COLUMN] = 100.0 * (float(np.median(ratio)) - 1.0)
     return out
 
