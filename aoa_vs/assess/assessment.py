@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..calibration import weight_sensitivity
-from ..dataset import ArrayFlight, Flight, flight_table
+from ..dataset import ArrayFlight, Flight
 from ..errors import AoaVsError, ModelError
 from ..estimator import AoAEstimator, VirtualSensor
 from ..flightgen.sensors import true_name
@@ -163,42 +163,29 @@ def _aligned(model, flight: Flight, start: int) -> np.ndarray:
     return _simulate(model, flight)[start - model.max_lag_ :]
 
 
-def noise_free_view(flight: Flight | ArrayFlight, columns: Sequence[str], model: Any = None
+def noise_free_view(flight: Flight, columns: Sequence[str], model: Any = None
                     ) -> Any:
     """The flight with each measured input replaced by its noise-free ``_true`` column.
 
     Given the model that will run on it (an FPNARX), only the model's columns, as an
     :class:`~aoa_vs.dataset.ArrayFlight` sharing the flight's arrays (no copy of the
-    whole frame per view; ``flight`` may itself be an ArrayFlight, e.g.
-    :func:`noise_study_columns`); else a Flight. ``None`` when no column has a ``_true`` twin.
+    whole frame per view); else a Flight. ``None`` when no column has a ``_true`` twin.
     """
-    table, _ = flight_table(flight)
     swaps = {c: true_name(c) for c in columns}
-    swaps = {c: t for c, t in swaps.items() if t in table}
+    swaps = {c: t for c, t in swaps.items() if t in flight.data.columns}
     if not swaps:
         return None
     from ..ident import FPNARX
 
     if isinstance(model, FPNARX):
-        names = [c for c in model.required_columns_ if c in table]
-        return ArrayFlight.view(flight, names, {c: np.asarray(table[t], dtype=float)
+        names = [c for c in model.required_columns_ if c in flight.data.columns]
+        return ArrayFlight.view(flight, names, {c: flight.data[t].to_numpy(dtype=float)
                                                 for c, t in swaps.items() if c in names})
     data = flight.data.copy()
     for c, t in swaps.items():
         data[c] = data[t]
     return Flight(data=data, meta=flight.meta, path=flight.path)
 
-
-def noise_study_columns(flight: Flight, model: Any) -> Flight | ArrayFlight:
-    """What :func:`noise_free_view` needs of ``flight`` for ``model``: for an FPNARX, its
-    columns and their noise-free twins as an ArrayFlight (a few arrays to send to a worker
-    instead of the whole frame); else the flight itself."""
-    from ..ident import FPNARX
-
-    if not isinstance(model, FPNARX):
-        return flight
-    cols = list(model.required_columns_)
-    return ArrayFlight.view(flight, [*cols, *map(true_name, cols)])
 
 
 def baseline_specs(model: VirtualSensor, notes: list[str], studies: bool = False

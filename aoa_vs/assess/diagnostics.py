@@ -7,25 +7,16 @@ with gross weight, the error RMS by frequency band and where the peak error sits
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from ..threads import blas_threads, requested_threads
-from .assessment import (
-    GOAL_PSE_DEG,
-    VS,
-    VS_NOISE_FREE,
-    Assessment,
-    noise_free_view,
-    noise_study_columns,
-)
+from .assessment import GOAL_PSE_DEG, VS, VS_NOISE_FREE, Assessment, noise_free_view
 from .baselines import FMS_WEIGHT_COLUMN, WEIGHT_COLUMN
 from .metrics import band_rms
 
 
-def diagnostics(a: Assessment, executor: Any = None) -> dict[str, Any]:
+def diagnostics(a: Assessment) -> dict[str, Any]:
     """What limits the error, per regime, on the main data set's validation flights.
 
     - the noise-free-input rerun (sensor noise share of the error);
@@ -33,8 +24,6 @@ def diagnostics(a: Assessment, executor: Any = None) -> dict[str, Any]:
       and with the FMS weight's error (the weight the sensor was given);
     - the error RMS in frequency bands (slow bias vs. turbulence-band and high-frequency error);
     - where the peak error sits (AoA, airspeed, time) on the worst flight.
-
-    ``executor`` (``concurrent.futures``-style) runs the one-input simulations.
     """
     out: dict[str, Any] = {}
     bands = [(0.0, 0.1), (0.1, 0.5), (0.5, 2.0), (2.0, 1e9)]
@@ -89,7 +78,7 @@ def diagnostics(a: Assessment, executor: Any = None) -> dict[str, Any]:
             "conditions": {k2: v for k2, v in worst.flight.meta.conditions.items()
                            if isinstance(v, int | float | str)},
         }
-        d["one_input_noise_free"] = one_input_noise_free(a, regime, sel, executor)
+        d["one_input_noise_free"] = one_input_noise_free(a, regime, sel)
         peaks = np.array([m.peak_abs_error_deg for m in vs])
         d["flights_over_goal_pse"] = int((peaks > GOAL_PSE_DEG).sum())
         out[regime] = d
@@ -105,45 +94,27 @@ def fms_weight_error_pct(sel) -> np.ndarray | None:
                                    - 1.0) for r in sel])
 
 
-def one_input_noise_free(a: Assessment, regime: str, sel, executor: Any = None
-                         ) -> dict[str, dict[str, float]]:
+def one_input_noise_free(a: Assessment, regime: str, sel) -> dict[str, dict[str, float]]:
     """MSE/PSE with one measured input at a time replaced by its noise-free value.
 
     Tells which sensor's errors (bias, noise, lag, quantisation) limit the virtual sensor.
-    ``executor`` (``concurrent.futures``-style) runs the flights side by side, each task
-    carrying only the columns the model and its noise-free twins need.
     """
     model = a.predictors.get(regime)
     if model is None:
         return {}
-    cols = [c for c in model.required_columns_ if c != model.target_]
-    mapper = executor.map if executor is not None else map
-    per_flight = list(mapper(one_input_errors, [model] * len(sel),
-                             [noise_study_columns(r.flight, model) for r in sel],
-                             [r.target for r in sel], [r.start for r in sel],
-                             [cols] * len(sel)))
     out = {}
-    for col in cols:
-        errs = [e.get(col) for e in per_flight]
-        if any(e is None for e in errs):  # a flight without the column's noise-free twin
+    for col in model.required_columns_:
+        if col == model.target_:
             continue
-        out[col] = {"max_mean_abs_error_deg": max(mae for mae, _ in errs),
-                    "max_peak_abs_error_deg": max(peak for _, peak in errs)}
-    return out
-
-
-def one_input_errors(model: Any, flight: Any, target: np.ndarray, start: int,
-                     columns: Sequence[str]) -> dict[str, tuple[float, float]]:
-    """Per column with a noise-free twin: (mean |e|, peak |e|) of ``model`` on ``flight``
-    with that one input made noise-free, from sample ``start`` (a task of an executor)."""
-    out = {}
-    with blas_threads(requested_threads()):
-        for col in columns:
-            v = noise_free_view(flight, [col], model)
-            if v is None:
-                continue
-            e = target - np.asarray(model.simulate(v))[start - model.max_lag_:]
-            out[col] = (float(np.mean(np.abs(e))), float(np.max(np.abs(e))))
+        views = [noise_free_view(r.flight, [col], model) for r in sel]
+        if any(v is None for v in views):
+            continue
+        mae, peak = [], []
+        for r, v in zip(sel, views, strict=True):
+            e = r.target - np.asarray(model.simulate(v))[r.start - model.max_lag_:]
+            mae.append(float(np.mean(np.abs(e))))
+            peak.append(float(np.max(np.abs(e))))
+        out[col] = {"max_mean_abs_error_deg": max(mae), "max_peak_abs_error_deg": max(peak)}
     return out
 
 
