@@ -67,15 +67,15 @@ def write_report(a: Assessment, out_dir: str | Path, *, figures: bool = True,
                  executor: Any = None) -> dict[str, Any]:
     """Write the whole report directory atomically; return the summary.
 
-    ``executor`` (``concurrent.futures``-style) runs the diagnostics' simulations and draws
-    the figures side by side. Meanwhile a thread of this process compresses and writes the
+    ``executor`` (``concurrent.futures``-style) draws the figures side by side. Meanwhile
+    (and during the diagnostics) a thread of this process compresses and writes the
     prediction files (arrays gathered here first: the thread touches no frame).
     """
     summary = build_summary(a)
     with staged_directory(out_dir) as tmp, ThreadPoolExecutor(max_workers=1) as writer:
         predictions = writer.submit(_write_tables, [
             (prediction_path(tmp, r, a.main_label), _prediction_table(r)) for r in a.results])
-        summary["diagnostics"] = diagnostics(a, executor)
+        summary["diagnostics"] = diagnostics(a)
         table = flights_table(a)
         table.to_parquet(tmp / "flights.parquet", index=False, compression="zstd")
         pngs = write_figures(a, summary, tmp, executor, flights=table) if figures else {}
