@@ -338,11 +338,7 @@ def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
     for rn in per_regime:
         notes += rn
 
-    results = _assess_all(inputs, fitted, noise_study, notes, progress, executor)
-    for r in results:
-        env = envelopes[r.regime]
-        if env is not None:
-            r.envelope = flight_envelope(env, r.flight)
+    results = _assess_all(inputs, fitted, envelopes, noise_study, notes, progress, executor)
     add_calibrated(results, inputs.models, executor)
 
     model_info = {r: _model_info(m) for r, m in inputs.models.items()}
@@ -410,7 +406,8 @@ def _training_envelope(model, train: tuple[list[Flight], list[Flight]] | None,
 CHUNK_FLIGHTS = 8
 
 
-def _assess_all(inputs: Inputs, fitted: Mapping[str, Mapping[str, Any]], noise_study: bool,
+def _assess_all(inputs: Inputs, fitted: Mapping[str, Mapping[str, Any]],
+                envelopes: Mapping[str, Envelope | None], noise_study: bool,
                 notes: list[str], progress: Callable[[], None] | None,
                 executor: Any) -> list[FlightResult]:
     """:func:`_assess_flight` of every checked flight, here or on ``executor`` in chunks of
@@ -422,7 +419,7 @@ def _assess_all(inputs: Inputs, fitted: Mapping[str, Mapping[str, Any]], noise_s
         out = []
         for label, m, f in items:
             out.append(_assess_flight(label, m, f, fitted[m.regime_], target, noise_study,
-                                      notes))
+                                      notes, envelopes[m.regime_]))
             tick()
         return out
     chunks: list[tuple[Any, list[int]]] = []
@@ -434,7 +431,8 @@ def _assess_all(inputs: Inputs, fitted: Mapping[str, Mapping[str, Any]], noise_s
     runs = executor.map(estimate_flights, [m for m, _ in chunks],
                         [fitted[m.regime_] for m, _ in chunks],
                         [[items[i][2] for i in idx] for _, idx in chunks],
-                        [target] * len(chunks), [noise_study] * len(chunks))
+                        [target] * len(chunks), [noise_study] * len(chunks),
+                        [envelopes[m.regime_] for m, _ in chunks])
     results: list[FlightResult] = []
     for (_, idx), outs in zip(chunks, runs, strict=True):
         for i, est in zip(idx, outs, strict=True):
@@ -458,26 +456,31 @@ class Estimated:
     #: d(estimate)/d(weight scale) over the flight (:func:`aoa_vs.calibration
     #: .weight_sensitivity`), for the calibration; None when the model has none.
     sensitivity: np.ndarray | None = None
+    #: The flight against its model's training envelope (None: no envelope).
+    envelope: FlightEnvelope | None = None
 
 
 def estimate_flights(model, preds: Mapping[str, Any], flights: Sequence[Flight], target: str,
-                     noise_study: bool) -> list[Estimated]:
+                     noise_study: bool, envelope: Envelope | None = None) -> list[Estimated]:
     """:func:`estimate_flight` of each flight (a task of :func:`compute`'s executor)."""
     with blas_threads(requested_threads()):
-        return [estimate_flight(model, f, preds, target, noise_study) for f in flights]
+        return [estimate_flight(model, f, preds, target, noise_study, envelope)
+                for f in flights]
 
 
 def estimate_flight(model, f: Flight, preds: Mapping[str, Any], target: str,
-                    noise_study: bool) -> Estimated:
+                    noise_study: bool, envelope: Envelope | None = None) -> Estimated:
     """Every estimator's output on one flight from the common start sample, each scored
-    against the target, and the weight sensitivity the model's calibration will need."""
+    against the target; the weight sensitivity the model's calibration will need; the
+    flight against ``envelope``, the model's training envelope."""
     start, estimates, notes = _estimates(model, f, preds, target, noise_study)
     y = f.data[target].to_numpy(dtype=float)[start:]
     cal = model_calibration(model)
     sens = None if cal is None else weight_sensitivity(model, f, cal.design.weight_column)
     return Estimated(start=start, target=y, estimates=estimates,
                      metrics={k: flight_metrics(y, v) for k, v in estimates.items()},
-                     notes=notes, sensitivity=sens)
+                     notes=notes, sensitivity=sens,
+                     envelope=None if envelope is None else flight_envelope(envelope, f))
 
 
 def _estimates(model, f: Flight, preds: Mapping[str, Any], target: str, noise_study: bool
@@ -503,17 +506,18 @@ def _estimates(model, f: Flight, preds: Mapping[str, Any], target: str, noise_st
 def _result(label: str, f: Flight, est: Estimated) -> FlightResult:
     return FlightResult(flight=f, dataset=label, start=est.start, target=est.target,
                         estimates=est.estimates, metrics=est.metrics,
-                        sensitivity=est.sensitivity)
+                        sensitivity=est.sensitivity, envelope=est.envelope)
 
 
 def _assess_flight(label: str, model, f: Flight, preds: Mapping[str, Any], target: str,
-                   noise_study: bool, notes: list[str]) -> FlightResult:
+                   noise_study: bool, notes: list[str], envelope: Envelope | None = None
+                   ) -> FlightResult:
     """Run the model, its noise-free-input variant, the vane and the baselines on one flight.
 
     All outputs start at the same sample (the largest lag among them) so they are compared on
     the same instants.
     """
-    est = estimate_flight(model, f, preds, target, noise_study)
+    est = estimate_flight(model, f, preds, target, noise_study, envelope)
     notes.extend(est.notes)
     return _result(label, f, est)
 
