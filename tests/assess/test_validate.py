@@ -460,3 +460,81 @@ def test_study_rows_exact_weight_and_table1_on_same_flights(noisy):
     # A weight error common to all flights is absorbed by the coefficient: same predictions.
     f = e[0]
     np.testing.assert_allclose(exact.simulate(f), model.simulate(f), atol=1e-8)
+
+
+def _small_fpnarx(noisy):
+    import warnings
+
+    from aoa_vs.ident import FPNARX, FitConfig
+
+    cfg = FitConfig.paper_table1(
+        target="alpha_true_deg", inputs=("cls_norm", "az_g"), ny=0, nu=1, degree=1,
+        selection="all", scheduling={},
+        derived={"cls_norm": "gross_weight_lbs * az_g / qbar_psf / 1000"})
+    s = load_flights(noisy, "landing", "structure")
+    e = load_flights(noisy, "landing", "estimation")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return FPNARX(cfg).fit(s, e)
+
+
+class _CountingExecutor:
+    """A process pool that counts the baseline fits submitted to it (processes, as a fit
+    records its warnings as notes: ``warnings.catch_warnings`` is not thread-safe)."""
+
+    def __init__(self):
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.pool = ProcessPoolExecutor(max_workers=2)
+        self.fits = 0
+
+    def submit(self, fn, *args):
+        self.fits += fn.__name__ == "fit_baseline"
+        return self.pool.submit(fn, *args)
+
+    def map(self, fn, *iterables):
+        return self.pool.map(fn, *iterables)
+
+
+def test_executor_gives_the_serial_assessment_with_each_fit_submitted_once(noisy):
+    """assess on an executor: the identified baselines' fits are submitted before the flights
+    are read and taken as they are (not fitted again); every estimate, metric, envelope and
+    note is the serial run's."""
+    import warnings
+
+    from aoa_vs.assess.assessment import baseline_specs
+
+    model = _small_fpnarx(noisy)
+    ex = _CountingExecutor()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        serial = assess([model], noisy, studies=True)
+        pooled = assess([model], noisy, studies=True, executor=ex)
+    ex.pool.shutdown()
+    identified = [k for k, spec in baseline_specs(model, [], True)
+                  if type(spec).__name__ == "FitConfig"]
+    assert identified and ex.fits == len(identified)
+    assert pooled.notes == serial.notes and pooled.models == serial.models
+    assert len(pooled.results) == len(serial.results)
+    for p, s in zip(pooled.results, serial.results, strict=True):
+        assert p.flight_id == s.flight_id and p.start == s.start
+        assert p.estimates.keys() == s.estimates.keys()
+        for k in s.estimates:
+            np.testing.assert_array_equal(p.estimates[k], s.estimates[k])
+        assert p.metrics == s.metrics and p.envelope == s.envelope
+
+
+def test_bad_flight_raises_with_the_early_fits_submitted(noisy, tmp_path):
+    """A flight that fails its check still raises, naming it, when the baselines' fits were
+    submitted before the flights were read."""
+    def poke(d):
+        d.loc[50, "az_g"] = np.nan
+        return d
+
+    model = _small_fpnarx(noisy)
+    root = _copy_with(tmp_path, noisy, "landing", "lval002", poke)
+    ex = _CountingExecutor()
+    with pytest.raises(DataError, match=r"lval002.*az_g.*NaN"):
+        assess([model], root, executor=ex)
+    ex.pool.shutdown()
+    assert ex.fits > 0
