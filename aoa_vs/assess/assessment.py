@@ -254,8 +254,7 @@ def fit_baselines(
 
 
 def _fit_all(jobs: Sequence[tuple[VirtualSensor, Sequence[Flight], Sequence[Flight], list[str]]],
-             studies: bool, executor: Any, early: Mapping[tuple[str, str], Any] | None = None
-             ) -> list[dict[str, AoAEstimator]]:
+             studies: bool, executor: Any) -> list[dict[str, AoAEstimator]]:
     """:func:`fit_baselines` of several models at once, one task per baseline; each job's
     notes go to its own list, in the order a serial fit gives them.
 
@@ -263,61 +262,24 @@ def _fit_all(jobs: Sequence[tuple[VirtualSensor, Sequence[Flight], Sequence[Flig
     need from the files themselves); the simple ones (lift equations, kinematic) are fitted
     here on the flights already in memory while the executor works: a least-squares fit of
     a few columns costs less than a worker's reading of every training flight in full.
-    ``early`` holds fits already submitted (:func:`submit_identified_fits`); one is taken
-    only where it is the same fit (same configuration, same training files).
     """
     tasks = []
     for i, (model, _, _, notes) in enumerate(jobs):
         tasks += [(i, key, spec) for key, spec in baseline_specs(model, notes, studies)]
-    early = early or {}
-    remote = {}
-    for n, (i, key, spec) in enumerate(tasks):
-        if executor is None or not _identified(spec):
-            continue
-        args = (jobs[i][0].regime_, key, spec, *_training_files(jobs[i]))
-        hit = early.get(args[:2])
-        remote[n] = hit[1] if hit is not None and hit[0] == args else \
-            executor.submit(fit_baseline, *args)
+    remote = [n for n, t in enumerate(tasks) if executor is not None and _identified(t[2])]
+    args = [(jobs[i][0].regime_, key, spec, *_training_files(jobs[i]))
+            for i, key, spec in (tasks[n] for n in remote)]
+    # submitted at once, the results come back in submission order, i.e. task order
+    pending = iter(executor.map(fit_baseline, *zip(*args, strict=True)) if args else ())
     fits = {n: fit_baseline(jobs[i][0].regime_, key, spec, jobs[i][1], jobs[i][2])
             for n, (i, key, spec) in enumerate(tasks) if n not in remote}
     out: list[dict[str, AoAEstimator]] = [{} for _ in jobs]
     for n, (i, key, _) in enumerate(tasks):
-        fitted, msgs = fits[n] if n in fits else remote[n].result()
+        fitted, msgs = fits[n] if n in fits else next(pending)
         jobs[i][3].extend(msgs)
         if fitted is not None:
             out[i][key] = fitted
     return out
-
-
-def submit_identified_fits(models: Sequence[Any], root: Path, studies: bool, executor: Any
-                           ) -> dict[tuple[str, str], tuple[tuple, Any]]:
-    """Submit the identified baselines' fits of every model whose training flight files are
-    all in ``root``, before the flights to assess are read: the executor fits while this
-    process reads. (regime, key) -> (the fit's arguments, its future); :func:`_fit_all`
-    takes a future only where its own arguments are the same."""
-    out: dict[tuple[str, str], tuple[tuple, Any]] = {}
-    for m in models:
-        files = training_files(m, root)
-        if files is None or m.config_ is None:
-            continue
-        for key, spec in baseline_specs(m, [], studies):
-            if _identified(spec):
-                args = (m.regime_, key, spec, *files)
-                out[(m.regime_, key)] = (args, executor.submit(fit_baseline, *args))
-    return out
-
-
-def training_files(model: Any, root: Path) -> tuple[list[Path], list[Path]] | None:
-    """The files of the model's (structure, estimation) flights under ``root``, where the
-    dataset keeps them (:func:`~aoa_vs.dataset.flight_path`); None if one is missing."""
-    from ..dataset import flight_path
-
-    files = tuple([flight_path(root, model.regime_, split, i) for i in ids or ()]
-                  for split, ids in (("structure", getattr(model, "structure_flights_", ())),
-                                     ("estimation", getattr(model, "estimation_flights_", ()))))
-    if not files[1] or not all(p.is_file() for ps in files for p in ps):
-        return None
-    return files
 
 
 def _identified(spec: Any) -> bool:
@@ -340,16 +302,14 @@ def _training_files(job: tuple[Any, Sequence[Flight], Sequence[Flight], list[str
 
 def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
             studies: bool = False, progress: Callable[[], None] | None = None,
-            executor: Any = None,
-            early_fits: Mapping[tuple[str, str], Any] | None = None) -> Assessment:
+            executor: Any = None) -> Assessment:
     """Run every model (and its baselines) on its regime's checked flights.
 
     ``studies``: also fit the exact-weight and Table-1 study rows (``make paper`` does).
-    ``progress`` is called once per assessed flight. ``executor`` (a
-    ``concurrent.futures``-style executor, ``submit`` and ``map``: a process pool,
-    ``distributed.Client.get_executor()``) fits the baselines and runs the flights there;
-    the result is the same as without it. ``early_fits``: the baselines' fits already
-    submitted to it (:func:`submit_identified_fits`, as :func:`assess` does).
+    ``progress`` is called once per assessed flight. ``executor`` (any object with a
+    ``concurrent.futures``-style ``map``: a process pool, ``distributed.Client
+    .get_executor()``) fits the baselines and runs the flights there; the result is the
+    same as without it.
     """
     notes = list(inputs.notes)
     root = inputs.data[inputs.main_label]
@@ -372,8 +332,8 @@ def compute(inputs: Inputs, *, baselines: bool = True, noise_study: bool = True,
             rn.append(f"{regime}: baselines skipped (model's training flights not in {root})")
             continue
         jobs.append((regime, (m, *train, rn)))
-    for (regime, _), preds in zip(jobs, _fit_all([j for _, j in jobs], studies, executor,
-                                                 early_fits), strict=True):
+    for (regime, _), preds in zip(jobs, _fit_all([j for _, j in jobs], studies, executor),
+                                  strict=True):
         fitted[regime] = preds
     for rn in per_regime:
         notes += rn
@@ -419,38 +379,11 @@ def assess(
     executor: Any = None,
 ) -> Assessment:
     """Gather and check the inputs (:func:`.inputs.gather`), then :func:`compute` (on
-    ``executor`` if given); nothing is written.
-
-    With an executor, the identified baselines' fits are submitted first, from the models'
-    training flight files, so that they run while this process reads and checks the flights
-    (the largest serial step); bad input still raises before any flight is assessed.
-    """
-    early: dict[tuple[str, str], Any] = {}
-    if executor is not None and baselines:
-        loaded = _loaded(models)
-        if loaded is not None:
-            models = loaded
-            early = submit_identified_fits(models, Path(data_root), studies, executor)
-    try:
-        inputs = gather(models, data_root, against=against, extra_data=extra_data,
-                        splits=splits, main_label=main_label)
-    except BaseException:
-        for _, fut in early.values():
-            fut.cancel()
-        raise
+    ``executor`` if given); nothing is written."""
+    inputs = gather(models, data_root, against=against, extra_data=extra_data, splits=splits,
+                    main_label=main_label)
     return compute(inputs, baselines=baselines, noise_study=noise_study, studies=studies,
-                   progress=progress, executor=executor, early_fits=early)
-
-
-def _loaded(models: Sequence) -> list[Any] | None:
-    """The models, those given as files loaded; None if one cannot be (:func:`.inputs
-    .gather` then names the problem, in its own order of checks)."""
-    from ..ident import load_model
-
-    try:
-        return [load_model(m) if isinstance(m, str | Path) else m for m in models]
-    except AoaVsError:
-        return None
+                   progress=progress, executor=executor)
 
 
 def _training_envelope(model, train: tuple[list[Flight], list[Flight]] | None,
