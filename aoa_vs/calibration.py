@@ -304,20 +304,38 @@ def _first_order(x: np.ndarray, a: float) -> np.ndarray:
     """
     n = len(x)
     cols = x.reshape(n, -1).T  # (k, n): one signal per row
-    k = cols.shape[0]
-    size = min(n, _BLOCK)
-    nb = -(-n // size)
-    xb = np.zeros((k, nb * size))
-    xb[:, :n] = cols
+    return _first_order_rows(_block_rows(cols), n, a)[:, :n].T.reshape(x.shape)
+
+
+def _block_size(n: int) -> int:
+    return max(1, min(n, _BLOCK))
+
+
+def _block_rows(rows: np.ndarray) -> np.ndarray:
+    """``rows`` (k, n), one signal per row, zero-padded to whole blocks of
+    :func:`_first_order_rows`: done once, the signals serve any number of poles."""
+    k, n = rows.shape
+    size = _block_size(n)
+    out = np.zeros((k, -(-n // size) * size))
+    out[:, :n] = rows
+    return out
+
+
+def _first_order_rows(xb: np.ndarray, n: int, a: float) -> np.ndarray:
+    """:func:`_first_order` of the signals in the rows of ``xb`` (``n`` samples each,
+    padded by :func:`_block_rows`), as rows of the same padded shape."""
+    k = xb.shape[0]
+    size = _block_size(n)
+    nb = xb.shape[1] // size
     z = xb.reshape(k * nb, size) @ _toeplitz(a, size, 1.0 - a).T  # each block from rest
     z = z.reshape(k, nb, size)
     # state at each block's end: c_m = a^L c_(m-1) + z[m, -1], c_(-1) = x_0
     carry = _toeplitz(a, size + 1, 1.0)[1:, 0]  # a^1 .. a^L
     ends = _toeplitz(carry[-1], nb + 1, 1.0)
-    c = z[:, :, -1] @ ends[1:, 1:].T + cols[:, :1] * ends[1:, 0]
-    prev = np.concatenate([cols[:, :1], c[:, :-1]], axis=1)
-    y = z + prev[:, :, None] * carry
-    return y.reshape(k, nb * size)[:, :n].T.reshape(x.shape)
+    c = z[:, :, -1] @ ends[1:, 1:].T + xb[:, :1] * ends[1:, 0]
+    prev = np.concatenate([xb[:, :1], c[:, :-1]], axis=1)
+    z += prev[:, :, None] * carry
+    return z.reshape(k, nb * size)
 
 
 @functools.lru_cache(maxsize=64)
@@ -984,33 +1002,111 @@ def _training_columns(d: CalibrationDesign, target: str) -> tuple[str, ...]:
             d.true_weight_column)
 
 
+#: Screened trial lags whose sum of squares is within this fraction of the vane's own sum of
+#: squares of the best are fitted exactly (rounding of the screen is ~1e-15 of it).
+_SCREEN_TOL = 1e-9
+
+
 def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
               ) -> tuple[VaneModel, float]:
-    """Vane model by least squares with one offset per flight; the lag on a 0.01 s grid."""
-    # every flight's (alpha, q / V) side by side, zero-padded at the end (the lag is causal:
-    # the padding never reaches a flight's samples), so that one lag filter per trial lag
-    # serves all flights
-    lengths = [len(f.alpha) for f in flights]
-    signals = np.zeros((max(lengths, default=0), 2 * len(flights)))
-    for i, f in enumerate(flights):
-        signals[: lengths[i], 2 * i] = f.alpha
-        signals[: lengths[i], 2 * i + 1] = f.qv
-    z = np.concatenate([f.vane - f.vane.mean() for f in flights])
+    """Vane model by least squares with one offset per flight; the lag on a 0.01 s grid.
 
-    def trial(tau: float) -> tuple[float, VaneModel]:
-        lag = lagged(signals, tau, rate_hz)
+    Every trial lag is screened by its sum of squares from per-flight normal equations
+    (:meth:`_VaneData.screen`: no stacked copy of the columns); only those within rounding
+    of the best (:data:`_SCREEN_TOL`) are fitted as the scan always fitted them
+    (:meth:`_VaneData.trial`), so the result is the full scan's to the bit at about half
+    its cost.
+    """
+    vd = _VaneData.of(flights)
+    taus = np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01)
+    sse = np.array([vd.screen(vd.lagged_rows(tau, rate_hz)) for tau in taus])
+    if np.all(np.isfinite(sse)):
+        near = np.flatnonzero(sse <= sse.min() + _SCREEN_TOL * vd.zz)
+    else:  # a singular screen: fit them all
+        near = np.arange(len(taus))
+    best_sse, best = min((vd.trial(float(taus[i]), rate_hz) for i in near),
+                         key=lambda t: t[0])  # the first of equal ones, as a scan would
+    return best, math.sqrt(best_sse / vd.n)
+
+
+@dataclass(frozen=True)
+class _VaneData:
+    """The training flights' data the vane fit reads, arranged once for all trial lags.
+
+    ``signals``: every flight's (alpha, q / V) side by side, zero-padded at the end (the lag
+    is causal: the padding never reaches a flight's samples), so that one lag filter per
+    trial lag serves all flights; ``lengths`` the flights' samples; ``z`` their centred
+    vanes end to end; ``rows`` the signals as rows padded to whole lag blocks
+    (:func:`_block_rows`); ``mask`` and ``zpad`` (flights, samples) the valid samples and
+    the centred vanes, padded as ``rows``; ``zz`` the sum of squares of ``z``.
+    """
+
+    signals: np.ndarray
+    rows: np.ndarray
+    lengths: tuple[int, ...]
+    z: np.ndarray
+    mask: np.ndarray
+    zpad: np.ndarray
+    zz: float
+
+    @classmethod
+    def of(cls, flights: Sequence[_Training]) -> _VaneData:
+        lengths = tuple(len(f.alpha) for f in flights)
+        signals = np.zeros((max(lengths, default=0), 2 * len(flights)))
+        for i, f in enumerate(flights):
+            signals[: lengths[i], 2 * i] = f.alpha
+            signals[: lengths[i], 2 * i + 1] = f.qv
+        rows = _block_rows(signals.T)
+        mask = np.zeros((len(flights), rows.shape[1]))
+        zpad = np.zeros((len(flights), rows.shape[1]))
+        for i, f in enumerate(flights):
+            mask[i, : lengths[i]] = 1.0
+            zpad[i, : lengths[i]] = f.vane - f.vane.mean()
+        z = np.concatenate([zpad[i, :n] for i, n in enumerate(lengths)])
+        return cls(signals=signals, rows=rows, lengths=lengths, z=z, mask=mask, zpad=zpad,
+                   zz=float(z @ z))
+
+    @property
+    def n(self) -> int:
+        return sum(self.lengths)
+
+    @property
+    def n_each(self) -> np.ndarray:
+        return np.asarray(self.lengths, dtype=float)
+
+    def lagged_rows(self, tau: float, rate_hz: float) -> np.ndarray:
+        """``rows`` through the lag ``tau`` (:func:`lagged`'s numbers, left as rows)."""
+        a = lag_coefficient(tau, rate_hz)
+        return self.rows if a == 0.0 or not len(self.signals) else \
+            _first_order_rows(self.rows, len(self.signals), a)
+
+    def screen(self, lag: np.ndarray) -> float:
+        """The sum of squares of the fit on the lagged rows ``lag``, from each flight's sums
+        and centred 2 x 2 normal equations (the vane is centred already, so its cross sums
+        need no centring); ``nan`` if they are singular. Contiguous sums and batched
+        products: no stacked copy of the columns."""
+        x = lag.reshape(-1, 2, lag.shape[1])  # flights, alpha | q / V, samples
+        xm = x * self.mask[:, None, :]
+        s1 = xm.sum(axis=2)
+        gram = (xm @ x.transpose(0, 2, 1)).sum(axis=0) - (s1.T / self.n_each) @ s1
+        cross = (x @ self.zpad[:, :, None]).sum(axis=0)[:, 0]
+        try:
+            return self.zz - float(cross @ np.linalg.solve(gram, cross))
+        except np.linalg.LinAlgError:
+            return math.nan
+
+    def trial(self, tau: float, rate_hz: float) -> tuple[float, VaneModel]:
+        """The fit at lag ``tau`` as the scan made it: each flight's lagged columns centred,
+        stacked, :func:`_least_squares_2`; its residual sum of squares and the model."""
+        lag = lagged(self.signals, tau, rate_hz)
         cols = []
-        for i, n in enumerate(lengths):
+        for i, n in enumerate(self.lengths):
             x = lag[:n, 2 * i: 2 * i + 2]
             cols.append(x - x.mean(axis=0))
         X = np.concatenate(cols)
-        coef = _least_squares_2(X, z)
-        return float(np.sum((z - X @ coef) ** 2)), VaneModel(
-            lag_s=round(float(tau), 2), gain=float(coef[0]), q_coef=float(coef[1]))
-
-    trials = [trial(tau) for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01)]
-    sse, best = min(trials, key=lambda t: t[0])  # the first of equal ones, as a scan would
-    return best, math.sqrt(sse / sum(len(f.y) for f in flights))
+        coef = _least_squares_2(X, self.z)
+        return float(np.sum((self.z - X @ coef) ** 2)), VaneModel(
+            lag_s=round(tau, 2), gain=float(coef[0]), q_coef=float(coef[1]))
 
 
 def _least_squares_2(X: np.ndarray, z: np.ndarray) -> np.ndarray:
