@@ -494,3 +494,26 @@ def test_z_rule_flags_by_the_estimates_own_uncertainty():
     noisy = calibration(flag_z=4.0, flag_error=0.03, noise_deg=12.0)
     assert not run(noisy, synthetic(eps=0.08, seed=3, noise=0.05)).final.weight_flag
     assert run(noisy, synthetic(eps=0.2, seed=3, noise=0.05)).final.weight_flag
+
+
+def test_vane_fit_screening_keeps_the_full_scans_choice():
+    from types import SimpleNamespace
+
+    from aoa_vs.calibration import _fit_vane, _VaneData
+
+    rng = np.random.default_rng(3)
+    flights = []
+    for i, n in enumerate((1800, 700, 2300, 40)):  # unequal lengths: padded, masked
+        m = manoeuvre(n, 200 + i)
+        qv = m["q"] / m["tas"]
+        vane = lagged(1.01 * m["alpha"] - 25.0 * qv, 0.07, RATE) + 0.02 * rng.standard_normal(n)
+        flights.append(SimpleNamespace(alpha=m["alpha"], vane=vane, qv=qv, y=m["alpha"]))
+    d = CalibrationDesign()
+    vd = _VaneData.of(flights)
+    scan = [vd.trial(float(tau), RATE) for tau in np.arange(0.0, d.vane_lag_max_s + 1e-9, 0.01)]
+    sse, best = min(scan, key=lambda t: t[0])
+    assert _fit_vane(flights, d, RATE) == (best, np.sqrt(sse / vd.n))
+    assert best.lag_s == pytest.approx(0.07)
+    # the screen's sums of squares are the trials' to rounding
+    screened = [vd.screen(vd.lagged_rows(float(t), RATE)) for t in np.arange(0.0, 0.205, 0.01)]
+    assert np.allclose(screened, [t[0] for t in scan], rtol=1e-9, atol=1e-12 * vd.zz)
