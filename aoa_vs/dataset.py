@@ -37,6 +37,8 @@ if TYPE_CHECKING:  # pandas is imported where a frame is built: numeric readers 
 SCHEMA_VERSION = 1
 METADATA_KEY = b"aoa_vs"
 MANIFEST_NAME = "manifest.parquet"
+#: ``RecordBatch.to_tensor(null_to_nan=, row_major=)`` is there (pyarrow >= 16).
+_ARROW_TENSOR = tuple(int(p) for p in pa.__version__.split(".")[:2]) >= (16, 0)
 
 REGIMES = ("landing", "takeoff", "clean")
 SPLITS = ("structure", "estimation", "validation")
@@ -386,12 +388,8 @@ def _arrow_columns(data: pd.DataFrame) -> list[pa.Array]:
 
 def read_meta(path: str | Path) -> FlightMeta:
     """Read only the metadata of a flight file."""
-    path = Path(path)
-    schema = _read_schema(path)
-    raw = (schema.metadata or {}).get(METADATA_KEY)
-    if raw is None:
-        raise DataError(f"{path}: not an aoa-vs flight file (no 'aoa_vs' schema metadata)")
-    return FlightMeta.from_json(raw, str(path))
+    with _open_flight(Path(path)) as (_, meta):
+        return meta
 
 
 def read_flight(
@@ -423,19 +421,62 @@ def read_flight(
         non-numeric or non-finite values, time not increasing at the metadata's rate.
     """
     path = Path(path)
-    meta = read_meta(path)
-    cols = None
-    if columns is not None:
-        cols = ["time_s", *[c for c in columns if c != "time_s"]]
-        available = _read_schema(path).names
-        missing = [c for c in cols if c not in available]
-        if missing:
-            raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
-        required = cols
+    with _open_flight(path) as (pf, meta):
+        cols = None
+        if columns is not None:
+            cols = ["time_s", *[c for c in columns if c != "time_s"]]
+            _check_present(cols, pf.schema_arrow, path)
+            required = cols
+        if _is_float64_block(pf.schema_arrow, cols):
+            with _reading(path, "cannot read Parquet"):
+                table = pf.read(columns=cols)
+            df = _checked_frame(table, str(path), meta.sample_rate_hz, required)
+            return Flight(data=df, meta=meta, path=path)
+    # Other types, pandas metadata, repeated names: pyarrow's dataset reader and pandas.
     with _reading(path, "cannot read Parquet"):
         df = pq.read_table(path, columns=cols).to_pandas()
     validate_frame(df, str(path), sample_rate_hz=meta.sample_rate_hz, required=required)
     return Flight(data=df, meta=meta, path=path)
+
+
+def _is_float64_block(schema: pa.Schema, cols: Sequence[str] | None) -> bool:
+    """Whether ``cols`` of a file (all if ``None``) make one float64 block in pandas, which
+    :func:`_checked_frame` builds from the file's own reader (every generated or imported
+    flight): all float64, no name repeated in the file or in ``cols``, no pandas metadata
+    (an index to restore).
+
+    The file's reader skips the dataset ``pq.read_table`` builds around one file (1.5 ms of
+    a 20 ms read); other files are read as before, which refuses a repeated name.
+    """
+    names = schema.names
+    wanted = names if cols is None else cols
+    if (len(set(names)) != len(names) or len(set(wanted)) != len(wanted)
+            or schema.pandas_metadata is not None):
+        return False
+    types = dict(zip(names, schema.types, strict=True))
+    return all(types[c] == pa.float64() for c in wanted)
+
+
+def _checked_frame(table: pa.Table, source: str, sample_rate_hz: float,
+                   required: Sequence[str]) -> pd.DataFrame:
+    """The frame ``to_pandas`` makes of an all-float64 table (:func:`_is_float64_block`),
+    checked as :func:`validate_frame` checks it, without the per-column work of either.
+
+    The frame is one (columns, samples) block copied from the Arrow buffers, pandas' own
+    layout (so its ``to_numpy`` is the same F-ordered view), a ``RangeIndex`` and
+    ``Index(column names)``: equal to ``to_pandas``'s, bit for bit (a null would be its NaN,
+    and is refused as one). The names are checked from the schema (every column is
+    numeric), the values once on the block: the checks of :func:`validate_frame`, in its
+    order, with its messages.
+    """
+    import pandas as pd
+
+    names = table.column_names
+    _check_names(names, source, required, lambda c: None)
+    block = _float64_block(table)
+    _check_values(names, block.T, source, sample_rate_hz)
+    return pd.DataFrame(block.T, index=pd.RangeIndex(table.num_rows), columns=pd.Index(names),
+                        copy=False)
 
 
 @dataclass(frozen=True)
@@ -495,63 +536,95 @@ def read_columns(path: str | Path, columns: Iterable[str]
     For stages that only need numbers (the fit): one open of the file, only ``columns``
     (and ``time_s``) decoded, and the checks :func:`read_flight` makes on requested columns
     (presence, unit suffixes, numeric, finite, increasing time at the metadata's rate).
-    Returns the metadata and ``{column: array}`` with ``time_s`` first.
+    Returns the metadata and ``{column: array}`` with ``time_s`` first (rows of one block).
     """
     path = Path(path)
+    cols = ["time_s", *dict.fromkeys(c for c in columns if c != "time_s")]
+    with _open_flight(path) as (pf, meta):
+        schema = pf.schema_arrow
+        _check_present(cols, schema, path)
+        types = dict(zip(schema.names, schema.types, strict=True))
+        _check_names(cols, str(path), cols,
+                     lambda c: None if _is_number(types[c]) else str(types[c]))
+        with _reading(path, "cannot read Parquet"):
+            table = pf.read(columns=cols, use_threads=False)  # a few columns: threads cost more
+    if table.column_names != cols:  # the file repeats a name
+        table = pa.Table.from_arrays([table.column(c) for c in cols], names=cols)
+    block = _float64_block(table)
+    _check_values(cols, block.T, str(path), meta.sample_rate_hz)
+    return meta, dict(zip(cols, block, strict=True))
+
+
+def _is_number(typ: pa.DataType) -> bool:
+    """Whether :func:`_float64_block` reads an Arrow type (as pandas deems it numeric)."""
+    return pa.types.is_integer(typ) or pa.types.is_floating(typ) or pa.types.is_boolean(typ)
+
+
+@contextmanager
+def _open_flight(path: Path) -> Iterator[tuple[pq.ParquetFile, FlightMeta]]:
+    """A flight file opened once for all a read needs: its reader and its metadata (the
+    footer parsed once); closed on leaving.
+
+    Raises :class:`DataError` naming the file: no such file, not readable Parquet, no
+    ``aoa_vs`` metadata, bad metadata (:meth:`FlightMeta.from_json`).
+    """
     if not path.is_file():
         raise DataError(f"{path}: no such file")
-    cols = ["time_s", *dict.fromkeys(c for c in columns if c != "time_s")]
     with _reading(path, "not a readable Parquet file"):
         pf = pq.ParquetFile(path)
         schema = pf.schema_arrow
-    raw = (schema.metadata or {}).get(METADATA_KEY)
-    if raw is None:
-        raise DataError(f"{path}: not an aoa-vs flight file (no 'aoa_vs' schema metadata)")
-    meta = FlightMeta.from_json(raw, str(path))
-    missing = [c for c in cols if c not in schema.names]
+    try:
+        raw = (schema.metadata or {}).get(METADATA_KEY)
+        if raw is None:
+            raise DataError(f"{path}: not an aoa-vs flight file (no 'aoa_vs' schema metadata)")
+        yield pf, FlightMeta.from_json(raw, str(path))
+    finally:
+        pf.close()
+
+
+def _check_present(cols: Sequence[str], schema: pa.Schema, path: Path) -> None:
+    """Every requested column is in the file."""
+    available = set(schema.names)
+    missing = [c for c in cols if c not in available]
     if missing:
         raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
-    types = {f.name: f.type for f in schema}
-    _check_names(cols, str(path), cols,
-                 lambda c: None if pa.types.is_integer(types[c]) or pa.types.is_floating(
-                     types[c]) or pa.types.is_boolean(types[c]) else str(types[c]))
-    with _reading(path, "cannot read Parquet"):
-        table = pf.read(columns=cols, use_threads=False)  # a few columns: threads cost more
-    arrays = {c: _float64(table.column(c)) for c in cols}
-    _check_values(cols, np.column_stack(list(arrays.values())), str(path), meta.sample_rate_hz)
-    return meta, arrays
 
 
-def _float64(column: pa.ChunkedArray) -> np.ndarray:
-    """A numeric Arrow column as float64, nulls as NaN, read from its buffers.
+def _float64_block(table: pa.Table) -> np.ndarray:
+    """A table's numeric columns as one (columns, samples) float64 array, nulls as NaN
+    (booleans as 0/1), copied once from the Arrow buffers.
 
-    (pyarrow's own ``to_numpy`` imports pandas, half a second a numeric reader need not pay.)
+    pyarrow's own ``to_numpy`` imports pandas, half a second a numeric reader need not pay;
+    one block is one allocation, and its transpose is checked with one ``isfinite``. An
+    all-float64 table (every flight) is one column-major tensor that Arrow makes in one call
+    (0.08 ms for a flight's 61 columns, a fifth of a copy per column from Python).
     """
-    parts = []
-    for chunk in column.chunks:
-        n, off, typ = len(chunk), chunk.offset, chunk.type
-        validity, data = chunk.buffers()[:2]
-        if pa.types.is_boolean(typ):
-            bits = np.unpackbits(np.frombuffer(data, np.uint8), bitorder="little")
-            x = bits[off: off + n].astype(np.float64)
-        else:
-            kind = "f" if pa.types.is_floating(typ) else "i" if pa.types.is_signed_integer(typ) \
-                else "u"
-            width = typ.bit_width // 8
-            x = np.frombuffer(data, np.dtype(f"<{kind}{width}"), count=n,
-                              offset=off * width).astype(np.float64)
-        if chunk.null_count:
-            ok = np.unpackbits(np.frombuffer(validity, np.uint8), bitorder="little")
-            x[ok[off: off + n] == 0] = np.nan
-        parts.append(x)
-    return parts[0] if len(parts) == 1 else np.concatenate([np.zeros(0), *parts])
+    if table.num_rows and set(table.schema.types) == {pa.float64()} and _ARROW_TENSOR:
+        (batch,) = table.combine_chunks().to_batches()
+        return np.asarray(batch.to_tensor(null_to_nan=True, row_major=False)).T
+    block = np.empty((table.num_columns, table.num_rows))
+    for row, column in zip(block, table.columns, strict=True):
+        start = 0
+        for chunk in column.chunks:
+            _put_chunk(row[start: start + len(chunk)], chunk)
+            start += len(chunk)
+    return block
 
 
-def _read_schema(path: Path) -> pa.Schema:
-    if not path.is_file():
-        raise DataError(f"{path}: no such file")
-    with _reading(path, "not a readable Parquet file"):
-        return pq.read_schema(path)
+def _put_chunk(out: np.ndarray, chunk: pa.Array) -> None:
+    """Write one numeric Arrow chunk into ``out`` (its length) as float64, nulls as NaN."""
+    n, off, typ = len(chunk), chunk.offset, chunk.type
+    validity, data = chunk.buffers()[:2]
+    if pa.types.is_boolean(typ):
+        out[:] = np.unpackbits(np.frombuffer(data, np.uint8), bitorder="little")[off: off + n]
+    else:
+        kind = "f" if pa.types.is_floating(typ) else "i" if pa.types.is_signed_integer(typ) \
+            else "u"
+        width = typ.bit_width // 8
+        out[:] = np.frombuffer(data, np.dtype(f"<{kind}{width}"), count=n, offset=off * width)
+    if chunk.null_count:
+        ok = np.unpackbits(np.frombuffer(validity, np.uint8), bitorder="little")
+        out[ok[off: off + n] == 0] = np.nan
 
 
 @contextmanager
@@ -561,8 +634,6 @@ def _reading(path: Path, problem: str) -> Iterator[None]:
         yield
     except (OSError, pa.ArrowException) as exc:
         raise DataError(f"{path}: {problem} ({one_line(exc)})") from None
-
-
 
 
 def list_flight_files(

@@ -120,3 +120,42 @@ def test_read_columns_applies_the_contract_checks_and_needs_no_pandas(tmp_path, 
             f"read_columns({str(path)!r}, ['az_g']); print('pandas' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("tensor", [True, False])
+@pytest.mark.parametrize("columns", [None, ["qbar_psf", "az_g"]])
+def test_read_flight_builds_the_frame_to_pandas_builds(tmp_path, frame, meta, monkeypatch,
+                                                        tensor, columns):
+    # An all-float64 file's frame is built from one block, not by to_pandas: the same frame
+    # (values bit for bit, dtypes, index, column index, block layout), with or without
+    # Arrow's tensor (pyarrow < 16).
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    monkeypatch.setattr(dataset, "_ARROW_TENSOR", tensor and dataset._ARROW_TENSOR)
+    path = dataset.write_flight(tmp_path / "f.parquet", frame.assign(beta_deg=-0.0), meta)
+    cols = None if columns is None else ["time_s", *columns]
+    want = pq.read_table(path, columns=cols).to_pandas()
+    got = dataset.read_flight(path, columns).data
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
+    assert got.columns.dtype == want.columns.dtype and type(got.index) is type(want.index)
+    assert got.to_numpy().tobytes("A") == want.to_numpy().tobytes("A")
+    assert [b.values.flags.c_contiguous for b in got._mgr.blocks] == [True]
+    assert len(want._mgr.blocks) == 1 and got.to_numpy().flags.f_contiguous
+
+
+def test_a_null_or_a_repeated_name_is_refused_as_before(tmp_path, frame, meta):
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_arrays(
+        [pa.array(frame[c].where(frame.index != 7) if c == "az_g" else frame[c],
+                  from_pandas=True) for c in frame.columns], names=list(frame.columns),
+        metadata={dataset.METADATA_KEY: meta.to_json({})})
+    pq.write_table(table, tmp_path / "null.parquet")  # a null (not NaN) in az_g
+    with pytest.raises(DataError, match=r"null.parquet: column 'az_g' has 1 NaN/inf value\(s\), "
+                                        r"first at time_s=np.float64\(0.14\)$"):
+        dataset.read_flight(tmp_path / "null.parquet")
+    repeated = table.append_column("az_g", table.column("az_g"))
+    pq.write_table(repeated, tmp_path / "rep.parquet")
+    with pytest.raises(DataError, match=r"rep.parquet: cannot read Parquet \(Multiple matches"):
+        dataset.read_flight(tmp_path / "rep.parquet")
