@@ -388,7 +388,7 @@ def _arrow_columns(data: pd.DataFrame) -> list[pa.Array]:
 
 def read_meta(path: str | Path) -> FlightMeta:
     """Read only the metadata of a flight file."""
-    with _open_flight(Path(path)) as (_, meta):
+    with _open_flight(Path(path)) as (_, _, meta):
         return meta
 
 
@@ -421,13 +421,13 @@ def read_flight(
         non-numeric or non-finite values, time not increasing at the metadata's rate.
     """
     path = Path(path)
-    with _open_flight(path) as (pf, meta):
+    with _open_flight(path) as (pf, schema, meta):
         cols = None
         if columns is not None:
             cols = ["time_s", *[c for c in columns if c != "time_s"]]
-            _check_present(cols, pf.schema_arrow, path)
+            _check_present(cols, schema, path)
             required = cols
-        if _is_float64_block(pf.schema_arrow, cols):
+        if _is_float64_block(schema, cols):
             with _reading(path, "cannot read Parquet"):
                 table = pf.read(columns=cols)
             df = _checked_frame(table, str(path), meta.sample_rate_hz, required)
@@ -540,8 +540,7 @@ def read_columns(path: str | Path, columns: Iterable[str]
     """
     path = Path(path)
     cols = ["time_s", *dict.fromkeys(c for c in columns if c != "time_s")]
-    with _open_flight(path) as (pf, meta):
-        schema = pf.schema_arrow
+    with _open_flight(path) as (pf, schema, meta):
         _check_present(cols, schema, path)
         types = dict(zip(schema.names, schema.types, strict=True))
         _check_names(cols, str(path), cols,
@@ -561,9 +560,10 @@ def _is_number(typ: pa.DataType) -> bool:
 
 
 @contextmanager
-def _open_flight(path: Path) -> Iterator[tuple[pq.ParquetFile, FlightMeta]]:
-    """A flight file opened once for all a read needs: its reader and its metadata (the
-    footer parsed once); closed on leaving.
+def _open_flight(path: Path) -> Iterator[tuple[pq.ParquetFile, pa.Schema, FlightMeta]]:
+    """A flight file opened once for all a read needs: its reader, Arrow schema and metadata
+    (the footer parsed once, the schema converted once: ``schema_arrow`` converts it anew
+    at each call); closed on leaving.
 
     Raises :class:`DataError` naming the file: no such file, not readable Parquet, no
     ``aoa_vs`` metadata, bad metadata (:meth:`FlightMeta.from_json`).
@@ -577,7 +577,7 @@ def _open_flight(path: Path) -> Iterator[tuple[pq.ParquetFile, FlightMeta]]:
         raw = (schema.metadata or {}).get(METADATA_KEY)
         if raw is None:
             raise DataError(f"{path}: not an aoa-vs flight file (no 'aoa_vs' schema metadata)")
-        yield pf, FlightMeta.from_json(raw, str(path))
+        yield pf, schema, FlightMeta.from_json(raw, str(path))
     finally:
         pf.close()
 
