@@ -1033,16 +1033,16 @@ def _fit_vane(flights: Sequence[_Training], d: CalibrationDesign, rate_hz: float
 class _VaneData:
     """The training flights' data the vane fit reads, arranged once for all trial lags.
 
-    ``signals``: every flight's (alpha, q / V) side by side, zero-padded at the end (the lag
-    is causal: the padding never reaches a flight's samples), so that one lag filter per
-    trial lag serves all flights; ``lengths`` the flights' samples; ``z`` their centred
-    vanes end to end; ``rows`` the signals as rows padded to whole lag blocks
-    (:func:`_block_rows`); ``mask`` and ``zpad`` (flights, samples) the valid samples and
+    ``rows``: every flight's alpha and q / V, one signal per row (two per flight), zero-padded
+    at the end to whole lag blocks (:func:`_block_rows`; the lag is causal: the padding
+    never reaches a flight's samples), so that one lag filter per trial lag serves all
+    flights; ``samples`` the longest flight's; ``lengths`` the flights' samples; ``z`` their
+    centred vanes end to end; ``mask`` and ``zpad`` (flights, samples) the valid samples and
     the centred vanes, padded as ``rows``; ``zz`` the sum of squares of ``z``.
     """
 
-    signals: np.ndarray
     rows: np.ndarray
+    samples: int
     lengths: tuple[int, ...]
     z: np.ndarray
     mask: np.ndarray
@@ -1063,8 +1063,14 @@ class _VaneData:
             mask[i, : lengths[i]] = 1.0
             zpad[i, : lengths[i]] = f.vane - f.vane.mean()
         z = np.concatenate([zpad[i, :n] for i, n in enumerate(lengths)])
-        return cls(signals=signals, rows=rows, lengths=lengths, z=z, mask=mask, zpad=zpad,
-                   zz=float(z @ z))
+        return cls(rows=rows, samples=len(signals), lengths=lengths, z=z, mask=mask,
+                   zpad=zpad, zz=float(z @ z))
+
+    @property
+    def signals(self) -> np.ndarray:
+        """The flights' (alpha, q / V) side by side, (samples, 2 x flights): a view of
+        ``rows``."""
+        return self.rows[:, : self.samples].T
 
     @property
     def n(self) -> int:
@@ -1077,8 +1083,8 @@ class _VaneData:
     def lagged_rows(self, tau: float, rate_hz: float) -> np.ndarray:
         """``rows`` through the lag ``tau`` (:func:`lagged`'s numbers, left as rows)."""
         a = lag_coefficient(tau, rate_hz)
-        return self.rows if a == 0.0 or not len(self.signals) else \
-            _first_order_rows(self.rows, len(self.signals), a)
+        return self.rows if a == 0.0 or not self.samples else \
+            _first_order_rows(self.rows, self.samples, a)
 
     def screen(self, lag: np.ndarray) -> float:
         """The sum of squares of the fit on the lagged rows ``lag``, from each flight's sums
