@@ -694,8 +694,19 @@ def load_flights(
     list of Flight
         Sorted by file name.
     """
+    return list(read_flights(list_flight_files(root, regime, split), columns))
+
+
+def read_flights(paths: Iterable[str | Path], columns: Iterable[str] | None = None
+                 ) -> Iterator[Flight]:
+    """:func:`read_flight` of each file, in order, read ahead on the threads of
+    :func:`aoa_vs.threads.flight_map` (pyarrow's decoding releases the GIL); a file that
+    cannot be read raises when its turn comes, as in a loop."""
+    from .threads import flight_map
+
     cols = list(columns) if columns is not None else None
-    return [read_flight(p, cols) for p in list_flight_files(root, regime, split)]
+    with flight_map() as fmap:
+        yield from fmap(lambda p: read_flight(p, cols), paths)
 
 
 def write_manifest(root: str | Path, rows: Sequence[dict[str, Any]]) -> Path:

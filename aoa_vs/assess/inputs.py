@@ -8,15 +8,14 @@ columns, sample rate, length. Bad input therefore fails before any simulation, n
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..dataset import Flight, list_flight_files, read_flight, regimes_present
+from ..dataset import Flight, list_flight_files, load_flights, read_flights, regimes_present
 from ..errors import ConfigError, ModelError
 from ..estimator import VirtualSensor
-from ..threads import flight_map
 
 #: ``against`` choice -> (column, description).
 TARGETS = {
@@ -133,9 +132,7 @@ def _training_flights(
 
     def read(split: str) -> list[Flight]:
         hit = loaded.get((model.regime_, split))
-        if hit is not None:
-            return hit
-        return list(read_flights(list_flight_files(root, model.regime_, split)))
+        return hit if hit is not None else load_flights(root, model.regime_, split)
 
     s_ids, e_ids = model.structure_flights_, model.estimation_flights_
     if not e_ids:
@@ -145,14 +142,6 @@ def _training_flights(
         return None
     return [pool[i] for i in s_ids], [pool[i] for i in e_ids]
 
-
-
-def read_flights(paths: Sequence[Path]) -> Iterator[Flight]:
-    """:func:`~aoa_vs.dataset.read_flight` of each file, in order, read ahead on the threads
-    of :func:`~aoa_vs.threads.flight_map` (pyarrow's decoding releases the GIL); a file that
-    cannot be read raises when its turn comes, as in a loop."""
-    with flight_map() as fmap:
-        yield from fmap(read_flight, paths)
 
 
 def _load_checked(data: Mapping[str, Path], by_regime: Mapping[str, Any],
