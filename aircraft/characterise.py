@@ -182,16 +182,41 @@ def crew_speed_rows(af: Airframe) -> list[str]:
     return out
 
 
-def mach_rows(af: Airframe) -> list[str]:
-    """Clean-configuration compressibility at the cruise band's mid altitude, mid weight/CG."""
+def _mach_curves(af: Airframe, machs: tuple[float, ...], step_deg: float = 0.25
+                 ) -> dict[float, ch.LiftCurve]:
+    """Clean-configuration static lift curves at ``machs``, at the cruise band's mid
+    altitude, mid weight/CG."""
     reg = af.regime("clean")
     band = reg.cruise
     alt = _mid(band.altitude_ft) if band is not None else reg.altitude_ft.hi
     c = Condition(_mid(reg.gross_weight_lbs), _mid(reg.cg_pct_mac), alt, _mid(reg.kcas))
-    alphas = np.arange(-4.0, 18.0 + 1e-9, 0.25)
+    alphas = np.arange(-4.0, 18.0 + 1e-9, step_deg)
     without = tuple(n for n in ("Cmih", "Cmde") if af.has_stabilizer)
-    curves = {m: ch.lift_curve(af, "clean", c, alphas, mach=m, moment_without=without)
-              for m in MACH_TABLE}
+    return {m: ch.lift_curve(af, "clean", c, alphas, mach=m, moment_without=without)
+            for m in machs}
+
+
+def alpha_limit_rows(af: Airframe) -> list[str]:
+    """The clean AoA limit's Mach schedule (the description's) against the AoA of the same
+    share of each Mach's CLmax as the low-speed limit (``max_alpha_deg`` at M 0.2)."""
+    lim = af.regime("clean").limits
+    curves = _mach_curves(af, (LOW_SPEED_MACH, *lim.max_alpha_mach), step_deg=0.1)
+    low = curves[LOW_SPEED_MACH]
+    share = float(np.interp(lim.max_alpha_deg, low.alpha_deg, low.cl)) / low.cl_max
+    out = _head("Mach", "stall AoA deg", "CLmax", "AoA limit deg (description)",
+                f"AoA at {share:.3f} CLmax deg")
+    for m in lim.max_alpha_mach:
+        lc = curves[m]
+        upto = slice(0, lc.i_max + 1)
+        at = float(np.interp(share * lc.cl_max, lc.cl[upto], lc.alpha_deg[upto]))
+        out.append(f"| {m:.2f} | {lc.alpha_stall_deg:.1f} | {lc.cl_max:.3f} | "
+                   f"{lim.max_alpha_at(m):.2f} | {at:.2f} |")
+    return out
+
+
+def mach_rows(af: Airframe) -> list[str]:
+    """Clean-configuration compressibility at the cruise band's mid altitude, mid weight/CG."""
+    curves = _mach_curves(af, MACH_TABLE)
     ref = curves[MACH_TABLE[0]]
 
     def at_cl(lc: ch.LiftCurve, values: np.ndarray, cl: float) -> float:
@@ -310,6 +335,10 @@ def table(af: Airframe) -> str:
            "altitude; Cm shift: the airframe's, stabilizer and elevator moments left out, so "
            "without the Mach trim, against M 0.2 at the same CL):", "",
            *mach_rows(af)] if af.regime("clean").cruise is not None else []),
+        *(["", "Clean AoA limit by Mach (the flight generator rejects a flight whose AoA, "
+           "filtered, passes it): the description's schedule against the AoA of the same "
+           "share of each Mach's CLmax as the low-speed limit:", "",
+           *alpha_limit_rows(af)] if af.regime("clean").limits.scheduled else []),
         "", "Dynamic modes at the four weight/CG corners, mid speed, level flight (auto-trim "
         "off, yaw damper on), fitted to the free response after a 1 s pulse:", "",
         *mode_rows(af),

@@ -14,7 +14,9 @@ read from a file (:mod:`aoa_vs.tomlfile`) every problem raises
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -144,12 +146,21 @@ class Derive:
 
 @dataclass(frozen=True)
 class Limits:
-    """Envelope limits used to reject a flight (trim result or flown state)."""
+    """Envelope limits used to reject a flight (trim result or flown state).
+
+    ``max_alpha_deg`` is the AoA limit at low Mach (the stall warning). Where the wing's stall
+    AoA falls with Mach (compressibility), ``max_alpha_mach`` and ``max_alpha_at_mach_deg``
+    schedule it as a stick shaker is scheduled: linear between the points, the end values
+    held beyond them, never above ``max_alpha_deg`` (:meth:`max_alpha_at`). Without them the
+    limit is ``max_alpha_deg`` at every Mach.
+    """
 
     max_alpha_deg: float
     max_kcas: float
     max_bank_deg: float
     min_alpha_deg: float = -10.0
+    max_alpha_mach: tuple[float, ...] = ()
+    max_alpha_at_mach_deg: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         f = Fields(self)
@@ -157,6 +168,36 @@ class Limits:
         f.that(bottom < top, "min_alpha_deg", f"{bottom:g} is not below max_alpha_deg {top:g}")
         f.number("max_kcas", 0.0, lo_open=True)
         f.number("max_bank_deg", 0.0, lo_open=True)
+        mach = f.numbers("max_alpha_mach", lo=0.0, hi=1.0)
+        alpha = f.numbers("max_alpha_at_mach_deg", lo=bottom, hi=top)
+        f.that(len(alpha) == len(mach), "max_alpha_at_mach_deg",
+               f"{len(alpha)} value(s) for {len(mach)} max_alpha_mach point(s)")
+        f.that(all(a < b for a, b in itertools.pairwise(mach)), "max_alpha_mach",
+               "must be strictly increasing")
+
+    @property
+    def scheduled(self) -> bool:
+        """Does the AoA limit fall with Mach?"""
+        return bool(self.max_alpha_mach)
+
+    @property
+    def lowest_max_alpha_deg(self) -> float:
+        """The AoA limit at its lowest over all Mach numbers."""
+        return min((self.max_alpha_deg, *self.max_alpha_at_mach_deg))
+
+    def max_alpha_at(self, mach: float) -> float:
+        """The AoA limit (deg) at ``mach``."""
+        if not self.max_alpha_mach:
+            return self.max_alpha_deg
+        m, a = self.max_alpha_mach, self.max_alpha_at_mach_deg
+        i = bisect.bisect_right(m, mach)
+        if i == 0:
+            at = a[0]
+        elif i == len(m):
+            at = a[-1]
+        else:
+            at = a[i - 1] + (a[i] - a[i - 1]) * (mach - m[i - 1]) / (m[i] - m[i - 1])
+        return min(at, self.max_alpha_deg)
 
 
 @dataclass(frozen=True)
@@ -402,7 +443,9 @@ def _regime(t: Table, name: str) -> Regime:
     lim = t.table("limits", required=True)
     limits = lim.make(Limits, max_alpha_deg=lim.number("max_alpha_deg"),
                       min_alpha_deg=lim.number("min_alpha_deg", -10.0),
-                      max_kcas=lim.number("max_kcas"), max_bank_deg=lim.number("max_bank_deg"))
+                      max_kcas=lim.number("max_kcas"), max_bank_deg=lim.number("max_bank_deg"),
+                      max_alpha_mach=tuple(lim.numbers("max_alpha_mach", ())),
+                      max_alpha_at_mach_deg=tuple(lim.numbers("max_alpha_at_mach_deg", ())))
     cruise = None
     if t.has("cruise"):
         c = t.table("cruise")

@@ -300,6 +300,8 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
     # The envelope as one chained comparison (NaN fails it too); _check names what failed.
     a_lo, a_hi, v_max, bank = (lim.min_alpha_deg, lim.max_alpha_deg, lim.max_kcas,
                                lim.max_bank_deg)
+    # Where the limit falls with Mach, it is looked up only above its lowest value.
+    a_free, a_at, i_mach = lim.lowest_max_alpha_deg, lim.max_alpha_at, ix["mach"]
     # The logged samples go straight into a preallocated array, row by row. Alone, a numpy
     # row assignment costs about what extending a flat list and one np.fromiter at the end
     # do, but between JSBSim steps the loop measured 0.91x the CPU with it: the flat list
@@ -332,8 +334,9 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
         phi = row[i_phi]
         if k < n_total:
             if not (a_lo <= alpha_f <= a_hi and cas_f <= v_max and -bank <= phi <= bank
-                    and lo_kt <= cas_f <= hi_kt and row[i_alt] >= MIN_ALTITUDE_FT):
-                reason = _check(row, alpha_f, cas_f, i_phi, i_alt, lim, lo_kt, hi_kt)
+                    and lo_kt <= cas_f <= hi_kt and row[i_alt] >= MIN_ALTITUDE_FT
+                    and (alpha_f <= a_free or alpha_f <= a_at(row[i_mach]))):
+                reason = _check(row, alpha_f, cas_f, i_phi, i_alt, i_mach, lim, lo_kt, hi_kt)
                 if reason:
                     return {}, f"{reason} at t={(k - n_settle) / LOG_RATE_HZ:.2f} s", k
             j = k
@@ -401,13 +404,15 @@ def _raw(buf: np.ndarray, fine: np.ndarray, ix: dict[str, int], stab_scale: floa
     return raw
 
 
-def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, lim: Any,
-           lo_kt: float, hi_kt: float) -> str:
-    phi, alt = row[i_phi], row[i_alt]
+def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, i_mach: int,
+           lim: Any, lo_kt: float, hi_kt: float) -> str:
+    phi, alt, mach = row[i_phi], row[i_alt], row[i_mach]
     # A NaN anywhere reaches AoA and speed within a step; NaN fails every comparison below.
-    if not (lim.min_alpha_deg <= alpha <= lim.max_alpha_deg):
-        if alpha > lim.max_alpha_deg:
-            return f"stall: AoA (filtered) {alpha:.2f} deg > {lim.max_alpha_deg:g} deg"
+    top = lim.max_alpha_at(mach) if mach == mach else lim.max_alpha_deg
+    if not (lim.min_alpha_deg <= alpha <= top):
+        if alpha > top:
+            at = f" at M {mach:.3f}" if top < lim.max_alpha_deg else ""
+            return f"stall: AoA (filtered) {alpha:.2f} deg > {top:.3g} deg{at}"
         if alpha < lim.min_alpha_deg:
             return f"AoA (filtered) {alpha:.2f} deg < {lim.min_alpha_deg:g} deg"
         return "diverged: non-finite AoA"

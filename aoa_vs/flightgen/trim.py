@@ -291,9 +291,10 @@ def _check_trim(fdm: jsbsim.FGFDMExec, airframe: Airframe, reg: Regime, c: Condi
     if bad:
         raise TrimError(f"trim failed for {where}: non-finite {', '.join(bad)}")
     lim = reg.limits
-    if not lim.min_alpha_deg <= out.alpha_deg <= lim.max_alpha_deg:
+    top = lim.max_alpha_at(fdm["velocities/mach"])
+    if not lim.min_alpha_deg <= out.alpha_deg <= top:
         raise TrimError(f"trim failed for {where}: AoA {out.alpha_deg:.1f} deg outside "
-                        f"[{lim.min_alpha_deg:g}, {lim.max_alpha_deg:g}] (stall or no lift)")
+                        f"[{lim.min_alpha_deg:g}, {top:.3g}] (stall or no lift)")
     residual_lin = max(abs(fdm["accelerations/udot-ft_sec2"]),
                        abs(fdm["accelerations/wdot-ft_sec2"]))
     residual_ang = abs(fdm["accelerations/qdot-rad_sec2"])

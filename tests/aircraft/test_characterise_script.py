@@ -35,3 +35,12 @@ def test_replace_block_only_touches_its_markers(script) -> None:
                    "<!-- characterise:x:end -->\nb\n")
     with pytest.raises(SystemExit, match="no '<!-- characterise:y:begin -->'"):
         script.replace_block(text, "y", "t")
+
+
+def test_rj90_aoa_limit_schedule_is_the_low_speed_limit_s_share_of_clmax(script) -> None:
+    # the description's Mach schedule against the lift curves recomputed from its aero tables
+    rows = script.alpha_limit_rows(load_airframe("rj90"))
+    assert len(rows) == 2 + 12
+    for row in rows[2:]:
+        mach, _stall, _clmax, described, recomputed = (float(c) for c in row.strip("| ").split("|"))
+        assert described == pytest.approx(recomputed, abs=0.011), row

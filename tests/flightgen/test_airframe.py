@@ -11,7 +11,7 @@ import pytest
 from aoa_vs.dataset import REGIMES
 from aoa_vs.errors import ConfigError
 from aoa_vs.fields import FieldError
-from aoa_vs.flightgen.airframe import Range, known_airframes, load_airframe
+from aoa_vs.flightgen.airframe import Limits, Range, known_airframes, load_airframe
 from aoa_vs.resources import shipped_dir
 
 SHIPPED = known_airframes()
@@ -104,6 +104,14 @@ def _variant(tmp_path: Path, old: str, new: str, name: str = "fokker100") -> Pat
         ("rj90", "max_cl = 0.60 }", "max_cl = 0.60, fl = 1 }",
          r"unknown key 'regimes.clean.cruise.fl' in \[regimes.clean.cruise\] \(known: "
          r"altitude_ft, mach, max_cl\)$"),
+        ("rj90", "max_alpha_mach = [0.20, 0.40,", "max_alpha_mach = [0.40, 0.20,",
+         r"key 'regimes.clean.limits.max_alpha_mach': must be strictly increasing$"),
+        ("rj90", "4.32, 3.87]", "4.32]",
+         r"key 'regimes.clean.limits.max_alpha_at_mach_deg': 11 value\(s\) for 12 "
+         r"max_alpha_mach point\(s\)$"),
+        ("rj90", "max_alpha_at_mach_deg = [12.0,", "max_alpha_at_mach_deg = [13.0,",
+         r"key 'regimes.clean.limits.max_alpha_at_mach_deg': 13 is out of range "
+         r"\(must be <= 12\)$"),
         ("rj90", "cl_max = 2.55", "cl_max = 0",
          r"key 'regimes.landing.cl_max': 0 is out of range \(must be > 0\)$"),
         ("rj90", "wing_area_ft2 = 783.0", "wing_area_ft2 = 'big'",
@@ -161,3 +169,20 @@ def test_description_dataclasses_validate_on_construction() -> None:
         replace(af, properties=replace(af.properties, stabilizer_pos_deg=""))
     bigger = replace(af, wing_area_ft2=800.0)  # the aircraft's area is every regime's
     assert all(r.wing_area_ft2 == 800.0 for r in bigger.regimes)
+
+
+def test_aoa_limit_schedule_interpolates_holds_its_ends_and_caps_at_max_alpha() -> None:
+    lim = Limits(max_alpha_deg=12.0, max_kcas=320.0, max_bank_deg=60.0,
+                 max_alpha_mach=(0.2, 0.5, 0.8), max_alpha_at_mach_deg=(12.0, 9.0, 4.5))
+    assert lim.scheduled and lim.lowest_max_alpha_deg == 4.5
+    assert lim.max_alpha_at(0.1) == 12.0 and lim.max_alpha_at(0.9) == 4.5
+    assert lim.max_alpha_at(0.35) == pytest.approx(10.5, abs=1e-12)
+    assert lim.max_alpha_at(0.7) == pytest.approx(6.0, abs=1e-12)
+    plain = Limits(max_alpha_deg=12.0, max_kcas=320.0, max_bank_deg=60.0)
+    assert not plain.scheduled and plain.max_alpha_at(0.8) == 12.0
+    assert plain.lowest_max_alpha_deg == 12.0
+    # the rj90's clean limit falls with Mach as its stall AoA does; the flap regimes' do not
+    af = load_airframe("rj90")
+    clean = af.regime("clean").limits
+    assert clean.max_alpha_at(0.2) == 12.0 and 4.0 < clean.max_alpha_at(0.78) < 5.0
+    assert not af.regime("landing").limits.scheduled

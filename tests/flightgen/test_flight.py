@@ -241,6 +241,22 @@ def test_envelope_exceedance_is_rejected_with_reason(setup):
     assert res.reason.startswith("bank: |phi|") and " at t=" in res.reason
 
 
+def test_mach_scheduled_aoa_limit_rejects_what_the_low_speed_limit_lets_through(setup, flown):
+    # A limit held at every Mach (one schedule point) between the trimmed AoA and the
+    # manoeuvre's peak: the same draw flies within max_alpha_deg but not within the schedule.
+    sc, af, reg = setup
+    alpha = flown.frame["alpha_true_deg"].to_numpy()
+    assert alpha.max() - alpha[0] > 1.0 and alpha.max() < reg.limits.max_alpha_deg
+    limit = alpha[0] + 0.3 * (alpha.max() - alpha[0])
+    lim = dataclasses.replace(reg.limits, max_alpha_mach=(0.5,), max_alpha_at_mach_deg=(limit,))
+    af2 = dataclasses.replace(af, regimes=tuple(
+        dataclasses.replace(r, limits=lim) if r.name == reg.name else r for r in af.regimes))
+    res = fly(sc, af2, draw_flight(sc, reg, "estimation", 0), 10.0, "f0")
+    assert not res.ok and res.frame is None
+    assert res.reason.startswith("stall: AoA (filtered) ") and f"> {limit:.3g} deg at M 0." \
+        in res.reason, res.reason
+
+
 def test_noise_free_mode_logs_true_values(tmp_path):
     sc = load_scenario(write_scenario(tmp_path, duration=4.0,
                                       extra='\n[sensors]\nmode = "noise-free"\n' + IDEAL_CHAIN))
