@@ -411,8 +411,9 @@ def _check(row: list[float], alpha: float, cas: float, i_phi: int, i_alt: int, i
     top = lim.max_alpha_at(mach) if mach == mach else lim.max_alpha_deg
     if not (lim.min_alpha_deg <= alpha <= top):
         if alpha > top:
-            at = f" at M {mach:.3f}" if top < lim.max_alpha_deg else ""
-            return f"stall: AoA (filtered) {alpha:.2f} deg > {top:.3g} deg{at}"
+            if top < lim.max_alpha_deg:
+                return f"stall: AoA (filtered) {alpha:.3f} deg > {top:.3f} deg at M {mach:.3f}"
+            return f"stall: AoA (filtered) {alpha:.2f} deg > {top:g} deg"
         if alpha < lim.min_alpha_deg:
             return f"AoA (filtered) {alpha:.2f} deg < {lim.min_alpha_deg:g} deg"
         return "diverged: non-finite AoA"

@@ -253,7 +253,7 @@ def test_mach_scheduled_aoa_limit_rejects_what_the_low_speed_limit_lets_through(
         dataclasses.replace(r, limits=lim) if r.name == reg.name else r for r in af.regimes))
     res = fly(sc, af2, draw_flight(sc, reg, "estimation", 0), 10.0, "f0")
     assert not res.ok and res.frame is None
-    assert res.reason.startswith("stall: AoA (filtered) ") and f"> {limit:.3g} deg at M 0." \
+    assert res.reason.startswith("stall: AoA (filtered) ") and f"> {limit:.3f} deg at M 0." \
         in res.reason, res.reason
 
 
