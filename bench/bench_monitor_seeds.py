@@ -6,7 +6,8 @@
 
 Per regime and seed k it flies ``scenarios/faults-<regime>.toml`` with its seed moved by
 ``10000 k`` (``--seeds reported``, the team's REPORTED seeds) or ``1000 k`` (development),
-fits the monitor's sensor (``scenarios/fit-monitor.toml`` plus the ``[calibration]`` table of
+fits the monitor's sensor (``scenarios/fit-monitor-<regime>.toml`` where there is one, else
+``scenarios/fit-monitor.toml``, plus the ``[calibration]`` table of
 ``examples/calibration.toml``, so the model learns its calibration) and runs ``aoa-vs
 monitor``'s :func:`aoa_vs.monitor.report.monitor_dataset` with the in-flight calibrated
 sensor (and, with ``--compare``, without it). Every fault-free validation flight is also
@@ -71,8 +72,15 @@ def campaign(regime: str, k: int, step: int, validation_flights: int | None):
     return sc
 
 
-def fit_config() -> FitConfig:
-    cfg = FitConfig.from_toml(REPO / "scenarios" / "fit-monitor.toml")
+def fit_config_path(regime: str) -> Path:
+    """The monitor sensor's fit configuration of ``regime``: its own file where there is one
+    (clean: pooled on Mach), else the shared one."""
+    own = REPO / "scenarios" / f"fit-monitor-{regime}.toml"
+    return own if own.is_file() else REPO / "scenarios" / "fit-monitor.toml"
+
+
+def fit_config(regime: str) -> FitConfig:
+    cfg = FitConfig.from_toml(fit_config_path(regime))
     return cfg.replace(calibration=read_design(REPO / "examples" / "calibration.toml"))
 
 
@@ -91,7 +99,7 @@ def run_one(root: Path, regime: str, sc: Any, jobs: int, compare: bool, log) -> 
     data = generate(root, sc, jobs, log)
     model_path = root / "model.json"
     if not model_path.is_file():
-        fit_dataset(data, regime, fit_config()).save(model_path)
+        fit_dataset(data, regime, fit_config(regime)).save(model_path)
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
         def run(name: str, **kw: Any) -> dict[str, Any]:
             done = finished(root / name, data)
@@ -195,7 +203,8 @@ def markdown(payload: dict[str, Any]) -> str:
         + (f" (the first {payload['validation_flights']} of its validation flights, or of "
            "an earlier flight of the same seed with more: the flights column)"
            if payload["validation_flights"] else "")
-        + ", sensor `scenarios/fit-monitor.toml` + `examples/calibration.toml`'s "
+        + ", sensor `scenarios/fit-monitor.toml` (clean: `fit-monitor-clean.toml`) + "
+        "`examples/calibration.toml`'s "
         "`[calibration]`, `aoa-vs monitor` defaults (5-fold out-of-fold calibration, "
         "extreme-value inflation) with the in-flight calibrated sensor"
         + (f"; mean test design shift {payload['monitor_config']['bias_deg']:g} deg in the "
@@ -315,7 +324,8 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                 previous = prev
         payload: dict[str, Any] = {
             "seeds": {"kind": kind, "step": step, "k": k_list},
-            "validation_flights": validation_flights, "fit_config": "scenarios/fit-monitor.toml",
+            "validation_flights": validation_flights,
+            "fit_config": {r: str(fit_config_path(r).relative_to(REPO)) for r in regs},
             "monitor_config": json.loads(json_text(asdict(MonitorConfig()))),
             "calibration": "examples/calibration.toml", "per_test_inflation": True,
             "results": {}}

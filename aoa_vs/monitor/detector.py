@@ -79,22 +79,19 @@ class MonitorConfig:
     :func:`aoa_vs.monitor.report.monitor_dataset` sets the window from the model's
     calibration design.
 
-    Both shifts are 2.5 deg, and in the window the residual is centred on its running mean
-    (``centre_window``; chosen on development seeds, docs/monitor.md "Drifts in the
-    calibration window"): a ramp is found sooner with a smaller shift
-    (:meth:`Thresholds.predicted_drift_delay_s`), and once the window's per-flight offset is
-    centred away and each test has its own extreme-value inflation
-    (:func:`aoa_vs.monitor.evaluate.calibrate_on_flights`), the window needs no larger one
-    than the calibrated phase. 2 deg (the previous calibrated-phase shift) raised false alarms
-    on clean-flight model-error excursions of ~1.2 deg after the window, the previous 3 deg in
-    the window missed a third to a half of the 1 deg/s drifts starting there (development
-    seeds). A design shift below about twice the largest nominal error excursion turns model
-    error into false alarms.
+    The shift is 2.5 deg in the window, where the residual is centred on its running mean
+    (``centre_window``), and 2 deg after it (chosen on development seeds, docs/monitor.md
+    "Drifts in the calibration window" and "Stalls at high Mach"): a ramp is found sooner with
+    a smaller shift (:meth:`Thresholds.predicted_drift_delay_s`: 1.65 s instead of 1.82 s for
+    1 deg/s on the landing residual, whose drifts just after 2 s were the misses at 2.5 deg).
+    2 deg in the window alarmed on take-off model-error excursions of 1.1-1.2 deg there; after
+    the window the frozen calibrated sensor's residual is tighter. A design shift below about
+    twice the largest nominal error excursion turns model error into false alarms.
     """
 
     far_per_hour: float = 1e-3
     bias_deg: float = 2.5
-    bias_calibrated_deg: float = 2.5
+    bias_calibrated_deg: float = 2.0
     calibrated_after_s: float | None = None
     variance_ratio: float = 3.0
     variance_clip: float = 9.0

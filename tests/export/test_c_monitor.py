@@ -203,7 +203,7 @@ def test_calibrated_phase_reference_alarms_at_the_same_samples(faults, builds, t
     the switch changes the statistic (the plain monitor's differs after 10 s)."""
     doc = json.loads(Path(faults.monitor).read_text())
     doc["config"]["calibrated_after_s"] = 10.0
-    # a calibrated-phase shift of its own (the default has both at 2.5 deg)
+    # a calibrated-phase shift of its own (other than the default 2.5 deg in the window, 2 after)
     doc["config"]["bias_deg"], doc["config"]["bias_calibrated_deg"] = 3.0, 2.0
     doc["config"]["centre_window"] = False  # the switch alone (the centring: below)
     monitor = tmp_path / "monitor-cal.json"
