@@ -255,10 +255,15 @@ def markdown(payload: dict[str, Any]) -> str:
                                   for k, row in res["former_design"].items()), ""]
         if "previous_design" in res:
             pc = res["previous_design"].get("monitor_config") or {}
-            lines += [f"The previous design (mean test shift {pc.get('bias_deg', '?')} deg in "
-                      f"the window, {pc.get('bias_calibrated_deg', '?')} deg after it, one "
-                      "inflation for the mean and variance tests, no centring; the same "
-                      "models and flights): "
+            per_test = res["previous_design"].get("per_test_inflation", False)
+            fit = res["previous_design"].get("fit_config") or "scenarios/fit-monitor.toml"
+            lines += [f"The results this run replaced (mean test shift {pc.get('bias_deg', '?')}"
+                      f" deg in the window, {pc.get('bias_calibrated_deg', '?')} deg after it, "
+                      + ("each test its own inflation" if per_test else
+                         "one inflation for the mean and variance tests")
+                      + (", the window centred" if pc.get("centre_window") else ", no centring")
+                      + f"; sensor {fit}; the same seeds, with the campaigns and models of "
+                      "that run): "
                       + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
                                                           for key, _ in TARGETS[:3])
                                   for k, row in res["previous_design"]["seeds"].items()), ""]
@@ -341,8 +346,12 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                     res.setdefault("former_design", {})[str(k)] = seed_row(got["former"])
             res["combined"] = combine({int(k): v for k, v in res["seeds"].items()})
             if previous is not None and r in previous.get("results", {}):
-                res["previous_design"] = {"monitor_config": previous.get("monitor_config"),
-                                          "seeds": previous["results"][r]["seeds"]}
+                fit = previous.get("fit_config")
+                res["previous_design"] = {
+                    "monitor_config": previous.get("monitor_config"),
+                    "per_test_inflation": previous.get("per_test_inflation", False),
+                    "fit_config": fit.get(r) if isinstance(fit, dict) else fit,
+                    "seeds": previous["results"][r]["seeds"]}
             payload["results"][r] = res
         # a development run is not a result to quote: it stays with its data
         payload["load_average"] = [round(x, 2) for x in os.getloadavg()]
