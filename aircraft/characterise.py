@@ -196,21 +196,51 @@ def _mach_curves(af: Airframe, machs: tuple[float, ...], step_deg: float = 0.25
             for m in machs}
 
 
+def _alpha_at_share(lc: ch.LiftCurve, share: float) -> float:
+    """AoA of ``share`` x CLmax on the lift curve's rising branch."""
+    upto = slice(0, lc.i_max + 1)
+    return float(np.interp(share * lc.cl_max, lc.cl[upto], lc.alpha_deg[upto]))
+
+
+def _clmax_share(lc: ch.LiftCurve, alpha_deg: float) -> float:
+    """CL(``alpha_deg``) / CLmax."""
+    return float(np.interp(alpha_deg, lc.alpha_deg, lc.cl)) / lc.cl_max
+
+
 def alpha_limit_rows(af: Airframe) -> list[str]:
     """The clean AoA limit's Mach schedule (the description's) against the AoA of the same
     share of each Mach's CLmax as the low-speed limit (``max_alpha_deg`` at M 0.2)."""
     lim = af.regime("clean").limits
     curves = _mach_curves(af, (LOW_SPEED_MACH, *lim.max_alpha_mach), step_deg=0.1)
-    low = curves[LOW_SPEED_MACH]
-    share = float(np.interp(lim.max_alpha_deg, low.alpha_deg, low.cl)) / low.cl_max
+    share = _clmax_share(curves[LOW_SPEED_MACH], lim.max_alpha_deg)
     out = _head("Mach", "stall AoA deg", "CLmax", "AoA limit deg (description)",
                 f"AoA at {share:.3f} CLmax deg")
     for m in lim.max_alpha_mach:
         lc = curves[m]
-        upto = slice(0, lc.i_max + 1)
-        at = float(np.interp(share * lc.cl_max, lc.cl[upto], lc.alpha_deg[upto]))
         out.append(f"| {m:.2f} | {lc.alpha_stall_deg:.1f} | {lc.cl_max:.3f} | "
-                   f"{lim.max_alpha_at(m):.2f} | {at:.2f} |")
+                   f"{lim.max_alpha_at(m):.2f} | {_alpha_at_share(lc, share):.2f} |")
+    return out
+
+
+def flap_alpha_limit_rows(af: Airframe) -> list[str]:
+    """Each flap regime's AoA limit (the description's) against the AoA of the clean
+    low-speed limit's share of that regime's CLmax (M 0.2, mid weight/CG/altitude/speed)."""
+    clean = af.regime("clean")
+    share = _clmax_share(_mach_curves(af, (LOW_SPEED_MACH,), step_deg=0.1)[LOW_SPEED_MACH],
+                         clean.limits.max_alpha_deg)
+    out = _head("regime", "flap deg", "stall AoA deg", "CLmax", "AoA limit deg (description)",
+                "its share of CLmax", f"AoA at {share:.3f} CLmax deg")
+    alphas = np.arange(-4.0, 24.0 + 1e-9, 0.1)
+    for reg in af.regimes:
+        if reg.name == "clean":
+            continue
+        c = Condition(_mid(reg.gross_weight_lbs), _mid(reg.cg_pct_mac), _mid(reg.altitude_ft),
+                      _mid(reg.kcas))
+        lc = ch.lift_curve(af, reg.name, c, alphas, mach=LOW_SPEED_MACH)
+        lim = reg.limits.max_alpha_deg
+        out.append(f"| {reg.name} | {reg.flap_deg:g} | {lc.alpha_stall_deg:.1f} | "
+                   f"{lc.cl_max:.3f} | {lim:.2f} | {_clmax_share(lc, lim):.3f} | "
+                   f"{_alpha_at_share(lc, share):.2f} |")
     return out
 
 
@@ -338,7 +368,9 @@ def table(af: Airframe) -> str:
         *(["", "Clean AoA limit by Mach (the flight generator rejects a flight whose AoA, "
            "filtered, passes it): the description's schedule against the AoA of the same "
            "share of each Mach's CLmax as the low-speed limit:", "",
-           *alpha_limit_rows(af)] if af.regime("clean").limits.scheduled else []),
+           *alpha_limit_rows(af), "", "Flap regimes' AoA limits (M 0.2) against the AoA of "
+           "the clean low-speed limit's share of their CLmax:", "",
+           *flap_alpha_limit_rows(af)] if af.regime("clean").limits.scheduled else []),
         "", "Dynamic modes at the four weight/CG corners, mid speed, level flight (auto-trim "
         "off, yaw damper on), fitted to the free response after a 1 s pulse:", "",
         *mode_rows(af),

@@ -25,6 +25,7 @@ flight's draws depend on the seed, split and index only), and the results say so
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -43,6 +44,7 @@ sys.path.insert(0, str(REPO))
 from aoa_vs.calibration import read_design  # noqa: E402
 from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
 from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
+from aoa_vs.flightgen.airframe import find_airframe  # noqa: E402
 from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
 from aoa_vs.flightgen.scenario import SplitSpec, load_scenario  # noqa: E402
 from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
@@ -70,6 +72,14 @@ def campaign(regime: str, k: int, step: int, validation_flights: int | None):
         sc = replace(sc, splits={**sc.splits, "validation": SplitSpec(
             min(validation_flights, v.flights), v.duration_s)})
     return sc
+
+
+def aircraft_identity(regime: str) -> dict[str, str]:
+    """The aircraft a regime's campaigns fly and its description's SHA-256: a campaign's
+    scenario digest leaves the description out, so a run records what it flew."""
+    name = load_scenario(REPO / "scenarios" / f"faults-{regime}.toml").aircraft
+    return {"name": name,
+            "description_sha256": hashlib.sha256(find_airframe(name).read_bytes()).hexdigest()}
 
 
 def fit_config_path(regime: str) -> Path:
@@ -257,12 +267,17 @@ def markdown(payload: dict[str, Any]) -> str:
             pc = res["previous_design"].get("monitor_config") or {}
             per_test = res["previous_design"].get("per_test_inflation", False)
             fit = res["previous_design"].get("fit_config") or "scenarios/fit-monitor.toml"
+            was = (res["previous_design"].get("aircraft") or {}).get("description_sha256")
+            now = (payload.get("aircraft", {}).get(r) or {}).get("description_sha256")
+            craft = ("" if was == now else
+                     f"; aircraft description {was[:12] if was else 'not recorded'}, "
+                     f"this run's {now[:12] if now else 'not recorded'}")
             lines += [f"The results this run replaced (mean test shift {pc.get('bias_deg', '?')}"
                       f" deg in the window, {pc.get('bias_calibrated_deg', '?')} deg after it, "
                       + ("each test its own inflation" if per_test else
                          "one inflation for the mean and variance tests")
                       + (", the window centred" if pc.get("centre_window") else ", no centring")
-                      + f"; sensor {fit}; the same seeds, with the campaigns and models of "
+                      + f"; sensor {fit}{craft}; the same seeds, with the campaigns and models of "
                       "that run): "
                       + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
                                                           for key, _ in TARGETS[:3])
@@ -322,10 +337,14 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                              jobs, log)
             return
         # the results the run replaces, when their design differs: quoted side by side
+        aircraft = {r: aircraft_identity(r) for r in regs}
         previous = None
         if (where / "monitor-calibrated.json").is_file():
             prev = json.loads((where / "monitor-calibrated.json").read_text())
-            if prev.get("monitor_config") != json.loads(json_text(asdict(MonitorConfig()))):
+            same_craft = all((prev.get("aircraft") or {}).get(r) == a
+                             for r, a in aircraft.items())
+            if (prev.get("monitor_config") != json.loads(json_text(asdict(MonitorConfig())))
+                    or not same_craft):
                 previous = prev
         payload: dict[str, Any] = {
             "seeds": {"kind": kind, "step": step, "k": k_list},
@@ -333,6 +352,7 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
             "fit_config": {r: str(fit_config_path(r).relative_to(REPO)) for r in regs},
             "monitor_config": json.loads(json_text(asdict(MonitorConfig()))),
             "calibration": "examples/calibration.toml", "per_test_inflation": True,
+            "aircraft": aircraft,
             "results": {}}
         for r in regs:
             res: dict[str, Any] = {"seeds": {}}
@@ -351,6 +371,7 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                     "monitor_config": previous.get("monitor_config"),
                     "per_test_inflation": previous.get("per_test_inflation", False),
                     "fit_config": fit.get(r) if isinstance(fit, dict) else fit,
+                    "aircraft": (previous.get("aircraft") or {}).get(r),
                     "seeds": previous["results"][r]["seeds"]}
             payload["results"][r] = res
         # a development run is not a result to quote: it stays with its data

@@ -44,3 +44,12 @@ def test_rj90_aoa_limit_schedule_is_the_low_speed_limit_s_share_of_clmax(script)
     for row in rows[2:]:
         mach, _stall, _clmax, described, recomputed = (float(c) for c in row.strip("| ").split("|"))
         assert described == pytest.approx(recomputed, abs=0.011), row
+
+
+def test_rj90_flap_aoa_limits_are_the_clean_low_speed_share_of_clmax(script) -> None:
+    # one rule for every regime: the flap regimes' limits sit at the clean 12 deg's CLmax share
+    rows = script.flap_alpha_limit_rows(load_airframe("rj90"))
+    assert [r.split("|")[1].strip() for r in rows[2:]] == ["landing", "takeoff"]
+    for row in rows[2:]:
+        *_, described, _share, recomputed = (float(c) for c in row.strip("| ").split("|")[1:])
+        assert described == pytest.approx(recomputed, abs=0.011), row
