@@ -94,6 +94,12 @@ def fit_config(regime: str) -> FitConfig:
     return cfg.replace(calibration=read_design(REPO / "examples" / "calibration.toml"))
 
 
+def fit_config_sha256(regime: str) -> str:
+    """SHA-256 of the monitor sensor's configuration as fitted (the parsed design with its
+    calibration, comments aside): a file of the same name can hold another design."""
+    return hashlib.sha256(json_text(asdict(fit_config(regime))).encode()).hexdigest()
+
+
 def generate(root: Path, sc: Any, jobs: int, log) -> Path:
     """Fly the campaign into ``root/data`` unless its manifest is there."""
     data = root / "data"
@@ -270,8 +276,11 @@ def markdown(payload: dict[str, Any]) -> str:
             was = (res["previous_design"].get("aircraft") or {}).get("description_sha256")
             now = (payload.get("aircraft", {}).get(r) or {}).get("description_sha256")
             craft = ("" if was == now else
-                     f"; aircraft description {was[:12] if was else 'not recorded'}, "
-                     f"this run's {now[:12] if now else 'not recorded'}")
+                     f"; aircraft description {_sha(was)}, this run's {_sha(now)}")
+            was = res["previous_design"].get("fit_config_sha256")
+            now = (payload.get("fit_config_sha256") or {}).get(r)
+            if was != now:
+                fit += f" (design {_sha(was)}, this run's {_sha(now)})"
             lines += [f"The results this run replaced (mean test shift {pc.get('bias_deg', '?')}"
                       f" deg in the window, {pc.get('bias_calibrated_deg', '?')} deg after it, "
                       + ("each test its own inflation" if per_test else
@@ -307,6 +316,10 @@ def markdown(payload: dict[str, Any]) -> str:
               default=REPO / "out" / "monitor-seeds", show_default=True)
 @click.option("--results", type=click.Path(file_okay=False, path_type=Path),
               default=REPO / "bench" / "results", show_default=True)
+def _sha(digest: str | None) -> str:
+    return digest[:12] if digest else "not recorded"
+
+
 def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, markdown_only,
          out, results) -> None:
     """The monitor's targets with the in-flight calibrated sensor, per regime and seed."""
@@ -338,18 +351,21 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
             return
         # the results the run replaces, when their design differs: quoted side by side
         aircraft = {r: aircraft_identity(r) for r in regs}
+        sensors = {r: fit_config_sha256(r) for r in regs}
         previous = None
         if (where / "monitor-calibrated.json").is_file():
             prev = json.loads((where / "monitor-calibrated.json").read_text())
-            same_craft = all((prev.get("aircraft") or {}).get(r) == a
-                             for r, a in aircraft.items())
+            same = all((prev.get("aircraft") or {}).get(r) == aircraft[r]
+                       and (prev.get("fit_config_sha256") or {}).get(r) == sensors[r]
+                       for r in regs)
             if (prev.get("monitor_config") != json.loads(json_text(asdict(MonitorConfig())))
-                    or not same_craft):
+                    or not same):
                 previous = prev
         payload: dict[str, Any] = {
             "seeds": {"kind": kind, "step": step, "k": k_list},
             "validation_flights": validation_flights,
             "fit_config": {r: str(fit_config_path(r).relative_to(REPO)) for r in regs},
+            "fit_config_sha256": sensors,
             "monitor_config": json.loads(json_text(asdict(MonitorConfig()))),
             "calibration": "examples/calibration.toml", "per_test_inflation": True,
             "aircraft": aircraft,
@@ -371,6 +387,7 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                     "monitor_config": previous.get("monitor_config"),
                     "per_test_inflation": previous.get("per_test_inflation", False),
                     "fit_config": fit.get(r) if isinstance(fit, dict) else fit,
+                    "fit_config_sha256": (previous.get("fit_config_sha256") or {}).get(r),
                     "aircraft": (previous.get("aircraft") or {}).get(r),
                     "seeds": previous["results"][r]["seeds"]}
             payload["results"][r] = res
