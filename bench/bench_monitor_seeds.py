@@ -25,6 +25,7 @@ flight's draws depend on the seed, split and index only), and the results say so
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -43,6 +44,7 @@ sys.path.insert(0, str(REPO))
 from aoa_vs.calibration import read_design  # noqa: E402
 from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
 from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
+from aoa_vs.flightgen.airframe import find_airframe  # noqa: E402
 from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
 from aoa_vs.flightgen.scenario import SplitSpec, load_scenario  # noqa: E402
 from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
@@ -72,6 +74,14 @@ def campaign(regime: str, k: int, step: int, validation_flights: int | None):
     return sc
 
 
+def aircraft_identity(regime: str) -> dict[str, str]:
+    """The aircraft a regime's campaigns fly and its description's SHA-256: a campaign's
+    scenario digest leaves the description out, so a run records what it flew."""
+    name = load_scenario(REPO / "scenarios" / f"faults-{regime}.toml").aircraft
+    return {"name": name,
+            "description_sha256": hashlib.sha256(find_airframe(name).read_bytes()).hexdigest()}
+
+
 def fit_config_path(regime: str) -> Path:
     """The monitor sensor's fit configuration of ``regime``: its own file where there is one
     (clean: pooled on Mach), else the shared one."""
@@ -82,6 +92,12 @@ def fit_config_path(regime: str) -> Path:
 def fit_config(regime: str) -> FitConfig:
     cfg = FitConfig.from_toml(fit_config_path(regime))
     return cfg.replace(calibration=read_design(REPO / "examples" / "calibration.toml"))
+
+
+def fit_config_sha256(regime: str) -> str:
+    """SHA-256 of the monitor sensor's configuration as fitted (the parsed design with its
+    calibration, comments aside): a file of the same name can hold another design."""
+    return hashlib.sha256(json_text(asdict(fit_config(regime))).encode()).hexdigest()
 
 
 def generate(root: Path, sc: Any, jobs: int, log) -> Path:
@@ -257,12 +273,20 @@ def markdown(payload: dict[str, Any]) -> str:
             pc = res["previous_design"].get("monitor_config") or {}
             per_test = res["previous_design"].get("per_test_inflation", False)
             fit = res["previous_design"].get("fit_config") or "scenarios/fit-monitor.toml"
+            was = (res["previous_design"].get("aircraft") or {}).get("description_sha256")
+            now = (payload.get("aircraft", {}).get(r) or {}).get("description_sha256")
+            craft = ("" if was == now else
+                     f"; aircraft description {_sha(was)}, this run's {_sha(now)}")
+            was = res["previous_design"].get("fit_config_sha256")
+            now = (payload.get("fit_config_sha256") or {}).get(r)
+            if was != now:
+                fit += f" (design {_sha(was)}, this run's {_sha(now)})"
             lines += [f"The results this run replaced (mean test shift {pc.get('bias_deg', '?')}"
                       f" deg in the window, {pc.get('bias_calibrated_deg', '?')} deg after it, "
                       + ("each test its own inflation" if per_test else
                          "one inflation for the mean and variance tests")
                       + (", the window centred" if pc.get("centre_window") else ", no centring")
-                      + f"; sensor {fit}; the same seeds, with the campaigns and models of "
+                      + f"; sensor {fit}{craft}; the same seeds, with the campaigns and models of "
                       "that run): "
                       + "; ".join(f"k={k}: " + ", ".join(_cell(key, row.get(key))
                                                           for key, _ in TARGETS[:3])
@@ -292,6 +316,10 @@ def markdown(payload: dict[str, Any]) -> str:
               default=REPO / "out" / "monitor-seeds", show_default=True)
 @click.option("--results", type=click.Path(file_okay=False, path_type=Path),
               default=REPO / "bench" / "results", show_default=True)
+def _sha(digest: str | None) -> str:
+    return digest[:12] if digest else "not recorded"
+
+
 def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, markdown_only,
          out, results) -> None:
     """The monitor's targets with the in-flight calibrated sensor, per regime and seed."""
@@ -322,17 +350,25 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                              jobs, log)
             return
         # the results the run replaces, when their design differs: quoted side by side
+        aircraft = {r: aircraft_identity(r) for r in regs}
+        sensors = {r: fit_config_sha256(r) for r in regs}
         previous = None
         if (where / "monitor-calibrated.json").is_file():
             prev = json.loads((where / "monitor-calibrated.json").read_text())
-            if prev.get("monitor_config") != json.loads(json_text(asdict(MonitorConfig()))):
+            same = all((prev.get("aircraft") or {}).get(r) == aircraft[r]
+                       and (prev.get("fit_config_sha256") or {}).get(r) == sensors[r]
+                       for r in regs)
+            if (prev.get("monitor_config") != json.loads(json_text(asdict(MonitorConfig())))
+                    or not same):
                 previous = prev
         payload: dict[str, Any] = {
             "seeds": {"kind": kind, "step": step, "k": k_list},
             "validation_flights": validation_flights,
             "fit_config": {r: str(fit_config_path(r).relative_to(REPO)) for r in regs},
+            "fit_config_sha256": sensors,
             "monitor_config": json.loads(json_text(asdict(MonitorConfig()))),
             "calibration": "examples/calibration.toml", "per_test_inflation": True,
+            "aircraft": aircraft,
             "results": {}}
         for r in regs:
             res: dict[str, Any] = {"seeds": {}}
@@ -351,6 +387,8 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
                     "monitor_config": previous.get("monitor_config"),
                     "per_test_inflation": previous.get("per_test_inflation", False),
                     "fit_config": fit.get(r) if isinstance(fit, dict) else fit,
+                    "fit_config_sha256": (previous.get("fit_config_sha256") or {}).get(r),
+                    "aircraft": (previous.get("aircraft") or {}).get(r),
                     "seeds": previous["results"][r]["seeds"]}
             payload["results"][r] = res
         # a development run is not a result to quote: it stays with its data
