@@ -299,6 +299,10 @@ def markdown(payload: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _sha(digest: str | None) -> str:
+    return digest[:12] if digest else "not recorded"
+
+
 @click.command()
 @click.option("--seeds", "kind", type=click.Choice(list(SEED_STEPS)), default="development",
               show_default=True)
@@ -316,10 +320,6 @@ def markdown(payload: dict[str, Any]) -> str:
               default=REPO / "out" / "monitor-seeds", show_default=True)
 @click.option("--results", type=click.Path(file_okay=False, path_type=Path),
               default=REPO / "bench" / "results", show_default=True)
-def _sha(digest: str | None) -> str:
-    return digest[:12] if digest else "not recorded"
-
-
 def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, markdown_only,
          out, results) -> None:
     """The monitor's targets with the in-flight calibrated sensor, per regime and seed."""
