@@ -5,7 +5,8 @@
         [--compare/--no-compare] [--out out/monitor-seeds] [--results bench/results]
 
 Per regime and seed k it flies ``scenarios/faults-<regime>.toml`` with its seed moved by
-``10000 k`` (``--seeds reported``, the team's REPORTED seeds) or ``1000 k`` (development),
+``10000 k`` (``--seeds reported``, the team's REPORTED seeds) or ``1000 k`` (development;
+k = 10, 20, ... are refused, being the REPORTED k = 1, 2, ...),
 fits the monitor's sensor (``scenarios/fit-monitor-<regime>.toml`` where there is one, else
 ``scenarios/fit-monitor.toml``, plus the ``[calibration]`` table of
 ``examples/calibration.toml``, so the model learns its calibration) and runs ``aoa-vs
@@ -336,6 +337,14 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
             raise ConfigError(f"--regimes {regimes!r} / --k {ks!r}: regimes of "
                               f"{', '.join(REGIMES)}, k >= {k_min}")
         step = SEED_STEPS[kind]
+        # a development seed seed + 1000 k with k a multiple of 10 IS a reported seed
+        # (k = 10 is REPORTED k = 1): never design on those
+        seen = [k for k in k_list if kind == "development" and k and k * step % SEED_STEPS[
+            "reported"] == 0]
+        if seen:
+            raise ConfigError(f"--k {ks!r}: development k = {', '.join(map(str, seen))} "
+                              f"give the REPORTED seeds k = "
+                              f"{', '.join(str(k * step // SEED_STEPS['reported']) for k in seen)}")
         t0 = time.perf_counter()
         where = results if kind == "reported" else out / kind
         if markdown_only:
