@@ -22,6 +22,7 @@ import numpy as np
 
 from .airframe import Airframe
 from .conditions import stall_speed_kcas
+from .flight import ALPHA_CHECK_TAU_S
 from .trim import Condition, Trimmed, trim_flight
 
 __all__ = ["LEVEL1", "LiftCurve", "Mode", "fit_modes", "fly_doublets", "lateral_modes",
@@ -303,7 +304,9 @@ def fly_doublets(airframe: Airframe, regime: str, condition: Condition,
     Pilot: elevator = pitch-attitude hold with pitch-rate damping, aileron = wing leveller,
     throttle fixed at trim. Doublets: stick at 10 s and 70 s, wheel at 30 s and 85 s, pedal at
     50 s. Controlled flight = AoA inside the regime's limits, bank below its limit, speed below
-    the limit speed + 10 kt, finite state throughout.
+    the limit speed + 10 kt, finite state throughout; the AoA checked as the flight generator
+    checks it for a stall (filtered over :data:`~.flight.ALPHA_CHECK_TAU_S`), so that a gust
+    spike shorter than that is not a loss of control; ``alpha_*_deg`` are the raw extremes.
     """
     tr = trim_flight(airframe, regime, condition, rate_hz)
     fdm, p, lim = tr.fdm, airframe.properties, tr.regime.limits
@@ -323,8 +326,11 @@ def fly_doublets(airframe: Airframe, regime: str, condition: Condition,
     stab = pm.get_node(stab_prop, False)
     theta0, h0 = tr.theta_deg, fdm["position/h-sl-ft"]
     dt = 1.0 / rate_hz
+    k_alpha = 1.0 - math.exp(-dt / ALPHA_CHECK_TAU_S)
+    alpha_f = tr.alpha_deg
     ext = {"a_lo": math.inf, "a_hi": -math.inf, "bank": 0.0, "v_lo": math.inf, "v_hi": 0.0,
-           "h_lo": h0, "s_lo": math.inf, "s_hi": -math.inf}
+           "h_lo": h0, "s_lo": math.inf, "s_hi": -math.inf, "f_lo": math.inf,
+           "f_hi": -math.inf}
     for k in range(round(duration_s * rate_hz)):
         t = k * dt
         theta, q = node["theta"].get_double_value(), math.degrees(node["q"].get_double_value())
@@ -341,6 +347,8 @@ def fly_doublets(airframe: Airframe, regime: str, condition: Condition,
         a, v = node["alpha"].get_double_value(), node["kcas"].get_double_value()
         s = stab.get_double_value() * stab_scale
         ext["a_lo"], ext["a_hi"] = min(ext["a_lo"], a), max(ext["a_hi"], a)
+        alpha_f += k_alpha * (a - alpha_f)
+        ext["f_lo"], ext["f_hi"] = min(ext["f_lo"], alpha_f), max(ext["f_hi"], alpha_f)
         ext["v_lo"], ext["v_hi"] = min(ext["v_lo"], v), max(ext["v_hi"], v)
         ext["s_lo"], ext["s_hi"] = min(ext["s_lo"], s), max(ext["s_hi"], s)
         ext["bank"] = max(ext["bank"], abs(node["phi"].get_double_value()))
@@ -351,8 +359,8 @@ def fly_doublets(airframe: Airframe, regime: str, condition: Condition,
     reasons = []
     if not finite:
         reasons.append("non-finite state")
-    if not lim.min_alpha_deg <= ext["a_lo"] <= ext["a_hi"] <= lim.max_alpha_deg:
-        reasons.append(f"AoA {ext['a_lo']:.1f}..{ext['a_hi']:.1f} deg outside limits")
+    if not lim.min_alpha_deg <= ext["f_lo"] <= ext["f_hi"] <= lim.max_alpha_deg:
+        reasons.append(f"AoA (filtered) {ext['f_lo']:.1f}..{ext['f_hi']:.1f} deg outside limits")
     if ext["bank"] > lim.max_bank_deg:
         reasons.append(f"bank {ext['bank']:.0f} deg")
     if ext["v_hi"] > lim.max_kcas + 10:

@@ -32,8 +32,10 @@ def test_trims_at_every_envelope_corner(rj90, regime: str) -> None:
         v = slowest_kcas(r, w) if s == "slow" else r.kcas.hi
         tr = trim_flight(rj90, regime, Condition(w, cg, r.altitude_ft.lo, v), 100.0)
         alphas[(w, cg, s)] = tr.alpha_deg
-        # AoA: inside the regime's limits with >= 6 deg to the stall-warning AoA
-        assert r.limits.min_alpha_deg + 4 < tr.alpha_deg < r.limits.max_alpha_deg - 3
+        # AoA: inside the regime's limits with room to manoeuvre: at the slowest speed (V2 =
+        # 1.13 VS1g) the aircraft trims at 1 / 1.13^2 = 0.78 CLmax, 0.12 CLmax (about 3 deg)
+        # below the 0.906 CLmax limit
+        assert r.limits.min_alpha_deg + 4 < tr.alpha_deg < r.limits.max_alpha_deg - 2.5
         # trimmed by the stabilizer with authority to spare, elevator unloaded
         assert -11.0 < tr.stabilizer_deg < 3.0
         assert tr.elevator_deg == pytest.approx(0.0, abs=0.01)

@@ -104,7 +104,8 @@ def test_refuses_output_of_another_scenario_unless_forced(tmp_path):
 
 
 def test_rejected_draws_are_replaced_and_listed(tmp_path):
-    # Far below the take-off speeds the aircraft cannot trim: those draws are rejected.
+    # Far below the take-off speeds the aircraft cannot trim, or trims so near its AoA limit
+    # that the manoeuvres pass it: those draws are rejected.
     sc = load_scenario(write_scenario(tmp_path, structure=0, estimation=4, duration=3.0,
                                       extra=""))
     sc_text = (tmp_path / "tiny.toml").read_text().replace("kcas = [160, 180]",
@@ -115,7 +116,8 @@ def test_rejected_draws_are_replaced_and_listed(tmp_path):
     man = read_manifest(tmp_path / "out")
     rej = man[man.status == "rejected"]
     assert s.rejected == len(rej) > 0 and (man.status == "ok").sum() == 4
-    assert rej.reason.str.startswith("trim: ").all() and (rej.path == "").all()
+    assert rej.reason.str.startswith(("trim: ", "stall: ")).all() and (rej.path == "").all()
+    assert rej.reason.str.startswith("trim: ").any()
     for fid in rej.flight_id:
         ok = man[(man.flight_id == fid) & (man.status == "ok")]
         assert len(ok) == 1 and ok.attempt.iloc[0] > rej[rej.flight_id == fid].attempt.max()
