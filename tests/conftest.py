@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -31,3 +33,29 @@ def frame() -> pd.DataFrame:
 @pytest.fixture
 def meta() -> FlightMeta:
     return make_meta()
+
+
+@contextlib.contextmanager
+def _in_process_cluster(n_workers: int = 2, **kwargs):
+    """A Dask ``LocalCluster`` whose workers are threads of the test process.
+
+    Those threads share this process's one BLAS pool, so the one-thread default a worker
+    process would run under (:mod:`aoa_vs.threads`) is put in force for the whole cluster:
+    otherwise one worker's limited block, ending, restores the test process's multi-threaded
+    BLAS under the other worker's fit, whose sums then round differently (1e-15 apart, now
+    and then), and a bytes comparison fails by chance.
+    """
+    distributed = pytest.importorskip("distributed")
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"), distributed.LocalCluster(
+            n_workers=n_workers, threads_per_worker=1, processes=False,
+            dashboard_address=None, **kwargs) as cluster:
+        yield cluster
+
+
+@pytest.fixture
+def dask_cluster():
+    """``with dask_cluster(n_workers, **LocalCluster options) as cluster:`` (skips without
+    distributed)."""
+    return _in_process_cluster

@@ -134,14 +134,13 @@ def test_rank_warning_is_one_line_even_when_quiet(dataset, tmp_path, capsys):
                for line in lines)
 
 
-def test_dask_cluster_gives_the_same_model_bytes_as_jobs(dataset, config, tmp_path, capsys):
-    distributed = pytest.importorskip("distributed")
+def test_dask_cluster_gives_the_same_model_bytes_as_jobs(dataset, config, tmp_path, capsys,
+                                                         dask_cluster):
     local = tmp_path / "local.json"
     code, err = run(["fit", dataset, "--regime", "landing", "--out", local, "--config", config,
                      "--quiet"], capsys)
     assert code == 0, err
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+    with dask_cluster(2) as cluster:
         out = tmp_path / "dask.json"
         code, err = run(["fit", dataset, "--regime", "landing", "--out", out, "--config",
                          config, "--dask", cluster.scheduler_address, "--quiet"], capsys)

@@ -337,15 +337,13 @@ def test_malformed_monitor_file_is_one_line_naming_file_and_key(designs, tmp_pat
     assert msg.startswith(f"{bad}: ") and "\n" not in msg
 
 
-def test_jobs_and_dask_give_the_same_report(pipeline):
+def test_jobs_and_dask_give_the_same_report(pipeline, dask_cluster):
     names = ("summary.json", "monitor.json", "flights.parquet", "alarms.parquet")
     one = _run(pipeline, "par-1", "--no-figures")
     two = _run(pipeline, "par-2", "--no-figures", "--jobs", "2")
     for name in names:
         assert (one / name).read_bytes() == (two / name).read_bytes(), name
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+    with dask_cluster(2) as cluster:
         on_dask = _run(pipeline, "par-dask", "--no-figures", "--dask", cluster.scheduler_address)
     for name in names:
         assert (one / name).read_bytes() == (on_dask / name).read_bytes(), name

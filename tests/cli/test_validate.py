@@ -230,7 +230,7 @@ def _report_files(out):
             for p in sorted(out.rglob("*")) if p.is_file()}
 
 
-def test_jobs_and_dask_give_the_same_report_bytes(report, campaign):
+def test_jobs_and_dask_give_the_same_report_bytes(report, campaign, dask_cluster):
     """The baselines' fits, the flights and the figures on a pool or a Dask cluster: every file
     of the report (summary, predictions, flights table, figures, HTML) is the 1-job report's."""
     out, _ = report
@@ -240,10 +240,8 @@ def test_jobs_and_dask_give_the_same_report_bytes(report, campaign):
     aoa_vs("validate", campaign / "models" / "landing.json", campaign / "data", "--out", two,
            "--jobs", "2")
     assert _report_files(two) == ref
-    distributed = pytest.importorskip("distributed")
     # a TCP scheduler in this process: the command runs in a subprocess
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  protocol="tcp", dashboard_address=None) as cluster:
+    with dask_cluster(2, protocol="tcp") as cluster:
         on_dask = campaign / "report-dask"
         aoa_vs("validate", campaign / "models" / "landing.json", campaign / "data", "--out",
                on_dask, "--dask", cluster.scheduler_address)
