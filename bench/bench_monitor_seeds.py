@@ -339,12 +339,12 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
         step = SEED_STEPS[kind]
         # a development seed seed + 1000 k with k a multiple of 10 IS a reported seed
         # (k = 10 is REPORTED k = 1): never design on those
-        seen = [k for k in k_list if kind == "development" and k and k * step % SEED_STEPS[
-            "reported"] == 0]
+        ratio = SEED_STEPS["reported"] // step
+        seen = [k for k in k_list if kind == "development" and k and k % ratio == 0]
         if seen:
             raise ConfigError(f"--k {ks!r}: development k = {', '.join(map(str, seen))} "
-                              f"give the REPORTED seeds k = "
-                              f"{', '.join(str(k * step // SEED_STEPS['reported']) for k in seen)}")
+                              "give the REPORTED seeds k = "
+                              f"{', '.join(str(k // ratio) for k in seen)}")
         t0 = time.perf_counter()
         where = results if kind == "reported" else out / kind
         if markdown_only:

@@ -22,7 +22,7 @@ import numpy as np
 
 from .airframe import Airframe
 from .conditions import stall_speed_kcas
-from .flight import ALPHA_CHECK_TAU_S
+from .flight import ALPHA_CHECK_TAU_S, check_filter_gain
 from .trim import Condition, Trimmed, trim_flight
 
 __all__ = ["LEVEL1", "LiftCurve", "Mode", "fit_modes", "fly_doublets", "lateral_modes",
@@ -326,7 +326,7 @@ def fly_doublets(airframe: Airframe, regime: str, condition: Condition,
     stab = pm.get_node(stab_prop, False)
     theta0, h0 = tr.theta_deg, fdm["position/h-sl-ft"]
     dt = 1.0 / rate_hz
-    k_alpha = 1.0 - math.exp(-dt / ALPHA_CHECK_TAU_S)
+    k_alpha = check_filter_gain(rate_hz, ALPHA_CHECK_TAU_S)
     alpha_f = tr.alpha_deg
     ext = {"a_lo": math.inf, "a_hi": -math.inf, "bank": 0.0, "v_lo": math.inf, "v_hi": 0.0,
            "h_lo": h0, "s_lo": math.inf, "s_hi": -math.inf, "f_lo": math.inf,

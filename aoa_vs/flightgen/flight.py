@@ -72,6 +72,12 @@ FT_PER_IN = 1.0 / 12.0
 TAIL_S = 1.0
 KT_PER_FPS = 1.0 / 1.6878098571011957
 
+
+def check_filter_gain(rate_hz: float, tau_s: float) -> float:
+    """Per-sample gain of the first-order filter of the AoA and speed checks at ``rate_hz``."""
+    return 1.0 - math.exp(-1.0 / (rate_hz * tau_s))
+
+
 #: (key, JSBSim property) read at every sample; airframe-specific ones are added per flight.
 _COMMON_PROPS = (
     ("alpha", "aero/alpha-deg"),
@@ -323,8 +329,8 @@ def _loop(tr: Trimmed, af: Airframe, reg: Regime, scenario: Scenario, draw: Flig
                 if tu.enabled and tu.axes == "flight-path" else None)
     align = turb.align_axes
     degs = 180.0 / math.pi
-    k_alpha = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * ALPHA_CHECK_TAU_S))
-    k_cas = 1.0 - math.exp(-1.0 / (LOG_RATE_HZ * SPEED_CHECK_TAU_S))
+    k_alpha = check_filter_gain(LOG_RATE_HZ, ALPHA_CHECK_TAU_S)
+    k_cas = check_filter_gain(LOG_RATE_HZ, SPEED_CHECK_TAU_S)
     alpha_f, cas_f = tr.alpha_deg, tr.kcas
     last = n_total - 1
     for k in range(n_total + n_tail):

@@ -36,9 +36,7 @@ def test_bad_dask_address_is_a_config_error(address):
     assert proc.stdout.strip().startswith(f"--dask {address}: not a scheduler address")
 
 
-def test_dask_executor_maps_on_the_cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+def test_dask_executor_maps_on_the_cluster(dask_cluster):
+    with dask_cluster(1) as cluster:
         with flight_executor(1, cluster.scheduler_address) as ex:
             assert list(ex.map(pow, [2, 3], [3, 2])) == [8, 9]

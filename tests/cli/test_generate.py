@@ -36,12 +36,10 @@ def test_bad_scenario_is_one_line_error(tmp_path, capsys, text, words):
     assert not (tmp_path / "o").exists()
 
 
-def test_dask_executor_gives_the_same_bytes(tmp_path, capsys):
-    distributed = pytest.importorskip("distributed")
+def test_dask_executor_gives_the_same_bytes(tmp_path, capsys, dask_cluster):
     scen = write_scenario(tmp_path, structure=1, estimation=1, duration=3.0)
     main(["generate", str(scen), "--out", str(tmp_path / "local"), "--jobs", "1"])
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+    with dask_cluster(1) as cluster:
         main(["generate", str(scen), "--out", str(tmp_path / "dask"), "--dask",
               cluster.scheduler_address])
     a = {p.name: p.read_bytes() for p in list_flight_files(tmp_path / "local")}
