@@ -14,6 +14,13 @@ processes, runs inside :func:`blas_threads`, which limits the BLAS thread pool t
 would use by itself), or ``aoa-vs fit --blas-threads N``. (The flight generator's few small
 array operations after each JSBSim run left OpenBLAS's idle threads spinning: 25-40 % more
 CPU for the same flights.)
+
+The limit is the BLAS library's, i.e. the process's, while the blocks are entered by threads
+(flight threads, an in-process Dask cluster's workers, a user's thread pool). So the blocks in
+force are counted process-wide: the pool keeps a block's limit as long as any thread is inside
+a block, and gets its original setting back when the last block of the process ends. Threads
+asking for different limits at once get the smallest of them (a limit is a maximum: each
+block then runs with at most the threads it asked for).
 """
 
 from __future__ import annotations
@@ -54,7 +61,16 @@ def requested_threads(value: str | int | None = None) -> int | None:
     return int(raw)
 
 
-_state = threading.local()  # limits in force in this thread (nested blocks)
+_state = threading.local()  # this thread's blocks in force: [(limit, limit it holds), ...]
+_lock = threading.Lock()
+_holders: collections.Counter[int] = collections.Counter()  # limit -> threads holding it
+
+
+class _Pool:
+    """The process's BLAS pool as the blocks set it (read and changed under ``_lock``)."""
+
+    limit: int | None = None  # set through threadpoolctl; None: the original setting
+    original: Any = None  # the first block's limiter, which restores the original setting
 
 
 @contextlib.contextmanager
@@ -64,21 +80,69 @@ def blas_threads(n: int | None) -> Iterator[None]:
     ``n`` is what :func:`requested_threads` resolved (in the process that started the fit, so
     that workers elsewhere apply the same setting). Inside a block with the same limit this
     costs nothing (each flight's reduction asks again, and is usually already inside the fit's).
+    In a thread the innermost block's limit holds; across threads, the smallest held (module
+    docstring).
     """
-    _active = _state.__dict__.setdefault("active", [])
-    if n is None or (_active and _active[-1] == n):
-        _active.append(n)
-        try:
-            yield
-        finally:
-            _active.pop()
+    stack = _state.__dict__.setdefault("active", [])
+    top, held = stack[-1] if stack else (None, None)
+    limit = top if n is None else n
+    if limit == top:  # already in force here (or no limit asked): no lock, no threadpoolctl
+        stack.append((top, held))
+    else:
+        _hold(held, limit)
+        stack.append((limit, limit))
+    try:
+        yield
+    finally:
+        stack.pop()
+        if limit != top:
+            _hold(limit, held)
+
+
+def _hold(old: int | None, new: int | None) -> None:
+    """Move this thread's hold in the process-wide record from ``old`` to ``new`` limit (None:
+    no hold) and set the pool to the smallest limit held, or back to its original setting.
+
+    The smallest wins because a limit is a maximum and its usual reason is that the process's
+    threads share the cores: a worker thread asking for 1 thread (the default, the setting the
+    byte-identity with worker processes rests on) must not get a larger pool because another
+    thread asked for one; the thread asking for more only runs slower. (First-come-holds would
+    oversubscribe the cores behind the one-thread block's back.)
+    """
+    with _lock:
+        if old is not None:
+            _holders[old] -= 1
+            if not _holders[old]:
+                del _holders[old]
+        if new is not None:
+            _holders[new] += 1
+        _apply(min(_holders, default=None))
+
+
+def _apply(limit: int | None) -> None:
+    """Set the BLAS pool to ``limit`` (None: its setting before the first block); called under
+    ``_lock``, and only on a change, so that threadpoolctl is called once per change."""
+    if limit == _Pool.limit:
         return
-    with _controller().limit(limits=n, user_api="blas"):
-        _active.append(n)
-        try:
-            yield
-        finally:
-            _active.pop()
+    if limit is None:
+        _Pool.original.restore_original_limits()
+        _Pool.original = None
+    else:
+        limiter = _controller().limit(limits=limit, user_api="blas")
+        if _Pool.original is None:  # the first block: its limiter keeps the original setting
+            _Pool.original = limiter
+    _Pool.limit = limit
+    _release_blas_control()
+
+
+def _release_blas_control() -> None:
+    # recent threadpoolctl (3.8 here) lets only the thread that set a pthreads OpenBLAS set it
+    # again until that thread clears its claim; the next change may come from another thread
+    from threadpoolctl import OpenBLASController
+
+    clear = getattr(OpenBLASController, "clear_controlling_thread", None)
+    if clear is not None:
+        clear()
 
 
 @functools.cache
@@ -150,10 +214,13 @@ def flight_map(workers: int | None = None) -> Iterator[Callable[..., Iterator[An
         return
     from concurrent.futures import ThreadPoolExecutor
 
-    active = list(_state.__dict__.get("active", []))
+    # the limit in force here is held by this thread until the map has ended (its threads
+    # joined); the map's threads run under it without holding it themselves
+    limit = (_state.__dict__.get("active") or [(None, None)])[-1][0]
+    inherited = [(limit, None)] if limit is not None else []
 
     def inherit() -> None:
-        _state.active = list(active)
+        _state.active = list(inherited)
 
     with ThreadPoolExecutor(max_workers=n, initializer=inherit) as pool:
         yield functools.partial(_bounded_map, pool, 2 * n)

@@ -1,3 +1,5 @@
+import threading
+
 import pytest
 from threadpoolctl import threadpool_info
 
@@ -103,3 +105,93 @@ def test_flight_threads_run_under_the_limit_of_the_map_without_asking_again(monk
 
         assert list(fmap(inside, range(6))) == [{1}] * 6
         assert calls == []
+
+
+@pytest.fixture
+def blas_pool_of_two():
+    """A known setting before the blocks (2 BLAS threads) on which no thread keeps a claim
+    (threadpoolctl lets only the thread that set OpenBLAS set it again until it lets go)."""
+    from threadpoolctl import ThreadpoolController
+
+    from aoa_vs.threads import _release_blas_control
+
+    limiter = ThreadpoolController().limit(limits=2, user_api="blas")
+    _release_blas_control()
+    try:
+        if _blas_threads() != {2}:
+            pytest.skip("the BLAS library's threads cannot be set here")
+        yield
+    finally:
+        limiter.restore_original_limits()
+        _release_blas_control()
+
+
+def _in_threads(*fns):
+    """Run each function on its own thread at once; their results (or the first error)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(len(fns)) as pool:
+        futures = [pool.submit(f) for f in fns]
+        return [f.result(timeout=30) for f in futures]
+
+
+def _wait(event):
+    assert event.wait(10), "the other thread did not get there"
+
+
+def test_a_block_ending_in_one_thread_keeps_the_limit_of_another_threads_block(
+        blas_pool_of_two, monkeypatch):
+    # an in-process Dask cluster's two workers, each reducing a flight under blas_threads(1):
+    # A's block ending restored the 2-thread pool under B's sums (1e-15 apart, now and then)
+    from aoa_vs import threads
+
+    controller, calls = threads._controller, []
+    monkeypatch.setattr(threads, "_controller", lambda: calls.append(1) or controller())
+    a_in, b_in, a_out = threading.Event(), threading.Event(), threading.Event()
+
+    def a():
+        with blas_threads(1):
+            a_in.set()
+            _wait(b_in)
+        a_out.set()
+
+    def b():
+        _wait(a_in)
+        with blas_threads(1):
+            b_in.set()
+            _wait(a_out)
+            return _blas_threads()  # A has left: B's block is still in force
+
+    assert _in_threads(a, b)[1] == {1}
+    assert _blas_threads() == {2}  # the last block of the process ended: the original is back
+    assert calls == [1]  # set once for both blocks; the original restored by the first's limiter
+
+
+def test_threads_asking_for_different_limits_get_the_smallest(blas_pool_of_two):
+    a_in, b_in, a_saw, b_out = (threading.Event() for _ in range(4))
+
+    def a():
+        with blas_threads(3):
+            seen = [_blas_threads()]
+            a_in.set()
+            _wait(b_in)
+            seen.append(_blas_threads())  # B's 1 in force: a limit is a maximum for every thread
+            a_saw.set()
+            _wait(b_out)
+            seen.append(_blas_threads())  # B has left: A's own limit again
+        return seen
+
+    def b():
+        _wait(a_in)
+        with blas_threads(1):
+            b_in.set()
+            _wait(a_saw)
+            inside = _blas_threads()
+        b_out.set()
+        return inside
+
+    assert _in_threads(a, b) == [[{3}, {1}, {3}], {1}]
+    assert _blas_threads() == {2}
+    with blas_threads(1), blas_threads(3):  # one thread alone: its innermost block's limit
+        assert _blas_threads() == {3}
+    assert _blas_threads() == {2}
