@@ -39,11 +39,13 @@ def meta() -> FlightMeta:
 def _in_process_cluster(n_workers: int = 2, **kwargs):
     """A Dask ``LocalCluster`` whose workers are threads of the test process.
 
-    Those threads share this process's one BLAS pool, so the one-thread default a worker
-    process would run under (:mod:`aoa_vs.threads`) is put in force for the whole cluster:
-    otherwise one worker's limited block, ending, restores the test process's multi-threaded
-    BLAS under the other worker's fit, whose sums then round differently (1e-15 apart, now
-    and then), and a bytes comparison fails by chance.
+    Those threads share this process's one BLAS pool. The limited blocks of
+    :mod:`aoa_vs.threads` keep it at one thread while any worker is inside one, but some
+    tasks of ``validate`` run outside any block (an airframe's in-flight calibration,
+    ``aoa_vs.assess.calibrated.calibrate_airframe``; a figure, ``render_figure``): on a
+    worker thread their pool would have one thread or the test process's several depending
+    on whether the other worker is inside a block at that moment. So the one-thread setting
+    is put in force for the whole cluster, and a bytes comparison does not depend on timing.
     """
     distributed = pytest.importorskip("distributed")
     from threadpoolctl import threadpool_limits
