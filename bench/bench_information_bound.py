@@ -52,7 +52,7 @@ sys.path.insert(0, str(REPO))
 from aoa_vs.assess.metrics import max_mean_abs_error, max_peak_abs_error  # noqa: E402
 from aoa_vs.dataset import load_flights  # noqa: E402
 from aoa_vs.fileio import write_text_atomic  # noqa: E402
-from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
+from aoa_vs.flightgen.campaign import campaign_flown, run_campaign  # noqa: E402
 from aoa_vs.flightgen.scenario import load_scenario  # noqa: E402
 from aoa_vs.flightgen.sensors import FMS_WEIGHT_COLUMN, TRUE_WEIGHT_COLUMN  # noqa: E402
 from aoa_vs.ident import FitConfig  # noqa: E402
@@ -160,8 +160,8 @@ def campaign(regime: str, k: int, out: Path, jobs: int) -> tuple[int, Path]:
     sc = load_scenario(REPO / "scenarios" / f"{regime}.toml")
     sc = replace(sc, seed=sc.seed + DEV_STEP * k)
     root = out / f"{regime}-{sc.seed}"
-    if not (root / "manifest.parquet").is_file():
-        run_campaign([sc], root, jobs=jobs)
+    if not campaign_flown([sc], root):  # stale flights are replaced: the folder is ours
+        run_campaign([sc], root, jobs=jobs, force=True)
     return sc.seed, root
 
 

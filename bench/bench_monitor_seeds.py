@@ -45,8 +45,8 @@ sys.path.insert(0, str(REPO))
 from aoa_vs.calibration import read_design  # noqa: E402
 from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
 from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
-from aoa_vs.flightgen.airframe import find_airframe  # noqa: E402
-from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
+from aoa_vs.flightgen.airframe import load_airframe  # noqa: E402
+from aoa_vs.flightgen.campaign import campaign_flown, run_campaign  # noqa: E402
 from aoa_vs.flightgen.scenario import SplitSpec, load_scenario  # noqa: E402
 from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
 from aoa_vs.monitor.detector import MonitorConfig  # noqa: E402
@@ -76,11 +76,11 @@ def campaign(regime: str, k: int, step: int, validation_flights: int | None):
 
 
 def aircraft_identity(regime: str) -> dict[str, str]:
-    """The aircraft a regime's campaigns fly and its description's SHA-256: a campaign's
-    scenario digest leaves the description out, so a run records what it flew."""
+    """The aircraft a regime's campaigns fly and the SHA-256 of its description and JSBSim
+    model (:func:`aoa_vs.flightgen.airframe.airframe_sha256`), so a run records what it flew.
+    (``description_sha256`` in results written before: the description file alone.)"""
     name = load_scenario(REPO / "scenarios" / f"faults-{regime}.toml").aircraft
-    return {"name": name,
-            "description_sha256": hashlib.sha256(find_airframe(name).read_bytes()).hexdigest()}
+    return {"name": name, "sha256": load_airframe(name).sha256}
 
 
 def fit_config_path(regime: str) -> Path:
@@ -102,10 +102,11 @@ def fit_config_sha256(regime: str) -> str:
 
 
 def generate(root: Path, sc: Any, jobs: int, log) -> Path:
-    """Fly the campaign into ``root/data`` unless its manifest is there."""
+    """Fly the campaign into ``root/data`` unless it is there, of this scenario and aircraft
+    (stale flights are replaced: the folder is the bench's own)."""
     data = root / "data"
-    if not (data / "manifest.parquet").is_file():
-        s = run_campaign([sc], data, jobs=jobs)
+    if not campaign_flown([sc], data):
+        s = run_campaign([sc], data, jobs=jobs, force=True)
         log(f"{sc.name} seed {sc.seed}: {s.generated} flights in {s.wall_s:.0f} s")
     return data
 
@@ -274,8 +275,8 @@ def markdown(payload: dict[str, Any]) -> str:
             pc = res["previous_design"].get("monitor_config") or {}
             per_test = res["previous_design"].get("per_test_inflation", False)
             fit = res["previous_design"].get("fit_config") or "scenarios/fit-monitor.toml"
-            was = (res["previous_design"].get("aircraft") or {}).get("description_sha256")
-            now = (payload.get("aircraft", {}).get(r) or {}).get("description_sha256")
+            was = _aircraft_sha(res["previous_design"].get("aircraft"))
+            now = _aircraft_sha(payload.get("aircraft", {}).get(r))
             craft = ("" if was == now else
                      f"; aircraft description {_sha(was)}, this run's {_sha(now)}")
             was = res["previous_design"].get("fit_config_sha256")
@@ -298,6 +299,12 @@ def markdown(payload: dict[str, Any]) -> str:
         if absorbed:
             lines += [f"Stuck from t = 0 neither caught nor refused: {absorbed}", ""]
     return "\n".join(lines)
+
+
+def _aircraft_sha(identity: dict[str, str] | None) -> str | None:
+    """The aircraft hash of an :func:`aircraft_identity` record, new or old form."""
+    identity = identity or {}
+    return identity.get("sha256") or identity.get("description_sha256")
 
 
 def _sha(digest: str | None) -> str:

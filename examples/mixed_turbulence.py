@@ -60,6 +60,8 @@ from aoa_vs.errors import (  # noqa: E402
     SimulationDivergedError,
 )
 from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
+from aoa_vs.flightgen.campaign import campaign_flown  # noqa: E402
+from aoa_vs.flightgen.scenario import load_scenario  # noqa: E402
 from aoa_vs.ident import FPNARX, FitConfig, fit_dataset  # noqa: E402
 from aoa_vs.ident.candidates import signal_arrays  # noqa: E402
 
@@ -146,10 +148,12 @@ def generate(out: Path, scenarios: Path, regimes: Sequence[str], jobs: int, reus
     files = {label: scenario_files(scenarios, regimes, lv) for label, lv in levels.items()}
     roots = data_roots(out)
     for label, root in roots.items():
-        if reuse and (root / "manifest.parquet").is_file():
+        if reuse and campaign_flown([load_scenario(p) for p in files[label]], root):
             log(f"reusing {root}")
             continue
-        run_command(["generate", *files[label], "--out", root, "--jobs", jobs], log)
+        # --force: flights of another version of a scenario or aircraft in this study's own
+        # folder are stale, replaced rather than refused
+        run_command(["generate", *files[label], "--out", root, "--jobs", jobs, "--force"], log)
     return roots
 
 

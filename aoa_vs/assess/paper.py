@@ -360,19 +360,6 @@ def _fit_and_assess(run: SeedRun, regimes: Sequence[str], turbulence: Sequence[s
                                              "validate": time.perf_counter() - t0 - t_fit}}
 
 
-def campaign_flown(scenarios: Sequence[Any], root: Path) -> bool:
-    """Does ``root`` hold every flight the campaign plans? (A campaign stopped by a flight it
-    could not fly keeps its manifest of the flights it did: not a campaign to reuse.)"""
-    from ..dataset import read_manifest
-    from ..flightgen.campaign import flight_id, plan
-
-    if not (root / "manifest.parquet").is_file():
-        return False
-    rows = read_manifest(root)
-    have = set(rows.loc[rows["status"] == "ok", "flight_id"])
-    return all(flight_id(t.scenario, t.split, t.index) in have for t in plan(scenarios, root))
-
-
 def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Path]],
                    jobs: int, reuse_data: bool, log,
                    failed: dict[tuple[int, str], str] | None = None) -> dict[int, float]:
@@ -384,7 +371,7 @@ def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Pat
     whose every draw stalls in severe turbulence) is recorded in ``failed`` ((k, label) ->
     the error) and its rows left out of that seed; without ``failed``, or for ``light``, the
     error stops the experiment."""
-    from ..flightgen.campaign import run_campaign
+    from ..flightgen.campaign import campaign_flown, run_campaign
 
     todo = []
     for run in runs:
@@ -402,7 +389,9 @@ def generate_seeds(runs: Sequence[SeedRun], campaigns: Mapping[str, Sequence[Pat
     def fly(item: tuple[SeedRun, str, list[Any], Path]) -> None:
         run, label, scs, root = item
         try:
-            summary = run_campaign(scs, root, executor=pool)
+            # The folder is this experiment's own: flights of another version of the scenario
+            # or aircraft there are stale and replaced (force), not a reason to stop.
+            summary = run_campaign(scs, root, executor=pool, force=True)
         except AoaVsError as exc:
             if failed is None or label == "light":
                 raise

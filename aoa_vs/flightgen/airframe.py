@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import bisect
 import dataclasses
+import hashlib
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -287,10 +288,14 @@ class Airframe:
     #: Reference wing area (the model's ``metrics/Sw-sqft``), for stall speeds and lift
     #: coefficients of the speed programmes.
     wing_area_ft2: float | None = None
+    #: :func:`airframe_sha256` of the files it was loaded from ('' for one built in Python):
+    #: flights record it, so a kept flight of another version of the aircraft is told apart.
+    sha256: str = ""
 
     def __post_init__(self) -> None:
         f = Fields(self)
         f.string("name", nonempty=True)
+        f.string("sha256")
         f.string("model", nonempty=True)
         f.string("source", SOURCES)
         f.instance("path", Path)
@@ -376,7 +381,30 @@ def load_airframe(name: str | Path, directories: Sequence[Path] | None = None) -
     path = Path(name)
     if path.suffix != ".toml":
         path = find_airframe(str(name), directories)
-    return read_airframe(read_toml(path, "aircraft description"), path)
+    af = read_airframe(read_toml(path, "aircraft description"), path)
+    return dataclasses.replace(af, sha256=airframe_sha256(af))
+
+
+def airframe_sha256(airframe: Airframe) -> str:
+    """SHA-256 of the files that describe ``airframe``: its description file and, for a
+    ``project`` aircraft, every XML file of its JSBSim model folder.
+
+    Files are taken by their path under the description's folder and their bytes, so the
+    hash is the same in any checkout and ignores modification times. A stock (``jsbsim``)
+    model's files come from the installed JSBSim wheel, fixed by its version (which flights
+    record as ``jsbsim_version``), and are not hashed.
+    """
+    base = airframe.path.parent
+    files = [airframe.path]
+    if airframe.source == "project":
+        files += (base / airframe.model).rglob("*.xml")
+    h = hashlib.sha256()
+    for rel in sorted(p.relative_to(base).as_posix() for p in files):
+        data = (base / rel).read_bytes()
+        # name and length first: moving bytes from one file to the next changes the hash
+        h.update(f"{rel}\0{len(data)}\0".encode())
+        h.update(data)
+    return h.hexdigest()
 
 
 # --- parsing: TOML values into the dataclasses, which check them ----------------------------

@@ -14,7 +14,9 @@ the rejected attempts with their reasons in the file's metadata. Hence:
   with the ``reason``; ``invalid`` for an unreadable file), so it matches what is on disk.
 
 An output directory that holds flights of the same regime from another scenario (different
-name or content hash) is refused unless ``force=True``, which deletes those flights first.
+name or content hash) or of another version of its aircraft (the description file and the
+project's JSBSim model: :func:`~aoa_vs.flightgen.airframe.airframe_sha256`) is refused unless
+``force=True``, which deletes those flights first.
 """
 
 from __future__ import annotations
@@ -31,10 +33,12 @@ from pathlib import Path
 from typing import Any
 
 from ..dataset import (
+    MANIFEST_NAME,
     FlightMeta,
     flight_path,
     list_flight_files,
     read_flight,
+    read_manifest,
     read_meta,
     write_flight,
     write_manifest,
@@ -61,6 +65,9 @@ class FlightTask:
     #: The aircraft description file, resolved where the campaign was planned (a worker has
     #: neither the user's ``--aircraft-dir`` nor necessarily the same environment).
     airframe_file: str = ""
+    #: Its :attr:`Airframe.sha256` when the campaign was planned: hashed once per campaign,
+    #: compared with a kept flight's, and the key of the worker's loaded airframe.
+    aircraft_sha256: str = ""
 
     @property
     def flight_id(self) -> str:
@@ -126,30 +133,37 @@ def plan(scenarios: Sequence[Scenario], root: str | Path,
             raise ConfigError(f"{s.source}: two scenarios for regime {s.regime!r} cannot share "
                               "one output directory (the regime partition would mix them)")
     files = {s.aircraft: str(find_airframe(s.aircraft, aircraft_dirs)) for s in scenarios}
-    return [FlightTask(s, split, i, spec.duration_s, str(root), files[s.aircraft])
+    sha = {name: load_airframe(file).sha256 for name, file in files.items()}
+    return [FlightTask(s, split, i, spec.duration_s, str(root), files[s.aircraft],
+                       sha[s.aircraft])
             for s in scenarios for split, spec in s.splits.items() for i in range(spec.flights)]
 
 
 # --- one task (runs in a worker) ----------------------------------------------------------
 
-_AIRFRAMES: dict[str, Airframe] = {}
+_AIRFRAMES: dict[tuple[str, str], Airframe] = {}
 
 
-def _airframe(name_or_file: str, aircraft_dirs: Sequence[Path] | None = None) -> Airframe:
-    key = f"{name_or_file}|{aircraft_dirs}"
+def _airframe(name_or_file: str, sha256: str = "") -> Airframe:
+    """The aircraft a task flies, loaded once per process and version: keyed by its planned
+    hash, so a long-lived worker does not fly a description edited since it loaded it."""
+    key = (name_or_file, sha256)
     if key not in _AIRFRAMES:
-        _AIRFRAMES[key] = load_airframe(name_or_file, aircraft_dirs)
+        af = load_airframe(name_or_file)
+        _AIRFRAMES[key] = _AIRFRAMES[name_or_file, af.sha256] = af
     return _AIRFRAMES[key]
 
 
 def existing_is_valid(task: FlightTask) -> bool:
-    """True if the task's file exists, reads and validates, and comes from this scenario."""
+    """True if the task's file exists, reads and validates, and comes from this scenario and
+    this version of its aircraft."""
     path = task.path
     if not path.is_file():
         return False
     try:
         meta = read_meta(path)
         if (meta.extra.get("scenario_hash") != task.scenario.digest
+                or meta.extra.get("aircraft_sha256") != task.aircraft_sha256
                 or meta.flight_id != task.flight_id):
             return False
         read_flight(path)
@@ -173,7 +187,7 @@ def _run_task(task: FlightTask) -> TaskResult:
     if existing_is_valid(task):
         return TaskResult(task.flight_id, 0, 0.0, 0.0, skipped=True)
     sc = task.scenario
-    af = _airframe(task.airframe_file or sc.aircraft)
+    af = _airframe(task.airframe_file or sc.aircraft, task.aircraft_sha256)
     reg = effective_regime(af, sc)
     rejected: list[dict[str, Any]] = []
     simulated = wall = 0.0
@@ -258,7 +272,8 @@ def check_scenarios(scenarios: Sequence[Scenario],
     """Fail early on an unknown aircraft or regime, or a bad configuration override."""
     for sc in scenarios:
         try:
-            check_conditions(sc, effective_regime(_airframe(sc.aircraft, aircraft_dirs), sc))
+            af = load_airframe(sc.aircraft, aircraft_dirs)
+            check_conditions(sc, effective_regime(af, sc))
         except ConfigError as exc:
             raise ConfigError(f"{sc.source}: {exc}") from None
 
@@ -267,9 +282,11 @@ def check_output(scenarios: Sequence[Scenario], tasks: Sequence[FlightTask], roo
                  force: bool) -> list[Path]:
     """Refuse (or, with ``force``, delete) files in our regimes that the plan does not own.
 
-    That is: flights of another scenario, of another version of the same scenario, beyond
-    the current split sizes, or unreadable files under names the plan does not use. Unreadable
-    files under planned names are ours and get regenerated. Returns the files deleted.
+    That is: flights of another scenario, of another version of the same scenario or of its
+    aircraft (files written before flights recorded the aircraft's hash count as another
+    version), beyond the current split sizes, or unreadable files under names the plan does
+    not use. Unreadable files under planned names are ours and get regenerated. Returns the
+    files deleted.
     """
     root = Path(root)
     if not root.exists():
@@ -277,6 +294,7 @@ def check_output(scenarios: Sequence[Scenario], tasks: Sequence[FlightTask], roo
     if not root.is_dir():
         raise DataError(f"{root}: exists and is not a directory")
     planned = {t.path: t for t in tasks}
+    aircraft = {t.scenario.name: t.aircraft_sha256 for t in tasks}
     deleted: list[Path] = []
     for sc in scenarios:
         part = root / f"regime={sc.regime}"
@@ -285,7 +303,7 @@ def check_output(scenarios: Sequence[Scenario], tasks: Sequence[FlightTask], roo
         for tmp in part.glob("split=*/.*.tmp"):
             tmp.unlink(missing_ok=True)
         for path in list_flight_files(root, sc.regime):
-            problem = _foreign(path, sc, path in planned)
+            problem = _foreign(path, sc, path in planned, aircraft.get(sc.name))
             if not problem:
                 continue
             if not force:
@@ -297,8 +315,10 @@ def check_output(scenarios: Sequence[Scenario], tasks: Sequence[FlightTask], roo
     return deleted
 
 
-def _foreign(path: Path, sc: Scenario, is_planned: bool) -> str:
-    """Why ``path`` does not belong to scenario ``sc`` ('' if it does)."""
+def _foreign(path: Path, sc: Scenario, is_planned: bool,
+             aircraft_sha256: str | None = None) -> str:
+    """Why ``path`` does not belong to scenario ``sc`` flying the aircraft of hash
+    ``aircraft_sha256`` ('' if it does; ``None``: no flight planned, the hash not checked)."""
     try:
         meta = read_meta(path)
     except DataError:
@@ -307,6 +327,9 @@ def _foreign(path: Path, sc: Scenario, is_planned: bool) -> str:
         return f"flights of scenario {meta.scenario!r}"
     if meta.extra.get("scenario_hash") != sc.digest:
         return f"flights of another version of scenario {sc.name!r}"
+    if aircraft_sha256 is not None and meta.extra.get("aircraft_sha256") != aircraft_sha256:
+        return (f"flights of another version of aircraft {sc.aircraft!r} (its description "
+                "file or JSBSim model)")
     if not is_planned:
         return "a flight beyond the scenario's split sizes"
     return ""
@@ -342,6 +365,7 @@ def _rows(meta: FlightMeta, rel: Path) -> list[dict[str, Any]]:
     ex = meta.extra
     base = {"flight_id": meta.flight_id, "scenario": meta.scenario,
             "scenario_hash": ex.get("scenario_hash"), "aircraft": meta.aircraft,
+            "aircraft_sha256": ex.get("aircraft_sha256"),
             "regime": meta.regime, "split": meta.split, "index": ex.get("index"),
             "duration_s": ex.get("duration_s")}
     rows = []
@@ -357,6 +381,28 @@ def _rows(meta: FlightMeta, rel: Path) -> list[dict[str, Any]]:
                  **ex.get("summary", {}), **manifest_columns(ex),
                  **weight_entry.manifest_columns(ex)})
     return rows
+
+
+def campaign_flown(scenarios: Sequence[Scenario], root: str | Path,
+                   aircraft_dirs: Sequence[Path] | None = None) -> bool:
+    """Does ``root``'s manifest list every flight the campaign plans, of this version of its
+    scenario and aircraft? For callers that keep a campaign without running it (a quick
+    check, no file read but the manifest).
+
+    A campaign stopped by a flight it could not fly keeps its manifest of the flights it did;
+    flights of an edited scenario or aircraft are stale: neither is a campaign to keep.
+    """
+    root = Path(root)
+    if not (root / MANIFEST_NAME).is_file():
+        return False
+    rows = read_manifest(root)
+    # no columns: a campaign whose first flight failed; no aircraft_sha256: a manifest written
+    # before flights recorded the aircraft's hash
+    ok = rows[rows["status"] == "ok"] if "status" in rows else rows
+    have = set(zip(*(ok.get(c, [None] * len(ok))
+                     for c in ("flight_id", "scenario_hash", "aircraft_sha256")), strict=True))
+    return all((t.flight_id, t.scenario.digest, t.aircraft_sha256) in have
+               for t in plan(scenarios, root, aircraft_dirs))
 
 
 def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int = 1,

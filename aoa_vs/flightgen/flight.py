@@ -547,6 +547,8 @@ def _meta(scenario: Scenario, af: Airframe, reg: Regime, draw: FlightDraw, fligh
                        "gear_down_bool": reg.gear_down, "gamma_deg": reg.gamma_deg})
     extra = {
         "scenario_hash": scenario.digest,
+        # The scenario's digest leaves the aircraft out: a resumed campaign compares this too.
+        "aircraft_sha256": af.sha256,
         # The file name only: the same scenario run from another directory gives the same bytes.
         "scenario_file": Path(scenario.source).name,
         "jsbsim_version": jsbsim.__version__,

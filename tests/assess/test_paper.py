@@ -356,9 +356,8 @@ def test_goal_table_median_worst_and_not_available():
 def test_a_campaign_is_reused_only_when_every_planned_flight_is_there(tmp_path):
     """--reuse-data: a campaign stopped by a flight it could not fly keeps a manifest of the
     flights it did; that one is flown again, not reused as if complete."""
-    from aoa_vs.assess.paper import campaign_flown
     from aoa_vs.dataset import read_manifest, write_manifest
-    from aoa_vs.flightgen.campaign import run_campaign
+    from aoa_vs.flightgen.campaign import campaign_flown, run_campaign
     from aoa_vs.flightgen.scenario import load_scenario
 
     path = tmp_path / "landing.toml"
