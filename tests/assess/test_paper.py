@@ -1,3 +1,4 @@
+import re
 from pathlib import Path
 
 import numpy as np
@@ -353,21 +354,33 @@ def test_goal_table_median_worst_and_not_available():
     assert "MSE <= 0.1 and PSE <= 0.5 | no |" in md
 
 
-def test_a_campaign_is_reused_only_when_every_planned_flight_is_there(tmp_path):
-    """--reuse-data: a campaign stopped by a flight it could not fly keeps a manifest of the
-    flights it did; that one is flown again, not reused as if complete."""
-    from aoa_vs.dataset import read_manifest, write_manifest
-    from aoa_vs.flightgen.campaign import campaign_flown, run_campaign
-    from aoa_vs.flightgen.scenario import load_scenario
+def test_paper_replaces_a_kept_campaign_of_another_aircraft_version(tmp_path, monkeypatch):
+    """Kept campaigns (--reuse-data, and the resume of --regenerate) of an edited aircraft
+    description are flown again, neither reused nor refused."""
+    from aoa_vs.assess.paper import generate_seeds, seed_runs
+    from aoa_vs.dataset import list_flight_files, read_meta
+    from aoa_vs.flightgen.airframe import load_airframe
+    from aoa_vs.resources import AIRCRAFT_PATH_ENV
+    from tests.flightgen.scenarios import copy_rj90, write_scenario
 
-    path = tmp_path / "landing.toml"
-    path.write_text(TINY.format(name="landing", splits=VALIDATION, level="light"))
-    scs = [load_scenario(path)]
-    root = tmp_path / "data"
-    assert not campaign_flown(scs, root)
-    run_campaign(scs, root, jobs=1)
-    assert campaign_flown(scs, root)
-    rows = read_manifest(root)
-    write_manifest(root, rows[rows["flight_id"] != rows["flight_id"].iloc[-1]]
-                   .to_dict("records"))
-    assert not campaign_flown(scs, root)
+    desc = copy_rj90(tmp_path / "aircraft")
+    monkeypatch.setenv(AIRCRAFT_PATH_ENV, str(desc.parent))
+    campaigns = {"light": [write_scenario(tmp_path, structure=1, estimation=0, duration=3.0)]}
+    runs = seed_runs(tmp_path / "out", 0)
+
+    def generate(reuse: bool) -> str:
+        logs: list[str] = []
+        generate_seeds(runs, campaigns, 1, reuse, logs.append)
+        (path,) = list_flight_files(runs[0].root / "data" / "light")
+        assert read_meta(path).extra["aircraft_sha256"] == load_airframe(desc).sha256
+        return logs[-1]
+
+    assert "generated light" in generate(reuse=True)
+    assert "reusing" in generate(reuse=True)
+    for reuse, bank in ((True, "45.0"), (False, "50.0")):
+        text = desc.read_text()
+        desc.write_text(re.sub(r"(max_kcas = 210\.0, max_bank_deg = )[\d.]+", rf"\g<1>{bank}",
+                               text))
+        assert desc.read_text() != text
+        last = generate(reuse)
+        assert "generated light" in last and ": 1 flight(s)" in last

@@ -1,10 +1,14 @@
 from __future__ import annotations
 
+import io
+
+import pandas as pd
 import pytest
 
 from aoa_vs.cli import main
-from aoa_vs.dataset import list_flight_files, read_manifest, read_meta
-from tests.flightgen.scenarios import write_scenario
+from aoa_vs.dataset import list_flight_files, read_flight, read_manifest, read_meta
+from aoa_vs.flightgen.airframe import load_airframe
+from tests.flightgen.scenarios import copy_rj90, write_scenario
 
 
 def test_generate_writes_dataset_and_summary(tmp_path, capsys):
@@ -84,3 +88,29 @@ def test_force_replaces_another_scenarios_flights_of_the_regime(tmp_path, capsys
     main(["generate", str(second), "--out", str(tmp_path / "clean"), "--jobs", "1"])
     (ref,) = list_flight_files(tmp_path / "clean")
     assert new.read_bytes() == ref.read_bytes()
+
+
+def test_an_edited_aircraft_is_refused_then_replaced_with_force(tmp_path, capsys):
+    desc = copy_rj90(tmp_path / "aircraft")
+    scen = write_scenario(tmp_path, structure=1, estimation=0, duration=3.0)
+    out = tmp_path / "data"
+    cmd = ["generate", str(scen), "--out", str(out), "--jobs", "1",
+           "--aircraft-dir", str(desc.parent)]
+    main(cmd)
+    (path,) = list_flight_files(out)
+    before = path.read_bytes()
+    main(cmd)  # the same description: kept
+    assert "0 generated, 1 already present" in capsys.readouterr().out
+    desc.write_text(desc.read_text() + "# edited\n")
+    with pytest.raises(SystemExit) as exc:
+        main(cmd)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("aoa-vs: error:") and str(out) in err[-1], err
+    assert "flights of another version of aircraft 'rj90'" in err[-1] and "--force" in err[-1]
+    assert path.read_bytes() == before
+    main([*cmd, "--force"])
+    assert "1 planned, 1 generated" in capsys.readouterr().out
+    assert read_meta(path).extra["aircraft_sha256"] == load_airframe(desc).sha256
+    # only the metadata changed: the edit (a comment) does not change the flight
+    assert read_flight(path).data.equals(pd.read_parquet(io.BytesIO(before)))

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
+
+from aoa_vs.resources import shipped_dir
 
 BASE = """
 aircraft = "rj90"
@@ -40,3 +43,12 @@ def write_scenario(directory: Path, name: str = "tiny", **kw) -> Path:
     path = directory / f"{name}.toml"
     path.write_text(scenario_text(**kw))
     return path
+
+
+def copy_rj90(folder: Path) -> Path:
+    """An aircraft folder holding a copy of the rj90 (description + JSBSim model folder), to
+    pass as ``aircraft_dirs`` / ``--aircraft-dir`` and edit; returns its description file."""
+    src = shipped_dir("aircraft")
+    folder.mkdir(parents=True)
+    shutil.copytree(src / "rj90", folder / "rj90", ignore=shutil.ignore_patterns("__pycache__"))
+    return Path(shutil.copy2(src / "rj90.toml", folder / "rj90.toml"))

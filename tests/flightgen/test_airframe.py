@@ -2,17 +2,29 @@
 
 from __future__ import annotations
 
+import hashlib
+import os
 import re
+import shutil
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 from aoa_vs.dataset import REGIMES
 from aoa_vs.errors import ConfigError
 from aoa_vs.fields import FieldError
-from aoa_vs.flightgen.airframe import Limits, Range, known_airframes, load_airframe
+from aoa_vs.flightgen.airframe import (
+    Limits,
+    Range,
+    airframe_sha256,
+    known_airframes,
+    load_airframe,
+)
 from aoa_vs.resources import shipped_dir
+
+from .scenarios import copy_rj90
 
 SHIPPED = known_airframes()
 
@@ -186,3 +198,37 @@ def test_aoa_limit_schedule_interpolates_holds_its_ends_and_caps_at_max_alpha() 
     clean = af.regime("clean").limits
     assert clean.max_alpha_at(0.2) == 12.0 and 4.0 < clean.max_alpha_at(0.78) < 5.0
     assert not af.regime("landing").limits.scheduled
+
+
+def test_aircraft_hash_is_the_files_bytes_not_where_they_are_or_when(tmp_path: Path) -> None:
+    a = copy_rj90(tmp_path / "a")
+    b = copy_rj90(tmp_path / "deeper" / "b")
+    os.utime(b, (0, 0))
+    sha = load_airframe(a).sha256
+    assert len(sha) == 64 and load_airframe(b).sha256 == sha == load_airframe("rj90").sha256
+    # not read by JSBSim, not hashed: the model's source script
+    (b.parent / "rj90" / "build_rj90.py").write_text("# edited\n")
+    assert load_airframe(b).sha256 == sha
+    for path in (b, b.parent / "rj90" / "Engines" / "rj90_tf14k.xml"):
+        data = path.read_bytes()
+        i = data.index(b"1")
+        path.write_bytes(data[:i] + b"2" + data[i + 1:])  # one byte
+        assert load_airframe(b).sha256 != sha
+        path.write_bytes(data)
+        assert load_airframe(b).sha256 == sha
+
+
+def test_aircraft_hash_known_answer_and_stock_models(tmp_path: Path) -> None:
+    # file names under the description's folder and lengths frame the bytes, sorted by name
+    (tmp_path / "m").mkdir()
+    (tmp_path / "x.toml").write_bytes(b"a")
+    (tmp_path / "m" / "m.xml").write_bytes(b"bc")
+    fake = SimpleNamespace(path=tmp_path / "x.toml", model="m", source="project")
+    expected = hashlib.sha256(b"m/m.xml\x002\x00bc" b"x.toml\x001\x00a").hexdigest()
+    assert airframe_sha256(fake) == expected
+    # a stock model lives in the JSBSim wheel (identified by jsbsim_version): the description
+    stock = tmp_path / "737.toml"
+    shutil.copy(shipped_dir("aircraft") / "737.toml", stock)
+    assert load_airframe(stock).sha256 == load_airframe("737").sha256 == hashlib.sha256(
+        b"737.toml\x00" + str(stock.stat().st_size).encode() + b"\x00"
+        + stock.read_bytes()).hexdigest()

@@ -7,16 +7,25 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 
 import pandas as pd
 import pytest
 
-from aoa_vs.dataset import list_flight_files, read_flight, read_manifest, write_manifest
+from aoa_vs.dataset import (
+    list_flight_files,
+    read_flight,
+    read_manifest,
+    read_meta,
+    write_flight,
+    write_manifest,
+)
 from aoa_vs.errors import ConfigError, TrimError
-from aoa_vs.flightgen.campaign import manifest_rows, run_campaign
+from aoa_vs.flightgen.airframe import load_airframe
+from aoa_vs.flightgen.campaign import campaign_flown, manifest_rows, run_campaign
 from aoa_vs.flightgen.scenario import load_scenario
 
-from .scenarios import write_scenario
+from .scenarios import copy_rj90, write_scenario
 
 
 def _bytes(root):
@@ -101,6 +110,81 @@ def test_refuses_output_of_another_scenario_unless_forced(tmp_path):
     names = [p.name for p in list_flight_files(out)]
     assert names == ["beta-structure-0000.parquet"]
     assert set(read_manifest(out).scenario) == {"beta"}
+
+
+#: A limit of the take-off regime (rj90.toml), raised: another version of the aircraft.
+TAKEOFF_BANK = ("max_kcas = 210.0, max_bank_deg = 40.0", "max_kcas = 210.0, max_bank_deg = 45.0")
+
+
+def test_flights_of_another_version_of_the_aircraft_are_refused_unless_forced(tmp_path):
+    desc = copy_rj90(tmp_path / "aircraft")
+    dirs = [desc.parent]
+    sc = load_scenario(write_scenario(tmp_path, structure=1, estimation=0, duration=3.0))
+    out = tmp_path / "out"
+    run_campaign([sc], out, jobs=1, aircraft_dirs=dirs)
+    (path,) = list_flight_files(out)
+    before = path.read_bytes()
+    assert read_meta(path).extra["aircraft_sha256"] == load_airframe(desc).sha256
+    assert read_manifest(out).aircraft_sha256.tolist() == [load_airframe(desc).sha256]
+    # the same description: kept, not flown again
+    s = run_campaign([sc], out, jobs=1, aircraft_dirs=dirs)
+    assert (s.generated, s.skipped) == (0, 1) and path.read_bytes() == before
+    assert campaign_flown([sc], out, dirs)
+    # an edited description: refused in one line naming the folder and the aircraft
+    text = desc.read_text()
+    assert TAKEOFF_BANK[0] in text
+    desc.write_text(text.replace(*TAKEOFF_BANK))
+    assert not campaign_flown([sc], out, dirs)
+    with pytest.raises(ConfigError) as err:
+        run_campaign([sc], out, jobs=1, aircraft_dirs=dirs)
+    msg = str(err.value)
+    assert "flights of another version of aircraft 'rj90'" in msg and str(out) in msg
+    assert "--force" in msg and "\n" not in msg
+    assert path.read_bytes() == before
+    # --force: flown again with the new description
+    s = run_campaign([sc], out, jobs=1, aircraft_dirs=dirs, force=True)
+    assert (s.generated, s.skipped) == (1, 0)
+    new = load_airframe(desc).sha256
+    assert read_meta(path).extra["aircraft_sha256"] == new and campaign_flown([sc], out, dirs)
+    # a flight written before flights recorded the hash counts as another version
+    old = read_flight(path)
+    extra = {k: v for k, v in old.meta.extra.items() if k != "aircraft_sha256"}
+    write_flight(path, old.data, replace(old.meta, extra=extra))
+    with pytest.raises(ConfigError, match="another version of aircraft 'rj90'"):
+        run_campaign([sc], out, jobs=1, aircraft_dirs=dirs)
+    s = run_campaign([sc], out, jobs=1, aircraft_dirs=dirs, force=True)
+    assert s.generated == 1 and read_meta(path).extra["aircraft_sha256"] == new
+
+
+def test_an_edited_jsbsim_model_is_another_version_of_the_aircraft(tmp_path):
+    desc = copy_rj90(tmp_path / "aircraft")
+    sc = load_scenario(write_scenario(tmp_path, structure=1, estimation=0, duration=3.0))
+    out = tmp_path / "out"
+    run_campaign([sc], out, jobs=1, aircraft_dirs=[desc.parent])
+    engine = desc.parent / "rj90" / "Engines" / "rj90_tf14k.xml"
+    engine.write_text(engine.read_text() + "<!-- edited -->\n")
+    with pytest.raises(ConfigError, match="another version of aircraft 'rj90'"):
+        run_campaign([sc], out, jobs=1, aircraft_dirs=[desc.parent])
+
+
+def test_a_campaign_is_flown_only_when_every_planned_flight_is_there(tmp_path):
+    """A campaign stopped by a flight it could not fly keeps a manifest of the flights it
+    did: not a campaign to keep as if complete."""
+    sc = load_scenario(write_scenario(tmp_path, structure=1, estimation=1, duration=3.0))
+    root = tmp_path / "data"
+    assert not campaign_flown([sc], root)
+    run_campaign([sc], root, jobs=1)
+    assert campaign_flown([sc], root)
+    rows = read_manifest(root)
+    write_manifest(root, rows[rows["flight_id"] != rows["flight_id"].iloc[-1]]
+                   .to_dict("records"))
+    assert not campaign_flown([sc], root)
+    write_manifest(root, [])  # a campaign whose first flight failed
+    assert not campaign_flown([sc], root)
+    changed = load_scenario(write_scenario(tmp_path, seed=12, structure=1, estimation=1,
+                                           duration=3.0))
+    run_campaign([sc], root, jobs=1)
+    assert campaign_flown([sc], root) and not campaign_flown([changed], root)
 
 
 def test_rejected_draws_are_replaced_and_listed(tmp_path):
