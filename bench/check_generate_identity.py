@@ -3,6 +3,12 @@ small campaigns by the code of a git revision (a temporary worktree) and by this
 compared file by file (every flight file and the manifest).
 
     python bench/check_generate_identity.py --ref main          # exit 1 on any difference
+    python bench/check_generate_identity.py --ref main --ignore-meta-key aircraft_sha256
+
+``--ignore-meta-key KEY`` (repeatable) is for a change that adds or changes a metadata key on
+purpose: a flight file whose bytes differ counts as the same when its data columns are equal
+and its decoded metadata is, ``extra.KEY`` left out; the manifest, when its table is equal
+with the column ``KEY`` left out. Such files are listed as "same but KEY" in the summary.
 
 The campaigns cover what the flight loop and the writers branch on: the realistic and the
 ideal chain, noise-free sensors, no / light / moderate / severe turbulence, Tustin and Milspec
@@ -16,12 +22,17 @@ from __future__ import annotations
 
 import argparse
 import filecmp
+import json
 import os
 import subprocess
 import sys
 import tempfile
 import tomllib
+from collections.abc import Sequence
 from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -100,19 +111,50 @@ def generate(code_root: Path, scenario: Path, out: Path, jobs: int) -> None:
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def compare(a: Path, b: Path) -> list[str]:
+def compare(a: Path, b: Path, ignore: Sequence[str] = ()) -> tuple[list[str], list[str]]:
+    """(files that differ, files whose bytes differ only by the ``ignore`` metadata keys)."""
     fa = sorted(p.relative_to(a) for p in a.rglob("*.parquet"))
     fb = sorted(p.relative_to(b) for p in b.rglob("*.parquet"))
     if fa != fb:
-        return [f"file lists differ: {sorted(set(fa) ^ set(fb))}"]
-    return [str(p) for p in fa if not filecmp.cmp(a / p, b / p, shallow=False)]
+        return [f"file lists differ: {sorted(set(fa) ^ set(fb))}"], []
+    other = [p for p in fa if not filecmp.cmp(a / p, b / p, shallow=False)]
+    if not ignore:
+        return [str(p) for p in other], []
+    same = [p for p in other if _same_but(a / p, b / p, ignore)]
+    return [str(p) for p in other if p not in same], [str(p) for p in same]
+
+
+def _same_but(a: Path, b: Path, ignore: Sequence[str]) -> bool:
+    """Equal data columns (NaN where NaN) and metadata, the ``ignore`` keys left out?"""
+    (da, ma), (db, mb) = _without(a, ignore), _without(b, ignore)
+    return ma == mb and da.equals(db)
+
+
+def _without(path: Path, ignore: Sequence[str]) -> tuple[pd.DataFrame, dict]:
+    """A Parquet file's data columns and metadata, the ``ignore`` keys left out: a flight's
+    ``extra.KEY`` in its decoded ``aoa_vs`` metadata, the manifest's column ``KEY``."""
+    table = pq.read_table(path)
+    meta = dict(table.schema.metadata or {})
+    if b"aoa_vs" in meta:  # a flight
+        doc = json.loads(meta[b"aoa_vs"])
+        for key in ignore:
+            doc.get("extra", {}).pop(key, None)
+        meta[b"aoa_vs"] = json.dumps(doc, sort_keys=True).encode()
+    else:  # the manifest: pandas' own schema metadata lists the columns, dropped too
+        table = table.drop_columns([k for k in ignore if k in table.column_names])
+        meta.pop(b"pandas", None)
+    return table.replace_schema_metadata(None).to_pandas(), meta
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ref", default="main", help="git revision to compare with (default main)")
     ap.add_argument("--keep", type=Path, help="keep the campaigns under this folder")
+    ap.add_argument("--ignore-meta-key", action="append", default=[], metavar="KEY",
+                    help="a flight's extra.KEY and the manifest's column KEY may differ "
+                         "(repeatable); every other byte of data and metadata may not")
     args = ap.parse_args()
+    ignore = args.ignore_meta_key
     with tempfile.TemporaryDirectory(prefix="aoa-vs-identity-") as tmp:
         work = args.keep or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
@@ -128,15 +170,19 @@ def main() -> int:
                 old, new = work / "ref" / case.stem, work / "new" / case.stem
                 generate(ref_tree, case, old, jobs=1)
                 generate(ROOT, case, new, jobs=2)
-                diff = compare(old, new)
+                diff, same = compare(old, new, ignore)
                 n = len(list(old.rglob("*.parquet")))
                 print(f"{case.stem}: {n} files, "
-                      + ("identical" if not diff else f"{len(diff)} differ: {diff[:3]}"))
+                      + (f"{len(diff)} differ: {diff[:3]}" if diff else
+                         f"same but {', '.join(ignore)} in {len(same)}" if same else
+                         "identical"))
                 bad += bool(diff)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
                             str(ref_tree)], check=False, capture_output=True)
-    print(f"{'IDENTICAL' if not bad else 'DIFFERENT'}: this checkout vs {args.ref} ({rev})")
+    but = f" (but {', '.join(ignore)})" if ignore else ""
+    print(f"{'IDENTICAL' + but if not bad else 'DIFFERENT'}: this checkout vs {args.ref} "
+          f"({rev})")
     return 1 if bad else 0
 
 
