@@ -39,13 +39,18 @@ T = TypeVar("T")
 _MISSING = object()
 
 
-def read_toml(path: str | Path, what: str = "file") -> Table:
-    """Parse ``path`` into a :class:`Table`; a missing or malformed file is a ConfigError."""
+def read_toml(path: str | Path, what: str = "file",
+              edit: Callable[[str], str] | None = None) -> Table:
+    """Parse ``path`` into a :class:`Table`; a missing or malformed file is a ConfigError.
+
+    ``edit`` rewrites the text before it is parsed (a scenario at a moved seed:
+    :func:`aoa_vs.assess.seeds.seeded_toml`)."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such {what}")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        data = tomllib.loads(text if edit is None else edit(text))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
     return Table(data, str(path))

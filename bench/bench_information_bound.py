@@ -24,8 +24,8 @@ the recommended design's regressors (built from the measured columns, as the sen
 explain ``alpha(t - d)`` best, least squares on the same estimation flights.
 
 Seeds: DEVELOPMENT seeds (scenario seed + 1000 k, k = 1, 2, 3 by default; the bound involves no
-design choice, but it looks at flights, so it stays off the reported seeds). Median and worst
-over the seeds.
+design choice, but it looks at flights, so it stays off the reported seeds: k = 10, 20, ... are
+refused, :mod:`aoa_vs.assess.seeds`). Median and worst over the seeds.
 
 Usage: ``nice -n 10 python bench/bench_information_bound.py [--k 1,2,3] [--jobs 2]``; campaigns
 go to ``out/bound/<regime>-<seed>/`` (kept; re-runs reuse them), results to
@@ -40,7 +40,6 @@ import math
 import platform
 import statistics
 import sys
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -50,10 +49,12 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from aoa_vs.assess.metrics import max_mean_abs_error, max_peak_abs_error  # noqa: E402
+from aoa_vs.assess.paper import seeded  # noqa: E402
+from aoa_vs.assess.seeds import development_ks, development_offset  # noqa: E402
 from aoa_vs.dataset import load_flights  # noqa: E402
+from aoa_vs.errors import ConfigError  # noqa: E402
 from aoa_vs.fileio import write_text_atomic  # noqa: E402
 from aoa_vs.flightgen.campaign import run_campaign  # noqa: E402
-from aoa_vs.flightgen.scenario import load_scenario  # noqa: E402
 from aoa_vs.flightgen.sensors import FMS_WEIGHT_COLUMN, TRUE_WEIGHT_COLUMN  # noqa: E402
 from aoa_vs.ident import FitConfig  # noqa: E402
 from aoa_vs.ident.candidates import signal_arrays  # noqa: E402
@@ -64,7 +65,6 @@ DELAYS_MS = (20, 40, 60, 80, 100)
 ALPHA_LAGS, Q_LAGS = 10, 3
 SHIFTS_MS = tuple(range(0, 201, 20))
 DESIGN_SKIP = 30  # samples: the design's longest lag (15) with margin
-DEV_STEP = 1000
 
 
 def lag_matrix(x: np.ndarray, first: int, count: int) -> np.ndarray:
@@ -157,8 +157,7 @@ def qbar_scale_floor(frames: list[Any]) -> dict[str, float]:
 
 def campaign(regime: str, k: int, out: Path, jobs: int) -> tuple[int, Path]:
     """The regime's shipped scenario at development seed k, generated unless present."""
-    sc = load_scenario(REPO / "scenarios" / f"{regime}.toml")
-    sc = replace(sc, seed=sc.seed + DEV_STEP * k)
+    (sc,) = seeded([REPO / "scenarios" / f"{regime}.toml"], development_offset(k))
     root = out / f"{regime}-{sc.seed}"
     if not (root / "manifest.parquet").is_file():
         run_campaign([sc], root, jobs=jobs)
@@ -261,7 +260,10 @@ def main(argv: list[str] | None = None) -> int:
         doc = json.loads((a.results / "information-bound.json").read_text(encoding="utf-8"))
         write_text_atomic(a.results / "information-bound.md", markdown(doc["rows"], doc["k"]))
         return 0
-    ks = [int(x) for x in a.k.split(",")]
+    try:
+        ks = development_ks(a.k, "--k")
+    except ConfigError as exc:
+        ap.error(str(exc))
     cfg = FitConfig()
     rows = []
     for regime in REGIMES:

@@ -6,7 +6,7 @@
 
 Per regime and seed k it flies ``scenarios/faults-<regime>.toml`` with its seed moved by
 ``10000 k`` (``--seeds reported``, the team's REPORTED seeds) or ``1000 k`` (development;
-k = 10, 20, ... are refused, being the REPORTED k = 1, 2, ...),
+k = 10, 20, ... are refused, being the REPORTED k = 1, 2, ...: :mod:`aoa_vs.assess.seeds`),
 fits the monitor's sensor (``scenarios/fit-monitor-<regime>.toml`` where there is one, else
 ``scenarios/fit-monitor.toml``, plus the ``[calibration]`` table of
 ``examples/calibration.toml``, so the model learns its calibration) and runs ``aoa-vs
@@ -42,6 +42,14 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from aoa_vs.assess.paper import seeded  # noqa: E402
+from aoa_vs.assess.seeds import (  # noqa: E402
+    DEVELOPMENT_STEP,
+    REPORTED_STEP,
+    development_ks,
+    parse_ks,
+    step_offset,
+)
 from aoa_vs.calibration import read_design  # noqa: E402
 from aoa_vs.errors import AoaVsError, ConfigError  # noqa: E402
 from aoa_vs.fileio import json_text, write_text_atomic  # noqa: E402
@@ -53,7 +61,7 @@ from aoa_vs.monitor.detector import MonitorConfig  # noqa: E402
 from aoa_vs.monitor.report import monitor_dataset  # noqa: E402
 
 REGIMES = ("landing", "takeoff", "clean")
-SEED_STEPS = {"reported": 10_000, "development": 1_000}
+SEED_STEPS = {"reported": REPORTED_STEP, "development": DEVELOPMENT_STEP}
 #: (summary target key, label, format)
 TARGETS = (
     ("stuck_2deg_within_1s", "stuck >= 2 deg within 1 s (>= 99 %)"),
@@ -66,8 +74,7 @@ TARGETS = (
 def campaign(regime: str, k: int, step: int, validation_flights: int | None):
     """``scenarios/faults-<regime>.toml`` at seed ``seed + step k`` (first N validation
     flights when given)."""
-    sc = load_scenario(REPO / "scenarios" / f"faults-{regime}.toml")
-    sc = replace(sc, seed=sc.seed + step * k)
+    (sc,) = seeded([REPO / "scenarios" / f"faults-{regime}.toml"], step_offset(step, k))
     if validation_flights is not None:
         v = sc.splits["validation"]
         sc = replace(sc, splits={**sc.splits, "validation": SplitSpec(
@@ -328,23 +335,15 @@ def main(kind, ks, regimes, validation_flights, jobs, compare, generate_only, ma
         click.echo(m, err=True)
 
     try:
-        k_list = [int(x) for x in ks.split(",") if x.strip()]
+        k_list = development_ks(ks, "--k") if kind == "development" else parse_ks(ks, "--k")
         regs = [r.strip() for r in regimes.split(",") if r.strip()]
         bad = [r for r in regs if r not in REGIMES]
         # k = 0 (the scenario's own seed) is a development seed, never a reported one
         k_min = 1 if kind == "reported" else 0
-        if bad or not k_list or min(k_list) < k_min:
+        if bad or min(k_list) < k_min:
             raise ConfigError(f"--regimes {regimes!r} / --k {ks!r}: regimes of "
                               f"{', '.join(REGIMES)}, k >= {k_min}")
         step = SEED_STEPS[kind]
-        # a development seed seed + 1000 k with k a multiple of 10 IS a reported seed
-        # (k = 10 is REPORTED k = 1): never design on those
-        ratio = SEED_STEPS["reported"] // step
-        seen = [k for k in k_list if kind == "development" and k and k % ratio == 0]
-        if seen:
-            raise ConfigError(f"--k {ks!r}: development k = {', '.join(map(str, seen))} "
-                              "give the REPORTED seeds k = "
-                              f"{', '.join(str(k // ratio) for k in seen)}")
         t0 = time.perf_counter()
         where = results if kind == "reported" else out / kind
         if markdown_only:

@@ -9,8 +9,9 @@ recommended sensor, unchanged) and validates on the validation flights: max over
 the mean |error| (MSE, eq. 21) and of the peak |error| (PSE, eq. 22), in deg, against the true
 AoA and against the measured vane signal (what the monitor and a flight-test comparison see).
 
-Seeds: the DEVELOPMENT seeds of the team brief, scenario seed + 1000 k, k = 1, 2, 3; the
-table gives the median and the worst of the three per regime and variant.
+Seeds: the DEVELOPMENT seeds of the team brief, scenario seed + 1000 k, k = 1, 2, 3 (k = 10,
+20, ... are refused: REPORTED seeds, :mod:`aoa_vs.assess.seeds`); the table gives the median
+and the worst of the three per regime and variant.
 
 A variant is data (:class:`Variant`: a name, scenario overrides merged into every regime's
 scenario, an aircraft name), so a new row is a few lines in :data:`VARIANTS`.
@@ -50,15 +51,20 @@ from typing import Any
 
 import numpy as np
 
-from aoa_vs.assess.metrics import mean_abs_error, peak_abs_error
-from aoa_vs.dataset import flight_path, load_flights, write_flight
-from aoa_vs.fileio import write_text_atomic
-from aoa_vs.flightgen.airframe import load_airframe
-from aoa_vs.flightgen.campaign import flight_id, quiet_native_stdout
-from aoa_vs.flightgen.conditions import draw_flight
-from aoa_vs.flightgen.flight import effective_regime, fly, measure_flight
-from aoa_vs.flightgen.scenario import parse_scenario
-from aoa_vs.ident import FitConfig, fit_dataset
+# this tree's package (the shared venv's editable install may be another checkout)
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from aoa_vs.assess.metrics import mean_abs_error, peak_abs_error  # noqa: E402
+from aoa_vs.assess.seeds import development_ks, development_offset, seeded_toml  # noqa: E402
+from aoa_vs.dataset import flight_path, load_flights, write_flight  # noqa: E402
+from aoa_vs.errors import ConfigError  # noqa: E402
+from aoa_vs.fileio import write_text_atomic  # noqa: E402
+from aoa_vs.flightgen.airframe import load_airframe  # noqa: E402
+from aoa_vs.flightgen.campaign import flight_id, quiet_native_stdout  # noqa: E402
+from aoa_vs.flightgen.conditions import draw_flight  # noqa: E402
+from aoa_vs.flightgen.flight import effective_regime, fly, measure_flight  # noqa: E402
+from aoa_vs.flightgen.scenario import parse_scenario  # noqa: E402
+from aoa_vs.ident import FitConfig, fit_dataset  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "bench" / "results"
@@ -123,11 +129,11 @@ def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 def scenario_data(variant: Variant, regime: str, step: int) -> dict[str, Any]:
     """The scenario mapping of one campaign of ``variant`` (development seed ``step``)."""
     path = ROOT / "scenarios" / f"{regime}.toml"
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    text = seeded_toml(path.read_text(encoding="utf-8"), development_offset(step), str(path))
+    data = tomllib.loads(text)
     data = merge(data, BASELINE) if variant.on_baseline else data
     data = merge(data, variant.overrides)
     data["aircraft"] = variant.aircraft
-    data["seed"] = int(data["seed"]) + 1000 * step
     data["name"] = regime
     return data
 
@@ -321,7 +327,10 @@ def main(argv: list[str] | None = None) -> int:
         return report(cached_results(), time.perf_counter())
     rows = [VARIANTS[int(i)] for i in a.variants.split(",")] if a.variants else list(VARIANTS)
     regimes = [r for r in a.regimes.split(",") if r]
-    steps = [int(s) for s in a.seeds.split(",") if s]
+    try:
+        steps = development_ks(a.seeds, "--seeds")
+    except ConfigError as exc:
+        ap.error(str(exc))
     cfg = FitConfig.from_toml(FIT_CONFIG)
     t0 = time.perf_counter()
     results = []

@@ -20,7 +20,8 @@ The states before ``approach`` build the rj90 from this tree's ``aircraft/rj90/b
 with the baseline's configuration parameters (and ``MACH_EFFECTS`` off for ``bend``) into a
 temporary aircraft folder that ``AOA_VS_AIRCRAFT_PATH`` puts first; the states before ``crew``
 fly the baseline's scenario files with ``speed = "uniform"`` (their old draws). For every state
-and DEVELOPMENT seed (scenario seed + 1000 k, k in ``--seeds``) the paper-size campaigns are
+and DEVELOPMENT seed (scenario seed + 1000 k, k in ``--seeds``; k = 10, 20, ... are refused,
+being REPORTED seeds: :mod:`aoa_vs.assess.seeds`) the paper-size campaigns are
 generated, ``scenarios/fit-paper.toml`` is fitted and validated against the true AoA: max MSE
 and max PSE over the 28 validation flights (eqs. 21-22), and the same model on the noise-free
 inputs. Writes ``bench/results/realism-aero.md`` and ``.json``: median and worst over the seeds.
@@ -42,6 +43,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from aoa_vs.assess.seeds import development_ks, development_offset, seeded_toml  # noqa: E402
+from aoa_vs.errors import ConfigError  # noqa: E402
+
 RESULTS = ROOT / "bench" / "results"
 REGIMES = ("landing", "takeoff", "clean")
 STATES = {  # name -> (label, regimes measured)
@@ -139,9 +145,7 @@ def build_variant(state: str, base: Path, dest: Path) -> Path:
 
 def scenario_copy(src: Path, dest: Path, k: int, uniform: bool) -> Path:
     """``src`` with seed + 1000 k (a development seed), optionally ``speed = "uniform"``."""
-    text = src.read_text(encoding="utf-8")
-    seed = int(re.search(r"^seed\s*=\s*(\d+)", text, re.M).group(1))
-    text = re.sub(r"^seed\s*=\s*\d+", f"seed = {seed + 1000 * k}", text, count=1, flags=re.M)
+    text = seeded_toml(src.read_text(encoding="utf-8"), development_offset(k), str(src))
     if uniform and not re.search(r"^speed\s*=", text, re.M):
         text = re.sub(r"^\[conditions\][^\n]*\n", lambda m: m.group(0) + 'speed = "uniform"\n',
                       text, count=1, flags=re.M)
@@ -254,7 +258,10 @@ def main(argv: list[str] | None = None) -> int:
     if bad:
         raise SystemExit(f"--states: unknown state(s) {', '.join(bad)} (one of "
                          f"{', '.join(STATES)})")
-    seeds = [int(k) for k in args.seeds.split(",")]
+    try:
+        seeds = development_ks(args.seeds, "--seeds")
+    except ConfigError as exc:
+        ap.error(str(exc))
     out = args.out.resolve()
     results: dict[str, dict[int, dict]] = {s: {} for s in states}
     for k in seeds:  # seed-major: a partial run has every change at the first seeds

@@ -6,8 +6,9 @@ paper-size campaigns of ``scenarios/{landing,takeoff,clean}.toml`` (generated wi
 estimation flights (flight i in fold i mod 3, the structure flights always in training): max
 MSE and max PSE in deg against the true AoA over the held-out flights. The dev seeds'
 validation flights are scored too (the team's seed rule allows looking at them); the REPORTED
-seeds (+10000 k) are never touched. Writes ``bench/results/design-realistic.json`` (the
-candidates' table; the prose of ``design-realistic.md`` reads it).
+seeds (+10000 k) are never touched (k = 10, 20, ... refused: :mod:`aoa_vs.assess.seeds`).
+Writes ``bench/results/design-realistic.json`` (the candidates' table; the prose of
+``design-realistic.md`` reads it).
 
 Usage: ``python bench/design_realistic.py --data out/dev --seeds 1,2,3``
 (generate first: scenario copies with ``seed`` moved by 1000 k, ``aoa-vs generate ... --out
@@ -17,14 +18,20 @@ out/dev/k<k>``).
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import click
 import numpy as np
 
-from aoa_vs.dataset import list_flight_files, read_flight
-from aoa_vs.ident import FitConfig
-from aoa_vs.ident.model import FPNARX
+# this tree's package (the shared venv's editable install may be another checkout)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from aoa_vs.assess.seeds import DEVELOPMENT_STEP, development_ks  # noqa: E402
+from aoa_vs.dataset import list_flight_files, read_flight  # noqa: E402
+from aoa_vs.errors import ConfigError  # noqa: E402
+from aoa_vs.ident import FitConfig  # noqa: E402
+from aoa_vs.ident.model import FPNARX  # noqa: E402
 
 REGIMES = ("landing", "takeoff", "clean")
 METRICS = ("cv_mse", "cv_pse", "val_mse", "val_pse")
@@ -87,11 +94,15 @@ def score(cfg: FitConfig, struct, est, val, folds: int = 3) -> dict[str, float]:
 
 @click.command()
 @click.option("--data", type=click.Path(file_okay=False, path_type=Path), default="out/dev")
-@click.option("--seeds", default="1,2,3", help="Development k's (DATA/k<k>).")
+@click.option("--seeds", default="1,2,3",
+              help="Development k's (DATA/k<k>; not a multiple of 10: those are REPORTED seeds).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path),
               default="bench/results/design-realistic-candidates.json")
 def main(data: Path, seeds: str, out: Path) -> None:
-    ks = [int(k) for k in seeds.split(",")]
+    try:
+        ks = development_ks(seeds, "--seeds")
+    except ConfigError as exc:
+        raise click.UsageError(str(exc)) from None
     per: dict[str, dict[str, dict[str, float]]] = {n: {} for n in CANDIDATES}
     for k in ks:
         for regime in REGIMES:
@@ -108,7 +119,8 @@ def main(data: Path, seeds: str, out: Path) -> None:
                         for v in [[rows[f"k{k}:{r}"][m] for k in ks]]}
                     for r in REGIMES}
              for name, rows in per.items()}
-    out.write_text(json.dumps({"seeds_k": ks, "step": 1000, "candidates": table}, indent=1))
+    out.write_text(json.dumps({"seeds_k": ks, "step": DEVELOPMENT_STEP, "candidates": table},
+                              indent=1))
 
 
 if __name__ == "__main__":  # pragma: no cover

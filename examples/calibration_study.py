@@ -8,8 +8,9 @@
 numbers the README quotes (``calibration.md``); the development run writes
 ``calibration-dev.md``.
 
-Per development seed k (the brief's rule: each scenario file's own seed for k = 0, seed +
-1000 k for k = 1, 2, 3; never the REPORTED seeds + 10000 k) and regime it
+Per development seed k (the team's rule, :mod:`aoa_vs.assess.seeds`: each scenario file's
+own seed for k = 0, seed + 1000 k else, by default k = 1, 2, 3; never the REPORTED seeds
++ 10000 k, so k = 10, 20, ... are refused) and regime it
 
 1. generates the paper campaign ``scenarios/<regime>.toml`` (light turbulence) and the
    weight-check campaign ``scenarios/weight-check-<regime>.toml`` (360 flights of 40 s, a
@@ -59,15 +60,19 @@ from aoa_vs.assess.calibrated import (  # noqa: E402
 )
 from aoa_vs.assess.metrics import flight_metrics  # noqa: E402
 from aoa_vs.assess.paper import (  # noqa: E402
-    DEV_SEED_STEP,
     REGIMES,
-    SEED_STEP,
     SeedRun,
     generate_seeds,
     machine,
     parse_regimes,
     scenario_files,
     seeded,
+)
+from aoa_vs.assess.seeds import (  # noqa: E402
+    DEVELOPMENT_STEP,
+    REPORTED_STEP,
+    development_ks,
+    step_offset,
 )
 from aoa_vs.calibration import (  # noqa: E402
     REFUSED,
@@ -303,14 +308,12 @@ def markdown(payload: dict[str, Any]) -> str:
 
 def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
               calibration: Path | None, dev_seeds: Sequence[int], regimes: Sequence[str],
-              jobs: int, reuse_data: bool, log, step: int = DEV_SEED_STEP) -> dict[str, Any]:
-    if step == DEV_SEED_STEP and any(k < 0 or k > 3 for k in dev_seeds):
-        raise ConfigError("--dev-seeds: development seeds are k = 0 (own), 1, 2, 3")
+              jobs: int, reuse_data: bool, log, step: int = DEVELOPMENT_STEP) -> dict[str, Any]:
     campaigns = {"light": scenario_files(scenarios, regimes, None),
                  "weight": [scenarios / f"weight-check-{r}.toml" for r in regimes]}
     scenario_files(scenarios, [f"weight-check-{r}" for r in regimes], None)  # all exist
     cfg = fit_config_with(fit_config, calibration)
-    runs = [SeedRun(k, step * k, out / f"seed-k{k}") for k in dev_seeds]
+    runs = [SeedRun(k, step_offset(step, k), out / f"seed-k{k}") for k in dev_seeds]
     t0 = time.perf_counter()
     generate_seeds(runs, campaigns, jobs, reuse_data, log)
     log(f"generated in {time.perf_counter() - t0:.0f} s")
@@ -325,8 +328,9 @@ def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
     names = [sc.name for sc in seeded(files, 0)]
     payload: dict[str, Any] = {
         "dev_seeds": {"rule": f"scenario seed + {step} k", "k": list(dev_seeds),
-                      "kind": "reported" if step == SEED_STEP else "development",
-                      "option": f" --reported {len(dev_seeds)}" if step == SEED_STEP else "",
+                      "kind": "reported" if step == REPORTED_STEP else "development",
+                      "option": f" --reported {len(dev_seeds)}" if step == REPORTED_STEP
+                      else "",
                       "seeds": {name: [sc.seed for run in runs
                                        for sc in seeded([p], run.offset)]
                                 for name, p in zip(names, files, strict=True)}},
@@ -345,7 +349,7 @@ def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
                  for name in ("validation", "stuck", "weight_check") for row in raw[(r, k)][name]]
     pd.DataFrame(rows).to_parquet(out / "flights.parquet", index=False)
     table = markdown(payload)
-    name = "calibration" if step == SEED_STEP else "calibration-dev"
+    name = "calibration" if step == REPORTED_STEP else "calibration-dev"
     write_text_atomic(results / f"{name}.md", table)
     write_text_atomic(results / f"{name}.json", json_text(payload))
     log(f"wrote {results / (name + '.md')} ({(time.perf_counter() - t0) / 60:.1f} min on "
@@ -366,7 +370,8 @@ def run_study(out: Path, results: Path, scenarios: Path, fit_config: Path,
               default=REPO / "examples" / "calibration.toml", show_default=True,
               help="TOML file whose [calibration] table is added to the fit configuration.")
 @click.option("--dev-seeds", default="0,1,2,3", show_default=True,
-              help="Development seeds k: 0 = the files' own, k = seed + 1000 k.")
+              help="Development seeds k: 0 = the files' own, k = seed + 1000 k (not a "
+                   "multiple of 10: those are REPORTED seeds).")
 @click.option("--reported", type=click.IntRange(min=1), default=None,
               help="Run the REPORTED seeds k = 1..N (seed + 10000 k) instead of --dev-seeds.")
 @click.option("--regimes", default=",".join(REGIMES), show_default=True)
@@ -378,9 +383,9 @@ def main(out, results, scenarios, fit_config, calibration, dev_seeds, reported, 
     """Measure the calibration and the weight check on development (or reported) seeds."""
     try:
         if reported:
-            ks, step = list(range(1, reported + 1)), SEED_STEP
+            ks, step = list(range(1, reported + 1)), REPORTED_STEP
         else:
-            ks, step = [int(x) for x in dev_seeds.split(",") if x.strip()], DEV_SEED_STEP
+            ks, step = development_ks(dev_seeds, "--dev-seeds"), DEVELOPMENT_STEP
         payload = run_study(out, results, scenarios, fit_config, calibration, ks,
                             parse_regimes(regimes), jobs, reuse_data,
                             lambda m: click.echo(m, err=True), step)

@@ -16,7 +16,7 @@ Steps, for each seed:
    (PSE <= 1.1 deg) and our goal (PSE <= 0.5 deg and MSE <= 0.08 deg on the validation flights,
    against the true AoA), with diagnostics of what limits the error.
 
-Seeds (the team's rule, :data:`SEED_STEP`): ``--seeds N`` (default 5) runs N independent
+Seeds (the team's rule, :mod:`aoa_vs.assess.seeds`): ``--seeds N`` (default 5) runs N independent
 repetitions with every scenario file's seed moved by ``10000 k``, k = 1..N (the REPORTED
 seeds: landing 10101, 20101, ...), into ``OUT/seed-k<k>/{data,models,report}``; the table gives
 per regime and estimator the median and the worst seed of max MSE and max PSE, ``paper.json``
@@ -45,7 +45,7 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +56,7 @@ from ..errors import AoaVsError, ConfigError
 from ..fileio import json_text, write_text_atomic
 from .assessment import GOAL_MSE_DEG, GOAL_PSE_DEG, PAPER_PSE_DEG, VS, assess
 from .diagnostics import limit_tables
+from .seeds import DEVELOPMENT_STEP, REPORTED_STEP, seeded_toml, step_offset
 from .validate import write_report
 
 REGIMES = ("landing", "takeoff", "clean")
@@ -213,10 +214,6 @@ def markdown_table(summary: dict[str, Any], diag: dict[str, Any], timing: dict[s
 
 # ----------------------------------------------------------------------------- seeds
 
-#: The team's seed rules: REPORTED seeds are ``seed + SEED_STEP * k``, development seeds
-#: ``seed + DEV_SEED_STEP * k``, k = 1, 2, ... (``seed`` is each scenario file's own).
-SEED_STEP = 10_000
-DEV_SEED_STEP = 1_000
 METRICS = ("max_mean_abs_error_deg", "max_peak_abs_error_deg")
 
 
@@ -234,20 +231,26 @@ class SeedRun:
     root: Path
 
 
-def seed_runs(out: Path, seeds: int, step: int = SEED_STEP) -> list[SeedRun]:
-    """``seeds = 0``: the files' own seeds; else k = 1..seeds with offset ``step * k``."""
+def seed_runs(out: Path, seeds: int, step: int = REPORTED_STEP) -> list[SeedRun]:
+    """``seeds = 0``: the files' own seeds; else k = 1..seeds with offset ``step * k``
+    (:func:`~aoa_vs.assess.seeds.step_offset`: at the development step, k = 10, 20, ... are
+    REPORTED seeds and refused)."""
     if seeds < 0 or step < 1:
         raise ConfigError(f"--seeds {seeds} / --seed-step {step}: need seeds >= 0, step >= 1")
     if seeds == 0:
         return [SeedRun(0, 0, Path(out))]
-    return [SeedRun(k, step * k, Path(out) / f"seed-k{k}") for k in range(1, seeds + 1)]
+    try:
+        return [SeedRun(k, step_offset(step, k), Path(out) / f"seed-k{k}")
+                for k in range(1, seeds + 1)]
+    except ConfigError as exc:
+        raise ConfigError(f"--seeds {seeds} / --seed-step {step}: {exc}") from None
 
 
 def seeded(paths: Sequence[Path], offset: int) -> list[Any]:
     """The scenarios of ``paths`` with every seed moved by ``offset`` (loaded and checked)."""
     from ..flightgen.scenario import load_scenario
 
-    return [replace(sc, seed=sc.seed + offset) for sc in map(load_scenario, paths)]
+    return [load_scenario(p, lambda text, p=p: seeded_toml(text, offset, str(p))) for p in paths]
 
 
 def aggregate(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -432,7 +435,7 @@ def run_paper(
     reuse_data: bool = False,
     aircraft: str = DEFAULT_AIRCRAFT,
     seeds: int = 0,
-    seed_step: int = SEED_STEP,
+    seed_step: int = REPORTED_STEP,
     log=print,
 ) -> dict[str, Any]:
     """Run the whole experiment into ``out``; return the JSON written to ``results``.
@@ -510,7 +513,7 @@ def run_paper(
         first = done[runs[0].k]["summary"]
         payload |= {
             "seeds": {"rule": f"scenario seed + {seed_step} k", "step": seed_step,
-                      "k": [run.k for run in runs], "reported": seed_step == SEED_STEP,
+                      "k": [run.k for run in runs], "reported": seed_step == REPORTED_STEP,
                       "light": {sc.name: [r["seeds"][sc.name] for r in run_rows]
                                 for sc in seeded(light, 0)}},
             "aggregate": aggregate(run_rows),
@@ -657,10 +660,13 @@ def _per_seed_rows(runs: Sequence[Mapping[str, Any]], regimes: Sequence[str], ma
 @click.option("--fit-config", type=click.Path(dir_okay=False, path_type=Path), default=None)
 @click.option("--regimes", default=",".join(REGIMES), show_default=True)
 @click.option("--seeds", type=int, default=5, show_default=True,
-              help="Independent seeds: scenario seed + SEED_STEP k, k = 1..N; 0 = the "
-                   "scenario files' own seeds, once (the single-run table).")
-@click.option("--seed-step", type=int, default=SEED_STEP, show_default=True,
-              help=f"{SEED_STEP}: the REPORTED seeds; {DEV_SEED_STEP}: development seeds.")
+              help="Independent seeds: scenario seed + STEP k (--seed-step), k = 1..N; 0 = "
+                   "the scenario files' own seeds, once (the single-run table).")
+@click.option("--seed-step", type=int, default=REPORTED_STEP, show_default=True,
+              help=f"{REPORTED_STEP} is the REPORTED step (the seeds results quote); "
+                   f"{DEVELOPMENT_STEP}: development seeds (k = 10, 20, ... refused: they are "
+                   "REPORTED seeds); any other step is the user's own experiment "
+                   "(aoa_vs.assess.seeds).")
 @click.option("--reuse-data/--regenerate", default=False, show_default=True,
               help="Keep existing generated data sets under OUT.")
 @click.option("--aircraft", default=DEFAULT_AIRCRAFT, show_default=True,

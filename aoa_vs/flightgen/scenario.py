@@ -407,13 +407,16 @@ def section_appliers(scenario: Scenario) -> list[tuple[str, Callable[..., Any]]]
 # --- parsing: TOML values into the dataclasses, which check them ----------------------------
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, edit: Callable[[str], str] | None = None) -> Scenario:
     """Read and validate a scenario file.
 
     Parameters
     ----------
     path : str or path-like
         A TOML scenario (see :func:`aoa_vs.resources.scenario_path` for shipped names).
+    edit : callable, optional
+        Rewrites the file's text before it is parsed (the scenario at a moved seed:
+        :func:`aoa_vs.assess.paper.seeded`).
 
     Returns
     -------
@@ -426,7 +429,7 @@ def load_scenario(path: str | Path) -> Scenario:
         value out of range).
     """
     path = Path(path)
-    return read_scenario(read_toml(path, "scenario file"), default_name=path.stem)
+    return read_scenario(read_toml(path, "scenario file", edit), default_name=path.stem)
 
 
 def parse_scenario(data: Mapping[str, Any], source: str = "<memory>",

@@ -1,3 +1,4 @@
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -216,17 +217,21 @@ def test_run_paper_end_to_end(tmp_path):
 
 def test_seed_rule():
     """REPORTED seeds: scenario seed + 10000 k, k = 1..N; development: + 1000 k; 0: own."""
-    from aoa_vs.assess.paper import DEV_SEED_STEP, SEED_STEP, seed_runs
+    from aoa_vs.assess.paper import seed_runs
+    from aoa_vs.assess.seeds import DEVELOPMENT_STEP
 
     runs = seed_runs(Path("o"), 3)
     assert [(r.k, r.offset) for r in runs] == [(1, 10000), (2, 20000), (3, 30000)]
     assert [r.root for r in runs] == [Path("o/seed-k1"), Path("o/seed-k2"), Path("o/seed-k3")]
-    assert SEED_STEP == 10000 and DEV_SEED_STEP == 1000
-    assert [r.offset for r in seed_runs(Path("o"), 2, DEV_SEED_STEP)] == [1000, 2000]
+    assert [r.offset for r in seed_runs(Path("o"), 2, DEVELOPMENT_STEP)] == [1000, 2000]
     own = seed_runs(Path("o"), 0)
     assert len(own) == 1 and own[0].k == 0 and own[0].offset == 0 and own[0].root == Path("o")
     with pytest.raises(ConfigError):
         seed_runs(Path("o"), -1)
+    # development k = 10 is REPORTED k = 1; another step is the user's own (unpoliced)
+    with pytest.raises(ConfigError, match="--seeds 10 / --seed-step 1000: .*REPORTED seed k = 1"):
+        seed_runs(Path("o"), 10, DEVELOPMENT_STEP)
+    assert seed_runs(Path("o"), 5, 2000)[-1].offset == 10000
 
 
 def test_seeded_scenarios_move_only_the_seed(tmp_path):
@@ -239,6 +244,7 @@ def test_seeded_scenarios_move_only_the_seed(tmp_path):
     assert moved.seed == own.seed + 20000 == 20101
     assert moved.name == own.name and moved.splits == own.splits
     assert moved.conditions == own.conditions and moved.digest != own.digest
+    assert moved == replace(own, seed=20101)  # what the loaded scenario moved gave before
 
 
 def _row(regime, mse, pse, estimator="fp-narx", dataset="light", split="validation"):
@@ -274,7 +280,8 @@ def test_run_paper_over_two_seeds(tmp_path):
     table gives median and worst, paper.json every seed's rows and the seeds flown."""
     import json
 
-    from aoa_vs.assess.paper import DEV_SEED_STEP, run_paper
+    from aoa_vs.assess.paper import run_paper
+    from aoa_vs.assess.seeds import DEVELOPMENT_STEP
     from aoa_vs.dataset import read_meta
 
     sc = tmp_path / "scenarios"
@@ -284,7 +291,7 @@ def test_run_paper_over_two_seeds(tmp_path):
     logs: list[str] = []
     payload = run_paper(tmp_path / "out", scenarios=sc, results=tmp_path / "results", jobs=2,
                         regimes=("landing",), turbulence=(), log=logs.append, seeds=2,
-                        seed_step=DEV_SEED_STEP,
+                        seed_step=DEVELOPMENT_STEP,
                         fit_config=Path(__file__).parents[2] / "scenarios" / "fit-paper.toml")
     on_disk = json.loads((tmp_path / "results" / "paper.json").read_text())
     md = (tmp_path / "results" / "paper.md").read_text()
