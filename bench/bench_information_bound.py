@@ -249,7 +249,9 @@ def markdown(rows: list[dict[str, Any]], ks: list[int]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--k", default="1,2,3", help="development seeds k (seed + 1000 k)")
+    ap.add_argument("--k", default="1,2,3",
+                    help="development seeds k (seed + 1000 k; 1,2,3 or 4-7; not a multiple "
+                         "of 10)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=REPO / "out" / "bound")
     ap.add_argument("--results", type=Path, default=REPO / "bench" / "results")

@@ -314,7 +314,8 @@ def _sha(digest: str | None) -> str:
 @click.command()
 @click.option("--seeds", "kind", type=click.Choice(list(SEED_STEPS)), default="development",
               show_default=True)
-@click.option("--k", "ks", default="1,2,3", show_default=True)
+@click.option("--k", "ks", default="1,2,3", show_default=True,
+              help="Seeds k (1,2,3 or 4-7); development k not a multiple of 10.")
 @click.option("--regimes", default=",".join(REGIMES), show_default=True)
 @click.option("--validation-flights", type=click.IntRange(min=1), default=None,
               help="Fly only the first N validation flights of each campaign.")

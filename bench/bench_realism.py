@@ -319,7 +319,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--variants", default="", help="comma-separated row numbers (0-based)")
     ap.add_argument("--regimes", default=",".join(REGIMES))
-    ap.add_argument("--seeds", default=",".join(map(str, SEED_STEPS)), help="k of seed+1000k")
+    ap.add_argument("--seeds", default=",".join(map(str, SEED_STEPS)),
+                    help="k of seed+1000k (1,2,3 or 4-7; not a multiple of 10)")
     ap.add_argument("--report-only", action="store_true",
                     help="write the tables from the runs cached so far (no flying, no fitting)")
     a = ap.parse_args(argv)

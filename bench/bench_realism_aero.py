@@ -250,7 +250,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "realism-aero")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--states", default=",".join(STATES))
-    ap.add_argument("--seeds", default="1,2,3", help="k of the development seeds seed + 1000 k")
+    ap.add_argument("--seeds", default="1,2,3",
+                    help="k of the development seeds seed + 1000 k (1,2,3 or 4-7; not a "
+                         "multiple of 10)")
     ap.add_argument("--note", default="", help="a line added under the table (e.g. commits)")
     args = ap.parse_args(argv)
     states = [s.strip() for s in args.states.split(",") if s.strip()]
