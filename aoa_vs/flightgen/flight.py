@@ -142,9 +142,17 @@ class FlightResult:
 
 
 def effective_regime(airframe: Airframe, scenario: Scenario) -> Regime:
-    """The aircraft's regime with the scenario's ``[configuration]`` overrides applied."""
+    """The aircraft's regime with the scenario's ``[configuration]`` overrides and its
+    ``[simulation] max_alpha_deg`` applied."""
     reg = airframe.regime(scenario.regime)
-    cfg = dict(scenario.configuration)
+    cfg: dict[str, Any] = dict(scenario.configuration)
+    top = scenario.simulation.max_alpha_deg
+    if top is not None:
+        if reg.limits.scheduled:
+            raise ConfigError(
+                f"{scenario.source}: [simulation] max_alpha_deg: the {reg.name} regime's AoA "
+                f"limit falls with Mach ({airframe.path}); change its schedule there")
+        cfg["limits"] = dataclasses.replace(reg.limits, max_alpha_deg=top)
     return dataclasses.replace(reg, **cfg) if cfg else reg
 
 

@@ -15,6 +15,8 @@ A scenario file describes one campaign for one aircraft and one regime::
     rate_hz = 100                   # integration rate, a multiple of 50 Hz
     settle_s = 5.0                  # flown after trim, before logging starts
     max_attempts = 10               # draws per flight before the campaign gives up
+    max_alpha_deg = 18.0            # optional: the envelope check's AoA limit for these
+                                    # flights (default the aircraft's stall warning)
 
     [splits.structure]
     flights = 10
@@ -108,11 +110,19 @@ class SplitSpec:
 
 @dataclass(frozen=True)
 class SimulationSpec:
-    """JSBSim integration rate, the time flown after trim before logging, draws per flight."""
+    """JSBSim integration rate, the time flown after trim before logging, draws per flight,
+    and optionally the AoA at which the envelope check rejects a flight.
+
+    ``max_alpha_deg`` replaces the regime's low-speed AoA limit (the aircraft's stall
+    warning, ``Limits.max_alpha_deg``) for this scenario's flights, e.g. the stall AoA itself
+    for a validation campaign in severe turbulence, whose gusts alone pass the stall warning
+    on most climb-outs: rejecting those would keep only the calmest draws.
+    """
 
     rate_hz: int = 100
     settle_s: float = 5.0
     max_attempts: int = 10
+    max_alpha_deg: float | None = None
 
     def __post_init__(self) -> None:
         f = Fields(self)
@@ -120,6 +130,7 @@ class SimulationSpec:
         f.that(rate % 50 == 0, "rate_hz", f"{rate} is not a multiple of 50 Hz (the log rate)")
         f.number("settle_s", 0.0, 600.0)
         f.integer("max_attempts", 1, 1000)
+        f.number("max_alpha_deg", 0.0, 90.0, lo_open=True, optional=True)
 
 
 #: ConditionRanges field -> (lowest, highest) value its [min, max] may take.
@@ -346,6 +357,10 @@ class Scenario:
         """Plain-JSON form (what the hash covers and the flight metadata records)."""
         d = asdict(self)
         d.pop("source")
+        if self.simulation.max_alpha_deg is None:
+            # absent when unset: the digests (and the flights' bytes) of the scenarios
+            # written before the option existed stay what they were
+            d["simulation"].pop("max_alpha_deg")
         d["sections"] = {k: _plain(v) for k, v in self.sections.items()}
         return _plain(d)
 
@@ -479,7 +494,8 @@ def _simulation(t: Table) -> SimulationSpec:
     d = SimulationSpec()
     return t.make(SimulationSpec, rate_hz=t.integer("rate_hz", d.rate_hz),
                   settle_s=t.number("settle_s", d.settle_s),
-                  max_attempts=t.integer("max_attempts", d.max_attempts))
+                  max_attempts=t.integer("max_attempts", d.max_attempts),
+                  max_alpha_deg=t.number("max_alpha_deg", d.max_alpha_deg))
 
 
 def _conditions(t: Table) -> ConditionRanges:

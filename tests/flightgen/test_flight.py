@@ -9,11 +9,19 @@ import pandas as pd
 import pytest
 
 from aoa_vs.dataset import REQUIRED_COLUMNS, validate_frame
+from aoa_vs.errors import ConfigError
 from aoa_vs.flightgen.airframe import load_airframe
 from aoa_vs.flightgen.chain import REALISTIC, Installation
 from aoa_vs.flightgen.chain.bus import hold_indices
 from aoa_vs.flightgen.conditions import draw_flight
-from aoa_vs.flightgen.flight import MEASURED, TAIL_S, fly, measure_flight
+from aoa_vs.flightgen.flight import (
+    MEASURED,
+    TAIL_S,
+    effective_airframe,
+    effective_regime,
+    fly,
+    measure_flight,
+)
 from aoa_vs.flightgen.scenario import load_scenario
 from aoa_vs.flightgen.sensors import DEFAULTS, first_order_lag, true_name
 from aoa_vs.flightgen.trim import Condition, trim_flight
@@ -297,3 +305,24 @@ def test_a_record_measured_through_another_chain_is_that_chain_s_flight(tmp_path
     assert direct.record is None
     pd.testing.assert_frame_equal(frame, direct.frame, check_exact=True)
     assert meta == direct.meta
+
+
+def test_scenario_alpha_limit_replaces_the_regimes_low_speed_limit(setup):
+    sc, af, reg = setup
+    raised = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation,
+                                                                    max_alpha_deg=18.0))
+    lim = effective_regime(af, raised).limits
+    assert lim.max_alpha_deg == 18.0 and reg.limits.max_alpha_deg == pytest.approx(13.73)
+    assert dataclasses.replace(lim, max_alpha_deg=reg.limits.max_alpha_deg) == reg.limits
+    # what trim and the loop read
+    assert effective_airframe(af, raised).regime(sc.regime).limits == lim
+    assert effective_regime(af, sc) == reg  # unset: the aircraft's own
+
+
+def test_scenario_alpha_limit_refused_where_the_limit_falls_with_mach(setup):
+    sc, af, _ = setup
+    clean = dataclasses.replace(sc, regime="clean", simulation=dataclasses.replace(
+        sc.simulation, max_alpha_deg=13.0))
+    assert af.regime("clean").limits.scheduled
+    with pytest.raises(ConfigError, match=r"clean regime's AoA limit falls with Mach"):
+        effective_regime(af, clean)

@@ -221,3 +221,27 @@ def test_faults_table_goes_through_the_section_registry(tmp_path):
     p.write_text(scenario_text(extra="\n[faults]\nonset_s = [2, 5]\nbogus = 1\n"))
     with pytest.raises(ConfigError, match=r"unknown key 'faults.bogus' in \[faults\]"):
         load_scenario(p)
+
+
+def _with_alpha_limit(tmp_path, value: str):
+    p = tmp_path / "lim.toml"
+    p.write_text(scenario_text().replace("settle_s = 2.0",
+                                         f"settle_s = 2.0\nmax_alpha_deg = {value}"))
+    return p
+
+
+def test_alpha_limit_override_is_parsed_and_absent_from_the_digest_when_unset(tmp_path):
+    plain = load_scenario(write_scenario(tmp_path, "plain"))
+    assert plain.simulation.max_alpha_deg is None
+    # unset, the key is not in what the digest covers: older campaigns keep their digests
+    assert "max_alpha_deg" not in plain.to_dict()["simulation"]
+    raised = load_scenario(_with_alpha_limit(tmp_path, "18.0"))
+    assert raised.simulation.max_alpha_deg == 18.0
+    assert raised.to_dict()["simulation"]["max_alpha_deg"] == 18.0
+    assert raised.digest != plain.digest
+
+
+@pytest.mark.parametrize("value", ["0.0", "-3.0", "91.0", "'high'"])
+def test_alpha_limit_override_out_of_range_is_refused(tmp_path, value):
+    with pytest.raises(ConfigError, match=r"lim\.toml.*simulation\.max_alpha_deg"):
+        load_scenario(_with_alpha_limit(tmp_path, value))
