@@ -64,11 +64,11 @@ def scenario(n_flights: int = N_FLIGHTS):
     }, source="bench")
 
 
-def _flown_s(sc) -> float:
-    """Simulated seconds of one flight as the loop flies it (settle, log, gust-lead tail)."""
-    tail = TAIL_S if sc.chain.vane_gust_lead else 0.0
-    n = round(SETTLE_S * LOG_RATE_HZ) + round(DURATION_S * LOG_RATE_HZ) + 1 \
-        + round(tail * LOG_RATE_HZ)
+def _flown_s(sc, split: str = "validation") -> float:
+    """Simulated seconds of one ``split`` flight as the loop flies it (settle, log, gust-lead
+    tail; :func:`aoa_vs.flightgen.flight.fly`)."""
+    n = (round(sc.simulation.settle_s * LOG_RATE_HZ)
+         + round(sc.splits[split].duration_s * LOG_RATE_HZ) + 1 + flight_mod.tail_steps(sc))
     return n / LOG_RATE_HZ
 
 
@@ -82,13 +82,14 @@ def bare_flight(sc, split: str, index: int, reads: bool = False) -> tuple[float,
     """
     af = _airframe(sc.aircraft)
     eaf, reg = effective_airframe(af, sc), effective_regime(af, sc)
-    steps = round(_flown_s(sc) * RATE_HZ)
-    per_log = RATE_HZ // LOG_RATE_HZ
-    n_settle = round(SETTLE_S * LOG_RATE_HZ)
+    rate = sc.simulation.rate_hz
+    steps = round(_flown_s(sc, split) * rate)
+    per_log = rate // LOG_RATE_HZ
+    n_settle = round(sc.simulation.settle_s * LOG_RATE_HZ)
     call = operator.call
     draw = draw_flight(sc, reg, split, index, 0)
     with quiet_native_stdout():
-        tr = trim_flight(eaf, sc.regime, flight_mod._condition(draw), RATE_HZ)
+        tr = trim_flight(eaf, sc.regime, flight_mod._condition(draw), rate)
     turb.enable_turbulence(tr.fdm, sc.turbulence, draw.turbulence_seed)
     run = tr.fdm.run
     pm = tr.fdm.get_property_manager()
@@ -125,11 +126,13 @@ def _flights(sc) -> list[tuple[str, int]]:
 
 def bare_stepping(sc, reads: bool = False) -> dict:
     """:func:`bare_flight` of every flight of ``sc``, summed."""
-    times = [bare_flight(sc, split, i, reads) for split, i in _flights(sc)]
+    flights = _flights(sc)
+    times = [bare_flight(sc, split, i, reads) for split, i in flights]
     wall, cpu = sum(t[0] for t in times), sum(t[1] for t in times)
-    n, steps = len(times), round(_flown_s(sc) * RATE_HZ)
-    sim = n * steps / RATE_HZ
-    return {"flights": n, "steps": n * steps, "simulated_s": sim, "wall_s": wall,
+    rate = sc.simulation.rate_hz
+    steps = sum(round(_flown_s(sc, split) * rate) for split, _ in flights)
+    sim = steps / rate
+    return {"flights": len(times), "steps": steps, "simulated_s": sim, "wall_s": wall,
             "cpu_s": cpu, "sim_s_per_wall_s": sim / wall, "sim_s_per_cpu_s": sim / cpu}
 
 

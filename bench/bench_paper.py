@@ -10,7 +10,14 @@ the paper driver's). The driver is not edited: the stage times come from its own
 by a small launcher (``--child``) that then calls
 the driver's ``main``. What is left (interpreter start, imports, scenario checks, the table)
 is "other". The machine is shared: ``--repeats`` runs, the median and the worst (slowest) of
-each quantity, and the load average around each run. Writes bench/results/paper-timing.json.
+each quantity, and the load average around each run.
+
+The floor: the bare JSBSim stepping (``bench_generate.bare_flight``: the trimmed aircraft, the
+turbulence, ``fdm.run()`` for the flight's whole simulated time, nothing else) of every flight
+the run generates, one full-length draw each (the redraws of rejected draws come on top),
+summed CPU over the cores. Generation cannot take less wall time than that, whatever the
+loop around JSBSim costs; with the measured fit, validate and other stages it bounds the
+whole command from below. Writes bench/results/paper-timing.json.
 
     python bench/bench_paper.py [--seeds 1|0] [--repeats 3] [--jobs 2]
 """
@@ -31,6 +38,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
 RESULTS = ROOT / "bench" / "results" / "paper-timing.json"
 TARGET_S = 30.0
 
@@ -64,6 +72,36 @@ def child(argv: list[str]) -> None:
     finally:
         acc["in_process_s"] = time.perf_counter() - t_start
         stages_file.write_text(json.dumps(acc))
+
+
+def stepping_floor(seeds: int) -> dict:
+    """CPU seconds of bare JSBSim stepping of every flight ``make paper`` generates (one
+    full-length draw per flight) for the first reported seed (``seeds = 1``) or the files'
+    own (``0``)."""
+    from bench_generate import bare_flight
+
+    from aoa_vs.assess import paper
+    from aoa_vs.flightgen.campaign import quiet_native_stdout
+
+    offset = paper.seed_runs(Path("."), seeds)[0].offset
+    levels = (None, *paper.turbulence_levels(ROOT / "scenarios", paper.REGIMES,
+                                             paper.TURBULENCE))
+    per: dict[str, float] = {}
+    load0 = os.getloadavg()[0]
+    for level in levels:
+        paths = paper.scenario_files(ROOT / "scenarios", paper.REGIMES, level)
+        for sc in paper.seeded(paths, offset):
+            cpu = 0.0
+            for split, spec in sc.splits.items():
+                for i in range(spec.flights):
+                    with quiet_native_stdout():
+                        cpu += bare_flight(sc, split, i)[1]
+            per[sc.name] = cpu
+    cores = os.cpu_count() or 1
+    total = sum(per.values())
+    return {"bare_stepping_cpu_s": total, "cores": cores,
+            "generate_floor_wall_s": total / cores, "per_scenario_cpu_s": per,
+            "loadavg_1min": [load0, os.getloadavg()[0]]}
 
 
 def one_run(seeds: int, jobs: int) -> dict:
@@ -127,6 +165,13 @@ def main(argv: list[str] | None = None) -> None:
               + ", ".join(f"{k} {v:.1f}" for k, v in r["stages_s"].items()), file=sys.stderr)
     walls = [r["wall_s"] for r in runs]
     names = list(runs[0]["stages_s"])
+    floor = stepping_floor(args.seeds)
+    rest = {k: statistics.median(r["stages_s"][k] for r in runs) for k in names
+            if k != "generate"}
+    floor["whole_command_floor_s"] = floor["generate_floor_wall_s"] + sum(rest.values())
+    print(f"floor: bare stepping {floor['bare_stepping_cpu_s']:.1f} CPU s = "
+          f"{floor['generate_floor_wall_s']:.1f} s on {floor['cores']} cores; with the other "
+          f"stages {floor['whole_command_floor_s']:.1f} s", file=sys.stderr)
     out = {
         "what": f"make paper (python -m aoa_vs.assess.paper --seeds {args.seeds} --jobs "
                 f"{args.jobs}) as one process, interpreter start to exit; stage times from the "
@@ -141,6 +186,8 @@ def main(argv: list[str] | None = None) -> None:
         "stages_s_median": {k: statistics.median(r["stages_s"][k] for r in runs)
                             for k in names},
         "share_median": {k: statistics.median(r["share"][k] for r in runs) for k in names},
+        # What no generator loop can beat: JSBSim's own stepping of the same flights.
+        "floor": floor,
         "runs": runs,
         "machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0],
                     "platform": platform.platform(),
