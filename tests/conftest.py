@@ -39,20 +39,14 @@ def meta() -> FlightMeta:
 def _in_process_cluster(n_workers: int = 2, **kwargs):
     """A Dask ``LocalCluster`` whose workers are threads of the test process.
 
-    Those threads share this process's one BLAS pool. The limited blocks of
-    :mod:`aoa_vs.threads` keep it at one thread while any worker is inside one, but some
-    tasks of ``validate`` run outside any block (an airframe's in-flight calibration,
-    ``aoa_vs.assess.calibrated.calibrate_airframe``; a figure, ``render_figure``): on a
-    worker thread their pool would have one thread or the test process's several depending
-    on whether the other worker is inside a block at that moment. So the one-thread setting
-    is put in force for the whole cluster, and a bytes comparison does not depend on timing.
+    Those threads share this process's one BLAS pool; every task the stages send to a worker
+    runs inside :func:`aoa_vs.threads.blas_threads`, whose process-wide count keeps the pool
+    at one thread while any worker is inside a block, as a worker process would have it (a
+    task run outside one would show, now and then, as a bytes difference in these tests).
     """
     distributed = pytest.importorskip("distributed")
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"), distributed.LocalCluster(
-            n_workers=n_workers, threads_per_worker=1, processes=False,
-            dashboard_address=None, **kwargs) as cluster:
+    with distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=False,
+                                  dashboard_address=None, **kwargs) as cluster:
         yield cluster
 
 

@@ -38,6 +38,7 @@ from ..calibration import (
 from ..dataset import Flight
 from ..flightgen.sensors import FMS_WEIGHT_COLUMN, TRUE_WEIGHT_COLUMN
 from ..flightgen.weight_entry import MANIFEST_COLUMNS as WEIGHT_TRUTH_COLUMNS
+from ..threads import blas_threads, requested_threads
 
 VS_CAL = "fp-narx-cal"
 VS_AFTER = "fp-narx-after-window"
@@ -142,13 +143,15 @@ def calibrate_airframe(cal: CalibrationSpec, flights: Sequence[CalibrationInputs
                        ) -> list[CalibratedRun]:
     """The flights of one airframe in their order, as on board: each calibrated with the
     record its earlier flights left (:func:`aoa_vs.calibration.airframe_update`); the first
-    starts from no record. A pure function of arrays (a task of an executor)."""
+    starts from no record. A pure function of arrays (a task of an executor, under the BLAS
+    limit every per-flight task runs under: :mod:`aoa_vs.threads`)."""
     runs: list[CalibratedRun] = []
     record = None
-    for x in flights:
-        run = run_calibration(cal, x, airframe=record)
-        record = airframe_update(cal, record, run.state, run.window_sums)
-        runs.append(run)
+    with blas_threads(requested_threads()):
+        for x in flights:
+            run = run_calibration(cal, x, airframe=record)
+            record = airframe_update(cal, record, run.state, run.window_sums)
+            runs.append(run)
     return runs
 
 

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..flightgen.sensors import true_name
+from ..threads import blas_threads, requested_threads
 from . import figures as fg
 from .assessment import (
     ESTIMATOR_LABELS,
@@ -239,8 +240,10 @@ class _Deferred:
 
 
 def render_figure(builder: Any, args: tuple, kwargs: dict, path: Path) -> None:
-    """Draw one figure of :mod:`.figures` and save it (a task of an executor)."""
-    fg.save_png(builder(*args, **kwargs), path)
+    """Draw one figure of :mod:`.figures` and save it (a task of an executor, under the BLAS
+    limit every per-flight task runs under: :mod:`aoa_vs.threads`)."""
+    with blas_threads(requested_threads()):
+        fg.save_png(builder(*args, **kwargs), path)
 
 
 # ----------------------------------------------------------------------------- HTML
