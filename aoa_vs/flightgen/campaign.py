@@ -32,6 +32,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import jsbsim
+
 from ..dataset import (
     MANIFEST_NAME,
     FlightMeta,
@@ -154,17 +156,24 @@ def _airframe(name_or_file: str, sha256: str = "") -> Airframe:
     return _AIRFRAMES[key]
 
 
+def versions(task: FlightTask) -> dict[str, str]:
+    """What a kept flight's metadata (``extra``) and manifest row must hold for the task to
+    keep it: the scenario's digest, the aircraft's hash and the JSBSim version (a JSBSim
+    upgrade changes every aircraft, the stock models' files included)."""
+    return {"scenario_hash": task.scenario.digest, "aircraft_sha256": task.aircraft_sha256,
+            "jsbsim_version": jsbsim.__version__}
+
+
 def existing_is_valid(task: FlightTask) -> bool:
-    """True if the task's file exists, reads and validates, and comes from this scenario and
-    this version of its aircraft."""
+    """True if the task's file exists, reads and validates, and comes from this scenario,
+    this version of its aircraft and this JSBSim (:func:`versions`)."""
     path = task.path
     if not path.is_file():
         return False
     try:
         meta = read_meta(path)
-        if (meta.extra.get("scenario_hash") != task.scenario.digest
-                or meta.extra.get("aircraft_sha256") != task.aircraft_sha256
-                or meta.flight_id != task.flight_id):
+        if (meta.flight_id != task.flight_id
+                or any(meta.extra.get(k) != v for k, v in versions(task).items())):
             return False
         read_flight(path)
     except DataError:
@@ -330,6 +339,9 @@ def _foreign(path: Path, sc: Scenario, is_planned: bool,
     if aircraft_sha256 is not None and meta.extra.get("aircraft_sha256") != aircraft_sha256:
         return (f"flights of another version of aircraft {sc.aircraft!r} (its description "
                 "file or JSBSim model)")
+    if meta.extra.get("jsbsim_version") != jsbsim.__version__:
+        return (f"flights of JSBSim {meta.extra.get('jsbsim_version')} (this is "
+                f"{jsbsim.__version__})")
     if not is_planned:
         return "a flight beyond the scenario's split sizes"
     return ""
@@ -366,6 +378,7 @@ def _rows(meta: FlightMeta, rel: Path) -> list[dict[str, Any]]:
     base = {"flight_id": meta.flight_id, "scenario": meta.scenario,
             "scenario_hash": ex.get("scenario_hash"), "aircraft": meta.aircraft,
             "aircraft_sha256": ex.get("aircraft_sha256"),
+            "jsbsim_version": ex.get("jsbsim_version"),
             "regime": meta.regime, "split": meta.split, "index": ex.get("index"),
             "duration_s": ex.get("duration_s")}
     rows = []
@@ -396,13 +409,13 @@ def campaign_flown(scenarios: Sequence[Scenario], root: str | Path,
     if not (root / MANIFEST_NAME).is_file():
         return False
     rows = read_manifest(root)
-    # no columns: a campaign whose first flight failed; no aircraft_sha256: a manifest written
-    # before flights recorded the aircraft's hash
+    # no columns: a campaign whose first flight failed; a missing version column: a manifest
+    # written before the manifest recorded it
     ok = rows[rows["status"] == "ok"] if "status" in rows else rows
-    have = set(zip(*(ok.get(c, [None] * len(ok))
-                     for c in ("flight_id", "scenario_hash", "aircraft_sha256")), strict=True))
-    return all((t.flight_id, t.scenario.digest, t.aircraft_sha256) in have
-               for t in plan(scenarios, root, aircraft_dirs))
+    tasks = plan(scenarios, root, aircraft_dirs)
+    keys = ["flight_id", *versions(tasks[0])] if tasks else []
+    have = set(zip(*(ok.get(c, [None] * len(ok)) for c in keys), strict=True))
+    return all((t.flight_id, *versions(t).values()) in have for t in tasks)
 
 
 def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int = 1,

@@ -101,7 +101,10 @@ def _derive_model(airframe: Airframe, stock: Path) -> Path:
     src = src_dir / f"{airframe.model}.xml"
     if not src.is_file():
         raise ConfigError(f"{airframe.path}: model: no JSBSim aircraft {src}")
-    digest = hashlib.sha256(src.read_bytes() + repr(airframe.derive).encode()).hexdigest()[:16]
+    # The copy's folders (Systems/, Engines/, ...) come from the same wheel: its version
+    # covers them, the main file's bytes alone would not.
+    digest = hashlib.sha256(src.read_bytes() + repr(airframe.derive).encode()
+                            + jsbsim.__version__.encode()).hexdigest()[:16]
     out_root = Path(tempfile.gettempdir()) / f"aoa_vs_{airframe.model}_{digest}"
     if (out_root / airframe.model / f"{airframe.model}.xml").is_file():
         return out_root

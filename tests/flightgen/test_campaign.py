@@ -21,6 +21,7 @@ from aoa_vs.dataset import (
     write_manifest,
 )
 from aoa_vs.errors import ConfigError, TrimError
+from aoa_vs.flightgen import campaign as campaign_mod
 from aoa_vs.flightgen.airframe import load_airframe
 from aoa_vs.flightgen.campaign import campaign_flown, manifest_rows, run_campaign
 from aoa_vs.flightgen.scenario import load_scenario
@@ -165,6 +166,22 @@ def test_an_edited_jsbsim_model_is_another_version_of_the_aircraft(tmp_path):
     engine.write_text(engine.read_text() + "<!-- edited -->\n")
     with pytest.raises(ConfigError, match="another version of aircraft 'rj90'"):
         run_campaign([sc], out, jobs=1, aircraft_dirs=[desc.parent])
+
+
+def test_flights_of_another_jsbsim_version_are_refused_unless_forced(tmp_path, monkeypatch):
+    sc = load_scenario(write_scenario(tmp_path, structure=1, estimation=0, duration=3.0))
+    out = tmp_path / "out"
+    run_campaign([sc], out, jobs=1)
+    (path,) = list_flight_files(out)
+    flown = read_meta(path).extra["jsbsim_version"]
+    assert read_manifest(out).jsbsim_version.tolist() == [flown] and campaign_flown([sc], out)
+    # an upgraded JSBSim (every aircraft changes with it): the kept flight is stale
+    monkeypatch.setattr(campaign_mod.jsbsim, "__version__", "99.0.0")
+    assert not campaign_flown([sc], out)
+    with pytest.raises(ConfigError, match=rf"flights of JSBSim {flown} \(this is 99\.0\.0\)"):
+        run_campaign([sc], out, jobs=1)
+    s = run_campaign([sc], out, jobs=1, force=True)
+    assert (s.generated, s.skipped) == (1, 0)
 
 
 def test_a_campaign_is_flown_only_when_every_planned_flight_is_there(tmp_path):
