@@ -102,8 +102,11 @@ def sysidentpy_fit(data: Path, out: Path) -> None:
 
 # ----------------------------------------------------------------------------- harness
 def ensure_data() -> None:
-    if (DATA / "manifest.parquet").is_file() and len(list(DATA.glob("regime=*/split=*/*"))) == 40:
-        return
+    """The paper-size landing campaign (structure and estimation flights), flown unless a
+    kept one of this version of the scenario, aircraft and JSBSim is there."""
+    from aoa_vs.flightgen.campaign import campaign_flown
+    from aoa_vs.flightgen.scenario import load_scenario
+
     text = (ROOT / "scenarios" / "landing.toml").read_text()
     lines = []
     in_val = False
@@ -118,8 +121,10 @@ def ensure_data() -> None:
     WORK.mkdir(parents=True, exist_ok=True)
     scen = WORK / "landing-bench.toml"
     scen.write_text("\n".join(lines) + "\n")
+    if campaign_flown([load_scenario(scen)], DATA):
+        return
     subprocess.run([sys.executable, "-m", "aoa_vs", "generate", str(scen), "--out", str(DATA),
-                    "--jobs", "2"], check=True)
+                    "--jobs", "2", "--force"], check=True)
 
 
 def run(cmd: list[str], env: dict[str, str]) -> dict[str, float]:
