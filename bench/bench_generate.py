@@ -67,9 +67,8 @@ def scenario(n_flights: int = N_FLIGHTS):
 def _flown_s(sc, split: str = "validation") -> float:
     """Simulated seconds of one ``split`` flight as the loop flies it (settle, log, gust-lead
     tail; :func:`aoa_vs.flightgen.flight.fly`)."""
-    n = (round(sc.simulation.settle_s * LOG_RATE_HZ)
-         + round(sc.splits[split].duration_s * LOG_RATE_HZ) + 1 + flight_mod.tail_steps(sc))
-    return n / LOG_RATE_HZ
+    return (sum(flight_mod.sample_counts(sc, sc.splits[split].duration_s))
+            + flight_mod.tail_steps(sc)) / LOG_RATE_HZ
 
 
 def bare_flight(sc, split: str, index: int, reads: bool = False) -> tuple[float, float]:
@@ -85,7 +84,7 @@ def bare_flight(sc, split: str, index: int, reads: bool = False) -> tuple[float,
     rate = sc.simulation.rate_hz
     steps = round(_flown_s(sc, split) * rate)
     per_log = rate // LOG_RATE_HZ
-    n_settle = round(sc.simulation.settle_s * LOG_RATE_HZ)
+    n_settle = flight_mod.sample_counts(sc, sc.splits[split].duration_s)[0]
     call = operator.call
     draw = draw_flight(sc, reg, split, index, 0)
     with quiet_native_stdout():

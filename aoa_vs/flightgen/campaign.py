@@ -156,12 +156,32 @@ def _airframe(name_or_file: str, sha256: str = "") -> Airframe:
     return _AIRFRAMES[key]
 
 
-def versions(task: FlightTask) -> dict[str, str]:
-    """What a kept flight's metadata (``extra``) and manifest row must hold for the task to
-    keep it: the scenario's digest, the aircraft's hash and the JSBSim version (a JSBSim
-    upgrade changes every aircraft, the stock models' files included)."""
-    return {"scenario_hash": task.scenario.digest, "aircraft_sha256": task.aircraft_sha256,
+#: What a kept flight must share with the run that would fly it (its metadata ``extra`` key,
+#: also a manifest column) -> why a flight that differs is stale (:func:`stale`).
+_STALE = {
+    "scenario_hash": "flights of another version of scenario {sc.name!r}",
+    "aircraft_sha256": ("flights of another version of aircraft {sc.aircraft!r} (its "
+                        "description file or JSBSim model)"),
+    "jsbsim_version": "flights of JSBSim {have} (this is {want})",
+}
+
+
+def versions(scenario: Scenario, aircraft_sha256: str | None) -> dict[str, str]:
+    """What a kept flight's metadata and manifest row must hold to be kept: the scenario's
+    digest, the aircraft's hash (``None``: not checked) and the JSBSim version (an upgrade
+    changes every aircraft, the stock models' files included)."""
+    want = {"scenario_hash": scenario.digest, "aircraft_sha256": aircraft_sha256,
             "jsbsim_version": jsbsim.__version__}
+    return {k: v for k, v in want.items() if v is not None}
+
+
+def stale(extra: Mapping[str, Any], want: Mapping[str, str], scenario: Scenario) -> str:
+    """Why a flight whose metadata is ``extra`` is not of the :func:`versions` ``want`` (''
+    if it is)."""
+    for key, value in want.items():
+        if extra.get(key) != value:
+            return _STALE[key].format(sc=scenario, have=extra.get(key), want=value)
+    return ""
 
 
 def existing_is_valid(task: FlightTask) -> bool:
@@ -172,8 +192,8 @@ def existing_is_valid(task: FlightTask) -> bool:
         return False
     try:
         meta = read_meta(path)
-        if (meta.flight_id != task.flight_id
-                or any(meta.extra.get(k) != v for k, v in versions(task).items())):
+        if meta.flight_id != task.flight_id or stale(
+                meta.extra, versions(task.scenario, task.aircraft_sha256), task.scenario):
             return False
         read_flight(path)
     except DataError:
@@ -303,7 +323,7 @@ def check_output(scenarios: Sequence[Scenario], tasks: Sequence[FlightTask], roo
     if not root.is_dir():
         raise DataError(f"{root}: exists and is not a directory")
     planned = {t.path: t for t in tasks}
-    aircraft = {t.scenario.name: t.aircraft_sha256 for t in tasks}
+    sha = {t.scenario.name: t.aircraft_sha256 for t in tasks}
     deleted: list[Path] = []
     for sc in scenarios:
         part = root / f"regime={sc.regime}"
@@ -312,7 +332,7 @@ def check_output(scenarios: Sequence[Scenario], tasks: Sequence[FlightTask], roo
         for tmp in part.glob("split=*/.*.tmp"):
             tmp.unlink(missing_ok=True)
         for path in list_flight_files(root, sc.regime):
-            problem = _foreign(path, sc, path in planned, aircraft.get(sc.name))
+            problem = _foreign(path, sc, path in planned, versions(sc, sha.get(sc.name)))
             if not problem:
                 continue
             if not force:
@@ -324,27 +344,19 @@ def check_output(scenarios: Sequence[Scenario], tasks: Sequence[FlightTask], roo
     return deleted
 
 
-def _foreign(path: Path, sc: Scenario, is_planned: bool,
-             aircraft_sha256: str | None = None) -> str:
-    """Why ``path`` does not belong to scenario ``sc`` flying the aircraft of hash
-    ``aircraft_sha256`` ('' if it does; ``None``: no flight planned, the hash not checked)."""
+def _foreign(path: Path, sc: Scenario, is_planned: bool, want: Mapping[str, str]) -> str:
+    """Why ``path`` does not belong to scenario ``sc`` of the :func:`versions` ``want`` (''
+    if it does)."""
     try:
         meta = read_meta(path)
     except DataError:
         return "" if is_planned else "an unreadable file"
     if meta.scenario != sc.name:
         return f"flights of scenario {meta.scenario!r}"
-    if meta.extra.get("scenario_hash") != sc.digest:
-        return f"flights of another version of scenario {sc.name!r}"
-    if aircraft_sha256 is not None and meta.extra.get("aircraft_sha256") != aircraft_sha256:
-        return (f"flights of another version of aircraft {sc.aircraft!r} (its description "
-                "file or JSBSim model)")
-    if meta.extra.get("jsbsim_version") != jsbsim.__version__:
-        return (f"flights of JSBSim {meta.extra.get('jsbsim_version')} (this is "
-                f"{jsbsim.__version__})")
-    if not is_planned:
-        return "a flight beyond the scenario's split sizes"
-    return ""
+    problem = stale(meta.extra, want, sc)
+    if problem or is_planned:
+        return problem
+    return "a flight beyond the scenario's split sizes"
 
 
 def manifest_rows(root: str | Path,
@@ -412,10 +424,10 @@ def campaign_flown(scenarios: Sequence[Scenario], root: str | Path,
     # no columns: a campaign whose first flight failed; a missing version column: a manifest
     # written before the manifest recorded it
     ok = rows[rows["status"] == "ok"] if "status" in rows else rows
-    tasks = plan(scenarios, root, aircraft_dirs)
-    keys = ["flight_id", *versions(tasks[0])] if tasks else []
+    keys = ("flight_id", *_STALE)
     have = set(zip(*(ok.get(c, [None] * len(ok)) for c in keys), strict=True))
-    return all((t.flight_id, *versions(t).values()) in have for t in tasks)
+    return all((t.flight_id, *versions(t.scenario, t.aircraft_sha256).values()) in have
+               for t in plan(scenarios, root, aircraft_dirs))
 
 
 def run_campaign(scenarios: Sequence[Scenario], root: str | Path, *, jobs: int = 1,

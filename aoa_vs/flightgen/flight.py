@@ -206,8 +206,7 @@ def fly(scenario: Scenario, airframe: Airframe, draw: FlightDraw, duration_s: fl
         raise ConfigError(f"{scenario.source}: flight {flight_id} "
                           f"(attempt {draw.attempt}): {exc}") from None
     turb.enable_turbulence(trimmed.fdm, scenario.turbulence, draw.turbulence_seed)
-    n_settle = round(sim.settle_s * LOG_RATE_HZ)
-    n_log = round(duration_s * LOG_RATE_HZ) + 1
+    n_settle, n_log = sample_counts(scenario, duration_s)
     speed_band = condition_ranges(scenario, reg)["kcas"]
     trim_record = {"alpha_deg": trimmed.alpha_deg, "theta_deg": trimmed.theta_deg,
                    "elevator_deg": trimmed.elevator_deg,
@@ -250,6 +249,13 @@ def measure_flight(scenario: Scenario, airframe: Airframe, draw: FlightDraw, fli
     # JSBSim's own clock at the first and last sample (trim leaves it at 0).
     extra_meta["jsbsim_time_s"] = [float(raw["sim_time"][0]), float(raw["sim_time"][-1])]
     return frame, _meta(scenario, af, reg, draw, flight_id, raw, extra_meta)
+
+
+def sample_counts(scenario: Scenario, duration_s: float) -> tuple[int, int]:
+    """(settling, logged) samples at the log rate of a flight of ``duration_s`` logged
+    seconds; :func:`tail_steps` more are flown after them."""
+    return (round(scenario.simulation.settle_s * LOG_RATE_HZ),
+            round(duration_s * LOG_RATE_HZ) + 1)
 
 
 def tail_steps(scenario: Scenario) -> int:
